@@ -53,9 +53,11 @@ def task_env(name: str):
     return make_env(name)
 
 
-def initial_prior(env, rng: np.random.Generator) -> GaussianPrior:
+def initial_prior(env, rng: np.random.Generator, scale: float = 1.0) -> GaussianPrior:
+    """``eta ~ N(0, scale^2 I)``, ``tau = scale`` (§9.3.3.1: ``scale = 1``); one draw of
+    ``rng`` for any ``scale``, so runs differing only in ``scale`` share their direction."""
     n = env.linear_policy().n_params
-    return GaussianPrior(rng.standard_normal(n), np.ones(n))
+    return GaussianPrior(scale * rng.standard_normal(n), np.full(n, float(scale)))
 
 
 def test_return(env, prior: GaussianPrior, config, rng) -> float:
@@ -104,12 +106,13 @@ def collect_random(env, config, rng):
     """The random budget of §10.3.2.2 (see the module docstring)."""
     from statrl_drake.drake.humanoid import RandomTargetPolicy
 
+    speed = getattr(config, "start_speed", 0.0)
     return env.rollout(
         RandomTargetPolicy(env),
         config.budget,
         config.horizon,
         rng,
-        initial_state_sampler=env.sample_uniform_state,
+        initial_state_sampler=functools.partial(env.sample_uniform_state, speed=speed),
     )
 
 
@@ -199,7 +202,7 @@ def run_trial(task: str, config, seed: int) -> dict:
     """One run of every method in ``config.methods`` (``iw_pgpe`` uses ``config.iw_k``)."""
     rng = np.random.default_rng(seed)
     env = task_env(task)
-    prior = initial_prior(env, rng)
+    prior = initial_prior(env, rng, getattr(config, "prior_scale", 1.0))
     out = {}
     real = None
     for method in config.methods:

@@ -64,6 +64,12 @@ class Config:
     initial prior's policies from the task's start state (not the book's; with it the
     model covers the states those policies reach, see the closing note of issue 5)."""
 
+    start_speed: float = 0.0
+    """Half-width [rad/s] of the uniform start velocities of the random scheme (0: at rest,
+    our default reading of "uniform over S")."""
+    prior_scale: float = 1.0
+    """Initial prior ``eta ~ N(0, s^2 I)``, ``tau = s`` (the book's ch. 9: ``s = 1``)."""
+
     def __post_init__(self) -> None:
         if self.collection not in ("random", "policy"):
             raise ValueError(f"collection must be 'random' or 'policy', got {self.collection!r}")

@@ -227,3 +227,18 @@ def test_fig10_9_collection_option(tmp_path):
     s = result.summary["m_pgpe_lscde"]
     assert len(s["curve_mean"]) == len(s["x"]) and np.all(np.isfinite(s["curve_mean"]))
     assert len(s["model_return_mean"]) == len(s["x"]) - 1
+
+
+def test_uniform_start_speeds_cover_their_box_and_keep_the_angles(env2):
+    xs = np.array(
+        [env2.sample_uniform_state(np.random.default_rng(i), speed=40.0) for i in range(300)]
+    )
+    rest = np.array([env2.sample_uniform_state(np.random.default_rng(i)) for i in range(300)])
+    obs, obs_rest = env2.observe(xs), env2.observe(rest)
+    np.testing.assert_array_equal(obs[:, :2], obs_rest[:, :2])  # angles drawn first
+    assert np.all(np.abs(obs[:, 2:]) <= 40.0)
+    assert obs[:, 2:].min() < -36 and obs[:, 2:].max() > 36
+    per_joint = env2.sample_uniform_state(np.random.default_rng(1), speed=[0.0, 5.0])
+    assert env2.observe(per_joint[None])[0, 2] == 0.0
+    with pytest.raises(ValueError, match="speed"):
+        env2.sample_uniform_state(np.random.default_rng(0), speed=-1.0)

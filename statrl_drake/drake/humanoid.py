@@ -561,22 +561,30 @@ class HumanoidReach(DrakeEnv):
                 out[k] = box[self._command_joints.index(j)] + margin
         return out
 
-    def sample_uniform_state(self, rng: np.random.Generator) -> np.ndarray:
+    def sample_uniform_state(self, rng: np.random.Generator, speed=0.0) -> np.ndarray:
         """A plant state ``[q; v]`` with every commanded joint's angle uniform on its action
-        range and all velocities zero; the other joints at their start angles.
+        range and its velocity uniform on ``[-speed, speed]`` [rad/s]; the other joints at
+        their start angles and at rest.
 
         §10.3.2.2 collects M-PGPE's data from start states "uniform over S"; the book bounds
-        neither S nor the velocities, so we take the targets' box for the angles and start
-        at rest (our choice). Pass as ``rollout(..., initial_state_sampler=...)``.
+        neither S nor the velocities. We take the targets' box for the angles; ``speed = 0``
+        (the default) starts at rest. ``speed`` is a number or one half-width per commanded
+        joint. Pass as ``rollout(..., initial_state_sampler=...)`` (with
+        :func:`functools.partial` for a non-zero ``speed``). Random numbers, in order: the
+        angles, then the velocities (only when some ``speed > 0``).
         """
+        half = np.broadcast_to(np.asarray(speed, dtype=float), (len(self._command_joints),))
+        if not np.all(np.isfinite(half) & (half >= 0)):
+            raise ValueError(f"speed must be finite and >= 0, got {speed!r}")
         x = self._probe.default_state.copy()
         for entry in self.scenario.initial_state:
             x[self._probe.position_index[entry.joint]] = entry.position[0]
             x[self._probe.velocity_index[entry.joint]] = entry.velocity[0]
         angles = rng.uniform(self.action_low, self.action_high)
-        for j, value in zip(self._command_joints, angles, strict=True):
+        speeds = rng.uniform(-half, half) if np.any(half > 0) else np.zeros_like(half)
+        for j, value, v in zip(self._command_joints, angles, speeds, strict=True):
             x[self._probe.position_index[j]] = value
-            x[self._probe.velocity_index[j]] = 0.0
+            x[self._probe.velocity_index[j]] = v
         return x
 
     def model_env(self, model):
