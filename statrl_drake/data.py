@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import struct
 import zipfile
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -87,6 +89,61 @@ def _check_finite(name: str, array: np.ndarray) -> None:
         )
 
 
+def _action_count(value) -> int:
+    """``n_actions`` as an int >= 1; a fraction, a bool or a string is refused, not truncated."""
+    integral = isinstance(value, (int, np.integer)) or (
+        isinstance(value, (float, np.floating)) and float(value).is_integer()
+    )
+    if isinstance(value, (bool, np.bool_)) or not integral or value < 1:
+        raise ValueError(f"n_actions must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+# Errors np.load and zipfile raise on damaged archives (a flipped byte can reach any of them).
+_ARCHIVE_ERRORS = (
+    zipfile.BadZipFile,
+    zlib.error,
+    OSError,
+    ValueError,
+    EOFError,
+    KeyError,
+    NotImplementedError,
+)
+
+
+def _check_layout(path) -> None:
+    """Check that the archive's members fill it without gaps, as :meth:`Episodes.save`
+    writes them.
+
+    A damaged central directory can hide a member (e.g. a comment length that swallows the
+    next entry); zip checksums cover member data only, so without this an optional array
+    would silently go missing.
+    """
+    with zipfile.ZipFile(path) as archive, open(path, "rb") as handle:
+        end = 0
+        for info in sorted(archive.infolist(), key=lambda info: info.header_offset):
+            if info.flag_bits & 0x08:  # sizes in a data descriptor: not written by save
+                return
+            handle.seek(info.header_offset)
+            header = handle.read(30)
+            if info.header_offset != end or len(header) < 30 or header[:4] != b"PK\x03\x04":
+                raise EpisodesFileError(f"{path}: the archive has a damaged directory")
+            name_length, extra_length = struct.unpack("<HH", header[26:30])
+            end = info.header_offset + 30 + name_length + extra_length + info.compress_size
+        if end != getattr(archive, "start_dir", end):
+            raise EpisodesFileError(f"{path}: the archive has a damaged directory")
+
+
+def _scalar_int(path, data: dict, name: str) -> int:
+    value = data[name]
+    if value.shape != () or value.dtype.kind not in "iu":
+        raise EpisodesFileError(
+            f"{path}: {name} must be an integer scalar, got an array of shape {value.shape} "
+            f"and dtype {value.dtype}"
+        )
+    return int(value)
+
+
 @dataclass(frozen=True, eq=False)
 class Episodes:
     """A frozen batch of ``N`` equal-length episodes; see the module docstring.
@@ -131,9 +188,7 @@ class Episodes:
                 f"states {states.shape}"
             )
         if discrete:
-            n_actions = int(self.n_actions)
-            if n_actions < 1:
-                raise ValueError(f"n_actions must be >= 1, got {self.n_actions}")
+            n_actions = _action_count(self.n_actions)
             if actions.shape[2] != 1:
                 raise ValueError(
                     f"discrete actions have shape {actions.shape}, expected ({n}, {t}, 1)"
@@ -310,23 +365,44 @@ class Episodes:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Episodes:
-        """Read a file written by :meth:`save`; a malformed file raises EpisodesFileError."""
+        """Read a file written by :meth:`save`.
+
+        Raises
+        ------
+        FileNotFoundError
+            If ``path`` does not exist.
+        EpisodesFileError
+            If the file is not such an archive: damaged (a bad checksum or compressed
+            stream), a plain ``.npy``, metadata that is not an integer scalar
+            (``format_version``, ``n_actions``), arrays that are not numeric, or episodes
+            that fail validation.
+        """
         try:
-            with np.load(path, allow_pickle=False) as archive:
+            archive = np.load(path, allow_pickle=False)
+            if not isinstance(archive, np.lib.npyio.NpzFile):
+                raise EpisodesFileError(
+                    f"{path} is not an .npz archive (it holds a single array); Episodes.save "
+                    "writes .npz files"
+                )
+            with archive:
                 data = {key: archive[key] for key in archive.files}
-        except FileNotFoundError:
+            _check_layout(path)
+        except (FileNotFoundError, EpisodesFileError):
             raise
-        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as err:
+        except _ARCHIVE_ERRORS as err:
             raise EpisodesFileError(f"{path} is not a readable Episodes .npz file: {err}") from err
         missing = {"format_version", "states", "actions", "rewards", "n_actions"} - set(data)
         if missing:
             raise EpisodesFileError(f"{path} lacks the arrays {sorted(missing)}")
-        if int(data["format_version"]) != _FORMAT_VERSION:
+        version = _scalar_int(path, data, "format_version")
+        if version != _FORMAT_VERSION:
             raise EpisodesFileError(
-                f"{path} has format version {int(data['format_version'])}, "
-                f"expected {_FORMAT_VERSION}"
+                f"{path} has format version {version}, expected {_FORMAT_VERSION}"
             )
-        n_actions = int(data["n_actions"])
+        n_actions = _scalar_int(path, data, "n_actions")
+        for name, array in data.items():
+            if array.dtype.kind not in "biuf":
+                raise EpisodesFileError(f"{path}: {name} has dtype {array.dtype}, expected numbers")
         try:
             return cls(
                 data["states"],
