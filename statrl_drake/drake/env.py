@@ -22,6 +22,7 @@ noise). The same seed gives the same episodes, and a process pool that ships the
 from __future__ import annotations
 
 import concurrent.futures
+import inspect
 import math
 import multiprocessing
 import os
@@ -40,7 +41,7 @@ from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import VectorLogSink
 
 from statrl_drake.data import Episodes
-from statrl_drake.drake.rewards import StepData, get_reward
+from statrl_drake.drake.rewards import REWARDS, StepData, get_reward
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario, package_map
 from statrl_drake.drake.systems import (
     ActuationLayout,
@@ -166,7 +167,7 @@ def _add_multibody(builder: DiagramBuilder, s: Scenario) -> PlantHandle:
     try:
         ProcessModelDirectives(ModelDirectives(directives=s.plant.directives), parser)
     except RuntimeError as err:
-        raise ScenarioError(f"{s.name}: plant.directives: {err}") from err
+        raise ScenarioError(f"{s.origin}: plant.directives: {err}") from err
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(s.plant.gravity, dtype=float))
     joints = {}
     for index in plant.GetJointIndices():
@@ -178,21 +179,21 @@ def _add_multibody(builder: DiagramBuilder, s: Scenario) -> PlantHandle:
     for name, position in s.plant.fixed_joints.items():
         if name not in one_dof:
             raise ScenarioError(
-                f"{s.name}: plant.fixed_joints.{name}: not a 1-dof joint of the model "
+                f"{s.origin}: plant.fixed_joints.{name}: not a 1-dof joint of the model "
                 f"(1-dof joints: {one_dof})"
             )
-        _weld_joint(plant, joints.pop(name), float(position), f"{s.name}: plant.fixed_joints")
+        _weld_joint(plant, joints.pop(name), float(position), f"{s.origin}: plant.fixed_joints")
         one_dof.remove(name)
 
     def lookup(name: str, where: str):
         if name in s.plant.fixed_joints:
-            raise ScenarioError(f"{s.name}: {where}: joint {name!r} is in plant.fixed_joints")
+            raise ScenarioError(f"{s.origin}: {where}: joint {name!r} is in plant.fixed_joints")
         if name not in joints:
             raise ScenarioError(
-                f"{s.name}: {where}: unknown joint {name!r} (1-dof joints: {one_dof})"
+                f"{s.origin}: {where}: unknown joint {name!r} (1-dof joints: {one_dof})"
             )
         if name not in one_dof:
-            raise ScenarioError(f"{s.name}: {where}: joint {name!r} is not a 1-dof joint")
+            raise ScenarioError(f"{s.origin}: {where}: joint {name!r} is not a 1-dof joint")
         return joints[name]
 
     for name, damping in s.plant.joint_damping.items():
@@ -283,22 +284,22 @@ def _add_mountain_car(builder: DiagramBuilder, s: Scenario) -> PlantHandle:
     unknown = set(s.plant.params) - fields
     if unknown:
         raise ScenarioError(
-            f"{s.name}: plant.params: unknown {sorted(unknown)}; known {sorted(fields)}"
+            f"{s.origin}: plant.params: unknown {sorted(unknown)}; known {sorted(fields)}"
         )
     try:
         params = MountainCarParams(dt=s.control_period, **s.plant.params)
     except (TypeError, ValueError) as err:
-        raise ScenarioError(f"{s.name}: plant.params: {err}") from err
+        raise ScenarioError(f"{s.origin}: plant.params: {err}") from err
     car = builder.AddNamedSystem("mountain_car", MountainCarSystem(params, s.control_period))
     name = MountainCarSystem.coordinate
     for i, act in enumerate(s.actuators):
         if act.joint != name:
             raise ScenarioError(
-                f"{s.name}: actuators[{i}].joint: unknown joint {act.joint!r} (the mountain car "
+                f"{s.origin}: actuators[{i}].joint: unknown joint {act.joint!r} (the mountain car "
                 f"has one coordinate, {name!r})"
             )
         if act.pd is not None:
-            raise ScenarioError(f"{s.name}: actuators[{i}].pd: the mountain car takes a force")
+            raise ScenarioError(f"{s.origin}: actuators[{i}].pd: the mountain car takes a force")
     handle = PlantHandle(
         system=car,
         state_port=car.GetOutputPort("state"),
@@ -336,9 +337,23 @@ def _check_joint_references(s: Scenario, handle: PlantHandle) -> None:
         for i, entry in enumerate(getattr(s, section)):
             if entry.joint not in handle.position_index:
                 raise ScenarioError(
-                    f"{s.name}: {section}[{i}].joint: unknown joint {entry.joint!r} "
+                    f"{s.origin}: {section}[{i}].joint: unknown joint {entry.joint!r} "
                     f"(1-dof joints: {known})"
                 )
+
+
+def _scenario_reward(s: Scenario) -> Callable:
+    """The scenario's reward function, its name and parameters checked against the registry."""
+    spec = s.reward
+    if spec.name not in REWARDS:
+        raise ScenarioError(
+            f"{s.origin}: reward.name: unknown reward {spec.name!r}; registered: {sorted(REWARDS)}"
+        )
+    try:
+        inspect.signature(REWARDS[spec.name]).bind(None, **spec.params)
+    except TypeError as err:
+        raise ScenarioError(f"{s.origin}: reward.params: {spec.name}: {err}") from err
+    return get_reward(spec.name, spec.params)
 
 
 def make_observer(s: Scenario, handle: PlantHandle) -> Observer:
@@ -408,7 +423,7 @@ class DrakeEnv:
         builder = DiagramBuilder()
         self._probe = add_plant(builder, self.scenario)
         self.observer = make_observer(self.scenario, self._probe)
-        self.reward_fn = get_reward(self.scenario.reward.name, self.scenario.reward.params)
+        self.reward_fn = _scenario_reward(self.scenario)
         self._built: dict[int, _Built] = {}
 
     @classmethod

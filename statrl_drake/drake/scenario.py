@@ -20,11 +20,12 @@ A scenario says everything needed to build and run a task's diagram:
 - ``reward``: a registered vectorised reward function and its parameters;
 - ``horizon``: the episode length in control steps.
 
-Loading checks the YAML against the schema (unknown keys are reported with their full path)
-and the values against each other (sizes, ranges, enumerations); the checks that need the
-model (joint names, model files) run when the plant is built
-(:func:`statrl_drake.drake.env.DrakeEnv`). Every error is a :class:`ScenarioError` that
-names the file and the field.
+Loading checks the YAML against the schema (unknown keys and values of the wrong type are
+reported with their full path, inside Drake's own types too) and the values against each
+other (sizes, ranges, enumerations); the checks that need the model (joint names, model
+files) and the reward registry (the reward's name and parameters) run when the plant is
+built (:func:`statrl_drake.drake.env.DrakeEnv`). Every error is a :class:`ScenarioError`
+that names the file (:attr:`Scenario.origin`) and the field.
 """
 
 import dataclasses
@@ -272,6 +273,12 @@ class Scenario:
     def n_actions(self) -> int | None:
         return len(self.actions.values) if self.actions.kind == "discrete" else None
 
+    @property
+    def origin(self) -> str:
+        """The file this scenario was loaded from (its name if it was not loaded from one):
+        what error messages about it name."""
+        return self.__dict__.get("_origin") or self.name or "<scenario>"
+
     def validate(self, origin: str = "<scenario>") -> "Scenario":
         """Check the values against each other; raise :class:`ScenarioError` naming the field."""
         _validate(self, origin)
@@ -282,24 +289,70 @@ class Scenario:
 _LEAF_TYPES = (str, int, float, bool)
 
 
+def _schema_fields(schema) -> dict | None:
+    """Field name -> type of a dataclass or of a Drake serialisable type (``__fields__``)."""
+    if dataclasses.is_dataclass(schema):
+        return typing.get_type_hints(schema)
+    drake_fields = getattr(schema, "__fields__", None)
+    if isinstance(drake_fields, tuple) and all(hasattr(f, "name") for f in drake_fields):
+        return {f.name: f.type for f in drake_fields}
+    return None
+
+
+def _check_leaf(data, schema, where: str, origin: str) -> None:
+    """Report a plain value of the wrong type with its path (Drake's messages omit it)."""
+    if schema is bool or data is None:
+        return
+    if schema is int:
+        ok = isinstance(data, int) and not isinstance(data, bool)
+        expected = "an integer"
+    elif schema is float:
+        ok = isinstance(data, (int, float)) and not isinstance(data, bool)
+        if isinstance(data, str):  # YAML 1.1 reads 1e-4 (no dot) as a string; Drake does not
+            try:
+                float(data)
+                ok = True
+            except ValueError:
+                ok = False
+        expected = "a number"
+    elif schema is str:
+        ok = isinstance(data, str)
+        expected = "a string"
+    else:
+        return
+    if not ok:
+        raise ScenarioError(f"{origin}: {where}: expected {expected}, got {data!r}")
+
+
 def _check_keys(data, schema, where: str, origin: str) -> None:
-    """Report YAML keys the dataclass schema does not know, with their dotted path."""
+    """Report YAML keys the schema does not know and values of the wrong type, with their
+    dotted path; Drake's own types (``SimulatorConfig``, model directives) included."""
     origin_type = typing.get_origin(schema)
     if origin_type is typing.Union or type(schema).__name__ == "UnionType":
         inner = [a for a in typing.get_args(schema) if a is not type(None)]
         if len(inner) == 1 and data is not None:
             _check_keys(data, inner[0], where, origin)
         return
-    if origin_type is list and isinstance(data, list):
+    if origin_type is list:
+        if not isinstance(data, list):
+            raise ScenarioError(f"{origin}: {where}: expected a list, got {data!r}")
         (item,) = typing.get_args(schema)
         for i, value in enumerate(data):
             _check_keys(value, item, f"{where}[{i}]", origin)
         return
-    if not dataclasses.is_dataclass(schema):
-        return  # Drake's bound types and plain values: yaml_load_typed checks them.
+    if origin_type is dict:
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{origin}: {where}: expected a mapping, got {data!r}")
+        _, value_type = typing.get_args(schema)
+        for key, value in data.items():
+            _check_keys(value, value_type, f"{where}.{key}", origin)
+        return
+    hints = _schema_fields(schema)
+    if hints is None:
+        _check_leaf(data, schema, where, origin)
+        return
     if not isinstance(data, dict):
         raise ScenarioError(f"{origin}: {where or 'the file'} must be a mapping, got {data!r}")
-    hints = typing.get_type_hints(schema)
     for key, value in data.items():
         path = f"{where}.{key}" if where else str(key)
         if key not in hints:
@@ -330,11 +383,14 @@ def load_scenario(path: str | os.PathLike) -> Scenario:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as err:
         raise ScenarioError(f"{origin}: not valid YAML: {err}") from err
-    _check_keys(raw if raw is not None else {}, Scenario, "", origin)
+    if raw is None:
+        raise ScenarioError(f"{origin}: the file is empty; a scenario is a YAML mapping")
+    _check_keys(raw, Scenario, "", origin)
     try:
         scenario = yaml_load_typed(schema=Scenario, data=text)
     except (RuntimeError, ValueError, TypeError) as err:
         raise ScenarioError(f"{origin}: {err}") from err
+    scenario._origin = origin
     return scenario.validate(origin)
 
 

@@ -1,0 +1,97 @@
+"""Bad scenario files: one ScenarioError naming the file and the field, at load or build."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from statrl_drake.drake.env import DrakeEnv
+from statrl_drake.drake.scenario import ScenarioError, load_scenario, systems_dir
+
+
+def _variant(tmp_path: Path, old: str, new: str, name: str = "cartpole") -> Path:
+    text = (systems_dir() / f"{name}.yaml").read_text()
+    assert old in text, f"test setup: {old!r} not in {name}.yaml"
+    path = tmp_path / f"bad_{name}.yaml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+def _message(callable_, path: Path) -> str:
+    with pytest.raises(ScenarioError) as info:
+        callable_(path)
+    message = str(info.value)
+    assert str(path) in message, message
+    return message
+
+
+@pytest.mark.parametrize(
+    "old, new, field",
+    [
+        ("integration_scheme:", "integration_schem:", "simulator.integration_schem"),
+        ("file: package:", "flie: package:", "plant.directives[0].add_model.flie"),
+        ("horizon: 100", "horizon: 2.5", "horizon"),
+        ("horizon: 100", "horizon: many", "horizon"),
+        ("horizon: 100", "horizon: true", "horizon"),
+        ("control_period: 0.1", "control_period: fast", "control_period"),
+        ("accuracy: 1.0e-4", "accuracy: fast", "simulator.accuracy"),
+        ("params: {observation_index: 0}", "params: {observation_index: zero}", "reward.params"),
+        ("values: [[50.0], [-50.0], [0.0]]", "values: [[50.0], [fifty], [0.0]]", "actions.values"),
+        ("name: cartpole\ndescription", "name: [cartpole]\ndescription", "name"),
+    ],
+)
+def test_a_bad_value_or_a_nested_typo_names_the_field(tmp_path, old, new, field):
+    message = _message(load_scenario, _variant(tmp_path, old, new))
+    assert field in message, message
+
+
+def test_a_float_written_without_a_dot_still_loads(tmp_path):
+    path = _variant(tmp_path, "accuracy: 1.0e-4", "accuracy: 1e-4")
+    assert load_scenario(path).simulator.accuracy == pytest.approx(1e-4)
+
+
+@pytest.mark.parametrize("text", ["", "# only a comment\n", "\n\n"])
+def test_an_empty_file_says_so(tmp_path, text):
+    path = tmp_path / "empty.yaml"
+    path.write_text(text)
+    assert "is empty" in _message(load_scenario, path)
+
+
+def test_an_unknown_reward_is_a_scenario_error_naming_the_file(tmp_path):
+    path = _variant(tmp_path, "name: cos_angle", "name: cos_angel")
+    message = _message(DrakeEnv, path)
+    assert "reward.name" in message and "cos_angel" in message and "cos_angle" in message
+
+
+def test_an_unknown_reward_parameter_fails_at_build_naming_it(tmp_path):
+    path = _variant(tmp_path, "params: {observation_index: 0}", "params: {observation_indx: 0}")
+    message = _message(DrakeEnv, path)
+    assert "reward.params" in message and "observation_indx" in message
+
+
+def test_a_humanoid_reward_is_known_to_a_plain_drake_env():
+    env = DrakeEnv(systems_dir() / "humanoid_2dof.yaml")
+    assert env.scenario.reward.name == "humanoid_reach"
+
+
+@pytest.mark.parametrize(
+    "old, new, field",
+    [
+        ("- joint: cart_slider\n", "- joint: cart_slidr\n", "actuators[0].joint"),
+        (
+            "{joint: pole_hinge, quantity: velocity",
+            "{joint: pole, quantity: velocity",
+            "observation[1]",
+        ),
+        ("- joint: pole_hinge\n  position", "- joint: pole\n  position", "initial_state[0].joint"),
+    ],
+)
+def test_joint_errors_name_the_file(tmp_path, old, new, field):
+    message = _message(DrakeEnv, _variant(tmp_path, old, new))
+    assert field in message, message
+
+
+def test_mountain_car_plant_errors_name_the_file(tmp_path):
+    path = _variant(tmp_path, "mass: 0.2", "mas: 0.2", name="mountain_car")
+    assert "plant.params" in _message(DrakeEnv, path)
