@@ -8,11 +8,15 @@ model, which cost no further real samples.
 - :class:`ModelEnv` makes a fitted model an environment with the ``rollout`` of the numpy
   envs, rolling thousands of artificial episodes at once (one ``model.sample`` call per
   time step on the whole batch). The Drake counterpart is
-  :class:`statrl_drake.drake.model_plant.ModelPlant`, which draws in the same order.
+  :class:`statrl_drake.drake.model_rollout.ModelDiagram`: the model as a stochastic plant
+  (:class:`~statrl_drake.drake.model_plant.ModelPlant`) in a loop with a batched policy
+  system, drawing the same numbers in the same order, so its episodes equal these bit
+  for bit per seed.
 - :func:`collect_transitions` turns episodes into the ``(X, Y)`` a model is fitted to.
 - :func:`m_pgpe` is M-PGPE (§10.3): PGPE with the optimal baseline, its gradient and its
   baseline estimated from separate artificial batches (1000 each in §10.3.1.2), evaluated
-  on the real system.
+  on the real system; ``rollout="numpy"`` (default) rolls the batches out with
+  :class:`ModelEnv`, ``rollout="drake"`` through the Drake diagram, with identical results.
 
 A model is anything with ``fit(X, Y) -> self``, ``sample(X, rng) -> (n, ds)`` (one draw of
 ``s'`` per row of ``X = (s, a)``) and, for model selection, ``log_density(X, Y) -> (n,)``.
@@ -39,6 +43,7 @@ from statrl_drake.search.pgpe import pgpe_gradient
 
 __all__ = [
     "COLLECTION_SCHEMES",
+    "ROLLOUT_PATHS",
     "ModelBasedResult",
     "ModelEnv",
     "UniformBoxPolicy",
@@ -47,6 +52,7 @@ __all__ = [
 ]
 
 COLLECTION_SCHEMES = ("random", "policy")
+ROLLOUT_PATHS = ("numpy", "drake")
 
 
 # -------------------------------------------------------------------- helpers
@@ -212,6 +218,32 @@ class ModelEnv:
             r = self.reward_fn(next_states)
         return np.asarray(r, dtype=float).reshape(-1)
 
+    def episode_rewards(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """``(N, T)`` rewards of logged ``states (N, T+1, ds)`` and ``actions (N, T, da)``,
+        one vectorised :meth:`reward` call on all transitions."""
+        n, t, ds = states.shape[0], states.shape[1] - 1, states.shape[2]
+        flat = self.reward(
+            states[:, :-1].reshape(-1, ds),
+            actions.reshape(n * t, -1),
+            states[:, 1:].reshape(-1, ds),
+        )
+        return flat.reshape(n, t)
+
+    def start_states(
+        self, n: int, rng: np.random.Generator, initial_states: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``(n, ds)`` start states: ``initial_states`` checked, or ``initial_sampler(n, rng)``
+        (the first draw of a rollout)."""
+        raw = self.initial_sampler(n, rng) if initial_states is None else initial_states
+        s0 = np.asarray(raw, dtype=float)
+        if s0.ndim == 1:
+            s0 = s0[:, None]
+        if s0.ndim != 2 or s0.shape[0] != n:
+            raise ValueError(f"initial_states has shape {np.shape(raw)}, expected ({n}, ds)")
+        if not np.all(np.isfinite(s0)):
+            raise ValueError("initial_states contains NaN or inf")
+        return s0
+
     # ---------------------------------------------------------------- rollout
     def rollout(
         self,
@@ -247,31 +279,14 @@ class ModelEnv:
         """
         check_rng(rng)
         n, t_max = check_count("n_episodes", n_episodes), check_count("horizon", horizon)
-        raw = self.initial_sampler(n, rng) if initial_states is None else initial_states
-        s0 = np.asarray(raw, dtype=float)
-        if s0.ndim == 1:
-            s0 = s0[:, None]
-        if s0.ndim != 2 or s0.shape[0] != n:
-            raise ValueError(f"initial_states has shape {np.shape(raw)}, expected ({n}, ds)")
-        if not np.all(np.isfinite(s0)):
-            raise ValueError("initial_states contains NaN or inf")
-
-        def rewards(states, actions):
-            n_, t_, ds = states.shape[0], states.shape[1] - 1, states.shape[2]
-            flat = self.reward(
-                states[:, :-1].reshape(-1, ds),
-                actions.reshape(n_ * t_, -1),
-                states[:, 1:].reshape(-1, ds),
-            )
-            return flat.reshape(n_, t_)
-
+        s0 = self.start_states(n, rng, initial_states)
         return rollout_batched(
             policy,
             s0,
             t_max,
             rng,
             self.step,
-            rewards,
+            self.episode_rewards,
             param_sampler=param_sampler,
             clip=self.clip_actions,
         )
@@ -383,6 +398,7 @@ def m_pgpe(
     model_env: Callable[[object], ModelEnv] | None = None,
     test_every: int = 1,
     progress: Callable[[int, float | None], None] | None = None,
+    rollout: str = "numpy",
 ) -> ModelBasedResult:
     """Model-based PGPE, M-PGPE (§10.2, §10.3).
 
@@ -393,7 +409,8 @@ def m_pgpe(
        initial prior's PGPE policies instead.
     2. ``model.fit(X, Y)`` on those transitions (:func:`collect_transitions`).
     3. ``n_iterations`` times: roll ``n_artificial`` episodes through the model
-       (:class:`ModelEnv`, parameters drawn from the current prior) for the gradient and
+       (:class:`ModelEnv`, or its Drake diagram with ``rollout="drake"``; parameters drawn
+       from the current prior) for the gradient and
        another ``n_baseline`` for the optimal baseline ``xi*`` of §9.2.2, estimate the
        PGPE-OB gradient with :func:`~statrl_drake.search.pgpe.pgpe_gradient` at that fixed
        ``xi``, and step ``rho = (eta, tau)``. Using separate batches keeps the baseline
@@ -431,6 +448,12 @@ def m_pgpe(
         of the result says which).
     progress : callable, optional
         ``progress(update, test_return_or_None)`` after every update.
+    rollout : {"numpy", "drake"}
+        Where the artificial batches run: ``"numpy"``, :meth:`ModelEnv.rollout`;
+        ``"drake"``, the model as a stochastic Drake plant in a loop with a batched policy
+        system (:class:`statrl_drake.drake.model_rollout.ModelDiagram`, built once per batch
+        size and reused by every update). Both draw the same random numbers in the same
+        order, so the same seed gives the same result on either path.
 
     Returns
     -------
@@ -445,6 +468,8 @@ def m_pgpe(
         )
     if collection not in COLLECTION_SCHEMES:
         raise ValueError(f"collection must be one of {COLLECTION_SCHEMES}, got {collection!r}")
+    if rollout not in ROLLOUT_PATHS:
+        raise ValueError(f"rollout must be one of {ROLLOUT_PATHS}, got {rollout!r}")
     for name in ("fit", "sample"):
         if not callable(getattr(model, name, None)):
             raise TypeError(f"model must have a {name} method, got {type(model).__name__}")
@@ -475,6 +500,12 @@ def m_pgpe(
         real = real_episodes
     model.fit(*collect_transitions(real))
     sim = ModelEnv.like(real_env, model) if model_env is None else model_env(model)
+    artificial = sim
+    if rollout == "drake":
+        # Imported here: the learners do not depend on Drake unless asked to.
+        from statrl_drake.drake.model_rollout import ModelDiagram
+
+        artificial = ModelDiagram(sim)
 
     def evaluate() -> float:
         episodes = real_env.rollout(
@@ -488,8 +519,8 @@ def m_pgpe(
     test = [evaluate()] if test_rng is not None else None
     test_iterations = [0] if test is not None else []
     for k in range(1, k_max + 1):
-        grad_batch = sim.rollout(policy, n_grad, horizon, rng, param_sampler=prior.copy())
-        base_batch = sim.rollout(policy, n_base, horizon, rng, param_sampler=prior.copy())
+        grad_batch = artificial.rollout(policy, n_grad, horizon, rng, param_sampler=prior.copy())
+        base_batch = artificial.rollout(policy, n_base, horizon, rng, param_sampler=prior.copy())
         xi = pgpe_gradient(
             base_batch.returns(gamma), base_batch.policy_params, prior, "optimal"
         ).baseline

@@ -5,8 +5,11 @@ states and whose periodic update draws every next state at once, ``s'_m ~ p-hat(
 a_m)``, from a fitted transition model's ``sample``. It takes the step of a
 :class:`~statrl_drake.model_based.ModelEnv` (same action and state boxes, same single
 ``model.sample`` call on the whole batch with the same Generator), so a Drake simulation and
-``ModelEnv.rollout`` with the same seed give the same trajectories
-(:func:`simulate_open_loop` shows it).
+``ModelEnv.rollout`` with the same seed give the same trajectories.
+
+Two ways to drive it: :func:`simulate_open_loop` fixes the action input per step (a given
+action sequence); :class:`~statrl_drake.drake.model_rollout.ModelDiagram` closes the loop
+with a batched policy system, the path ``m_pgpe(..., rollout="drake")`` takes.
 """
 
 from __future__ import annotations
@@ -81,8 +84,9 @@ class ModelPlant(LeafSystem):
         self.DeclareStateOutputPort("states", self._state)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
 
-    def reseed(self, seed: int | np.random.SeedSequence) -> None:
-        """Start a fresh Generator ``np.random.default_rng(seed)`` (call at each reset)."""
+    def reseed(self, seed: int | np.random.SeedSequence | np.random.Generator) -> None:
+        """Use ``np.random.default_rng(seed)`` from now on (call at each reset); a Generator
+        is used itself, not copied, so the plant draws from the caller's stream."""
         self.rng = np.random.default_rng(seed)
 
     def _update(self, context, discrete_state) -> None:
