@@ -420,3 +420,92 @@ def test_lscde_cv_loss_choices():
     sq = density.LSCDE(60, sigmas=sigmas, lams=[0.1], cv_loss="squared", random_state=0)
     kl = density.LSCDE(60, sigmas=sigmas, lams=[0.1], cv_loss="kl", random_state=0)
     assert sq.fit(x, y).sigma_ < kl.fit(x, y).sigma_
+
+
+# ------------------------------------------------------- LSCDE, separate widths
+def test_lscde_separate_widths_equal_shared_at_equal_widths():
+    rng = np.random.default_rng(5)
+    x, y = _linear_2d(rng, 120)
+    shared = density.LSCDE(n_centers=40, sigma=0.6, lam=0.05, random_state=0).fit(x, y)
+    sep = density.LSCDE(
+        n_centers=40, sigma=0.6, sigma_y=0.6, lam=0.05, widths="separate", random_state=0
+    ).fit(x, y)
+    xq, yq = _linear_2d(rng, 9)
+    np.testing.assert_allclose(sep.log_density(xq, yq), shared.log_density(xq, yq), rtol=1e-12)
+    np.testing.assert_array_equal(sep.sample(xq, 3), shared.sample(xq, 3))
+
+
+def test_lscde_separate_widths_closed_form_and_normaliser():
+    """p-hat = sum_l alpha_l K_x(sigma) K_y(sigma_y) / ((sqrt(2 pi) sigma_y) sum alpha K_x)."""
+    rng = np.random.default_rng(6)
+    x, y = _bimodal(rng, 150)
+    est = density.LSCDE(
+        n_centers=30, sigma=0.9, sigma_y=0.2, lam=0.05, widths="separate", random_state=0
+    ).fit(x, y)
+    assert (est.sigma_, est.sigma_y_) == (0.9, 0.2)
+    xq = np.array([[-1.0], [0.3], [1.7]])
+    g = np.linspace(-9, 6, 3001)
+    for xi in xq:
+        p = np.exp(est.log_density(np.repeat(xi[None], g.size, 0), g[:, None]))
+        assert p.sum() * (g[1] - g[0]) == pytest.approx(1.0, abs=1e-4)
+    xs = (xq - est.x_mean_) / est.x_scale_
+    yq = np.array([[-0.5], [0.0], [-2.0]])
+    ys = (yq - est.y_mean_) / est.y_scale_
+    kx = np.exp(-((xs - est.centers_x_.T) ** 2) / (2 * 0.81))
+    ky = np.exp(-((ys - est.centers_y_.T) ** 2) / (2 * 0.04))
+    expected = np.log(((kx * ky) @ est.alpha_) / (np.sqrt(2 * np.pi) * 0.2 * (kx @ est.alpha_)))
+    np.testing.assert_allclose(
+        est.log_density(xq, yq), expected - np.log(est.y_scale_).sum(), rtol=1e-10
+    )
+
+
+def test_lscde_separate_widths_cv_widens_x_and_beats_shared_held_out():
+    """Six inputs, one of which sets a narrow output: a shared width must stay narrow for
+    ``y`` and so sparse in ``x``; a separate input width can be wider."""
+    rng = np.random.default_rng(7)
+
+    def draw(n):
+        x = rng.standard_normal((n, 6))
+        return x, 0.5 * x[:, :1] + 0.05 * rng.standard_normal((n, 1))
+
+    x, y = draw(400)
+    xt, yt = draw(2000)
+    kw = dict(n_centers=150, lams=[1e-3, 1e-2, 1e-1], random_state=0)
+    shared = density.LSCDE(**kw).fit(x, y)
+    sep = density.LSCDE(widths="separate", **kw).fit(x, y)
+    assert sep.cv_scores_.shape == (9, 9, 3)
+    assert sep.sigma_y_ < shared.sigma_ < sep.sigma_
+    assert sep.cv_scores_.min() < shared.cv_scores_.min()
+    assert sep.log_density(xt, yt).mean() > shared.log_density(xt, yt).mean()
+
+
+def test_lscde_separate_widths_bad_input():
+    x, y = _bimodal(np.random.default_rng(0), 30)
+    with pytest.raises(ValueError, match="widths"):
+        density.LSCDE(widths="both").fit(x, y)
+    with pytest.raises(ValueError, match="separate"):
+        density.LSCDE(sigma_y=0.3).fit(x, y)
+    with pytest.raises(ValueError, match="sigma_y"):
+        density.LSCDE(widths="separate", sigma_y=-1.0, n_centers=10).fit(x, y)
+
+
+def test_lscde_unstandardised_fit_changes_with_units_through_lam_only():
+    """Without standardisation a common unit factor ``c`` (rad -> deg) scales the widths by
+    ``c`` and U-hat by ``c^dy``: the fit is the same density (in the new units) when
+    ``lam`` is scaled by ``c^dy`` too, and a different one with the same ``lam``."""
+    rng = np.random.default_rng(8)
+    x, y = _linear_2d(rng, 150)
+    xq, yq = _linear_2d(rng, 20)
+    kw = dict(n_centers=50, standardize=False, random_state=0)
+    rad = density.LSCDE(lam=0.05, **kw).fit(x, y)
+    c = 180 / np.pi
+    deg = density.LSCDE(lam=0.05 * c**2, **kw).fit(c * x, c * y)
+    assert deg.sigma_ == pytest.approx(c * rad.sigma_, rel=1e-12)
+    np.testing.assert_array_equal(rad.x_mean_, 0.0)
+    np.testing.assert_allclose(
+        deg.log_density(c * xq, c * yq), rad.log_density(xq, yq) - 2 * np.log(c), atol=1e-8
+    )
+    same_lam = density.LSCDE(lam=0.05, **kw).fit(c * x, c * y)
+    assert not np.allclose(
+        same_lam.log_density(c * xq, c * yq), rad.log_density(xq, yq) - 2 * np.log(c)
+    )

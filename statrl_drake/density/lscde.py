@@ -1,12 +1,16 @@
 """Least-squares conditional density estimation (LSCDE), book §10.1.3.
 
 The model is ``p-hat(y|x) = alpha^T phi(x, y) / alpha^T ∫phi(x, y'') dy''`` with Gaussian
-kernels centred on subsampled training pairs ``(u_l, v_l)`` and one width ``sigma`` for
-inputs and outputs, both standardised to zero mean and unit variance per coordinate.
+kernels centred on subsampled training pairs ``(u_l, v_l)``, inputs and outputs both
+standardised to zero mean and unit variance per coordinate. The book's kernel has one
+width ``sigma`` for ``x`` and ``y`` (the default, ``widths="shared"``); ``widths="separate"``
+gives the input kernel its own width ``sigma`` and the output kernel ``sigma_y``, each
+chosen by cross-validation (the product kernel of Sugiyama et al. 2010 allows it; the
+conditional is often much narrower in ``y`` than the input kernel should be wide).
 
 After normalisation the estimate is a Gaussian mixture in ``y``: with
 ``w_l(x) ∝ alpha_l exp(-||x - u_l||^2 / (2 sigma^2))`` it reads
-``sum_l w_l(x) N(y; v_l, sigma^2 I)``. Every quantity here (log-density, the held-out
+``sum_l w_l(x) N(y; v_l, sigma_y^2 I)``. Every quantity here (log-density, the held-out
 criterion, sampling) is computed from that form in log space, so a query far from all the
 centres still gets finite weights.
 
@@ -36,13 +40,30 @@ class LSCDE:
         Number ``B`` of kernel centres, subsampled without replacement from the training
         pairs (all pairs when ``n < n_centers``).
     sigma : float, optional
-        Kernel width ``kappa`` of §10.1.3 in standardised units. ``None``: chosen by
-        K-fold cross-validation over ``sigmas``.
+        Kernel width ``kappa`` of §10.1.3 in standardised units (with
+        ``widths="separate"``: the input kernel's width). ``None``: chosen by K-fold
+        cross-validation over ``sigmas``.
     lam : float, optional
         Ridge parameter ``lambda >= 0``. ``None``: chosen by cross-validation over ``lams``.
     sigmas : array_like, optional
         Candidate widths. Default: the median pairwise distance of the standardised joint
-        vectors ``(x, y)`` (over the centres) times ``logspace(-1.5, 0, 9)``.
+        vectors ``(x, y)`` (over the centres; of ``x`` alone with ``widths="separate"``)
+        times ``logspace(-1.5, 0, 9)``.
+    widths : {"shared", "separate"}
+        One width for inputs and outputs (the book), or a separate output width
+        ``sigma_y``. Cross-validation then searches the product of the two grids (cost:
+        one Gram matrix per input width, as before, and ``len(sigmas_y)`` times the solves).
+    sigma_y, sigmas_y : optional
+        The output width, or its candidates (default: the median pairwise distance of the
+        standardised ``y`` centres times ``logspace(-1.5, 0, 9)``); ``widths="separate"``
+        only.
+    standardize : bool
+        Standardise inputs and outputs per coordinate before fitting (default). ``False``
+        fits in the data's own units, as the book's experiments state them (e.g. degrees and
+        degrees per second). The default width grid is relative to the median pairwise
+        distance, so a unit then matters through the coordinates' relative scales (angles
+        against velocities) and through ``lam``: a unit ``c`` times smaller scales U-hat
+        by ``c^dy``, so the same ``lam`` regularises ``c^dy`` times less.
     lams : array_like, optional
         Candidate ridge parameters. Default ``logspace(-3, 1, 9)``.
     n_folds : int
@@ -75,13 +96,16 @@ class LSCDE:
         Mixture log-weights as one matrix product for :meth:`sample`:
         ``[x, ||x||^2, 1] @ sample_coef_ = log alpha_l - ||x - u_l||^2 / (2 sigma^2)`` up
         to ``max log alpha`` (padding columns are ``-1e30``, weight 0).
-    sigma_, lam_ : float
-        The width and ridge parameter used for ``alpha_``.
-    cv_scores_ : ndarray (len(sigmas), len(lams)) or None
+    sigma_, sigma_y_, lam_ : float
+        The input width, the output width (``sigma_`` itself with shared widths) and the
+        ridge parameter used for ``alpha_``.
+    cv_scores_ : ndarray or None
         Mean held-out criterion (``cv_loss``, standardised units, lower is better) of
-        every candidate pair; ``None`` when both ``sigma`` and ``lam`` were given.
+        every candidate, shape ``(len(sigmas), len(lams))`` with shared widths and
+        ``(len(sigmas), len(sigmas_y), len(lams))`` with separate ones; ``None`` when
+        nothing was left to choose.
     x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
-        The standardisation.
+        The standardisation (zeros and ones with ``standardize=False``).
     """
 
     def __init__(
@@ -94,6 +118,10 @@ class LSCDE:
         n_folds: int = 5,
         cv_loss: str = "kl",
         random_state=None,
+        widths: str = "shared",
+        sigma_y: float | None = None,
+        sigmas_y=None,
+        standardize: bool = True,
     ) -> None:
         self.n_centers = n_centers
         self.sigma = sigma
@@ -103,6 +131,10 @@ class LSCDE:
         self.n_folds = n_folds
         self.cv_loss = cv_loss
         self.random_state = random_state
+        self.widths = widths
+        self.sigma_y = sigma_y
+        self.sigmas_y = sigmas_y
+        self.standardize = standardize
 
     # ------------------------------------------------------------------ fitting
     def fit(self, X, Y) -> LSCDE:
@@ -134,12 +166,20 @@ class LSCDE:
         X, Y = check_xy(X, Y)
         if self.cv_loss not in ("kl", "squared"):
             raise ValueError(f"cv_loss must be 'kl' or 'squared', got {self.cv_loss!r}")
+        if self.widths not in ("shared", "separate"):
+            raise ValueError(f"widths must be 'shared' or 'separate', got {self.widths!r}")
+        if self.widths == "shared" and (self.sigma_y is not None or self.sigmas_y is not None):
+            raise ValueError("sigma_y/sigmas_y need widths='separate'")
         n = X.shape[0]
         rng = np.random.default_rng(self.random_state)
         if int(self.n_centers) < 1:
             raise ValueError(f"n_centers must be >= 1, got {self.n_centers}")
-        self.x_mean_, self.x_scale_ = standardiser(X)
-        self.y_mean_, self.y_scale_ = standardiser(Y)
+        if self.standardize:
+            self.x_mean_, self.x_scale_ = standardiser(X)
+            self.y_mean_, self.y_scale_ = standardiser(Y)
+        else:
+            self.x_mean_, self.x_scale_ = np.zeros(X.shape[1]), np.ones(X.shape[1])
+            self.y_mean_, self.y_scale_ = np.zeros(Y.shape[1]), np.ones(Y.shape[1])
         Xs = (X - self.x_mean_) / self.x_scale_
         Ys = (Y - self.y_mean_) / self.y_scale_
         b = min(int(self.n_centers), n)
@@ -147,27 +187,40 @@ class LSCDE:
         self.centers_x_ = Xs[idx].copy()
         self.centers_y_ = Ys[idx].copy()
 
+        separate = self.widths == "separate"
         sigmas = self._sigma_grid()
+        sigmas_y = self._sigma_y_grid() if separate else None
         lams = self._lam_grid()
-        if len(sigmas) > 1 or len(lams) > 1:
+        n_y = 1 if sigmas_y is None else len(sigmas_y)
+        if len(sigmas) > 1 or n_y > 1 or len(lams) > 1:
             folds = make_folds(n, self.n_folds, rng)
-            self.cv_scores_ = np.array([self._cv_path(Xs, Ys, s, lams, folds) for s in sigmas])
-            i, j = np.unravel_index(np.nanargmin(self.cv_scores_), self.cv_scores_.shape)
-            if not np.isfinite(self.cv_scores_[i, j]):
+            scores = np.array(
+                [
+                    self._cv_path(Xs, Ys, s, [s] if sigmas_y is None else sigmas_y, lams, folds)
+                    for s in sigmas
+                ]
+            )  # (n_sigma, n_y, n_lam)
+            i, k, j = np.unravel_index(np.nanargmin(scores), scores.shape)
+            if not np.isfinite(scores[i, k, j]):
                 raise RuntimeError("LSCDE cross-validation: no (sigma, lam) gave a density")
+            self.cv_scores_ = scores if separate else scores[:, 0, :]
             self.sigma_, self.lam_ = float(sigmas[i]), float(lams[j])
+            self.sigma_y_ = float(sigmas_y[k]) if separate else self.sigma_
         else:
             self.cv_scores_ = None
             self.sigma_, self.lam_ = float(sigmas[0]), float(lams[0])
+            self.sigma_y_ = float(sigmas_y[0]) if separate else self.sigma_
 
         kx = self._log_kx(Xs, self.sigma_)
         np.exp(kx, out=kx)
         gram = kx.T @ kx / n
-        h = (kx * np.exp(self._log_ky(Ys, self.sigma_))).mean(axis=0)
-        alpha = _alpha_path(self._u_matrix(gram, self.sigma_), h, [self.lam_], warn=True)[:, 0]
+        h = (kx * np.exp(self._log_ky(Ys, self.sigma_y_))).mean(axis=0)
+        u = self._u_matrix(gram, self.sigma_y_)
+        alpha = _alpha_path(u, h, [self.lam_], warn=True)[:, 0]
         if not np.any(alpha > 0):
             raise RuntimeError(
-                f"LSCDE: all coefficients are zero for sigma={self.sigma_}, lam={self.lam_}"
+                f"LSCDE: all coefficients are zero for sigma={self.sigma_}, "
+                f"sigma_y={self.sigma_y_}, lam={self.lam_}"
             )
         self.alpha_ = alpha
         self._set_active()
@@ -188,10 +241,16 @@ class LSCDE:
             return _positive_grid([self.sigma], "sigma")
         if self.sigmas is not None:
             return _positive_grid(self.sigmas, "sigmas")
-        z = np.hstack([self.centers_x_, self.centers_y_])
-        d2 = sq_dist(z, z)
-        med = np.sqrt(np.median(d2[np.triu_indices(len(z), 1)])) if len(z) > 1 else 1.0
-        return (med if med > 0 else 1.0) * np.logspace(-1.5, 0.0, 9)
+        if self.widths == "separate":
+            return _median_grid(self.centers_x_)
+        return _median_grid(np.hstack([self.centers_x_, self.centers_y_]))
+
+    def _sigma_y_grid(self) -> np.ndarray:
+        if self.sigma_y is not None:
+            return _positive_grid([self.sigma_y], "sigma_y")
+        if self.sigmas_y is not None:
+            return _positive_grid(self.sigmas_y, "sigmas_y")
+        return _median_grid(self.centers_y_)
 
     def _lam_grid(self) -> np.ndarray:
         if self.lam is not None:
@@ -216,38 +275,42 @@ class LSCDE:
         vv = sq_dist(self.centers_y_, self.centers_y_)
         return (np.sqrt(np.pi) * sigma) ** dy * np.exp(-vv / (4.0 * sigma**2)) * gram
 
-    def _cv_path(self, Xs, Ys, sigma, lams, folds) -> np.ndarray:
-        """Mean held-out criterion of every ``lam`` for one ``sigma`` over the folds."""
+    def _cv_path(self, Xs, Ys, sigma, sigmas_y, lams, folds) -> np.ndarray:
+        """Mean held-out criterion ``(len(sigmas_y), len(lams))`` of every output width and
+        ``lam`` for one input width ``sigma`` over the folds."""
         log_kx = self._log_kx(Xs, sigma)
         kx = np.exp(log_kx)
-        phi = kx * np.exp(self._log_ky(Ys, sigma))
         # One Gram per fold; a training Gram is the total minus its fold's. U-hat depends
         # on the fold through this Gram, so each fold needs its own solves. ``k.T @ k`` of
-        # one array runs as a symmetric rank-k update (half a general product).
+        # one array runs as a symmetric rank-k update (half a general product). The Grams
+        # depend on the input width only: every output width reuses them.
         grams = []
         for f in folds:
             k = kx[f]
             grams.append(k.T @ k)
         total_gram = sum(grams)
-        total_h = phi.sum(axis=0)
         n = Xs.shape[0]
-        scores = np.zeros(len(lams))
-        for f, g in zip(folds, grams, strict=True):
-            n_tr = n - len(f)
-            u = self._u_matrix((total_gram - g) / n_tr, sigma)
-            alphas = _alpha_path(u, (total_h - phi[f].sum(axis=0)) / n_tr, lams)
-            for j in range(len(lams)):
-                scores[j] += self._criterion(log_kx[f], Ys[f], alphas[:, j], sigma) / len(folds)
+        scores = np.zeros((len(sigmas_y), len(lams)))
+        for i, sy in enumerate(sigmas_y):
+            phi = kx * np.exp(self._log_ky(Ys, sy))
+            total_h = phi.sum(axis=0)
+            for f, g in zip(folds, grams, strict=True):
+                n_tr = n - len(f)
+                u = self._u_matrix((total_gram - g) / n_tr, sy)
+                alphas = _alpha_path(u, (total_h - phi[f].sum(axis=0)) / n_tr, lams)
+                for j in range(len(lams)):
+                    crit = self._criterion(log_kx[f], Ys[f], alphas[:, j], sy)
+                    scores[i, j] += crit / len(folds)
         return scores
 
-    def _criterion(self, log_kx, Ys, alpha, sigma) -> float:
+    def _criterion(self, log_kx, Ys, alpha, sigma_y) -> float:
         act = alpha > 0
         if not np.any(act):
             return np.inf
         log_w = log_mixture_weights(log_kx[:, act], np.log(alpha[act]))
         if self.cv_loss == "kl":
-            return -float(np.mean(log_mixture_density(log_w, self.centers_y_[act], Ys, sigma)))
-        return mixture_criterion(log_w, self.centers_y_[act], Ys, sigma)
+            return -float(np.mean(log_mixture_density(log_w, self.centers_y_[act], Ys, sigma_y)))
+        return mixture_criterion(log_w, self.centers_y_[act], Ys, sigma_y)
 
     # ---------------------------------------------------------------- inference
     def _log_weights(self, X) -> np.ndarray:
@@ -262,7 +325,7 @@ class LSCDE:
         """``log p-hat(y_i | x_i)`` in the original units of ``Y``.
 
         The normaliser is the analytic one of §10.1.3,
-        ``∫ alpha^T phi(x, y'') dy'' = (sqrt(2 pi) sigma)^dy sum_l alpha_l K_x(x)_l``, and the
+        ``∫ alpha^T phi(x, y'') dy'' = (sqrt(2 pi) sigma_y)^dy sum_l alpha_l K_x(x)_l``, and the
         Jacobian ``1 / prod(y_scale_)`` of the standardisation is applied.
 
         Parameters
@@ -276,7 +339,7 @@ class LSCDE:
         """
         log_w = self._log_weights(X)
         ys = self._standardise_y(Y, log_w.shape[0])
-        return log_mixture_density(log_w, self.active_centers_y_, ys, self.sigma_) - np.sum(
+        return log_mixture_density(log_w, self.active_centers_y_, ys, self.sigma_y_) - np.sum(
             np.log(self.y_scale_)
         )
 
@@ -294,14 +357,14 @@ class LSCDE:
         """
         log_w = self._log_weights(X)
         ys = self._standardise_y(Y, log_w.shape[0])
-        crit = mixture_criterion(log_w, self.active_centers_y_, ys, self.sigma_)
+        crit = mixture_criterion(log_w, self.active_centers_y_, ys, self.sigma_y_)
         return float(crit / np.prod(self.y_scale_))
 
     def sample(self, X, rng=None) -> np.ndarray:
         """Draw ``y ~ p-hat(y | x_i)`` for each row of ``X`` (§10.1.3: sampling is direct).
 
         Picks centre ``l`` with probability ``w_l(x) ∝ alpha_l K_x(x)_l``, draws
-        ``y_s = v_l + sigma eps`` with ``eps ~ N(0, I)`` and returns
+        ``y_s = v_l + sigma_y eps`` with ``eps ~ N(0, I)`` and returns
         ``y_mean_ + y_scale_ * y_s``.
 
         The weights are computed in float32 from one matrix product with ``sample_coef_``
@@ -336,7 +399,7 @@ class LSCDE:
             w = np.exp(log_w)
             pick[lost] = _inverse_cdf(w, u[lost] * w.sum(1))
         v = self.active_centers_y_[pick]
-        ys = v + self.sigma_ * rng.standard_normal(v.shape)
+        ys = v + self.sigma_y_ * rng.standard_normal(v.shape)
         return self.y_mean_ + self.y_scale_ * ys
 
     def _standardise_y(self, Y, n: int) -> np.ndarray:
@@ -483,6 +546,13 @@ def _warn_conditioning(cond: float, lam: float) -> None:
             RuntimeWarning,
             stacklevel=3,
         )
+
+
+def _median_grid(z: np.ndarray) -> np.ndarray:
+    """The median pairwise distance of the rows of ``z`` times ``logspace(-1.5, 0, 9)``."""
+    d2 = sq_dist(z, z)
+    med = np.sqrt(np.median(d2[np.triu_indices(len(z), 1)])) if len(z) > 1 else 1.0
+    return (med if med > 0 else 1.0) * np.logspace(-1.5, 0.0, 9)
 
 
 def _positive_grid(values, name: str) -> np.ndarray:
