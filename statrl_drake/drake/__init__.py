@@ -11,17 +11,24 @@ Build a task's env from its scenario and roll a policy out::
 - :mod:`~statrl_drake.drake.systems`: PolicySystem, observation map, mountain car, PD.
 - :mod:`~statrl_drake.drake.env`: DrakeEnv (the rollout engine) and RolloutPool.
 - :mod:`~statrl_drake.drake.tasks`: the three book tasks, ``make_env``.
+- :mod:`~statrl_drake.drake.model_plant`, :mod:`~statrl_drake.drake.model_rollout`: a learned
+  transition model as a stochastic plant, and ModelDiagram, M-PGPE's artificial rollouts.
 - :mod:`~statrl_drake.drake.meshcat`: ``record(env, policy, path, seed)`` -> offline HTML.
 - :mod:`~statrl_drake.drake.gym`: ``make_gym_env(name)`` (needs the optional gymnasium).
 """
 
 from statrl_drake.drake.env import DrakeEnv, RolloutError, RolloutInfo, RolloutPool
+from statrl_drake.drake.model_plant import ModelPlant
+from statrl_drake.drake.model_rollout import BatchedPolicySystem, ModelDiagram
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.drake.systems import PolicySystem, SimulationDiverged
 from statrl_drake.drake.tasks import TASKS, Acrobot, CartPoleSwingUp, MountainCar, make_env
 
 __all__ = [
+    "BatchedPolicySystem",
     "DrakeEnv",
+    "ModelDiagram",
+    "ModelPlant",
     "RolloutError",
     "RolloutInfo",
     "RolloutPool",
