@@ -107,8 +107,9 @@ def collect_random(env, config, rng):
     from statrl_drake.drake.humanoid import RandomTargetPolicy
 
     speed = getattr(config, "start_speed", 0.0)
+    window = np.radians(getattr(config, "target_window", 5.0))
     return env.rollout(
-        RandomTargetPolicy(env),
+        RandomTargetPolicy(env, window),
         config.budget,
         config.horizon,
         rng,
@@ -143,11 +144,47 @@ class FitOnSubsample:
         return getattr(self.model, name)
 
 
+class InDegrees:
+    """A model fitted and sampled in degrees (and degrees per second) for data given in
+    radians: inputs and outputs are multiplied by ``180 / pi`` on the way in, outputs
+    divided on the way out; ``log_density`` carries the Jacobian."""
+
+    factor = 180.0 / np.pi
+
+    def __init__(self, model) -> None:
+        self.model = model
+
+    def fit(self, X, Y):
+        self.model.fit(self.factor * np.asarray(X), self.factor * np.asarray(Y))
+        return self
+
+    def sample(self, X, rng):
+        return self.model.sample(self.factor * np.asarray(X), rng) / self.factor
+
+    def log_density(self, X, Y):
+        d = np.shape(Y)[1]
+        f = self.factor
+        return self.model.log_density(f * np.asarray(X), f * np.asarray(Y)) + d * np.log(f)
+
+    def __getattr__(self, name):
+        if name == "model":
+            raise AttributeError(name)
+        return getattr(self.model, name)
+
+
 def make_model(method: str, config, seed: int):
     from statrl_drake import density
 
     if method == "m_pgpe_lscde":
-        model = density.LSCDE(n_centers=config.lscde_centers, random_state=seed)
+        degrees = getattr(config, "model_units", "standardized") == "degrees"
+        model = density.LSCDE(
+            n_centers=config.lscde_centers,
+            random_state=seed,
+            widths=getattr(config, "lscde_widths", "shared"),
+            standardize=not degrees,
+        )
+        if degrees:
+            model = InDegrees(model)
         n_fit = getattr(config, "fit_samples", None)
         return model if n_fit is None else FitOnSubsample(model, n_fit, seed + 1)
     if method == "m_pgpe_gp":
@@ -194,6 +231,7 @@ def run_m_pgpe(method: str, env, prior, real, config, rng) -> dict:
     }
     if method == "m_pgpe_lscde":
         out["sigma"], out["lam"] = float(model.sigma_), float(model.lam_)
+        out["sigma_y"] = float(model.sigma_y_)
         out["active_centres"] = int(np.count_nonzero(model.alpha_))
     return out
 

@@ -69,10 +69,26 @@ class Config:
     our default reading of "uniform over S")."""
     prior_scale: float = 1.0
     """Initial prior ``eta ~ N(0, s^2 I)``, ``tau = s`` (the book's ch. 9: ``s = 1``)."""
+    target_window: float = 5.0
+    """Half-width [deg] of the random scheme's targets around the current angle (the
+    book: 5)."""
+    lscde_widths: str = "shared"
+    """LSCDE's kernel widths: ``"shared"`` (the book) or ``"separate"`` for x and y."""
+    model_units: str = "standardized"
+    """The model's inputs and outputs: ``"standardized"`` (radians, standardised per
+    coordinate) or ``"degrees"`` (the book's units, not standardised)."""
 
     def __post_init__(self) -> None:
         if self.collection not in ("random", "policy"):
             raise ValueError(f"collection must be 'random' or 'policy', got {self.collection!r}")
+        if self.lscde_widths not in ("shared", "separate"):
+            raise ValueError(
+                f"lscde_widths must be 'shared' or 'separate', got {self.lscde_widths!r}"
+            )
+        if self.model_units not in ("standardized", "degrees"):
+            raise ValueError(
+                f"model_units must be 'standardized' or 'degrees', got {self.model_units!r}"
+            )
 
     def quick(self) -> Config:
         return dataclasses.replace(
