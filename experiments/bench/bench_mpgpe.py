@@ -1,6 +1,7 @@
 """One M-PGPE update on the 9-joint humanoid's learned model, end to end (§10.3.2.3).
 
-Run ``python -m experiments.bench.bench_mpgpe [--trajectories N --fit-samples M]``.
+Run ``python -m experiments.bench.bench_mpgpe [--trajectories N --fit-samples M]
+[--rollout numpy|drake|both] [--artificial K]``.
 
 Real data: ``N`` random trajectories (default 1,000, the book's budget; ``T = 100``) of the
 noisy 9-joint task by the random scheme of §10.3.2.2, of which ``M`` (default 5,000)
@@ -10,7 +11,13 @@ cost of the full CV is :mod:`bench_lscde`'s). Then
 one M-PGPE update as :func:`statrl_drake.model_based.m_pgpe` makes it: 1,000 artificial
 trajectories for the gradient and 1,000 for the baseline, 100 steps each, through the
 task's :meth:`~statrl_drake.drake.humanoid.HumanoidReach.model_env` (model draws, policy,
-reward), and the PGPE-OB gradient. Target: under 2 s on this 2-core machine. Also printed:
+reward), and the PGPE-OB gradient. Target: under 2 s on this 2-core machine.
+``--rollout`` picks the path of the artificial rollouts: ``numpy`` (:class:`ModelEnv`),
+``drake`` (:class:`~statrl_drake.drake.model_rollout.ModelDiagram`, the model as a
+stochastic Drake plant in a loop with the batched policy system, what ``m_pgpe(...,
+rollout="drake")`` runs; target: within 1.2x of the numpy path) or ``both`` (default),
+which also checks that both paths give the same gradient bit for bit. ``--artificial``
+sets the trajectories per batch (default 1,000). Also printed:
 the centres left after pruning, the split between model draws and the rest, and the naive
 sampler's figure (:func:`experiments.bench.bench_mpgpe_sampling.naive_sample`) for the same
 update. Wall and CPU seconds; the machine is shared (check ``uptime``).
@@ -37,12 +44,17 @@ def main() -> None:
         "--sigma", type=float, help="LSCDE width (standardised); with --lam, skips the CV"
     )
     parser.add_argument("--lam", type=float, help="LSCDE ridge parameter")
+    parser.add_argument("--rollout", choices=("numpy", "drake", "both"), default="both")
+    parser.add_argument(
+        "--artificial", type=int, default=1000, help="artificial trajectories per batch"
+    )
     args = parser.parse_args()
 
     from experiments.bench.bench_mpgpe_sampling import naive_sample
     from statrl_drake.density import LSCDE
     from statrl_drake.drake import make_env
     from statrl_drake.drake.humanoid import RandomTargetPolicy
+    from statrl_drake.drake.model_rollout import ModelDiagram
     from statrl_drake.model_based import collect_transitions
     from statrl_drake.policies import GaussianPrior
     from statrl_drake.search.pgpe import pgpe_gradient
@@ -86,10 +98,12 @@ def main() -> None:
         prior = GaussianPrior(np.random.default_rng(1).standard_normal(policy.n_params), 1.0)
         sim = env.model_env(model)
 
+        k = args.artificial
+
         def update(sim_env) -> np.ndarray:
             r = np.random.default_rng(2)
-            grad_batch = sim_env.rollout(policy, 1000, 100, r, param_sampler=prior.copy())
-            base_batch = sim_env.rollout(policy, 1000, 100, r, param_sampler=prior.copy())
+            grad_batch = sim_env.rollout(policy, k, 100, r, param_sampler=prior.copy())
+            base_batch = sim_env.rollout(policy, k, 100, r, param_sampler=prior.copy())
             xi = pgpe_gradient(
                 base_batch.returns(0.9), base_batch.policy_params, prior, "optimal"
             ).baseline
@@ -107,18 +121,30 @@ def main() -> None:
                 self.seconds += time.perf_counter() - start
                 return out
 
-        timed = Timed(model)
-        sim = env.model_env(timed)
-        update(sim)  # warm-up (caches)
-        timed.seconds = 0.0
-        wall, cpu = time.perf_counter(), time.process_time()
-        update(sim)
-        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        print(
-            f"one M-PGPE update (2 x 1000 x 100 artificial steps): {wall:.2f} s wall, "
-            f"{cpu:.2f} s CPU (target < 2 s); model draws {timed.seconds:.2f} s, policy, "
-            f"reward, bookkeeping and gradient {wall - timed.seconds:.2f} s"
-        )
+        paths = ("numpy", "drake") if args.rollout == "both" else (args.rollout,)
+        grads, walls = {}, {}
+        for path in paths:
+            timed = Timed(model)
+            sim = env.model_env(timed)
+            runner = sim if path == "numpy" else ModelDiagram(sim)
+            update(runner)  # warm-up (caches; the Drake path builds its diagram here, once)
+            timed.seconds = 0.0
+            wall, cpu = time.perf_counter(), time.process_time()
+            grads[path] = update(runner)
+            wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+            walls[path] = wall
+            print(
+                f"one M-PGPE update, {path} rollouts (2 x {k} x 100 artificial steps): "
+                f"{wall:.2f} s wall, {cpu:.2f} s CPU (target < 2 s); model draws "
+                f"{timed.seconds:.2f} s, policy, reward, bookkeeping and gradient "
+                f"{wall - timed.seconds:.2f} s"
+            )
+        if len(paths) == 2:
+            same = np.array_equal(grads["numpy"], grads["drake"])
+            print(
+                f"drake / numpy: {walls['drake'] / walls['numpy']:.2f}x (target <= 1.2x); "
+                f"same gradient bit for bit: {same}"
+            )
         # The same number of draws on queries from the data (200 calls of 1,000 rows): far
         # from all centres a row's float32 weights underflow and are redone in float64.
         q = np.concatenate(
