@@ -247,9 +247,19 @@ def iterations(config) -> list[int]:
     return its
 
 
-def summarize(config, trials: list[dict]) -> dict:
+def summarize(config, trials: list[dict], claims=()) -> dict:
+    """Curves per method, and ``claims``: ``(a, b, text)`` triples "a beats b", each
+    tested on the final returns paired by run (:func:`experiments._claims.paired`)."""
+    from experiments import _claims
+
     curves = {m: [t[m] for t in trials] for m in config.methods}
-    return summarize_curves(config.methods, curves, iterations(config))
+    out = summarize_curves(config.methods, curves, iterations(config))
+    out["claims"] = [
+        _claims.paired([t[a][-1] for t in trials], [t[b][-1] for t in trials], text, a, b)
+        for a, b, text in claims
+        if a in config.methods and b in config.methods
+    ]
+    return out
 
 
 def plot(summary: dict, title: str, path: pathlib.Path) -> list:
@@ -305,6 +315,11 @@ def schedule_summary(config: ScheduleConfig, trials: list[dict], book_reading: s
     out["best_schedule"] = max(labels, key=lambda label: out["final_mean"][label])
     out["book_best_schedule"] = schedule_label(config.budget, config.budget)
     out["book_reading"] = book_reading
+    if out["book_best_schedule"] in labels:
+        from experiments import _claims
+
+        finals = {label: [t[label][-1] for t in trials] for label in labels}
+        out["claims"] = [_claims.best(finals, out["book_best_schedule"], book_reading)]
     return out
 
 

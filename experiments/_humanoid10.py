@@ -270,7 +270,12 @@ def _mean_se(curves) -> tuple[list, list]:
     return mean.tolist(), se.tolist()
 
 
-def summarize_methods(config, trials: list[dict], book: dict) -> dict:
+def summarize_methods(config, trials: list[dict], book: dict, claims=()) -> dict:
+    """Curves per method; ``claims`` (``(a, b, text)``: "a ends above b") tested on the
+    final real returns paired by run, and for every method whether its final real return
+    is above its start (:mod:`experiments._claims`)."""
+    from experiments import _claims
+
     out: dict = {"methods": list(config.methods), "n_trials": len(trials), "book": book}
     for m in config.methods:
         mean, se = _mean_se([t[m]["test_return"] for t in trials])
@@ -291,6 +296,18 @@ def summarize_methods(config, trials: list[dict], book: dict) -> dict:
             out[m]["active_centres"] = [t[m]["active_centres"] for t in trials]
             out[m]["sigma"] = [t[m]["sigma"] for t in trials]
             out[m]["lam"] = [t[m]["lam"] for t in trials]
+    final = {m: [t[m]["test_return"][-1] for t in trials] for m in config.methods}
+    start = {m: [t[m]["test_return"][0] for t in trials] for m in config.methods}
+    out["claims"] = [
+        _claims.paired(final[a], final[b], text, a, b)
+        for a, b, text in claims
+        if a in final and b in final
+    ]
+    out["improvement"] = {
+        m: _claims.paired(final[m], start[m], f"{METHOD_LABELS[m]} improves the real return",
+                          f"{m} final", f"{m} start")
+        for m in config.methods
+    }  # fmt: skip
     return out
 
 
@@ -362,6 +379,15 @@ def summarize_schedules(config, trials: list[dict], book: dict) -> dict:
         }
     best = max(out["schedules"], key=lambda s: out[s]["final_mean"])
     out["best_schedule"] = best
+    book_best = book.get("best_schedule")
+    if book_best in out["schedules"]:
+        from experiments import _claims
+
+        finals = {
+            f"{k}x{config.budget // k}": [t[str(k)]["test_return"][-1] for t in trials]
+            for k in config.schedules
+        }
+        out["claims"] = [_claims.best(finals, book_best, book["claim"])]
     return out
 
 

@@ -16,7 +16,10 @@ from experiments import _humanoid10, fig10_8
 NAME = "fig10_11"
 REPRODUCES = "Figure 10.11: IW-PGPE sampling schedules k x 1000/k, noisy 9-joint CB-i reaching"
 TASK = "humanoid_9dof_noisy"
-BOOK = {"claim": "gathering all k = 1000 trajectories at once is the best schedule"}
+BOOK = {
+    "claim": "gathering all k = 1000 trajectories at once is the best schedule",
+    "best_schedule": "1000x1",
+}
 
 
 @dataclass

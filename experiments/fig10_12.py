@@ -26,6 +26,7 @@ BOOK = {
     "claim": "M-PGPE(LSCDE) tends to outperform IW-PGPE",
     "reach": "the M-PGPE(LSCDE) policy of the 1000th update reaches the target in 14 steps",
 }
+CLAIMS = (("m_pgpe_lscde", "iw_pgpe", "M-PGPE(LSCDE) ends above IW-PGPE"),)
 
 
 @dataclass
@@ -58,7 +59,7 @@ def run_trial(config: Config, seed: int) -> dict:
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
-    return _humanoid10.summarize_methods(config, trials, BOOK)
+    return _humanoid10.summarize_methods(config, trials, BOOK, CLAIMS)
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:

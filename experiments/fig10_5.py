@@ -16,6 +16,10 @@ REPRODUCES = (
     "Figure 10.5: M-PGPE (LSCDE / GP) vs IW-PGPE, continuous chain walk, bimodal transitions"
 )
 VARIANT = "bimodal"
+CLAIMS = (
+    ("m_pgpe_lscde", "m_pgpe_gp", "M-PGPE(LSCDE) ends above M-PGPE(GP) on bimodal dynamics"),
+    ("m_pgpe_lscde", "iw_pgpe", "M-PGPE(LSCDE) ends above IW-PGPE"),
+)
 
 
 Config = _chain10.ReturnsConfig
@@ -26,7 +30,7 @@ def run_trial(config: Config, seed: int) -> dict:
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
-    return _chain10.summarize(config, trials)
+    return _chain10.summarize(config, trials, CLAIMS)
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:

@@ -17,7 +17,10 @@ from experiments import _humanoid10
 NAME = "fig10_8"
 REPRODUCES = "Figure 10.8: IW-PGPE sampling schedules k x 50/k, noisy 2-joint CB-i reaching"
 TASK = "humanoid_2dof_noisy"
-BOOK = {"claim": "gathering k = 5 trajectories 10 times performs well"}
+BOOK = {
+    "claim": "gathering k = 5 trajectories 10 times performs well (the best schedule, §10.3.2.2)",
+    "best_schedule": "5x10",
+}
 
 
 @dataclass

@@ -24,6 +24,11 @@ BOOK = {
     "reach": "the M-PGPE(LSCDE) policy of the 60th update reaches the target in 13 steps",
 }
 
+CLAIMS = (
+    ("m_pgpe_lscde", "m_pgpe_gp", "M-PGPE(LSCDE) ends above M-PGPE(GP)"),
+    ("m_pgpe_lscde", "iw_pgpe", "M-PGPE(LSCDE) ends above IW-PGPE"),
+)
+
 
 @dataclass
 class Config:
@@ -112,7 +117,7 @@ def run_trial(config: Config, seed: int) -> dict:
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
-    return _humanoid10.summarize_methods(config, trials, BOOK)
+    return _humanoid10.summarize_methods(config, trials, BOOK, CLAIMS)
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:

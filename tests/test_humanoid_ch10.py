@@ -242,3 +242,38 @@ def test_uniform_start_speeds_cover_their_box_and_keep_the_angles(env2):
     assert env2.observe(per_joint[None])[0, 2] == 0.0
     with pytest.raises(ValueError, match="speed"):
         env2.sample_uniform_state(np.random.default_rng(0), speed=-1.0)
+
+
+def test_fig10_9_hypothesis_options_and_claims(tmp_path):
+    """Each option of the data-scheme study runs, and the summary tests the book's claims
+    on paired final returns."""
+    import experiments.fig10_9 as fig
+    from statrl_drake.runner import run_experiment
+
+    for field, bad in (("lscde_widths", "both"), ("model_units", "furlongs")):
+        with pytest.raises(ValueError, match=field):
+            fig.Config(**{field: bad})
+    result = run_experiment(
+        "fig10_9",
+        quick=True,
+        n_trials=2,
+        out_dir=tmp_path,
+        progress=False,
+        overrides={
+            "start_speed": 40.0,
+            "prior_scale": 0.1,
+            "target_window": 60.0,
+            "lscde_widths": "separate",
+            "model_units": "degrees",
+        },
+    )
+    s = result.summary
+    assert [c["claim"] for c in s["claims"]] == [c[2] for c in fig.CLAIMS]
+    for c in s["claims"] + list(s["improvement"].values()):
+        assert c["n_runs"] == 2 and c["verdict"] in (
+            "supported",
+            "contradicted",
+            "not significant",
+        )
+    lscde = [t["m_pgpe_lscde"] for t in result.trials]
+    assert all(t["sigma_y"] > 0 for t in lscde)
