@@ -90,10 +90,11 @@ class ModelPlant(LeafSystem):
         self.rng = np.random.default_rng(seed)
 
     def _update(self, context, discrete_state) -> None:
+        # Read-only views of the context's vectors: model_env.step does not write to them.
         s = context.get_discrete_state(self._state).get_value()
-        a = self._actions.Eval(context)
+        a = self._actions.EvalBasicVector(context).get_value()
         states = s.reshape(self.batch_size, self.state_dim)
-        actions = np.asarray(a).reshape(self.batch_size, self.action_dim)
+        actions = a.reshape(self.batch_size, self.action_dim)
         nxt = self.model_env.step(states, actions, self.rng)
         discrete_state.get_mutable_vector(self._state).SetFromVector(nxt.ravel())
 

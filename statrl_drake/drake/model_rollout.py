@@ -146,7 +146,8 @@ class BatchedPolicySystem(LeafSystem):
         if self.policy is None:
             raise RuntimeError("BatchedPolicySystem has no policy; call set_policy first")
         m, da = self.batch_size, self.action_dim
-        s = self._states.Eval(context).reshape(m, self.state_dim)
+        # A read-only view of the plant's states (EvalBasicVector), not a copy (Eval).
+        s = self._states.EvalBasicVector(context).get_value().reshape(m, self.state_dim)
         if self.n_params:
             theta = context.get_numeric_parameter(self._param_index).get_value()
             a = self.policy.sample_with_params(s, theta.reshape(m, self.n_params))
