@@ -42,3 +42,9 @@ initial_state:
 reward:
   name: acrobot_height
   params: {bar_height: 1.2, link1: 0.3, link2: 0.35}
+limits:
+  # Random and constant torques keep the joint rates under 80 rad/s; far beyond that the
+  # state is broken and the error-controlled integrator would take tiny steps to follow it.
+  state_bounds:
+  - {joint: shoulder, quantity: velocity, bounds: [-1000.0, 1000.0]}
+  - {joint: elbow, quantity: velocity, bounds: [-1000.0, 1000.0]}

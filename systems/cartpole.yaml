@@ -41,3 +41,9 @@ initial_state:
 reward:
   name: cos_angle
   params: {observation_index: 0}
+limits:
+  # Random and constant pushes keep |phidot| under 16 rad/s; a pole spinning 60 times faster
+  # is a broken start state or a diverged simulation, and the error-controlled integrator
+  # would take tiny steps to follow it.
+  state_bounds:
+  - {joint: pole_hinge, quantity: velocity, bounds: [-1000.0, 1000.0]}

@@ -17,6 +17,13 @@ Randomness: the caller's Generator draws one seed per episode; episode ``k`` use
 own child generator (initial state, then policy parameters, then actions and action
 noise). The same seed gives the same episodes, and a process pool that ships the seeds
 (:class:`RolloutPool`) gives exactly the serial result.
+
+Failures: an episode ends the rollout with a :class:`RolloutError` that carries the episodes
+finished before it. Every episode is bounded: its start state and its logged states must lie
+in the scenario's ``limits.state_bounds``, and a continuous plant under an error-controlled
+integrator may take at most ``limits.max_steps_per_period`` simulator steps per control
+period (counted by a simulator monitor), so an extreme state ends in
+:class:`SimulationDiverged` instead of an integrator shrinking its steps forever.
 """
 
 from __future__ import annotations
@@ -37,7 +44,7 @@ from pydrake.multibody.parsing import ModelDirectives, Parser, ProcessModelDirec
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder, OutputPort
+from pydrake.systems.framework import DiagramBuilder, EventStatus, OutputPort
 from pydrake.systems.primitives import VectorLogSink
 
 from statrl_drake.data import Episodes
@@ -48,12 +55,20 @@ from statrl_drake.drake.systems import (
     MountainCarSystem,
     Observer,
     PolicySystem,
-    SimulationDiverged,
     add_actuation,
 )
+from statrl_drake.drake.systems import SimulationDiverged as _StateDiverged
 from statrl_drake.envs.classic import MountainCarParams
 
-__all__ = ["DrakeEnv", "RolloutError", "RolloutInfo", "RolloutPool", "PlantHandle"]
+__all__ = [
+    "DrakeEnv",
+    "InvalidActionError",
+    "PlantHandle",
+    "RolloutError",
+    "RolloutInfo",
+    "RolloutPool",
+    "SimulationDiverged",
+]
 
 ParamSampler = Callable[[np.random.Generator], np.ndarray]
 
@@ -76,6 +91,47 @@ class RolloutError(RuntimeError):
         self.episode = episode
         self.time = time
         self.episodes = episodes
+
+    def __reduce__(self):
+        # Process pools pickle errors; the default would call cls(message) alone.
+        return type(self), (str(self), self.episode, self.time, self.episodes)
+
+
+class SimulationDiverged(RolloutError, _StateDiverged):
+    """The simulation left the scenario's limits: a non-finite state, a state outside
+    ``limits.state_bounds``, or more simulator steps than ``limits.max_steps_per_period``
+    allow. Also an instance of :class:`statrl_drake.drake.systems.SimulationDiverged`."""
+
+
+class InvalidActionError(RolloutError, ValueError):
+    """The policy raised, or returned an action the task cannot apply (not finite, not an
+    action index, outside the action set), during a rollout. Also a ``ValueError``."""
+
+
+class _StepBudget:
+    """A simulator monitor that fails the simulation after ``limit`` steps."""
+
+    def __init__(self) -> None:
+        self.limit = 0
+        self.steps = 0
+        self._ok = EventStatus.Succeeded()  # made once: the monitor runs at every step
+
+    def start(self, limit: int) -> None:
+        self.limit, self.steps = int(limit), 0
+
+    @property
+    def exceeded(self) -> bool:
+        return self.steps > self.limit
+
+    def __call__(self, context) -> EventStatus:
+        self.steps += 1
+        if self.steps > self.limit:
+            return EventStatus.Failed(None, f"more than {self.limit} simulator steps")
+        return self._ok
+
+
+class _BadAction(ValueError):
+    """A recorded action or command is not finite (raised inside :meth:`DrakeEnv._run_episode`)."""
 
 
 @dataclass(frozen=True)
@@ -333,8 +389,13 @@ def add_plant(builder: DiagramBuilder, scenario: Scenario) -> PlantHandle:
 
 def _check_joint_references(s: Scenario, handle: PlantHandle) -> None:
     known = sorted(handle.position_index)
-    for section in ("observation", "initial_state"):
-        for i, entry in enumerate(getattr(s, section)):
+    sections = {
+        "observation": s.observation,
+        "initial_state": s.initial_state,
+        "limits.state_bounds": s.limits.state_bounds,
+    }
+    for section, entries in sections.items():
+        for i, entry in enumerate(entries):
             if entry.joint not in handle.position_index:
                 raise ScenarioError(
                     f"{s.origin}: {section}[{i}].joint: unknown joint {entry.joint!r} "
@@ -352,7 +413,9 @@ def _scenario_reward(s: Scenario) -> Callable:
     try:
         inspect.signature(REWARDS[spec.name]).bind(None, **spec.params)
     except TypeError as err:
-        raise ScenarioError(f"{s.origin}: reward.params: {spec.name}: {err}") from err
+        raise ScenarioError(
+            f"{s.origin}: reward.params do not fit reward.name {spec.name!r}: {err}"
+        ) from err
     return get_reward(spec.name, spec.params)
 
 
@@ -370,6 +433,44 @@ def make_observer(s: Scenario, handle: PlantHandle) -> Observer:
     )
 
 
+@dataclass(frozen=True)
+class _StateBounds:
+    """The scenario's ``limits.state_bounds`` as index and range arrays over ``[q; v]``."""
+
+    index: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    names: tuple[str, ...]
+
+    @classmethod
+    def of(cls, s: Scenario, handle: PlantHandle) -> _StateBounds:
+        entries = s.limits.state_bounds
+        index = [
+            (handle.position_index if b.quantity == "position" else handle.velocity_index)[b.joint]
+            for b in entries
+        ]
+        return cls(
+            np.array(index, dtype=np.int64),
+            np.array([b.bounds[0] for b in entries], dtype=float),
+            np.array([b.bounds[1] for b in entries], dtype=float),
+            tuple(f"{b.joint} {b.quantity}" for b in entries),
+        )
+
+    def first_violation(self, x: np.ndarray) -> tuple[int, str] | None:
+        """``(row, description)`` of the first row of states ``(K, nx)`` outside the bounds."""
+        if not self.names:
+            return None
+        values = x[:, self.index]
+        outside = (values < self.low) | (values > self.high)
+        if not outside.any():
+            return None
+        row, k = (int(i) for i in np.argwhere(outside)[0])
+        return row, (
+            f"{self.names[k]} = {values[row, k]:.6g} is outside limits.state_bounds "
+            f"[{self.low[k]:g}, {self.high[k]:g}]"
+        )
+
+
 # ---------------------------------------------------------------- the engine
 @dataclass
 class _Built:
@@ -380,6 +481,7 @@ class _Built:
     policy_system: PolicySystem
     logger: VectorLogSink
     frame_logger: VectorLogSink | None = None
+    budget: _StepBudget | None = None
 
 
 class DrakeEnv:
@@ -394,6 +496,10 @@ class DrakeEnv:
         If set, the plant state is also logged at this finer period (for animations, see
         :func:`statrl_drake.drake.meshcat.record`); :class:`RolloutInfo` then holds the
         frames.
+    max_steps_per_period:
+        Overrides the scenario's ``limits.max_steps_per_period``: an episode of ``T``
+        control steps of a continuous, error-controlled plant may take ``T`` times this many
+        simulator steps before it ends in :class:`SimulationDiverged`.
 
     Notes
     -----
@@ -409,6 +515,7 @@ class DrakeEnv:
         scenario: Scenario | str | os.PathLike,
         *,
         frame_period: float | None = None,
+        max_steps_per_period: int | None = None,
     ) -> None:
         if isinstance(scenario, Scenario):
             self.scenario = scenario.validate(scenario.name or "<scenario>")
@@ -419,9 +526,13 @@ class DrakeEnv:
         if frame_period is not None and not (math.isfinite(frame_period) and frame_period > 0):
             raise ValueError(f"frame_period must be positive, got {frame_period}")
         self.frame_period = frame_period
+        if max_steps_per_period is None:
+            max_steps_per_period = self.scenario.limits.max_steps_per_period
+        self.max_steps_per_period = _positive_int("max_steps_per_period", max_steps_per_period)
         # Build the plant once up front: it checks the joint names and gives the sizes.
         builder = DiagramBuilder()
         self._probe = add_plant(builder, self.scenario)
+        self._bounds = _StateBounds.of(self.scenario, self._probe)
         self.observer = make_observer(self.scenario, self._probe)
         self.reward_fn = _scenario_reward(self.scenario)
         self._built: dict[int, _Built] = {}
@@ -567,6 +678,10 @@ class DrakeEnv:
         diagram = builder.Build()
         simulator = Simulator(diagram)
         ApplySimulatorConfig(s.simulator, simulator)
+        budget = None
+        if self._steps_can_shrink():
+            budget = _StepBudget()
+            simulator.set_monitor(budget)
         built = _Built(
             diagram,
             simulator,
@@ -575,9 +690,18 @@ class DrakeEnv:
             policy_system,
             logger,
             frame_logger,
+            budget,
         )
         self._built[n_params] = built
         return built
+
+    def _steps_can_shrink(self) -> bool:
+        """Whether the simulator's step count is unbounded: a continuous plant under an
+        error-controlled integrator (a discrete plant or a fixed step takes a known number
+        of steps, so no monitor is installed and no time is spent counting)."""
+        s = self.scenario
+        continuous = s.plant.kind == "multibody" and s.plant.time_step == 0
+        return continuous and bool(s.simulator.use_error_control)
 
     def _check_policy(self, policy, built: _Built) -> None:
         built.policy_system.set_policy(policy)
@@ -639,10 +763,17 @@ class DrakeEnv:
         Raises
         ------
         RolloutError
-            If a simulation fails (non-finite state, integrator failure); it names the
-            episode and time and carries the episodes finished before.
+            If an episode fails; it names the episode and time and carries the episodes
+            finished before (``.episodes``). Its subclasses say why:
+            :class:`SimulationDiverged` for a non-finite state, a state outside the
+            scenario's ``limits.state_bounds`` or an episode over its step budget
+            (``limits.max_steps_per_period``); :class:`InvalidActionError` (also a
+            ``ValueError``) for a policy that raised or returned an action the task cannot
+            apply (NaN, outside the action set); a plain :class:`RolloutError` for another
+            failure of the simulator.
         ValueError, TypeError
-            For a policy that does not fit the task, or an action outside the action set.
+            Before any episode runs, for a policy that does not fit the task (checked on a
+            probe observation) or bad arguments.
         """
         episodes, _ = self.rollout_with_info(
             policy,
@@ -706,17 +837,14 @@ class DrakeEnv:
                 theta = np.asarray(pol_sys.policy.params, dtype=float)
             try:
                 x = self._run_episode(built, x0, theta, episode_rng, t_max)
-            except (RuntimeError, FloatingPointError) as err:
-                time = built.context.get_time()
+            except Exception as err:
                 finished = self._assemble(
                     states, raw_actions, commands, logps, params, param_sampler
                 )
-                raise RolloutError(
-                    f"{self.name}: episode {k} failed at t = {time:.4g} s: {err}",
-                    episode=k,
-                    time=time,
-                    episodes=finished,
-                ) from err
+                failure = self._rollout_error(err, k, built, finished)
+                if failure is None:
+                    raise
+                raise failure from err
             obs, raw, cmd = pol_sys.record()
             if built.frame_logger is not None:
                 frame_log = built.frame_logger.FindLog(built.context)
@@ -746,17 +874,33 @@ class DrakeEnv:
         context = built.context
         built.diagram.SetDefaultContext(context)
         context.SetTime(0.0)
+        built.policy_system.clear_record()
+        violation = self._bounds.first_violation(x0[None, :])
+        if violation is not None:
+            raise _StateDiverged(f"the start state is out of bounds: {violation[1]}")
         built.handle.set_state(context, x0)
         built.policy_system.set_params(context, theta)
         built.policy_system.rng = rng
-        built.policy_system.clear_record()
         log = built.logger.FindMutableLog(context)
         log.Clear()
         if built.frame_logger is not None:
             built.frame_logger.FindMutableLog(context).Clear()
         _fresh_integrator(built.simulator, self.scenario)
+        if built.budget is not None:
+            built.budget.start(t_max * self.max_steps_per_period)
         built.simulator.Initialize()
-        built.simulator.AdvanceTo(t_max * self.control_period)
+        try:
+            built.simulator.AdvanceTo(t_max * self.control_period)
+        except RuntimeError as err:
+            if built.budget is not None and built.budget.exceeded:
+                raise _StateDiverged(
+                    f"the episode needed more than {built.budget.limit} simulator steps "
+                    f"({self.max_steps_per_period} per control period, "
+                    "limits.max_steps_per_period): the integrator kept shrinking its steps, "
+                    "as it does on an extreme state"
+                ) from err
+            raise
+        self._check_recorded_actions(built.policy_system)
         data = np.array(log.data()).T
         if data.shape[0] != t_max + 1 or len(built.policy_system.record()[1]) != t_max:
             raise RuntimeError(
@@ -765,10 +909,57 @@ class DrakeEnv:
             )
         if not np.all(np.isfinite(data)):
             first = int(np.argwhere(~np.all(np.isfinite(data), axis=1))[0, 0])
-            raise SimulationDiverged(
+            context.SetTime(first * self.control_period)
+            raise _StateDiverged(
                 f"the state is not finite at t = {first * self.control_period:.4g} s"
             )
+        violation = self._bounds.first_violation(data)
+        if violation is not None:
+            row, what = violation
+            context.SetTime(row * self.control_period)
+            raise _StateDiverged(f"at t = {row * self.control_period:.4g} s {what}")
         return data
+
+    @staticmethod
+    def _check_recorded_actions(policy_system: PolicySystem) -> None:
+        """Raise :class:`_BadAction` if a decision so far produced a non-finite action."""
+        _, raw, cmd = policy_system.record()
+        for name, values in (("action", raw), ("command", cmd)):
+            if len(values) == 0:
+                continue
+            values = np.asarray(values, dtype=float).reshape(len(values), -1)
+            bad = ~np.all(np.isfinite(values), axis=1)
+            if bad.any():
+                first = int(np.argmax(bad))
+                t = policy_system.decision_times()[first]
+                raise _BadAction(
+                    f"the policy's {name} at t = {t:.4g} s is not finite: {values[first]}"
+                )
+
+    def _rollout_error(
+        self, err: Exception, k: int, built: _Built, finished: Episodes | None
+    ) -> RolloutError | None:
+        """The :class:`RolloutError` that episode ``k``'s failure ``err`` becomes (``None``
+        for an error that is not the simulation's or the policy's: it propagates as is)."""
+        try:
+            self._check_recorded_actions(built.policy_system)
+        except _BadAction as bad:  # a NaN command can make the plant fail first
+            err = bad
+        time = built.context.get_time()
+        if isinstance(err, _StateDiverged):
+            kind = SimulationDiverged
+        elif isinstance(err, ValueError | TypeError | IndexError | KeyError) and not isinstance(
+            err, FloatingPointError
+        ):
+            kind = InvalidActionError  # raised by the policy or by its action's conversion
+            if not isinstance(err, _BadAction):
+                err = f"the policy failed or returned an action the task cannot apply: {err!r}"
+        elif isinstance(err, RuntimeError | FloatingPointError):
+            kind = RolloutError
+        else:
+            return None
+        message = f"{self.name}: episode {k} failed at t = {time:.4g} s: {err}"
+        return kind(message, episode=k, time=time, episodes=finished)
 
     def compute_rewards(self, plant_states: np.ndarray, commands: np.ndarray) -> np.ndarray:
         """Rewards ``(N, T)`` of logged plant states ``(N, T+1, nx)`` and commands ``(N, T, da)``.

@@ -18,7 +18,10 @@ A scenario says everything needed to build and run a task's diagram:
 - ``actions``: a discrete list of actuator vectors or a box, plus Gaussian action noise;
 - ``initial_state``: a uniform box per joint (``low == high`` fixes a coordinate);
 - ``reward``: a registered vectorised reward function and its parameters;
-- ``horizon``: the episode length in control steps.
+- ``horizon``: the episode length in control steps;
+- ``limits`` (optional): the simulator steps an episode may take per control period, and
+  boxes the plant's coordinates must stay in; an episode that exceeds either ends the
+  rollout with :class:`~statrl_drake.drake.env.SimulationDiverged`.
 
 Loading checks the YAML against the schema (unknown keys and values of the wrong type are
 reported with their full path, inside Drake's own types too) and the values against each
@@ -51,6 +54,8 @@ __all__ = [
     "JointInitial",
     "RewardSpec",
     "PlantSpec",
+    "StateBound",
+    "Limits",
     "Scenario",
     "load_scenario",
     "models_package_xml",
@@ -242,6 +247,36 @@ class PlantSpec:
 
 
 @dataclass
+class StateBound:
+    """A range one plant coordinate must stay in (plant units: rad, rad/s, m, m/s)."""
+
+    joint: str = ""
+    quantity: str = "position"
+    """``position`` or ``velocity``."""
+    bounds: list[float] = field(default_factory=list)
+    """``[low, high]``; ``.inf`` leaves a side open."""
+
+
+@dataclass
+class Limits:
+    """What one episode may cost and where its state may go.
+
+    A state outside ``state_bounds`` (at the start or at a control instant) or an episode
+    that needs more simulator steps than its budget ends the rollout with
+    :class:`~statrl_drake.drake.env.SimulationDiverged`, which carries the episodes
+    finished before. The budget stops an error-controlled integrator that shrinks its
+    steps without limit on an extreme state; plants whose steps are fixed (discrete plants,
+    fixed-step integrators) cannot run away and are not counted.
+    """
+
+    max_steps_per_period: int = 10000
+    """Simulator steps allowed per control period, summed over the episode: an episode of
+    ``T`` steps may take ``T * max_steps_per_period`` (the book's tasks need under ten)."""
+    state_bounds: list[StateBound] = field(default_factory=list)
+    """Ranges of plant coordinates; empty = unbounded."""
+
+
+@dataclass
 class Scenario:
     """A robot task; see the module docstring. Load with :func:`load_scenario`."""
 
@@ -257,6 +292,7 @@ class Scenario:
     actions: ActionSpec = field(default_factory=ActionSpec)
     initial_state: list[JointInitial] = field(default_factory=list)
     reward: RewardSpec = field(default_factory=RewardSpec)
+    limits: Limits = field(default_factory=Limits)
     source: str = ""
     """Where the task comes from (book section)."""
 
@@ -489,6 +525,22 @@ def _validate(s: Scenario, origin: str) -> None:
         _fail(origin, "reward.name", "is empty")
     if s.simulator.max_step_size <= 0 or s.simulator.accuracy <= 0:
         _fail(origin, "simulator", "max_step_size and accuracy must be positive")
+    _validate_limits(s.limits, origin)
+
+
+def _validate_limits(limits: Limits, origin: str) -> None:
+    steps = limits.max_steps_per_period
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        _fail(origin, "limits.max_steps_per_period", f"must be an integer >= 1, got {steps!r}")
+    for i, bound in enumerate(limits.state_bounds):
+        where = f"limits.state_bounds[{i}]"
+        if not bound.joint:
+            _fail(origin, f"{where}.joint", "is empty")
+        if bound.quantity not in QUANTITIES:
+            _fail(origin, f"{where}.quantity", f"{bound.quantity!r} is not one of {QUANTITIES}")
+        b = bound.bounds
+        if len(b) != 2 or any(math.isnan(v) for v in b) or not b[0] < b[1]:
+            _fail(origin, f"{where}.bounds", f"must be [low, high] with low < high, got {b}")
 
 
 def _validate_plant(plant: PlantSpec, origin: str) -> None:
