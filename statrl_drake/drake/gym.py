@@ -6,6 +6,16 @@ them to :class:`pydrake.gym.DrakeGymEnv` with ``time_step`` = the control period
 episode horizon is applied by Gymnasium's ``TimeLimit`` wrapper (truncation, as the
 horizon is not part of the task).
 
+A step is the rollout engine's step: the reward is the task's own
+:meth:`~statrl_drake.drake.env.DrakeEnv.compute_rewards` of the plant states at the decision
+instant and after it (the humanoid reaching tasks' control cost needs the angles at the
+decision instant), and a task with actuator noise (``*_noisy``) adds a draw of its mixture to
+the clipped action, from the episode's generator, while the reward sees the clipped action.
+Exploration noise (``actions.noise_std``) is the agent's business and is not added.
+
+An action that is not finite, not an index of the action set, or of the wrong shape raises
+``ValueError`` (``DrakeGymEnv`` would end the episode as truncated with reward 0).
+
 Gymnasium is an optional dependency (``pip install statrl_drake[gym]``); it is imported
 only here, when an env is made.
 
@@ -16,20 +26,24 @@ Notes on ``DrakeGymEnv`` (pydrake 1.51):
 - ``reset_handler`` is called as ``reset_handler(simulator, context, seed)`` after the
   simulator was initialised and the context set to defaults; the handler here samples the
   scenario's initial state with ``np.random.default_rng(seed)`` (continuing its own stream
-  when ``seed`` is ``None``) and re-initialises the integrator, so a seed fixes an episode.
+  when ``seed`` is ``None``) and re-initialises the integrator, so a seed fixes an episode;
+- its ``step`` advances to the current time plus ``time_step`` (a float sum that drifts off
+  the engine's grid of physics steps) and turns any ``RuntimeError`` into ``truncated=True``
+  with reward 0; the env here overrides ``step``: decision ``k`` ends at ``k * period``,
+  and only a failure of the simulator itself is still read as truncation (with a warning).
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
 
 from statrl_drake.drake.env import DrakeEnv, _fresh_integrator, add_plant
-from statrl_drake.drake.rewards import StepData
-from statrl_drake.drake.scenario import Scenario
+from statrl_drake.drake.scenario import Scenario, load_scenario
 from statrl_drake.drake.systems import ActionToCommand, ObservationSystem, add_actuation
 
 __all__ = ["make_gym_env"]
@@ -57,8 +71,10 @@ def make_gym_env(
     Parameters
     ----------
     task:
-        A task name (``cartpole``, ``mountain_car``, ``acrobot``), a scenario file, a
-        :class:`Scenario`, or a :class:`DrakeEnv` (its scenario is used).
+        A task name (a key of :data:`~statrl_drake.drake.tasks.TASKS`: ``cartpole``,
+        ``humanoid_2dof``, ...), a scenario file, a :class:`Scenario` (a scenario named like
+        a task gets that task's class, e.g. the humanoid reaching reward), or a
+        :class:`DrakeEnv` (its scenario and reward are used).
     max_episode_steps:
         Truncate after this many steps; ``-1`` (default) uses the scenario's horizon,
         ``None`` returns the bare ``DrakeGymEnv`` without a time limit.
@@ -69,12 +85,18 @@ def make_gym_env(
     -------
     gymnasium.Env
         ``Discrete(m)`` or ``Box`` actions, ``Box`` observations (float64, bounded where the
-        scenario wraps an angle), rewards from the scenario's reward.
+        scenario wraps an angle), rewards from the task's reward.
+
+    Raises
+    ------
+    ValueError
+        From ``step``, for an action that is not finite, not an index of the action set,
+        or of the wrong shape.
     """
     gym = _import_gymnasium()
     from pydrake.gym import DrakeGymEnv
 
-    env = task if isinstance(task, DrakeEnv) else DrakeEnv(task)
+    env = _task_env(task)
     scenario = env.scenario
     builder = DiagramBuilder()
     handle = add_plant(builder, scenario)
@@ -106,20 +128,18 @@ def make_gym_env(
     observation_space = gym.spaces.Box(low, high, dtype=np.float64)
     state_port = diagram.GetOutputPort("state")
     command_port = diagram.GetOutputPort("command")
-    observation_port = diagram.GetOutputPort("observation")
-    positions, velocities = handle.position_index, handle.velocity_index
+    noise = env.actuator_noise
+    # The episode's generator (initial state, then actuator noise) and the step in progress.
+    stream = {"rng": np.random.default_rng()}
+    step = {}
 
     def reward(system, context) -> float:
-        x = np.asarray(state_port.Eval(context))
-        data = StepData(
-            observations=np.asarray(observation_port.Eval(context))[None, :],
-            positions={j: x[i : i + 1] for j, i in positions.items()},
-            velocities={j: x[i : i + 1] for j, i in velocities.items()},
-            commands=np.asarray(command_port.Eval(context))[None, :],
-        )
-        return float(env.reward_fn(data)[0])
-
-    stream = {"rng": np.random.default_rng()}
+        after = np.asarray(state_port.Eval(context), dtype=float)
+        command = step["command"]
+        if command is None:  # without actuator noise the reward sees the applied command
+            command = np.asarray(command_port.Eval(context), dtype=float)
+        states = np.stack([step["before"], after])[None]
+        return float(env.compute_rewards(states, command[None, None])[0, 0])
 
     def reset_handler(sim, context, seed) -> None:
         if seed is not None:
@@ -129,7 +149,37 @@ def make_gym_env(
         _fresh_integrator(sim, scenario)
         sim.Initialize()
 
-    gym_env = DrakeGymEnv(
+    period = scenario.control_period
+
+    class TaskGymEnv(DrakeGymEnv):
+        """``DrakeGymEnv`` with the engine's step: the action checked, the decision state
+        recorded for the reward, actuator noise added, and decision ``k`` at ``k * period``
+        (adding ``period`` to the time drifts off the engine's grid of physics steps)."""
+
+        def step(self, action):
+            action = _checked_action(env, action)
+            context = self.simulator.get_mutable_context()
+            step["before"] = np.array(state_port.Eval(context))
+            step["command"] = None
+            if noise is not None:
+                clipped = np.clip(action, env.action_low, env.action_high)
+                step["command"] = clipped
+                action = clipped + _mixture_draw(noise, stream["rng"], env.action_dim)
+            k = round(context.get_time() / period) + 1
+            self.action_port.FixValue(context, action)
+            previous = self.observation_port.Eval(context)
+            try:
+                status = self.simulator.AdvanceTo(k * period)
+            except RuntimeError as err:  # DrakeGymEnv's reading of a failed integrator
+                warnings.warn(
+                    f"{env.name}: the simulation failed, episode truncated: {err}", stacklevel=2
+                )
+                return previous, 0.0, False, True, {}
+            observation = self.observation_port.Eval(context)
+            done = status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
+            return observation, self.reward(diagram, context), done, False, {}
+
+    gym_env = TaskGymEnv(
         simulator=simulator,
         time_step=scenario.control_period,
         action_space=action_space,
@@ -144,3 +194,52 @@ def make_gym_env(
         return gym_env
     steps = scenario.horizon if max_episode_steps == -1 else int(max_episode_steps)
     return gym.wrappers.TimeLimit(gym_env, max_episode_steps=steps)
+
+
+def _task_env(task) -> DrakeEnv:
+    """The env of ``task``; a scenario named like a task of :data:`TASKS` gets its class
+    (whose rewards may need more than a plain :class:`DrakeEnv` computes)."""
+    from statrl_drake.drake.tasks import TASKS
+
+    if isinstance(task, DrakeEnv):
+        return task
+    if isinstance(task, str) and task in TASKS:
+        return TASKS[task]()
+    scenario = task if isinstance(task, Scenario) else load_scenario(task)
+    return TASKS.get(scenario.name, DrakeEnv)(scenario)
+
+
+def _checked_action(env: DrakeEnv, action) -> np.ndarray | int:
+    """The action as the diagram's port takes it; ``ValueError`` if it is not one."""
+    a = np.asarray(action)
+    if env.discrete:
+        value = a.reshape(-1)[0] if a.size == 1 else None
+        if (
+            value is None
+            or a.dtype.kind not in "iuf"
+            or not np.isfinite(value)
+            or value != round(float(value))
+            or not 0 <= value < env.n_actions
+        ):
+            raise ValueError(
+                f"{env.name}: action {action!r} is outside the action set "
+                f"{{0, ..., {env.n_actions - 1}}} (an integer index)"
+            )
+        return int(value)
+    if a.shape != (env.action_dim,) or a.dtype.kind not in "iuf":
+        raise ValueError(
+            f"{env.name}: action {action!r} has shape {a.shape}, expected ({env.action_dim},)"
+        )
+    a = a.astype(float)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{env.name}: action {a} is not finite")
+    return a
+
+
+def _mixture_draw(noise, rng: np.random.Generator, size: int) -> np.ndarray:
+    """``size`` draws of the actuator-noise mixture ``(weights, means, stds)``: one uniform
+    for each component choice, then one standard normal each (the engine's order)."""
+    weights, means, stds = noise
+    cum = np.cumsum(weights)
+    k = np.minimum(np.searchsorted(cum, rng.random(size), side="right"), cum.size - 1)
+    return means[k] + stds[k] * rng.standard_normal(size)
