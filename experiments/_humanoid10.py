@@ -216,6 +216,7 @@ def run_m_pgpe(method: str, env, prior, real, config, rng) -> dict:
         real_episodes=real,
         model_env=env.model_env,
         test_every=config.test_every,
+        rollout=getattr(config, "rollout", "numpy"),
     )
     seconds = time.perf_counter() - start
     model_returns = np.concatenate([[np.nan], result.search.returns])  # row 0: no update yet
@@ -319,9 +320,10 @@ def plot_methods(config, summary: dict, title: str, path: pathlib.Path) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
     top = None
     schedule = f" ({config.iw_k} x {config.budget // config.iw_k})"
+    colours = {"m_pgpe_lscde": "C0", "m_pgpe_gp": "C1", "iw_pgpe": "C2"}
     for m in summary["methods"]:
         s = summary[m]
         x = np.asarray(s["x"])
@@ -336,18 +338,29 @@ def plot_methods(config, summary: dict, title: str, path: pathlib.Path) -> list:
             marker="o",
             ms=3,
             capsize=2,
-            color={"m_pgpe_lscde": "C0", "m_pgpe_gp": "C1", "iw_pgpe": "C2"}[m],
-            label=METHOD_LABELS[m] + (schedule if m == "iw_pgpe" else ""),
+            color=colours[m],
+            label=METHOD_LABELS[m] + (schedule if m == "iw_pgpe" else "") + ", real robot",
         )
+        if "model_return_mean" in s:
+            # the model's own estimate of the same priors' return (no real trajectories)
+            axis.plot(
+                x[1:],
+                s["model_return_mean"],
+                ls="--",
+                marker="x",
+                ms=4,
+                color=colours[m],
+                label=METHOD_LABELS[m] + ", its model's return",
+            )
     ax.set_xlabel(f"M-PGPE update (2 x {config.n_artificial} artificial trajectories each)")
     if top is not None:
         top.set_xlabel(f"IW-PGPE update ({config.updates_per_batch} after each batch)")
-    ax.set_ylabel("return (mean and standard error)")
+    ax.set_ylabel("discounted return (mean and standard error)")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     handles = [h for a in (ax, top) if a is not None for h in a.get_legend_handles_labels()[0]]
     labels = [lb for a in (ax, top) if a is not None for lb in a.get_legend_handles_labels()[1]]
-    ax.legend(handles, labels, fontsize=8, loc="lower right")
+    ax.legend(handles, labels, fontsize=7, loc="best")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -79,6 +79,10 @@ class Config:
     book: 5)."""
     lscde_widths: str = "shared"
     """LSCDE's kernel widths: ``"shared"`` (the book) or ``"separate"`` for x and y."""
+    rollout: str = "numpy"
+    """Where M-PGPE's artificial trajectories run: ``"numpy"`` (:class:`ModelEnv`) or
+    ``"drake"`` (the learned model as a stochastic Drake plant in closed loop with the
+    batched policy system); the same seed gives the same result on both."""
     model_units: str = "standardized"
     """The model's inputs and outputs: ``"standardized"`` (radians, standardised per
     coordinate) or ``"degrees"`` (the book's units, not standardised)."""
@@ -90,6 +94,8 @@ class Config:
             raise ValueError(
                 f"lscde_widths must be 'shared' or 'separate', got {self.lscde_widths!r}"
             )
+        if self.rollout not in ("numpy", "drake"):
+            raise ValueError(f"rollout must be 'numpy' or 'drake', got {self.rollout!r}")
         if self.model_units not in ("standardized", "degrees"):
             raise ValueError(
                 f"model_units must be 'standardized' or 'degrees', got {self.model_units!r}"

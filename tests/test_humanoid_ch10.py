@@ -277,3 +277,19 @@ def test_fig10_9_hypothesis_options_and_claims(tmp_path):
         )
     lscde = [t["m_pgpe_lscde"] for t in result.trials]
     assert all(t["sigma_y"] > 0 for t in lscde)
+
+
+def test_fig10_9_drake_rollout_gives_the_numpy_trial():
+    """The quick fig10_9 trial is the same whether M-PGPE's artificial trajectories run in
+    numpy or through the learned model as a Drake plant."""
+    import dataclasses
+
+    import experiments.fig10_9 as fig
+
+    config = dataclasses.replace(fig.Config().quick(), methods=("m_pgpe_lscde",))
+    with pytest.raises(ValueError, match="rollout"):
+        dataclasses.replace(config, rollout="ray")
+    a = fig.run_trial(config, 11)["m_pgpe_lscde"]
+    b = fig.run_trial(dataclasses.replace(config, rollout="drake"), 11)["m_pgpe_lscde"]
+    for key in ("test_return", "model_return", "final"):
+        assert a[key] == b[key]
