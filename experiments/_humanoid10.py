@@ -68,12 +68,20 @@ def test_return(env, prior: GaussianPrior, config, rng) -> float:
 
 
 # ------------------------------------------------------------------ IW-PGPE
-def iw_pgpe_schedule(env, prior: GaussianPrior, k: int, config, rng) -> dict:
+def iw_pgpe_schedule(env, prior: GaussianPrior, k: int, config, rng, progress=None) -> dict:
     """IW-PGPE-OB gathering ``k`` trajectories ``budget // k`` times, ``updates_per_batch``
-    updates after each; the test return of the start prior and after each batch's updates."""
+    updates after each; the test return of the start prior and after each batch's updates.
+    ``progress(update)`` after every update, if given."""
     from statrl_drake.search import iw_pgpe_schedule as schedule
 
     batches = config.budget // k
+    extra = {}
+    if progress is not None:
+
+        def report(update, prior, estimate) -> None:  # a true return would stop pgpe
+            progress(update)
+
+        extra["callback"] = report
     test_rng = np.random.default_rng(rng.integers(2**63))
     result = schedule(
         env,
@@ -86,6 +94,7 @@ def iw_pgpe_schedule(env, prior: GaussianPrior, k: int, config, rng) -> dict:
         learning_rate=config.learning_rate,
         rng=rng,
         updates_per_batch=config.updates_per_batch,
+        **extra,
     )
     u = config.updates_per_batch
     rows = [u * b for b in range(batches + 1)]  # after batch b's updates: row u * (b + 1)
@@ -192,7 +201,7 @@ def make_model(method: str, config, seed: int):
     raise ValueError(f"unknown model-based method {method!r}")
 
 
-def run_m_pgpe(method: str, env, prior, real, config, rng) -> dict:
+def run_m_pgpe(method: str, env, prior, real, config, rng, progress=None) -> dict:
     import time
 
     from statrl_drake.model_based import m_pgpe
@@ -217,6 +226,7 @@ def run_m_pgpe(method: str, env, prior, real, config, rng) -> dict:
         model_env=env.model_env,
         test_every=config.test_every,
         rollout=getattr(config, "rollout", "numpy"),
+        progress=None if progress is None else (lambda update, score: progress(update)),
     )
     seconds = time.perf_counter() - start
     model_returns = np.concatenate([[np.nan], result.search.returns])  # row 0: no update yet
@@ -237,8 +247,32 @@ def run_m_pgpe(method: str, env, prior, real, config, rng) -> dict:
     return out
 
 
-def run_trial(task: str, config, seed: int) -> dict:
-    """One run of every method in ``config.methods`` (``iw_pgpe`` uses ``config.iw_k``)."""
+class _Updates:
+    """Adds a running offset to per-method update counts for the runner's
+    ``progress(done, total)`` (none when the runner gives no ``progress``)."""
+
+    def __init__(self, progress, total: int) -> None:
+        self.progress, self.total, self.offset = progress, int(total), 0
+
+    def method(self, n_updates: int):
+        if self.progress is None:
+            return None
+        offset = self.offset
+        self.offset += int(n_updates)
+        return lambda update: self.progress(offset + int(update), self.total)
+
+
+def _iw_updates(config, k: int) -> int:
+    return (config.budget // k) * config.updates_per_batch
+
+
+def run_trial(task: str, config, seed: int, progress=None) -> dict:
+    """One run of every method in ``config.methods`` (``iw_pgpe`` uses ``config.iw_k``).
+
+    ``progress(done, total)``, if given, after every policy update of every method."""
+    n_updates = {m: _iw_updates(config, config.iw_k) if m == "iw_pgpe" else config.n_iterations
+                 for m in config.methods}  # fmt: skip
+    updates = _Updates(progress, sum(n_updates.values()))
     rng = np.random.default_rng(seed)
     env = task_env(task)
     prior = initial_prior(env, rng, getattr(config, "prior_scale", 1.0))
@@ -246,8 +280,9 @@ def run_trial(task: str, config, seed: int) -> dict:
     real = None
     for method in config.methods:
         method_rng = np.random.default_rng(rng.integers(2**63))
+        report = updates.method(n_updates[method])
         if method == "iw_pgpe":
-            out[method] = iw_pgpe_schedule(env, prior, config.iw_k, config, method_rng)
+            out[method] = iw_pgpe_schedule(env, prior, config.iw_k, config, method_rng, report)
             continue
         if real is None:  # the M-PGPE methods of a trial share one budget
             collect_rng = np.random.default_rng(rng.integers(2**63))
@@ -261,7 +296,7 @@ def run_trial(task: str, config, seed: int) -> dict:
                     collect_rng,
                     param_sampler=prior.copy(),
                 )
-        out[method] = run_m_pgpe(method, env, prior, real, config, method_rng)
+        out[method] = run_m_pgpe(method, env, prior, real, config, method_rng, report)
     return out
 
 
@@ -368,14 +403,18 @@ def plot_methods(config, summary: dict, title: str, path: pathlib.Path) -> list:
 
 
 # --------------------------------------------------------------- schedules
-def schedule_trial(task: str, config, seed: int) -> dict:
+def schedule_trial(task: str, config, seed: int, progress=None) -> dict:
+    """One run of every schedule; ``progress(done, total)`` after every update, if given."""
     rng = np.random.default_rng(seed)
     env = task_env(task)
     prior = initial_prior(env, rng)
-    return {
-        str(k): iw_pgpe_schedule(env, prior, k, config, np.random.default_rng(rng.integers(2**63)))
-        for k in config.schedules
-    }
+    updates = _Updates(progress, sum(_iw_updates(config, k) for k in config.schedules))
+    out = {}
+    for k in config.schedules:
+        child = np.random.default_rng(rng.integers(2**63))
+        report = updates.method(_iw_updates(config, k))
+        out[str(k)] = iw_pgpe_schedule(env, prior, k, config, child, report)
+    return out
 
 
 def summarize_schedules(config, trials: list[dict], book: dict) -> dict:

@@ -34,8 +34,8 @@ class Config(fig10_8.Config):
     """Batch sizes k (the caption names 100 x 10 and the text 1000 x 1; 250, 500 ours)."""
 
 
-def run_trial(config: Config, seed: int) -> dict:
-    return _humanoid10.schedule_trial(TASK, config, seed)
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    return _humanoid10.schedule_trial(TASK, config, seed, progress)
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:

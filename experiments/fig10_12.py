@@ -54,8 +54,8 @@ class Config(fig10_9.Config):
         return dataclasses.replace(super().quick(), fit_samples=60)
 
 
-def run_trial(config: Config, seed: int) -> dict:
-    return _humanoid10.run_trial(TASK, config, seed)
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    return _humanoid10.run_trial(TASK, config, seed, progress)
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:

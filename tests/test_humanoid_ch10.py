@@ -293,3 +293,25 @@ def test_fig10_9_drake_rollout_gives_the_numpy_trial():
     b = fig.run_trial(dataclasses.replace(config, rollout="drake"), 11)["m_pgpe_lscde"]
     for key in ("test_return", "model_return", "final"):
         assert a[key] == b[key]
+
+
+def test_humanoid_trials_report_every_update():
+    import dataclasses
+
+    import experiments.fig10_8 as f8
+    import experiments.fig10_9 as f9
+
+    seen = []
+    config = f9.Config().quick()
+    plain = f9.run_trial(config, 3)
+    reported = f9.run_trial(config, 3, progress=lambda done, total: seen.append((done, total)))
+    for m in plain:  # reporting does not change the trial (but for its wall time)
+        plain[m].pop("seconds", None), reported[m].pop("seconds", None)
+    assert reported == plain
+    total = 2 * config.n_iterations + (config.budget // config.iw_k) * config.updates_per_batch
+    assert [d for d, _ in seen] == list(range(1, total + 1)) and {t for _, t in seen} == {total}
+    seen.clear()
+    c8 = dataclasses.replace(f8.Config().quick())
+    f8.run_trial(c8, 0, progress=lambda done, total: seen.append((done, total)))
+    total = sum((c8.budget // k) * c8.updates_per_batch for k in c8.schedules)
+    assert [d for d, _ in seen] == list(range(1, total + 1))
