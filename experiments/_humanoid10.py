@@ -78,8 +78,8 @@ def iw_pgpe_schedule(env, prior: GaussianPrior, k: int, config, rng, progress=No
     extra = {}
     if progress is not None:
 
-        def report(update, prior, estimate) -> None:  # a true return would stop pgpe
-            progress(update)
+        def report(row, prior, estimate) -> None:  # a true return would stop pgpe
+            progress(row + 1)  # pgpe's callback counts its updates from 0
 
         extra["callback"] = report
     test_rng = np.random.default_rng(rng.integers(2**63))
