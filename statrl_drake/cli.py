@@ -9,23 +9,54 @@
 ``NAME`` is a name from ``statrl list`` or a full dotted module path of an experiment that follows
 the protocol of :mod:`statrl_drake.runner`. The outputs go to ``runs/NAME`` (``runs/NAME-quick``
 with ``--quick``) under the current directory unless ``--out`` says otherwise; rerunning into the
-same directory resumes. Exit codes: 0 success, 1 a trial failed, 2 bad usage (unknown name,
-bad argument, a directory holding another config's trials, a directory in use), 130 interrupted.
+same directory resumes. Exit codes: 0 success, 1 a trial failed, 2 bad usage or input (unknown
+name, bad argument or ``--set`` value, a directory holding another config's trials, a damaged
+``trials.jsonl``, an output directory that is a file or cannot be written, a directory in
+use), each reported as one line on stderr before anything is created or changed; 130
+interrupted (Ctrl-C), 143 terminated (SIGTERM). Both stop the worker processes, keep the
+finished trials and can be resumed.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import pathlib
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 
 __all__ = ["build_parser", "main"]
 
 USAGE_ERROR = 2
 TRIAL_FAILED = 1
-INTERRUPTED = 130
+INTERRUPTED = 128 + signal.SIGINT
+TERMINATED = 128 + signal.SIGTERM
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the main thread is, to take Ctrl-C's path out of the run."""
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Turn SIGTERM into :class:`_Terminated` for the duration (main thread only); a second
+    SIGTERM kills at once (the workers die with this process)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        raise _Terminated
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _positive_int(text: str) -> int:
@@ -128,31 +159,37 @@ def _run(args: argparse.Namespace) -> int:
     name = runner.experiment_name(module)
     out_dir = args.out or pathlib.Path("runs") / (f"{name}-quick" if args.quick else name)
     try:
-        result = runner.run_experiment(
-            module,
-            out_dir=out_dir,
-            n_trials=args.trials,
-            root_seed=args.seed,
-            workers=args.workers,
-            quick=args.quick,
-            progress=not args.no_progress,
-            fresh=args.fresh,
-            overrides=overrides,
-        )
-    except (runner.ResumeMismatchError, runner.RunLockedError) as error:
-        return _error(str(error).replace("fresh=True (--fresh)", "--fresh"))
-    except ValueError as error:
-        if not overrides:
-            raise
-        return _error(str(error))
+        with _sigterm_as_interrupt():
+            result = runner.run_experiment(
+                module,
+                out_dir=out_dir,
+                n_trials=args.trials,
+                root_seed=args.seed,
+                workers=args.workers,
+                quick=args.quick,
+                progress=not args.no_progress,
+                fresh=args.fresh,
+                overrides=overrides,
+            )
+    except (
+        runner.ResumeMismatchError,
+        runner.RunLockedError,
+        runner.TrialsFileError,
+        runner.OutputDirError,
+        runner.ConfigError,
+    ) as error:
+        text = str(error).replace("fresh=True (--fresh)", "--fresh")
+        return _error(text.replace("out_dir (--out)", "--out"))
     except runner.TrialError as error:
         return _error(str(error), TRIAL_FAILED)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as error:
+        terminated = isinstance(error, _Terminated)
         print(
-            f"\nstatrl: interrupted; finished trials are kept in {out_dir}, rerun to resume",
+            f"\nstatrl: {'terminated (SIGTERM)' if terminated else 'interrupted'}; finished "
+            f"trials are kept in {out_dir}, rerun to resume",
             file=sys.stderr,
         )
-        return INTERRUPTED
+        return TERMINATED if terminated else INTERRUPTED
     if args.no_progress:
         print(runner.format_report(result))
     return 0
@@ -164,7 +201,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit code: 0 success, 1 a trial failed, 2 bad usage, 130 interrupted.
+        The exit code: 0 success, 1 a trial failed, 2 bad usage or input, 130 interrupted,
+        143 terminated.
     """
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures are files; never open a window
     parser = build_parser()

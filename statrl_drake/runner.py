@@ -14,7 +14,7 @@ An experiment is a module (``experiments/<name>.py``, registered in :mod:`experi
     ``config.json`` and hashed. It has a field ``n_trials`` (the number of trials the book
     averages over) and a method ``quick(self) -> Config`` returning a tiny version of itself that
     runs in seconds (used by ``--quick`` and by the smoke tests).
-``run_trial(config, seed) -> dict``
+``run_trial(config, seed) -> dict``, or ``run_trial(config, seed, progress=None) -> dict``
     One trial, a pure function of ``(config, seed)``: no global random state, no reading of
     files other trials write. ``seed`` is an int in ``[0, 2**32)``; make the trial's generators
     from it (``np.random.default_rng(seed)``, or ``np.random.SeedSequence(seed).spawn(k)`` for
@@ -25,6 +25,17 @@ An experiment is a module (``experiments/<name>.py``, registered in :mod:`experi
     *rejected* with an error naming where they are (JSON cannot hold them, and writing them as
     strings would hide a broken trial): where a value is legitimately undefined, return
     ``None`` and say so in the experiment.
+
+    A ``run_trial`` that takes a ``progress`` keyword gets a callable
+    ``progress(done: int, total: int) -> None`` to report how far the trial is (e.g. after
+    each policy update: ``progress(k + 1, n_updates)``); the runner shows the reports of the
+    running trials beside its bar (``trial 3: 420/1000``), serially and from pool workers.
+    The runner always passes a callable (a no-op when nothing is shown); it is cheap (at
+    most one report per :data:`PROGRESS_INTERVAL` seconds leaves the trial, plus the first
+    and the last, ``done >= total``), so call it as often as is natural. It must not change
+    the result. Whether ``run_trial`` takes it is read from its signature (a ``progress``
+    parameter or ``**kwargs``); a two-argument ``run_trial`` is called as before. Default it
+    to ``None`` so the trial can also be called directly.
 ``summarize(config, trials) -> dict``
     The content of ``summary.json``: the numbers the book reports, under stable keys. ``trials``
     is the list of results of trials ``0 .. n_trials - 1``, in trial order, exactly as read back
@@ -32,9 +43,13 @@ An experiment is a module (``experiments/<name>.py``, registered in :mod:`experi
     is reserved for the runner.
 ``plot(config, trials, summary, out_dir) -> list[pathlib.Path]``
     Writes the figure(s) (PNG, matplotlib's Agg backend) into ``out_dir`` and returns their
-    paths. ``summary`` includes the runner's ``"meta"`` entry.
+    paths. ``summary`` includes the runner's ``"meta"`` entry. The ``out_dir`` it is given
+    is a fresh staging directory inside the run's directory: when ``plot`` returns, the
+    runner moves every file written there to the same place in the run's directory with
+    ``os.replace``, and returns the moved paths; a ``plot`` that raises or is killed leaves
+    the previous figures whole. So write only into ``out_dir`` and read nothing from it.
 ``artifacts(config, trials, summary, out_dir) -> list[pathlib.Path]`` (optional)
-    Other outputs, e.g. a Meshcat HTML recording of a learned policy.
+    Other outputs, e.g. a Meshcat HTML recording of a learned policy; staged like ``plot``'s.
 
 Seeds
 -----
@@ -56,6 +71,9 @@ Files in ``out_dir``
     different config hash or root seed raise :class:`ResumeMismatchError` instead of mixing
     results; pass ``fresh=True`` (``--fresh``) to start over. Lines for trials beyond
     ``n_trials`` are kept on disk and left out of the summary.
+    A line that is not a valid record (not JSON, NaN or Infinity in it, a field missing)
+    and is not a truncated last line raises :class:`TrialsFileError`; the file is not
+    touched.
 ``config.json``
     The experiment, module, full config, config hash, root seed and ``quick`` flag.
 ``summary.json``
@@ -64,8 +82,15 @@ Files in ``out_dir``
     trial_seconds (summed over all trials, resumed ones included) and version.
 
 The config hash is the SHA-256 of the canonical JSON of the experiment name and the config's
-fields, ``n_trials`` excepted. A run holds an exclusive lock on ``out_dir`` (``.lock``) so that
-two runs cannot append to the same ``trials.jsonl``.
+fields, ``n_trials`` excepted. A run holds an exclusive lock on ``out_dir`` (``.lock``) from
+before it reads ``trials.jsonl`` until its last figure or artifact is in place, so two runs
+(``--fresh`` included) never interleave. ``config.json`` and ``summary.json`` are written to
+a temporary file beside them and renamed over them, figures and artifacts staged (see
+``plot``): a kill at any moment leaves each output old or new, never truncated.
+
+The config is checked (every field a JSON value, no NaN or infinity: :class:`ConfigError`)
+before ``out_dir`` is created; an ``out_dir`` that is a file or cannot be created or written
+raises :class:`OutputDirError` before any trial runs.
 
 Parallel runs
 -------------
@@ -74,6 +99,13 @@ Parallel runs
 module by name, so the experiment must be an importable module, not a ``__main__`` script.
 Results are sorted by trial index before ``summarize``, so serial, parallel and resumed runs
 with the same root seed give the same summary (``meta`` aside).
+
+Workers die with the main process, however it ends: on Linux the kernel kills them when it
+exits (``PR_SET_PDEATHSIG``, so even after SIGKILL), elsewhere a thread in each worker
+watches the parent's pid. Workers ignore SIGINT; on Ctrl-C (or SIGTERM under ``statrl``,
+which turns it into the same ``KeyboardInterrupt``) the main process terminates them at once
+and the interrupt propagates: finished trials are kept, the run resumes. Trial progress
+reports travel from the workers over a ``SimpleQueue`` drained by the main process.
 
 A trial that raises records nothing; the other trials still run and are kept, then
 :class:`TrialError` names every failed trial's index and seed. Rerunning retries only those.
@@ -86,12 +118,17 @@ import concurrent.futures
 import contextlib
 import dataclasses
 import hashlib
+import inspect
 import json
 import math
 import multiprocessing
 import os
 import pathlib
+import shutil
+import signal
 import sys
+import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -110,14 +147,18 @@ except ImportError:  # pragma: no cover
 
 __all__ = [
     "CONFIG_FILE",
+    "PROGRESS_INTERVAL",
     "SUMMARY_FILE",
     "TRIALS_FILE",
+    "ConfigError",
     "ExperimentProtocolError",
+    "OutputDirError",
     "ResumeMismatchError",
     "RunLockedError",
     "RunResult",
     "TrialError",
     "TrialFailure",
+    "TrialsFileError",
     "config_hash",
     "config_to_dict",
     "experiment_name",
@@ -134,6 +175,9 @@ TRIALS_FILE = "trials.jsonl"
 SUMMARY_FILE = "summary.json"
 CONFIG_FILE = "config.json"
 LOCK_FILE = ".lock"
+STAGING_PREFIX = ".staging-"
+PROGRESS_INTERVAL = 0.25
+"""Seconds between two progress reports of one trial that reach the main process."""
 
 _REQUIRED = ("Config", "run_trial", "summarize", "plot")
 _HASH_EXCLUDED = frozenset({"n_trials"})
@@ -152,6 +196,18 @@ class RunLockedError(RuntimeError):
 
 class ResumeMismatchError(ValueError):
     """``trials.jsonl`` in ``out_dir`` was written by a run with another config or root seed."""
+
+
+class TrialsFileError(ValueError):
+    """``trials.jsonl`` is damaged: a line that is not a truncated last line is not a record."""
+
+
+class OutputDirError(OSError):
+    """``out_dir`` cannot be used: it is a file, or it cannot be created or written."""
+
+
+class ConfigError(ValueError):
+    """A config field or override is not a value the config can hold (e.g. infinity)."""
 
 
 @dataclass(frozen=True)
@@ -330,11 +386,28 @@ def config_hash(name: str, config: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)  # read once, at import: the mode new files get
+
+
 def _write_json(path: pathlib.Path, value: Any) -> None:
     """Write ``value`` as indented JSON with sorted keys, atomically."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(_dumps(value, indent=2) + "\n")
-    os.replace(tmp, path)
+    _write_atomic(path, (_dumps(value, indent=2) + "\n").encode())
+
+
+def _write_atomic(path: pathlib.Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path``, make it durable, rename it over
+    ``path``: a kill at any moment leaves the old file or the new one, never a part."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private; a plain open would not
+        with os.fdopen(fd, "wb") as handle:
+            _durable_write(handle, data)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
 
 
 # --------------------------------------------------------------------------- trials.jsonl
@@ -348,7 +421,7 @@ def read_trials(path: os.PathLike | str, *, repair: bool = False) -> dict[int, d
     path : path-like
         The file; a missing file reads as no trials.
     repair : bool
-        If True, cut an unreadable last line off the file so that new lines can be appended.
+        If True, cut a truncated last line off the file so that new lines can be appended.
 
     Returns
     -------
@@ -358,8 +431,10 @@ def read_trials(path: os.PathLike | str, *, repair: bool = False) -> dict[int, d
 
     Raises
     ------
-    ValueError
-        If a line other than the last is not a valid record.
+    TrialsFileError
+        If a line is not a valid record (not JSON, NaN or Infinity in it, a field missing)
+        and is not a truncated last line (one without its newline: a run killed while
+        writing it). The file is left as it is.
     """
     path = pathlib.Path(path)
     if not path.exists():
@@ -370,9 +445,10 @@ def read_trials(path: os.PathLike | str, *, repair: bool = False) -> dict[int, d
     offset = 0  # where the line being read starts: the end of the last good one
     for number, raw in enumerate(lines, start=1):
         if raw.strip():
-            record = _parse_record(raw)
+            record, problem = _parse_record(raw)
             if record is None:
-                _handle_bad_line(path, lines, number, offset, repair)
+                truncated = number == len(lines)  # the last line, and no newline after it
+                _handle_bad_line(path, number, problem, offset, truncated, repair)
                 return records
             records.setdefault(record["index"], record)
         offset += len(raw) + 1
@@ -382,11 +458,24 @@ def read_trials(path: os.PathLike | str, *, repair: bool = False) -> dict[int, d
     return records
 
 
-def _parse_record(raw: bytes) -> dict | None:
+class _NonFiniteInRecord(ValueError):
+    """A stored record holds NaN or Infinity, which the runner never writes."""
+
+
+def _reject_constant(name: str) -> None:
+    raise _NonFiniteInRecord(f"it holds {name}, which the runner never writes")
+
+
+def _parse_record(raw: bytes) -> tuple[dict | None, str]:
+    """``(record, "")``, or ``(None, what is wrong)``."""
     try:
-        record = json.loads(raw)
-    except (ValueError, UnicodeDecodeError):
-        return None
+        record = json.loads(raw, parse_constant=_reject_constant)
+    except UnicodeDecodeError:
+        return None, "not UTF-8 text"
+    except _NonFiniteInRecord as err:
+        return None, str(err)
+    except ValueError:
+        return None, "not valid JSON"
     ok = (
         isinstance(record, dict)
         and isinstance(record.get("index"), int)
@@ -395,17 +484,18 @@ def _parse_record(raw: bytes) -> dict | None:
         and isinstance(record.get("config_hash"), str)
         and isinstance(record.get("result"), dict)
     )
-    return record if ok else None
+    return (record, "") if ok else (None, "lacks index, seed, config_hash or result")
 
 
 def _handle_bad_line(
-    path: pathlib.Path, lines: list[bytes], number: int, offset: int, repair: bool
+    path: pathlib.Path, number: int, problem: str, offset: int, truncated: bool, repair: bool
 ) -> None:
-    """Drop an unreadable last line (killed mid-write); anywhere else it is damage."""
-    if any(rest.strip() for rest in lines[number:]):
-        raise ValueError(
-            f"{path} line {number} is not a valid trial record and is not the last line: the "
-            "file is damaged; move it away or rerun with fresh=True (--fresh)"
+    """Drop a truncated last line (killed mid-write); any other bad line is damage."""
+    if not truncated:
+        raise TrialsFileError(
+            f"{path} line {number} is not a valid trial record ({problem}): the file is "
+            "damaged; remove or repair that line, or rerun with fresh=True (--fresh) to start "
+            "over"
         )
     print(
         f"statrl: {path} line {number} is truncated (a run was killed while writing it); "
@@ -435,7 +525,11 @@ def _exclusive_lock(out_dir: pathlib.Path) -> Iterator[None]:
     if fcntl is None:  # pragma: no cover
         yield
         return
-    with open(out_dir / LOCK_FILE, "w") as handle:
+    try:
+        handle = open(out_dir / LOCK_FILE, "w")  # noqa: SIM115 - closed below
+    except OSError as err:
+        raise _output_dir_error(out_dir, err) from err
+    with handle:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -448,19 +542,142 @@ def _exclusive_lock(out_dir: pathlib.Path) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+# --------------------------------------------------------------------------- progress
+
+
+def _accepts_progress(fn: Callable) -> bool:
+    """Whether ``fn`` takes a ``progress`` keyword (or ``**kwargs``)."""
+    try:
+        parameters = inspect.signature(fn).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    keyword = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    return any(
+        (p.name == "progress" and p.kind in keyword) or p.kind is inspect.Parameter.VAR_KEYWORD
+        for p in parameters
+    )
+
+
+class _Progress:
+    """The ``progress(done, total)`` a trial gets: it forwards the first report, the last
+    (``done >= total``) and at most one per :data:`PROGRESS_INTERVAL` in between to
+    ``send(index, done, total)``, so a trial may call it as often as it likes."""
+
+    def __init__(self, index: int, send: Callable[[int, int, int], None] | None) -> None:
+        self.index = index
+        self.send = send
+        self.last = -math.inf
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.send is None:
+            return
+        now = time.monotonic()
+        if done >= total or now - self.last >= PROGRESS_INTERVAL:
+            self.last = now
+            self.send(self.index, int(done), int(total))
+
+
+_PROGRESS_QUEUE: Any = None  # in a pool worker: where its trials' reports go
+
+
+def _send_to_parent(index: int, done: int, total: int) -> None:
+    # SimpleQueue.put writes the message to the pipe before returning (a message this small
+    # is one atomic write), so it arrives before the trial's result does.
+    _PROGRESS_QUEUE.put((index, done, total))
+
+
+def _postfix(running: Mapping[int, tuple[int, int]], shown: int = 3) -> str:
+    items = sorted(running.items())
+    text = ", ".join(f"trial {i}: {done}/{total}" for i, (done, total) in items[:shown])
+    return text + (f" (+{len(items) - shown} more)" if len(items) > shown else "")
+
+
+# --------------------------------------------------------------------------- pool workers
+
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _pool_worker_init(parent_pid: int, progress_queue: Any) -> None:
+    """Set up a pool worker: it dies with the main process and leaves Ctrl-C to it.
+
+    On Linux the kernel kills the worker when its parent dies (``PR_SET_PDEATHSIG``), even
+    by SIGKILL; elsewhere a thread polls the parent's pid. Without this, workers of a
+    killed run live on, holding the caller's stdout and stderr (``statrl run | tee`` never
+    ends). SIGINT is ignored: the main process turns Ctrl-C (and SIGTERM) into stopping
+    the workers itself, so no worker reports a trial as failed by KeyboardInterrupt.
+    """
+    global _PROGRESS_QUEUE
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _PROGRESS_QUEUE = progress_queue
+    if _set_parent_death_signal(signal.SIGKILL):
+        if os.getppid() != parent_pid:  # the parent died before the call
+            os._exit(1)
+    else:
+        _watch_parent(parent_pid)
+
+
+def _set_parent_death_signal(sig: int) -> bool:
+    """Ask Linux to send ``sig`` to this process when its parent exits; False elsewhere."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+        import ctypes.util
+
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent_pid: int, interval: float = 0.5) -> None:
+    """Exit this process (status 1) once its parent is no longer ``parent_pid``."""
+
+    def watch() -> None:
+        while True:
+            time.sleep(interval)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="statrl-parent-watch", daemon=True).start()
+
+
+def _stop_workers(executor: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Terminate the pool's processes now, rather than wait for their trials to finish."""
+    processes = getattr(executor, "_processes", None) or {}
+    for process in list(processes.values()):
+        with contextlib.suppress(Exception):
+            process.terminate()
+    executor.shutdown(wait=False, cancel_futures=True)
+
+
 # --------------------------------------------------------------------------- executing trials
 
 
-def _timed_trial(fn: Callable[[Any, int], dict], config: Any, seed: int) -> tuple[dict, float]:
+def _timed_trial(
+    fn: Callable[..., dict],
+    config: Any,
+    seed: int,
+    index: int = 0,
+    progress: Callable[[int, int, int], None] | bool | None = None,
+) -> tuple[dict, float]:
     """Run one trial and convert its result (runs in the worker process).
+
+    ``progress`` is how its reports travel (a callable in this process, ``True`` for the
+    worker's queue to the main process, ``None`` for nowhere); a ``run_trial`` that does
+    not take ``progress`` is called as ``fn(config, seed)``.
 
     BLAS is limited to one thread inside a trial: trials run in parallel across processes,
     and the small matrices of most experiments run up to ten times slower when OpenBLAS
     spreads each product over threads (measured: 1000 x 40 Gram matrices).
     """
+    kwargs = {}
+    if _accepts_progress(fn):
+        send = _send_to_parent if progress is True and _PROGRESS_QUEUE is not None else None
+        kwargs["progress"] = _Progress(index, progress if callable(progress) else send)
     start = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"):
-        result = fn(config, seed)
+        result = fn(config, seed, **kwargs)
     if not isinstance(result, Mapping):
         raise TypeError(f"run_trial must return a dict, got {type(result).__name__}")
     return to_json_value(result), time.perf_counter() - start
@@ -475,7 +692,7 @@ def _failure(index: int, seed: int, error: BaseException) -> TrialFailure:
 
 
 def run_trials(
-    fn: Callable[[Any, int], dict],
+    fn: Callable[..., dict],
     config: Any,
     seeds: Sequence[int],
     *,
@@ -485,14 +702,17 @@ def run_trials(
     progress: bool = True,
     desc: str | None = None,
     initial: int = 0,
+    on_progress: Callable[[int, int, int], None] | None = None,
 ) -> dict[int, dict]:
     """Run ``fn(config, seed)`` for each seed, serially or in a process pool.
 
     Parameters
     ----------
     fn : callable
-        ``fn(config, seed) -> dict``, e.g. an experiment's ``run_trial``. With ``workers > 1``
-        it must be a module-level function of an importable module.
+        ``fn(config, seed) -> dict``, e.g. an experiment's ``run_trial``; if it takes a
+        ``progress`` keyword it is called as ``fn(config, seed, progress=progress)`` (see
+        the module docstring). With ``workers > 1`` it must be a module-level function of
+        an importable module.
     config : object
         Passed to every call (pickled to the workers).
     seeds : sequence of int
@@ -505,11 +725,16 @@ def run_trials(
         ``on_result(index, seed, result, seconds)``, called in this process as each trial
         finishes (in completion order), with the result already converted to JSON values.
     progress : bool
-        Show a tqdm progress bar on stderr.
+        Show a tqdm progress bar on stderr; the trials' own progress reports appear after
+        it (``trial 3: 420/1000``).
     desc : str, optional
         The progress bar's label.
     initial : int
         Trials already done, shown on the bar (its total is ``initial + len(seeds)``).
+    on_progress : callable, optional
+        ``on_progress(index, done, total)``, called in this process with each progress
+        report that reaches it (throttled, the last one always), before the trial's
+        ``on_result``.
 
     Returns
     -------
@@ -537,8 +762,21 @@ def run_trials(
     )
     results: dict[int, dict] = {}
     failures: list[TrialFailure] = []
+    running: dict[int, tuple[int, int]] = {}
+    finished: set[int] = set()
+
+    def report(index: int, done: int, total: int) -> None:
+        if index in finished:  # a report that was overtaken by the trial's end
+            return
+        running[index] = (done, total)
+        if on_progress is not None:
+            on_progress(index, done, total)
+        bar.set_postfix_str(_postfix(running))
 
     def finish(index: int, seed: int, outcome: tuple[dict, float] | BaseException) -> None:
+        finished.add(index)
+        if running.pop(index, None) is not None:
+            bar.set_postfix_str(_postfix(running), refresh=False)
         if isinstance(outcome, BaseException):
             failures.append(_failure(index, seed, outcome))
             bar.write(
@@ -550,28 +788,36 @@ def run_trials(
                 on_result(index, seed, *outcome)
         bar.update(1)
 
+    wants = progress or on_progress is not None
     with bar:
         if workers == 1 or len(jobs) <= 1:
-            _run_serial(fn, config, jobs, finish)
+            _run_serial(fn, config, jobs, finish, report if wants else None)
         else:
-            _run_pool(fn, config, jobs, min(workers, len(jobs)), finish)
+            _run_pool(fn, config, jobs, min(workers, len(jobs)), finish, report if wants else None)
     if failures:
         error = TrialError(failures)
         raise error from error.failures[0].exception
     return dict(sorted(results.items()))
 
 
-def _run_serial(fn: Callable, config: Any, jobs: list[tuple[int, int]], finish: Callable) -> None:
+def _run_serial(
+    fn: Callable, config: Any, jobs: list[tuple[int, int]], finish: Callable, report: Any
+) -> None:
     for index, seed in jobs:
         try:
-            outcome: Any = _timed_trial(fn, config, seed)
+            outcome: Any = _timed_trial(fn, config, seed, index, report)
         except Exception as error:  # noqa: BLE001 - recorded, re-raised as TrialError
             outcome = error
         finish(index, seed, outcome)
 
 
 def _run_pool(
-    fn: Callable, config: Any, jobs: list[tuple[int, int]], workers: int, finish: Callable
+    fn: Callable,
+    config: Any,
+    jobs: list[tuple[int, int]],
+    workers: int,
+    finish: Callable,
+    report: Callable[[int, int, int], None] | None,
 ) -> None:
     if getattr(fn, "__module__", None) == "__main__":
         raise ValueError(
@@ -579,19 +825,39 @@ def _run_pool(
             "put it in an importable module or use workers=1"
         )
     context = multiprocessing.get_context("spawn")
-    executor = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    queue = context.SimpleQueue() if report is not None and _accepts_progress(fn) else None
+
+    def drain() -> None:
+        while queue is not None and not queue.empty():
+            report(*queue.get())
+
+    executor = concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=context,
+        initializer=_pool_worker_init,
+        initargs=(os.getpid(), queue),
+    )
     try:
         futures = {
-            executor.submit(_timed_trial, fn, config, seed): (index, seed) for index, seed in jobs
+            executor.submit(_timed_trial, fn, config, seed, index, queue is not None): (index, seed)
+            for index, seed in jobs
         }
-        for future in concurrent.futures.as_completed(futures):
-            index, seed = futures[future]
-            error = future.exception()
-            finish(index, seed, error if error is not None else future.result())
+        pending = set(futures)
+        while pending:
+            done, pending = concurrent.futures.wait(
+                pending, timeout=0.1, return_when=concurrent.futures.FIRST_COMPLETED
+            )
+            drain()
+            for future in done:
+                index, seed = futures[future]
+                error = future.exception()
+                finish(index, seed, error if error is not None else future.result())
     except BaseException:
-        executor.shutdown(wait=False, cancel_futures=True)
+        _stop_workers(executor)  # Ctrl-C, SIGTERM (see cli) or an error in a callback
         raise
     executor.shutdown(wait=True)
+    if queue is not None:
+        queue.close()
 
 
 # --------------------------------------------------------------------------- experiments
@@ -633,12 +899,13 @@ def experiment_name(module: ModuleType) -> str:
 def apply_overrides(config: Any, overrides: dict[str, Any]) -> Any:
     """``dataclasses.replace(config, **overrides)`` with checks: each key must be a field,
     and a value is converted to the type of the field's current value (an int field takes
-    ``"3"`` or ``3``, a tuple field a list); anything else is a ``ValueError`` naming it."""
+    ``"3"`` or ``3``, a tuple field a list); anything else, and a value JSON cannot hold
+    (infinity, NaN), is a :class:`ConfigError` (a ``ValueError``) naming it."""
     fields = {f.name for f in dataclasses.fields(config)}
     changes = {}
     for key, value in overrides.items():
         if key not in fields:
-            raise ValueError(
+            raise ConfigError(
                 f"{type(config).__name__} has no field {key!r}; fields: {', '.join(sorted(fields))}"
             )
         current = getattr(config, key)
@@ -647,7 +914,7 @@ def apply_overrides(config: Any, overrides: dict[str, Any]) -> Any:
                 value = ast.literal_eval(value)
             except (ValueError, SyntaxError) as err:
                 if not isinstance(current, tuple):
-                    raise ValueError(f"{key}={value!r}: not a Python literal") from err
+                    raise ConfigError(f"{key}={value!r}: not a Python literal") from err
                 value = [v.strip() for v in value.split(",") if v.strip()]  # a,b,c
         if isinstance(current, bool) or current is None:
             ok = current is None or isinstance(value, bool)
@@ -662,7 +929,15 @@ def apply_overrides(config: Any, overrides: dict[str, Any]) -> Any:
         else:
             ok = isinstance(value, type(current))
         if not ok:
-            raise ValueError(f"{key}={value!r}: expected a value like the default {current!r}")
+            raise ConfigError(f"{key}={value!r}: expected a value like the default {current!r}")
+        try:
+            to_json_value(value, key)
+        except ValueError as err:
+            raise ConfigError(
+                f"{key}={overrides[key]!r}: not finite (a config holds finite numbers only)"
+            ) from err
+        except TypeError as err:
+            raise ConfigError(f"{key}={overrides[key]!r}: {err}") from err
         changes[key] = value
     return dataclasses.replace(config, **changes)
 
@@ -806,47 +1081,55 @@ def run_experiment(
     _check_int("workers", workers, minimum=1)
     root_seed = int(root_seed)
     out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     trials_path, summary_path, config_path = _paths(out_dir)
     seeds = trial_seeds(root_seed, config.n_trials)
-    digest = config_hash(name, config)
-    fields = config_to_dict(config)
-    with _exclusive_lock(out_dir):
-        if fresh:
-            for path in (trials_path, summary_path):
-                path.unlink(missing_ok=True)
-        stored = read_trials(trials_path, repair=True)
-        done = _check_resume(stored, digest, seeds, config_path, fields, root_seed)
-        _write_json(
-            config_path,
-            {
-                "experiment": name,
-                "module": module.__name__,
-                "config": fields,
-                "config_hash": digest,
-                "root_seed": root_seed,
-                "quick": quick,
-            },
-        )
-        _run_missing(module, config, seeds, done, digest, trials_path, workers, progress, name)
-    trials = [done[i]["result"] for i in range(config.n_trials)]
-    meta = {
-        "experiment": name,
-        "module": module.__name__,
-        "n_trials": config.n_trials,
-        "root_seed": root_seed,
-        "quick": quick,
-        "config_hash": digest,
-        "trial_seconds": round(sum(float(record.get("seconds", 0)) for record in done.values()), 3),
-        "version": _version(),
-    }
-    summary = _summarize(module, config, trials, meta, start)
-    _write_json(summary_path, summary)
-    figures = _checked_paths(module.plot(config, trials, summary, out_dir), "plot")
-    extra = getattr(module, "artifacts", None)
-    artifacts = []
-    if extra is not None:
-        artifacts = _checked_paths(extra(config, trials, summary, out_dir), "artifacts")
+    try:  # everything about the config is checked before anything is created
+        digest = config_hash(name, config)
+        fields = config_to_dict(config)
+    except (ValueError, TypeError) as err:
+        raise ConfigError(str(err)) from err
+    _make_out_dir(out_dir)
+    with _exclusive_lock(out_dir):  # held until the last output is in place
+        try:
+            _remove_staging(out_dir)
+            if fresh:
+                for path in (trials_path, summary_path):
+                    path.unlink(missing_ok=True)
+            stored = read_trials(trials_path, repair=True)
+            done = _check_resume(stored, digest, seeds, config_path, fields, root_seed)
+            _write_json(
+                config_path,
+                {
+                    "experiment": name,
+                    "module": module.__name__,
+                    "config": fields,
+                    "config_hash": digest,
+                    "root_seed": root_seed,
+                    "quick": quick,
+                },
+            )
+            handle = open(trials_path, "ab")  # noqa: SIM115 - closed by _run_missing
+        except OSError as err:
+            raise _output_dir_error(out_dir, err) from err
+        _run_missing(module, config, seeds, done, digest, handle, trials_path, workers, progress)
+        trials = [done[i]["result"] for i in range(config.n_trials)]
+        meta = {
+            "experiment": name,
+            "module": module.__name__,
+            "n_trials": config.n_trials,
+            "root_seed": root_seed,
+            "quick": quick,
+            "config_hash": digest,
+            "trial_seconds": round(sum(float(r.get("seconds", 0)) for r in done.values()), 3),
+            "version": _version(),
+        }
+        summary = _summarize(module, config, trials, meta, start)
+        _write_json(summary_path, summary)
+        figures = _write_outputs(module.plot, "plot", (config, trials, summary), out_dir)
+        extra = getattr(module, "artifacts", None)
+        artifacts = []
+        if extra is not None:
+            artifacts = _write_outputs(extra, "artifacts", (config, trials, summary), out_dir)
     result = RunResult(
         out_dir, summary, trials, figures, artifacts, trials_path, summary_path, config_path, seeds
     )
@@ -861,14 +1144,15 @@ def _run_missing(
     seeds: list[int],
     done: dict[int, dict],
     digest: str,
+    handle: Any,
     trials_path: pathlib.Path,
     workers: int,
     progress: bool,
-    name: str,
 ) -> None:
-    """Run the trials not in ``done``, appending each to ``trials.jsonl`` as it finishes."""
+    """Run the trials not in ``done``, appending each to ``handle`` (``trials.jsonl``, open
+    for appending; closed here) as it finishes."""
     todo = [index for index in range(len(seeds)) if index not in done]
-    with open(trials_path, "ab") as handle:
+    with handle:
 
         def record(index: int, seed: int, result: dict, seconds: float) -> None:
             line = {
@@ -891,11 +1175,61 @@ def _run_missing(
                 workers=workers,
                 on_result=record,
                 progress=progress,
-                desc=name,
+                desc=experiment_name(module),
                 initial=len(done),
             )
         except TrialError as error:
             raise TrialError(error.failures, where=str(trials_path)) from error.__cause__
+
+
+def _output_dir_error(out_dir: pathlib.Path, err: OSError) -> OutputDirError:
+    if isinstance(err, FileExistsError | NotADirectoryError):
+        files = [p for p in (out_dir, *out_dir.parents) if p.exists() and not p.is_dir()]
+        blocker = files[0] if files else err.filename
+        what = f"out_dir {out_dir} is not a directory ({blocker} is a file)"
+    else:
+        what = f"cannot write to out_dir {out_dir}: {err.strerror or err}"
+    return OutputDirError(f"{what}; choose another out_dir (--out)")
+
+
+def _make_out_dir(out_dir: pathlib.Path) -> None:
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise _output_dir_error(out_dir, err) from err
+
+
+def _remove_staging(out_dir: pathlib.Path) -> None:
+    """Remove staging directories left by a run killed while writing its outputs."""
+    for stale in out_dir.glob(STAGING_PREFIX + "*"):
+        shutil.rmtree(stale, ignore_errors=True)
+
+
+def _write_outputs(
+    write: Callable, what: str, args: tuple, out_dir: pathlib.Path
+) -> list[pathlib.Path]:
+    """Call ``write(*args, staging)`` (an experiment's ``plot`` or ``artifacts``) with a
+    fresh staging directory inside ``out_dir``, then move every file it wrote to the same
+    place in ``out_dir`` with ``os.replace``: an output is replaced whole or not at all, and
+    a ``write`` that fails or is killed half way leaves the previous outputs as they were.
+
+    Returns the paths ``write`` returned, moved to ``out_dir``.
+    """
+    staging = pathlib.Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out_dir))
+    try:
+        paths = _checked_paths(write(*args, staging), what)
+        root = staging.resolve()
+        resolved = [path.resolve() for path in paths]
+        for source in sorted(p for p in staging.rglob("*") if not p.is_dir()):
+            target = out_dir / source.relative_to(staging)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(source, target)
+        return [
+            out_dir / full.relative_to(root) if full.is_relative_to(root) else path
+            for path, full in zip(paths, resolved, strict=True)
+        ]
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
 
 
 def _summarize(
