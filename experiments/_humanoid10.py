@@ -377,9 +377,11 @@ def plot_methods(config, summary: dict, title: str, path: pathlib.Path) -> list:
             label=METHOD_LABELS[m] + (schedule if m == "iw_pgpe" else "") + ", real robot",
         )
         if "model_return_mean" in s:
-            # the model's own estimate of the same priors' return (no real trajectories)
+            # The model's own estimate of a prior's return (no real trajectories): entry i
+            # is the gradient batch of update x[i + 1], drawn from the prior after update
+            # x[i + 1] - 1, so it is plotted there.
             axis.plot(
-                x[1:],
+                x[1:] - 1,
                 s["model_return_mean"],
                 ls="--",
                 marker="x",

@@ -63,7 +63,10 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    title = f"CB-i 9 joints, bimodal noise, budget {config.budget} ({len(trials)} runs)"
+    title = (
+        f"CB-i 9 joints, bimodal noise, budget {config.budget} ({len(trials)} runs)\n"
+        f"M-PGPE: {fig10_9.scheme_label(config)}"
+    )
     return _humanoid10.plot_methods(config, summary, title, pathlib.Path(out_dir) / f"{NAME}.png")
 
 

@@ -126,8 +126,20 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     return _humanoid10.summarize_methods(config, trials, BOOK, CLAIMS)
 
 
+def scheme_label(config: Config) -> str:
+    """How M-PGPE's budget was gathered, for figure titles."""
+    prior = f", prior scale {config.prior_scale:g}" if config.prior_scale != 1.0 else ""
+    if config.collection == "policy":
+        return f"budget from the initial prior's policies{prior}"
+    speed = f", start speeds ±{config.start_speed:g} rad/s" if config.start_speed else ""
+    return f"random budget: targets ±{config.target_window:g}°{speed}{prior}"
+
+
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    title = f"CB-i 2 joints, bimodal noise, budget {config.budget} ({len(trials)} runs)"
+    title = (
+        f"CB-i 2 joints, bimodal noise, budget {config.budget} ({len(trials)} runs)\n"
+        f"M-PGPE: {scheme_label(config)}"
+    )
     return _humanoid10.plot_methods(config, summary, title, pathlib.Path(out_dir) / f"{NAME}.png")
 
 
