@@ -65,6 +65,8 @@ __all__ = [
 ]
 
 PACKAGE_NAME = "statrl_drake_models"
+# The folder that holds statrl_drake/, models/ and systems/: the source tree, or
+# site-packages after a wheel install (pyproject.toml ships both folders beside the package).
 _REPO_ROOT = Path(__file__).resolve().parents[2]
 
 QUANTITIES = ("position", "velocity")
