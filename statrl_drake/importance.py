@@ -37,7 +37,12 @@ __all__ = [
     "weights",
     "effective_sample_size",
     "target_log_probs",
+    "IMPORTANCE_SCHEMES",
+    "log_step_weights",
 ]
+
+IMPORTANCE_SCHEMES = ("none", "episodic", "per_decision", "adaptive")
+"""Weighting schemes of the off-policy LSPI estimators, book §4.2: NIW, EIW, PIW, AIW."""
 
 
 def _first_index(mask: np.ndarray) -> tuple[int, ...]:
@@ -259,3 +264,40 @@ def target_log_probs(policy, episodes) -> np.ndarray:
     if logp.shape != (n * t,):
         raise ValueError(f"policy.log_prob returned shape {logp.shape}, expected ({n * t},)")
     return logp.reshape(n, t)
+
+
+def log_step_weights(logp_target, logp_behavior, scheme: str, nu: float = 1.0) -> np.ndarray:
+    """Log of the weight each step ``(n, t)`` gets in an off-policy LSPI fit (book §4.2).
+
+    ``scheme`` names the estimator:
+
+    - ``"none"``: NIW, every weight 1 (log 0);
+    - ``"episodic"``: EIW (§4.2.1), the whole-episode ratio ``w_{T,n}`` at every step;
+    - ``"per_decision"``: PIW (§4.2.2), ``w_{t,n}``, the ratios up to step ``t``;
+    - ``"adaptive"``: AIW (§4.2.3), ``(w_{t,n})^nu`` with the flattening ``nu`` in [0, 1]
+      (``nu = 0`` is NIW, ``nu = 1`` is PIW).
+
+    ``nu`` is only read by ``"adaptive"``; any other scheme with ``nu != 1`` raises, so a
+    flattening cannot be silently ignored.
+
+    Parameters
+    ----------
+    logp_target, logp_behavior : array_like, shape (N, T)
+        Log-probabilities of the taken actions under the evaluated and the behaviour policy.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, T)
+    """
+    if scheme not in IMPORTANCE_SCHEMES:
+        raise ValueError(f"scheme must be one of {IMPORTANCE_SCHEMES}, got {scheme!r}")
+    if scheme != "adaptive" and nu != 1.0:
+        raise ValueError(f"nu is the flattening of scheme 'adaptive'; got nu={nu} with {scheme!r}")
+    per_decision = log_per_decision_weights(logp_target, logp_behavior)
+    if scheme == "none":
+        return np.zeros_like(per_decision)
+    if scheme == "episodic":
+        return np.repeat(per_decision[:, -1:], per_decision.shape[1], axis=1)
+    if scheme == "per_decision":
+        return per_decision
+    return flatten(per_decision, nu)

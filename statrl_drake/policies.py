@@ -147,6 +147,12 @@ class _QPolicy(DiscretePolicy):
     def probabilities(self, states: np.ndarray) -> np.ndarray:
         return self._probs_from_q(self.q_values(states))
 
+    def log_probabilities_from_state_features(self, phi_s: np.ndarray) -> np.ndarray:
+        """``log pi(a | s)`` for every action ``(M, n_actions)`` from precomputed features
+        (``-inf`` where an action has probability 0)."""
+        with np.errstate(divide="ignore"):
+            return np.log(self.probabilities_from_state_features(phi_s))
+
     def _probs_from_q(self, q: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
@@ -210,6 +216,10 @@ class GibbsPolicy(_QPolicy):
 
     def _probs_from_q(self, q: np.ndarray) -> np.ndarray:
         return np.exp(self._log_softmax(q))
+
+    def log_probabilities_from_state_features(self, phi_s: np.ndarray) -> np.ndarray:
+        # The log-softmax directly: never log(0) for a very unlikely action.
+        return self._log_softmax(self.features.q_values_from_state_features(phi_s, self._theta))
 
     def log_prob(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
         logp = self._log_probabilities(states)

@@ -11,19 +11,35 @@ from statrl_drake.value.lspi import (
     solve_q,
 )
 from statrl_drake.value.model_selection import CrossValidation, CVResult, cross_validate
+from statrl_drake.value.sample_reuse import (
+    NU_GRID,
+    IWCVResult,
+    ReuseStore,
+    SRPIResult,
+    generalization_error,
+    importance_weighted_cv,
+    srpi,
+)
 from statrl_drake.value.solvers import IllConditionedWarning
 
 __all__ = [
+    "NU_GRID",
     "BellmanDesign",
     "CVResult",
     "CrossValidation",
+    "IWCVResult",
     "IllConditionedWarning",
     "LSPIFit",
     "PolicyIterationResult",
+    "ReuseStore",
+    "SRPIResult",
     "bellman_design",
     "cross_validate",
     "fit_q",
+    "generalization_error",
+    "importance_weighted_cv",
     "improve",
     "policy_iteration",
     "solve_q",
+    "srpi",
 ]

@@ -10,6 +10,13 @@ basis ``psi(s, a) = phi(s, a) - gamma E_{pi(a'|s') p(s'|s,a)}[phi(s', a')]`` (§
   ``theta = (Phi^T Psi)^-1 Phi^T r``, which handles the noise in ``psi-hat`` soundly
   (Bradtke & Barto 1996).
 
+Off-policy evaluation (ch. 4): with ``importance`` the squared residual of each sample is
+weighted by the importance weight of the evaluated policy over the behaviour policy that
+collected it (``Episodes.logp_behavior``), §4.2: ``"episodic"`` (EIW, eq. 4.2),
+``"per_decision"`` (PIW) or ``"adaptive"`` (AIW, the per-decision weight to the power
+``nu``). The Bellman-residual fit becomes ``theta = (Psi^T W Psi)^-1 Psi^T W r`` (§4.2.3) and
+the fixed-point fit ``theta = (Phi^T W Psi)^-1 Phi^T W r``.
+
 Regularisation (§2.2.3) is ``"none"``, ``"ridge"`` or ``"lasso"`` with strength ``lam`` on the
 per-sample objective (see :mod:`statrl_drake.value.solvers` for the 1/NT convention). For the
 fixed-point estimator, which is not the minimiser of a loss, ridge adds ``lam I`` to
@@ -32,6 +39,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from statrl_drake import importance as iw
 from statrl_drake.data import Episodes
 from statrl_drake.features.base import StateActionCopy
 from statrl_drake.policies import (
@@ -68,29 +76,48 @@ class BellmanDesign:
 
     ``phi (n, B)`` is ``phi(s_t, a_t)``, ``psi (n, B)`` the empirical composite basis,
     ``rewards (n,)``, and ``episode (n,)`` the episode each row came from (for CV folds).
+    ``weights (n,)``, if set, are the importance weights of the rows (the diagonal of the
+    book's ``W``, §4.2.3); ``None`` weighs every row 1.
     """
 
     phi: np.ndarray
     psi: np.ndarray
     rewards: np.ndarray
     episode: np.ndarray
+    weights: np.ndarray | None = None
 
     @property
     def n(self) -> int:
         return self.rewards.shape[0]
 
     def subset(self, mask: np.ndarray) -> BellmanDesign:
-        return BellmanDesign(self.phi[mask], self.psi[mask], self.rewards[mask], self.episode[mask])
+        w = None if self.weights is None else self.weights[mask]
+        return BellmanDesign(
+            self.phi[mask], self.psi[mask], self.rewards[mask], self.episode[mask], w
+        )
+
+    @cached_property
+    def row_scaled(self) -> BellmanDesign:
+        """The unweighted design whose rows are scaled by ``sqrt(w)``: every product the
+        estimators form (``Psi^T W Psi``, ``Phi^T W Psi``, ``Phi^T W r``, ...) is then a plain
+        one. Itself when there are no weights."""
+        if self.weights is None:
+            return self
+        sw = np.sqrt(self.weights)
+        return BellmanDesign(
+            self.phi * sw[:, None], self.psi * sw[:, None], self.rewards * sw, self.episode
+        )
 
     @cached_property
     def psi_gram(self) -> tuple[np.ndarray, np.ndarray]:
-        """``Psi^T Psi`` and ``Psi^T r`` (cached: CV reuses a design for many ``lam``)."""
-        return self.psi.T @ self.psi, self.psi.T @ self.rewards
+        """``Psi^T W Psi`` and ``Psi^T W r`` (cached: CV reuses a design for many ``lam``)."""
+        d = self.row_scaled
+        return d.psi.T @ d.psi, d.psi.T @ d.rewards
 
     @cached_property
     def projected(self) -> tuple[np.ndarray, np.ndarray]:
         """``M Psi`` and ``M r`` with ``M^T M = Phi (Phi^T Phi)^-1 Phi^T / n`` (cached)."""
-        return _projected(self)
+        return _projected(self.row_scaled)
 
 
 def _expected_next_features(
@@ -150,13 +177,16 @@ def bellman_design(
     policy: DiscretePolicy,
     gamma: float,
     pool_same_state_action: bool = True,
+    importance: str = "none",
+    nu: float = 1.0,
 ) -> BellmanDesign:
-    """Design matrices ``Phi``, ``Psi-hat`` and rewards ``r`` for evaluating ``policy``.
+    """Design matrices ``Phi``, ``Psi-hat``, rewards ``r`` and weights for evaluating ``policy``.
 
     Parameters
     ----------
     episodes:
-        Discrete-action samples (any behaviour policy; no importance weighting here).
+        Discrete-action samples from any behaviour policy; the importance-weighted schemes
+        need their ``logp_behavior``.
     features:
         ``phi(s, a)`` as state features copied over the action set (eq. 3.1).
     policy:
@@ -167,7 +197,20 @@ def bellman_design(
     pool_same_state_action:
         Average the next-state term over all samples from the same ``(s, a)``, the
         ``psi-hat`` of §2.2.2. With continuous states every ``(s, a)`` is unique and this is
-        a no-op; ``False`` uses each sample's own next state.
+        a no-op; ``False`` uses each sample's own next state. The pooled average is
+        unweighted also under importance weighting, as in §4.1: ``p(s'|s,a)`` does not
+        depend on the policy, so every sample from ``(s, a)`` is a draw from it.
+    importance:
+        ``"none"`` (NIW, plain LSPI), ``"episodic"`` (EIW, §4.2.1), ``"per_decision"``
+        (PIW, §4.2.2) or ``"adaptive"`` (AIW, §4.2.3): the row weights of
+        :func:`statrl_drake.importance.log_step_weights` for ``policy`` over the behaviour.
+    nu:
+        The flattening of ``"adaptive"``, in ``[0, 1]``; ``nu = 0`` gives no weights at all
+        (exactly plain LSPI), ``nu = 1`` the per-decision weights.
+
+    The weights are scaled to mean 1 over the rows (computed in log space, so long
+    horizons cannot overflow). Unregularised, ``theta`` does not depend on that scale; with
+    ridge or LASSO it keeps ``lam`` on the same footing as without weights.
     """
     if not episodes.discrete:
         raise ValueError("LSPI needs discrete actions (Episodes with n_actions set)")
@@ -190,7 +233,33 @@ def bellman_design(
         keys = np.column_stack([tr.states, tr.actions.astype(float)])
         next_term = _group_mean(keys, next_term)
     psi = phi - gamma * next_term
-    return BellmanDesign(phi, psi, tr.rewards, tr.episode)
+    weights = _row_weights(episodes, policy, importance, nu)
+    return BellmanDesign(phi, psi, tr.rewards, tr.episode, weights)
+
+
+def _row_weights(
+    episodes: Episodes, policy: DiscretePolicy, importance: str, nu: float
+) -> np.ndarray | None:
+    """Mean-one importance weights in the design's time-major row order, or ``None``."""
+    if importance not in iw.IMPORTANCE_SCHEMES:
+        raise ValueError(f"importance must be one of {iw.IMPORTANCE_SCHEMES}, got {importance!r}")
+    if importance == "adaptive" and not (np.isfinite(nu) and 0.0 <= nu <= 1.0):
+        raise ValueError(f"nu must be in [0, 1], got {nu}")
+    if importance == "none" or (importance == "adaptive" and nu == 0.0):
+        if importance == "none" and nu != 1.0:
+            raise ValueError(f"nu is the flattening of importance='adaptive'; got nu={nu}")
+        return None
+    if episodes.logp_behavior is None:
+        raise ValueError(
+            f"importance={importance!r} needs episodes.logp_behavior (the behaviour policy's "
+            "log-probabilities of the taken actions); these episodes have none"
+        )
+    target = iw.target_log_probs(policy, episodes)
+    log_w = iw.log_step_weights(target, episodes.logp_behavior, importance, nu)
+    if np.all(log_w == -np.inf):
+        raise ValueError("every importance weight is 0: the evaluated policy never takes the "
+                         "sampled actions")  # fmt: skip
+    return iw.weights(log_w.T.reshape(-1), normalize=True)
 
 
 @dataclass(frozen=True)
@@ -246,9 +315,10 @@ def solve_q(
             # ||M (Psi theta - r)||^2 with M of B rows: a B-sample LASSO scaled back to 1/n.
             theta = solvers.lasso(m_psi.T @ m_psi, m_psi.T @ m_r, 1, lam_eff, method=lasso_method)
         else:
-            a = design.phi.T @ design.psi / n + lam_eff * np.eye(b)
+            d = design.row_scaled
+            a = d.phi.T @ d.psi / n + lam_eff * np.eye(b)
             theta, info = solvers.guarded_solve(
-                a, design.phi.T @ design.rewards / n, name="Phi^T Psi (LSTD-Q)"
+                a, d.phi.T @ d.rewards / n, name="Phi^T Psi (LSTD-Q)"
             )
             cond, jitter = info.condition, info.jitter
     if not np.all(np.isfinite(theta)):
@@ -265,9 +335,17 @@ def fit_q(
     regularizer: str = "none",
     lam: float = 0.0,
     pool_same_state_action: bool = True,
+    importance: str = "none",
+    nu: float = 1.0,
 ) -> LSPIFit:
-    """Policy evaluation by least squares: :func:`bellman_design` then :func:`solve_q`."""
-    design = bellman_design(episodes, features, policy, gamma, pool_same_state_action)
+    """Policy evaluation by least squares: :func:`bellman_design` then :func:`solve_q`.
+
+    ``importance`` and ``nu`` make it off-policy (§4.2): ``fit_q(..., importance="adaptive",
+    nu=0.5)`` is the AIW estimator ``theta-hat_AIW`` of §4.2.3.
+    """
+    design = bellman_design(
+        episodes, features, policy, gamma, pool_same_state_action, importance, nu
+    )
     return solve_q(design, estimator, regularizer, lam)
 
 
