@@ -312,8 +312,18 @@ def test_srpi_with_nu_zero_is_lspi_on_all_rounds_samples():
 
     tau = lambda it: 2.0 * it  # noqa: E731
     a = run(lambda c: srpi(features, 0.9, c, 4, nu=0.0, tau=tau))
-    b = run(lambda c: policy_iteration(features, 0.9, collect=c, rule="gibbs", tau=tau,
-                                       max_iterations=4, tol=0.0, reuse_samples=True))  # fmt: skip
+    b = run(
+        lambda c: policy_iteration(
+            features,
+            0.9,
+            collect=c,
+            rule="gibbs",
+            tau=tau,
+            max_iterations=4,
+            tol=0.0,
+            reuse_samples=True,
+        )
+    )
     np.testing.assert_allclose(np.array(a.thetas), np.array(b.thetas), rtol=1e-9, atol=1e-10)
 
 
@@ -324,8 +334,15 @@ def test_srpi_is_deterministic_per_seed():
     def run(seed):
         rng = np.random.default_rng(seed)
         initial = GibbsPolicy(features, rng.normal(size=features.n_features))
-        return srpi(features, 0.95, lambda p, it: env.rollout(p, 5, 30, rng), 3,
-                    tau=lambda it: float(it), initial_policy=initial, rng=rng)  # fmt: skip
+        return srpi(
+            features,
+            0.95,
+            lambda p, it: env.rollout(p, 5, 30, rng),
+            3,
+            tau=lambda it: float(it),
+            initial_policy=initial,
+            rng=rng,
+        )
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IllConditionedWarning)

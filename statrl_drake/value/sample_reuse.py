@@ -353,10 +353,13 @@ class ReuseStore:
                         keep[slices[j]] = False
                         trains.append(
                             _block_stats(
-                                None if phi is None else phi[keep], train_psi[j],
-                                rewards[keep], lw[keep], estimator,
+                                None if phi is None else phi[keep],
+                                train_psi[j],
+                                rewards[keep],
+                                lw[keep],
+                                estimator,
                             )
-                        )  # fmt: skip
+                        )
                     total = _block_stats(
                         d["phi"], all_psi, d["rewards"], _flat(ev.log_w, nu), estimator
                     )
@@ -452,14 +455,16 @@ def _normalized(stats: _Stats) -> _Stats:
 def _solve(stats: _Stats, estimator: str, regularizer: str, lam: float, check=False):
     lam_eff = 0.0 if regularizer == "none" else float(lam)
     if estimator == "bellman_residual":
-        theta, _ = solvers.ridge(stats.matrix, stats.vector, stats.n, lam_eff,
-                                 name="Psi^T W Psi (AIW, §4.2.3)")  # fmt: skip
+        theta, _ = solvers.ridge(
+            stats.matrix, stats.vector, stats.n, lam_eff, name="Psi^T W Psi (AIW, §4.2.3)"
+        )
     else:
         b = stats.matrix.shape[0]
         theta, _ = solvers.guarded_solve(
-            stats.matrix / stats.n + lam_eff * np.eye(b), stats.vector / stats.n,
+            stats.matrix / stats.n + lam_eff * np.eye(b),
+            stats.vector / stats.n,
             name="Phi^T W Psi (AIW fixed point)",
-        )  # fmt: skip
+        )
     if check and not np.all(np.isfinite(theta)):
         raise FloatingPointError("policy evaluation produced a non-finite theta")
     return theta

@@ -1,0 +1,71 @@
+"""Figure 4.3: true generalisation error of NIW, PIW and AIW+IWCV against N.
+
+§4.3.2 on the 10-state chain walk (protocol: :mod:`experiments._ch4`): nu = 0, nu = 1, and
+nu chosen from {0, 0.1, ..., 1} by 5-fold IWCV in each trial. The book's reading: NIW stops
+improving from N = 30 on (its bias), PIW is worse than NIW for N <= 20 (its variance), and
+AIW+IWCV is best or comparable at every N. The summary tests, per N, AIW+IWCV against each
+(paired one-sided t-tests of G; "best or comparable" means no method is significantly
+better) and PIW against NIW.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import numpy as np
+
+from experiments import _ch4, _claims
+
+NAME = "fig4_3"
+REPRODUCES = "Figure 4.3: true G of NIW, PIW and AIW+IWCV vs number of episodes, chain walk"
+
+
+@dataclasses.dataclass
+class Config(_ch4.IllustrationConfig):
+    """Settings of Figure 4.3 (defaults: the book's protocol)."""
+
+    n_episodes: tuple[int, ...] = (10, 20, 30, 40, 50)
+    """Training set sizes N."""
+
+    def quick(self) -> Config:
+        return dataclasses.replace(self, n_trials=2, n_episodes=(10, 20), nus=(0.0, 0.5, 1.0))
+
+
+def run_trial(config: Config, seed: int) -> dict:
+    return _ch4.illustration_trial(config, seed)
+
+
+def summarize(config: Config, trials: list[dict]) -> dict:
+    out = _ch4.summarize_illustration(config, trials)
+    claims = []
+    for n in config.n_episodes:
+        per = _ch4._method_values(config, trials, n)
+        negated = {m: (-np.asarray(v)).tolist() for m, v in per.items()}
+        test = _claims.best(negated, "aiw_iwcv", f"N={n}: AIW+IWCV has the lowest G")
+        test["best_or_comparable"] = test["verdict"] != "contradicted"
+        claims.append(test)
+        if n <= 20 and "piw" in per and "niw" in per:
+            claims.append(
+                _claims.paired(per["piw"], per["niw"], f"N={n}: PIW's G above NIW's", "piw", "niw")
+            )
+    out["claims"] = claims
+    return out
+
+
+def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    plt = _ch4._pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    ns = summary["n_episodes"]
+    for m in _ch4.G_METHODS:
+        if m not in summary["G_methods"][str(ns[0])]:
+            continue
+        mean = [summary["G_methods"][str(n)][m] for n in ns]
+        se = [summary["G_methods_se"][str(n)][m] for n in ns]
+        ax.errorbar(ns, mean, yerr=se, marker="o", ms=3, capsize=2, label=_ch4.G_LABELS[m])
+    ax.set_xlabel("number of episodes N")
+    ax.set_ylabel("true generalisation error G")
+    ax.set_title(f"Chain walk, T = {config.horizon}, {len(trials)} trials")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _ch4.save(fig, pathlib.Path(out_dir) / "fig4_3.png")
