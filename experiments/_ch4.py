@@ -294,7 +294,7 @@ def curve_claims(methods, trials, label: str, improving: bool = True) -> list[di
                 _claims.paired(
                     [c[-1] for c in curves],
                     [c[mid] for c in curves],
-                    f"{label}: {LABELS[m]} improves after the middle round (book: only SRPI does)",
+                    f"{label}: {LABELS[m]} improves after the middle round",
                     f"{m} final",
                     f"{m} middle",
                 )
@@ -320,7 +320,10 @@ class ChainSRPIConfig:
     sigma: float = 10.0
     """Kernel width (that of §4.2.4)."""
     tau_per_round: float = 2.0
-    """Gibbs temperature tau = tau_per_round * L (the book: 2L)."""
+    """Gibbs temperature ``tau = tau_per_round * L`` (the book: 2L), or its inverse."""
+    temperature: str = "book"
+    """``"book"``: tau = 2L as printed, the policy grows more random every round;
+    ``"inverse"``: tau = 1 / (2L), greedier every round."""
     nus: tuple[float, ...] = NU_GRID
     """IWCV's candidates."""
     n_folds: int = 5
@@ -330,6 +333,15 @@ class ChainSRPIConfig:
 
     def quick(self) -> ChainSRPIConfig:
         return dataclasses.replace(self, n_trials=2, n_iterations=3, nus=(0.0, 0.5, 1.0))
+
+
+def chain_temperature(config: ChainSRPIConfig):
+    c = config.tau_per_round
+    if config.temperature == "book":
+        return lambda it: c * it
+    if config.temperature == "inverse":
+        return lambda it: 1.0 / (c * it)
+    raise ValueError(f"temperature must be 'book' or 'inverse', got {config.temperature!r}")
 
 
 def chain_srpi_trial(config: ChainSRPIConfig, seed: int) -> dict:
@@ -355,7 +367,7 @@ def chain_srpi_trial(config: ChainSRPIConfig, seed: int) -> dict:
             make_collect,
             lambda p: mdp.expected_return(p, horizon=config.horizon),
             config.n_iterations,
-            lambda it: config.tau_per_round * it,
+            chain_temperature(config),
             initial_theta,
             config.methods,
             config.nus,
