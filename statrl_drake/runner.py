@@ -1068,6 +1068,15 @@ def run_experiment(
 
     Raises
     ------
+    ConfigError
+        If the config or an override holds a value JSON cannot (infinity, NaN), before
+        ``out_dir`` is created.
+    OutputDirError
+        If ``out_dir`` is a file or cannot be created or written, before any trial runs.
+    RunLockedError
+        If another run holds ``out_dir``.
+    TrialsFileError
+        If ``trials.jsonl`` is damaged (it is left as it is).
     ResumeMismatchError
         If ``out_dir`` holds trials of another config or root seed (and ``fresh`` is False).
     TrialError
