@@ -27,6 +27,16 @@ MDP (the book used test episodes); on the Drake tasks the mean over fresh test e
 are never used for learning. The first point, at 0 episodes, is the initial policy.
 On the chain walk each trial draws the three kernel centres at random from the states (as
 §4.4.2 says), kernel width sigma 10 as in §4.2.4.
+
+The temperature. The book's schedules raise ``tau`` every round, so the Gibbs policies grow
+more random as learning goes on, and no learner can show the rising curves of the book's
+figures. Measured with the book's schedule (``temperature="book"``, the default): on the
+chain walk (30 runs, N = 5) the expected return falls from 1.98 (the random initial
+policies) to 1.36 for all three learners (uniform actions: 1.30); on the Drake pendulum and
+mountain car (2 runs each) the test return peaks after round 1 and falls back.
+``temperature="inverse"`` (``tau = 1 / (2L)`` on the chain walk, ``1 / L`` on the Drake tasks)
+makes the policies greedier every round instead, and there the learners do learn (chain
+walk, 30 runs, N = 5: 1.98 -> 3.79 for nu = 0, 4.38 for nu = 1, 4.08 for SRPI).
 """
 
 from __future__ import annotations

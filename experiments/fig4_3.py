@@ -37,7 +37,23 @@ def run_trial(config: Config, seed: int) -> dict:
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
+    """``G`` / ``G_iwcv`` keyed by N then method (``niw``, ``piw``, ``aiw_iwcv``: for the
+    latter IWCV's smallest estimate); the per-nu tables of Figure 4.2 as ``G_nu`` and
+    ``G_iwcv_nu``."""
     out = _ch4.summarize_illustration(config, trials)
+    out["G_nu"], out["G_nu_se"] = out.pop("G"), out.pop("G_se")
+    out["G_iwcv_nu"], out["G_iwcv_nu_se"] = out.pop("G_iwcv"), out.pop("G_iwcv_se")
+    out["G"], out["G_se"] = out.pop("G_methods"), out.pop("G_methods_se")
+    out["G_iwcv"] = {}
+    nus = list(config.nus)
+    for n in config.n_episodes:
+        scores = np.array([t[str(n)]["G_iwcv"] for t in trials])
+        per = {"aiw_iwcv": float(scores.min(axis=1).mean())}
+        if 0.0 in nus:
+            per["niw"] = float(scores[:, nus.index(0.0)].mean())
+        if 1.0 in nus:
+            per["piw"] = float(scores[:, nus.index(1.0)].mean())
+        out["G_iwcv"][str(n)] = {m: per[m] for m in _ch4.G_METHODS if m in per}
     claims = []
     for n in config.n_episodes:
         per = _ch4._method_values(config, trials, n)
@@ -58,10 +74,10 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     ns = summary["n_episodes"]
     for m in _ch4.G_METHODS:
-        if m not in summary["G_methods"][str(ns[0])]:
+        if m not in summary["G"][str(ns[0])]:
             continue
-        mean = [summary["G_methods"][str(n)][m] for n in ns]
-        se = [summary["G_methods_se"][str(n)][m] for n in ns]
+        mean = [summary["G"][str(n)][m] for n in ns]
+        se = [summary["G_se"][str(n)][m] for n in ns]
         ax.errorbar(ns, mean, yerr=se, marker="o", ms=3, capsize=2, label=_ch4.G_LABELS[m])
     ax.set_xlabel("number of episodes N")
     ax.set_ylabel("true generalisation error G")
