@@ -111,33 +111,66 @@ _ARCHIVE_ERRORS = (
 )
 
 
-def _check_layout(path) -> None:
-    """Check that the archive's members fill it without gaps, as :meth:`Episodes.save`
-    writes them.
+def _check_layout(path, error: type[ValueError] = EpisodesFileError) -> None:
+    """Check that the archive's members fill it without gaps, as ``np.savez`` writes them.
 
     A damaged central directory can hide a member (e.g. a comment length that swallows the
     next entry); zip checksums cover member data only, so without this an optional array
-    would silently go missing.
+    would silently go missing. Raises ``error``.
     """
     with zipfile.ZipFile(path) as archive, open(path, "rb") as handle:
         end = 0
         for info in sorted(archive.infolist(), key=lambda info: info.header_offset):
-            if info.flag_bits & 0x08:  # sizes in a data descriptor: not written by save
+            if info.flag_bits & 0x08:  # sizes in a data descriptor: not written by np.savez
                 return
             handle.seek(info.header_offset)
             header = handle.read(30)
             if info.header_offset != end or len(header) < 30 or header[:4] != b"PK\x03\x04":
-                raise EpisodesFileError(f"{path}: the archive has a damaged directory")
+                raise error(f"{path}: the archive has a damaged directory")
             name_length, extra_length = struct.unpack("<HH", header[26:30])
             end = info.header_offset + 30 + name_length + extra_length + info.compress_size
         if end != getattr(archive, "start_dir", end):
-            raise EpisodesFileError(f"{path}: the archive has a damaged directory")
+            raise error(f"{path}: the archive has a damaged directory")
 
 
-def _scalar_int(path, data: dict, name: str) -> int:
+def read_npz(
+    path: str | os.PathLike, error: type[ValueError], kind: str, writer: str
+) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` archive, read without pickle and checked whole.
+
+    Shared by :meth:`Episodes.load` and :func:`statrl_drake.io.load`. ``kind`` names the
+    file type in messages (``"Episodes"``) and ``writer`` the function that writes it.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` does not exist.
+    error
+        If the file is damaged (a bad checksum, compressed stream or directory), a plain
+        ``.npy``, or not a zip archive at all; one line naming ``path``.
+    """
+    try:
+        archive = np.load(path, allow_pickle=False)
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise error(
+                f"{path} is not an .npz archive (it holds a single array); {writer} writes "
+                ".npz files"
+            )
+        with archive:
+            data = {key: archive[key] for key in archive.files}
+        _check_layout(path, error)
+    except (FileNotFoundError, error):
+        raise
+    except _ARCHIVE_ERRORS as err:
+        raise error(f"{path} is not a readable {kind} .npz file: {err}") from err
+    return data
+
+
+def scalar_int(path, data: dict, name: str, error: type[ValueError] = EpisodesFileError) -> int:
+    """``data[name]`` as an int; ``error`` unless it is an integer scalar array."""
     value = data[name]
     if value.shape != () or value.dtype.kind not in "iu":
-        raise EpisodesFileError(
+        raise error(
             f"{path}: {name} must be an integer scalar, got an array of shape {value.shape} "
             f"and dtype {value.dtype}"
         )
@@ -348,6 +381,18 @@ class Episodes:
         )
 
     # -------------------------------------------------------------------- I/O
+    def _state(self) -> dict:
+        """The arrays, for :func:`statrl_drake.io.save` when episodes sit inside another
+        object (a :class:`~statrl_drake.model_based.ModelBasedResult`)."""
+        state = {"states": self.states, "actions": self.actions, "rewards": self.rewards}
+        state["n_actions"] = self.n_actions
+        state.update({name: getattr(self, name) for name in _OPTIONAL})
+        return state
+
+    @classmethod
+    def _from_state(cls, state: dict) -> Episodes:
+        return cls(**state)
+
     def save(self, path: str | os.PathLike) -> None:
         """Write a compressed ``.npz`` (plain arrays, no pickle)."""
         arrays = {
@@ -377,29 +422,16 @@ class Episodes:
             (``format_version``, ``n_actions``), arrays that are not numeric, or episodes
             that fail validation.
         """
-        try:
-            archive = np.load(path, allow_pickle=False)
-            if not isinstance(archive, np.lib.npyio.NpzFile):
-                raise EpisodesFileError(
-                    f"{path} is not an .npz archive (it holds a single array); Episodes.save "
-                    "writes .npz files"
-                )
-            with archive:
-                data = {key: archive[key] for key in archive.files}
-            _check_layout(path)
-        except (FileNotFoundError, EpisodesFileError):
-            raise
-        except _ARCHIVE_ERRORS as err:
-            raise EpisodesFileError(f"{path} is not a readable Episodes .npz file: {err}") from err
+        data = read_npz(path, EpisodesFileError, "Episodes", "Episodes.save")
         missing = {"format_version", "states", "actions", "rewards", "n_actions"} - set(data)
         if missing:
             raise EpisodesFileError(f"{path} lacks the arrays {sorted(missing)}")
-        version = _scalar_int(path, data, "format_version")
+        version = scalar_int(path, data, "format_version")
         if version != _FORMAT_VERSION:
             raise EpisodesFileError(
                 f"{path} has format version {version}, expected {_FORMAT_VERSION}"
             )
-        n_actions = _scalar_int(path, data, "n_actions")
+        n_actions = scalar_int(path, data, "n_actions")
         for name, array in data.items():
             if array.dtype.kind not in "biuf":
                 raise EpisodesFileError(f"{path}: {name} has dtype {array.dtype}, expected numbers")

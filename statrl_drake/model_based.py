@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from statrl_drake.data import Episodes
+from statrl_drake.io import Saveable, state_array
 from statrl_drake.policies import GaussianPrior
 from statrl_drake.rollout import check_count, check_rng, rollout_batched
 from statrl_drake.search.common import (
@@ -328,7 +329,7 @@ def _arity(fn) -> int:
 
 # --------------------------------------------------------------------- M-PGPE
 @dataclass(frozen=True)
-class ModelBasedResult:
+class ModelBasedResult(Saveable):
     """What :func:`m_pgpe` returns.
 
     Attributes
@@ -357,6 +358,22 @@ class ModelBasedResult:
     @property
     def final_prior(self) -> GaussianPrior:
         return GaussianPrior.from_params(self.search.final_params)
+
+    def _state(self) -> dict:
+        """Everything, the model and the real episodes included (a model must be savable)."""
+        return {"search": self.search, "real_episodes": self.real_episodes,
+                "model": self.model, "test_iterations": self.test_iterations}  # fmt: skip
+
+    @classmethod
+    def _from_state(cls, state: dict) -> ModelBasedResult:
+        if not isinstance(state["search"], SearchResult):
+            raise ValueError("search must be a SearchResult")
+        if not isinstance(state["real_episodes"], Episodes):
+            raise ValueError("real_episodes must be Episodes")
+        tests = state["test_iterations"]
+        if tests is not None:
+            tests = state_array(state, "test_iterations", (None,), integer=True)
+        return cls(state["search"], state["real_episodes"], state["model"], tests)
 
 
 def _collect(real_env, policy, prior, scheme, n, horizon, rng, random_policy) -> Episodes:

@@ -19,6 +19,9 @@ Continuous policies of §7.1 and §9.1:
 
 Ties in ``argmax`` go to the lowest action index, so greedy policies are deterministic
 functions of the parameters.
+
+Every policy here and the prior can be saved with its features and parameters
+(``policy.save(path)``, ``GibbsPolicy.load(path)``; :mod:`statrl_drake.io`).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import numpy as np
 
 from statrl_drake.data import as_action_indices
 from statrl_drake.features.base import StateActionCopy, StateFeatures, as_state_batch
+from statrl_drake.io import Saveable, state_array, state_number
 
 __all__ = [
     "Policy",
@@ -59,7 +63,7 @@ def _check_params(params: np.ndarray, n: int, name: str = "params") -> np.ndarra
     return p
 
 
-class Policy:
+class Policy(Saveable):
     """Common interface. Subclasses set ``n_params`` and implement ``_set``/``params``."""
 
     discrete: bool
@@ -156,6 +160,18 @@ class _QPolicy(DiscretePolicy):
     def _probs_from_q(self, q: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
+    _hyper: tuple[str, ...] = ()
+    """Names of the constructor's scalar hyper-parameters (``epsilon``, ``tau``)."""
+
+    def _state(self) -> dict:
+        state = {"features": self.features, "theta": self._theta}
+        return state | {name: getattr(self, name) for name in self._hyper}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> _QPolicy:
+        hyper = {name: state_number(state, name) for name in cls._hyper}
+        return cls(state["features"], state_array(state, "theta", (None,)), **hyper)
+
     def greedy_actions(self, states: np.ndarray) -> np.ndarray:
         return np.argmax(self.q_values(states), axis=1)
 
@@ -188,6 +204,8 @@ class EpsilonGreedyPolicy(_QPolicy):
         self.epsilon = float(epsilon)
         super().__init__(features, theta)
 
+    _hyper = ("epsilon",)
+
     def _probs_from_q(self, q: np.ndarray) -> np.ndarray:
         return (1.0 - self.epsilon) * self._greedy_onehot(q) + self.epsilon / self.n_actions
 
@@ -205,6 +223,8 @@ class GibbsPolicy(_QPolicy):
             raise ValueError(f"tau must be positive, got {tau}")
         self.tau = float(tau)
         super().__init__(features, theta)
+
+    _hyper = ("tau",)
 
     def _log_softmax(self, q: np.ndarray) -> np.ndarray:
         z = q / self.tau
@@ -285,6 +305,14 @@ class TabularPolicy(DiscretePolicy):
     def probabilities(self, states: np.ndarray) -> np.ndarray:
         return self._table[self.state_index(states)]
 
+    def _state(self) -> dict:
+        return {"probs": self._table, "offset": self.offset}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> TabularPolicy:
+        probs = state_array(state, "probs", (None, None))
+        return cls(probs, state_number(state, "offset", integer=True))
+
 
 class UniformPolicy(DiscretePolicy):
     """Uniformly random actions, the usual exploratory behaviour policy."""
@@ -308,6 +336,13 @@ class UniformPolicy(DiscretePolicy):
         m = as_state_batch(states).shape[0]
         return np.full((m, self.n_actions), 1.0 / self.n_actions)
 
+    def _state(self) -> dict:
+        return {"n_actions": self.n_actions}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> UniformPolicy:
+        return cls(state_number(state, "n_actions", integer=True))
+
 
 # ------------------------------------------------------------------- continuous
 class _LinearContinuous(Policy):
@@ -323,6 +358,18 @@ class _LinearContinuous(Policy):
     def mean(self, states: np.ndarray) -> np.ndarray:
         """``mu^T phi(s)``, ``(M, da)``."""
         return self.features(states) @ self._weights
+
+    def _state(self) -> dict:
+        return {"features": self.features, "action_dim": self.action_dim, "params": self.params}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> _LinearContinuous:
+        features = state["features"]
+        if not isinstance(features, StateFeatures):
+            raise ValueError("features must be state features")
+        policy = cls(features, state_number(state, "action_dim", integer=True))
+        policy.params = state_array(state, "params", (policy.n_params,))
+        return policy
 
     def _check_actions(self, actions: np.ndarray, m: int) -> np.ndarray:
         a = np.asarray(actions, dtype=float)
@@ -438,7 +485,7 @@ class DeterministicLinearPolicy(_LinearContinuous):
 
 
 # ------------------------------------------------------------------------ priors
-class GaussianPrior:
+class GaussianPrior(Saveable):
     """Independent Gaussian prior over policy parameters, book eq. (9.2).
 
     ``p(theta | eta, tau) = prod_b N(theta_b; eta_b, tau_b^2)`` with hyper-parameter
@@ -515,6 +562,14 @@ class GaussianPrior:
 
     def copy(self) -> GaussianPrior:
         return GaussianPrior(self._eta, self._tau)
+
+    def _state(self) -> dict:
+        return {"eta": self._eta, "tau": self._tau}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> GaussianPrior:
+        eta = state_array(state, "eta", (None,))
+        return cls(eta, state_array(state, "tau", eta.shape))
 
     @classmethod
     def from_params(cls, params: np.ndarray) -> GaussianPrior:

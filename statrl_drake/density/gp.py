@@ -17,11 +17,13 @@ from scipy.optimize import minimize
 
 from statrl_drake.density.lscde import (
     _check_fitted,
+    _set_standardisation,
     check_x,
     check_xy,
     sq_dist,
     standardiser,
 )
+from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array
 from statrl_drake.rollout import check_count
 
 __all__ = ["GaussianProcessModel"]
@@ -31,7 +33,7 @@ _LOG_2PI = np.log(2.0 * np.pi)
 _BOUNDS = [(np.log(1e-2), np.log(1e3)), (np.log(1e-4), np.log(1e3)), (np.log(1e-6), 1.0)]
 
 
-class GaussianProcessModel:
+class GaussianProcessModel(Saveable):
     """GP-regression transition model with evidence-maximised hyper-parameters (§10.1.1).
 
     Inputs and outputs are standardised per coordinate. For output ``j`` the kernel is
@@ -150,6 +152,38 @@ class GaussianProcessModel:
             self._weights_[:, j] = cho_solve((chol, True), ys[:, j])
         self.x_train_ = xs
         return self
+
+    _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "x_train_", "length_scale_",
+               "signal_variance_", "noise_variance_", "log_evidence_", "_weights_")  # fmt: skip
+
+    def _state(self) -> dict:
+        """Hyper-parameters and, once fitted, what prediction needs: the training inputs,
+        the weights ``K^-1 y`` and the inverse Cholesky factors (the factors themselves,
+        used only while fitting, are not saved)."""
+        fitted = fitted_attributes(self, self._FITTED)
+        if hasattr(self, "_chol_inv_"):
+            fitted["_chol_inv_"] = np.stack(self._chol_inv_)
+        return {"params": init_params(self), "fitted": fitted}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> GaussianProcessModel:
+        est = cls(**state["params"])
+        fitted = state["fitted"]
+        if not fitted:
+            return est
+        est.x_train_ = state_array(fitted, "x_train_", (None, None))
+        n, dx = est.x_train_.shape
+        est._weights_ = state_array(fitted, "_weights_", (n, None))
+        dy = est._weights_.shape[1]
+        _set_standardisation(est, fitted, dx, dy)
+        for name in ("length_scale_", "signal_variance_", "noise_variance_"):
+            value = state_array(fitted, name, (dy,))
+            if np.any(value <= 0):
+                raise ValueError(f"{name} must be positive")
+            setattr(est, name, value)
+        est.log_evidence_ = state_array(fitted, "log_evidence_", (dy,), finite=False)
+        est._chol_inv_ = [m.copy() for m in state_array(fitted, "_chol_inv_", (dy, n, n))]
+        return est
 
     def predict(self, X) -> tuple[np.ndarray, np.ndarray]:
         """Predictive mean and variance (noise included) in original units, each ``(n, dy)``."""

@@ -7,6 +7,7 @@ import numpy as np
 from statrl_drake.density.lscde import (
     _check_fitted,
     _positive_grid,
+    _set_standardisation,
     check_x,
     check_xy,
     log_mixture_density,
@@ -16,11 +17,12 @@ from statrl_drake.density.lscde import (
     sq_dist,
     standardiser,
 )
+from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 
 __all__ = ["EpsNeighbourKDE"]
 
 
-class EpsNeighbourKDE:
+class EpsNeighbourKDE(Saveable):
     """eps-neighbour KDE of §10.1.2.
 
     ``p-hat(y|x) = 1/|I(x)| sum_{i in I(x)} N(y; y_i, h^2 I)`` where ``I(x)`` holds the
@@ -123,6 +125,29 @@ class EpsNeighbourKDE:
             self.eps_, self.h_ = float(epss[0]), float(hs[0])
         self.x_train_, self.y_train_ = xs, ys
         return self
+
+    _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "x_train_", "y_train_", "eps_",
+               "h_", "cv_scores_")  # fmt: skip
+
+    def _state(self) -> dict:
+        """Hyper-parameters and, once fitted, the standardised samples and widths."""
+        return {"params": init_params(self), "fitted": fitted_attributes(self, self._FITTED)}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> EpsNeighbourKDE:
+        est = cls(**state["params"])
+        fitted = state["fitted"]
+        if not fitted:
+            return est
+        est.x_train_ = state_array(fitted, "x_train_", (None, None))
+        n, dx = est.x_train_.shape
+        est.y_train_ = state_array(fitted, "y_train_", (n, None))
+        _set_standardisation(est, fitted, dx, est.y_train_.shape[1])
+        est.eps_ = state_number(fitted, "eps_", positive=True)
+        est.h_ = state_number(fitted, "h_", positive=True)
+        cv = fitted.get("cv_scores_")
+        est.cv_scores_ = None if cv is None else state_array(fitted, "cv_scores_", finite=False)
+        return est
 
     def _log_weights(self, X) -> np.ndarray:
         _check_fitted(self, "x_train_")

@@ -26,12 +26,14 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve, eigh
 from scipy.special import logsumexp
 
+from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
+
 __all__ = ["LSCDE"]
 
 _LOG_2PI = np.log(2.0 * np.pi)
 
 
-class LSCDE:
+class LSCDE(Saveable):
     """Least-squares conditional density estimator (book §10.1.3, Sugiyama et al. 2010).
 
     Parameters
@@ -235,6 +237,36 @@ class LSCDE:
         self.sample_coef_ = _sample_coef(
             self.active_centers_x_, self.active_log_alpha_, self.sigma_
         )
+
+    _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "centers_x_", "centers_y_",
+               "sigma_", "sigma_y_", "lam_", "cv_scores_", "alpha_")  # fmt: skip
+
+    def _state(self) -> dict:
+        """Hyper-parameters and, once fitted, what prediction needs (the pruned centres
+        and the sampling matrix are rebuilt from ``alpha_`` on load, as ``fit`` builds them)."""
+        return {"params": init_params(self), "fitted": fitted_attributes(self, self._FITTED)}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> LSCDE:
+        est = cls(**state["params"])
+        fitted = state["fitted"]
+        if not fitted:
+            return est
+        est.centers_x_ = state_array(fitted, "centers_x_", (None, None))
+        b, dx = est.centers_x_.shape
+        est.centers_y_ = state_array(fitted, "centers_y_", (b, None))
+        dy = est.centers_y_.shape[1]
+        _set_standardisation(est, fitted, dx, dy)
+        for name in ("sigma_", "sigma_y_"):
+            setattr(est, name, state_number(fitted, name, positive=True))
+        est.lam_ = state_number(fitted, "lam_")
+        est.alpha_ = state_array(fitted, "alpha_", (b,))
+        if np.any(est.alpha_ < 0) or not np.any(est.alpha_ > 0):
+            raise ValueError("alpha_ must be non-negative with at least one positive entry")
+        cv = fitted.get("cv_scores_")
+        est.cv_scores_ = None if cv is None else state_array(fitted, "cv_scores_", finite=False)
+        est._set_active()
+        return est
 
     def _sigma_grid(self) -> np.ndarray:
         if self.sigma is not None:
@@ -651,6 +683,15 @@ def sample_categorical(log_w: np.ndarray, rng: np.random.Generator) -> np.ndarra
     cdf = np.cumsum(np.exp(log_w), axis=1)
     u = rng.random(log_w.shape[0]) * cdf[:, -1]
     return np.minimum((cdf < u[:, None]).sum(axis=1), log_w.shape[1] - 1)
+
+
+def _set_standardisation(est, fitted: dict, dx: int, dy: int) -> None:
+    """Restore ``x_mean_, x_scale_, y_mean_, y_scale_`` from a saved state (checked)."""
+    for name, d in (("x_mean_", dx), ("x_scale_", dx), ("y_mean_", dy), ("y_scale_", dy)):
+        value = state_array(fitted, name, (d,))
+        if name.endswith("scale_") and np.any(value <= 0):
+            raise ValueError(f"{name} must be positive")
+        setattr(est, name, value)
 
 
 def _check_fitted(est, attr: str) -> None:

@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from statrl_drake.data import as_action_indices
+from statrl_drake.io import Saveable, state_array, state_number
 
 __all__ = [
     "StateFeatures",
@@ -36,8 +37,11 @@ def as_state_batch(states: np.ndarray, state_dim: int | None = None) -> np.ndarr
     return s
 
 
-class StateFeatures:
-    """Base class: ``phi(states) -> (M, n_features)``."""
+class StateFeatures(Saveable):
+    """Base class: ``phi(states) -> (M, n_features)``.
+
+    The features of this module can be saved with their policy (:mod:`statrl_drake.io`).
+    """
 
     n_features: int
     state_dim: int | None = None
@@ -107,6 +111,18 @@ class GaussianKernel(StateFeatures):
         """The same centres with another width (for CV over the kernel width, §2.2.4)."""
         return GaussianKernel(self.centers, sigma, self.transform)
 
+    def _state(self) -> dict:
+        if self.transform is not None:
+            raise TypeError(
+                "a GaussianKernel with a transform (a Python function) cannot be saved; "
+                "save one over the transformed states instead"
+            )
+        return {"centers": self.centers, "sigma": self.sigma}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> GaussianKernel:
+        return cls(state_array(state, "centers", (None, None)), state_number(state, "sigma"))
+
     def __repr__(self) -> str:
         return f"GaussianKernel(p={self.n_features}, sigma={self.sigma:g})"
 
@@ -124,6 +140,13 @@ class LinearStateFeatures(StateFeatures):
     def __call__(self, states: np.ndarray) -> np.ndarray:
         return as_state_batch(states, self.state_dim).copy()
 
+    def _state(self) -> dict:
+        return {"state_dim": self.state_dim}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> LinearStateFeatures:
+        return cls(state_number(state, "state_dim", integer=True))
+
     def __repr__(self) -> str:
         return f"LinearStateFeatures(state_dim={self.state_dim})"
 
@@ -136,6 +159,13 @@ class ConstantFeature(StateFeatures):
     def __call__(self, states: np.ndarray) -> np.ndarray:
         s = as_state_batch(states)
         return np.ones((s.shape[0], 1))
+
+    def _state(self) -> dict:
+        return {}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> ConstantFeature:
+        return cls()
 
     def __repr__(self) -> str:
         return "ConstantFeature()"
@@ -158,11 +188,21 @@ class FeatureConcat(StateFeatures):
             [p.with_sigma(sigma) if hasattr(p, "with_sigma") else p for p in self.parts]
         )
 
+    def _state(self) -> dict:
+        return {"parts": self.parts}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> FeatureConcat:
+        parts = state["parts"]
+        if not isinstance(parts, list) or not all(isinstance(p, StateFeatures) for p in parts):
+            raise ValueError("parts must be a list of state features")
+        return cls(parts)
+
     def __repr__(self) -> str:
         return f"FeatureConcat({self.parts!r})"
 
 
-class StateActionCopy:
+class StateActionCopy(Saveable):
     """State features copied over a discrete action set, book eq. (3.1).
 
     ``phi_{i + (j-1) m}(s, a) = I(a = a^(i)) K(s, c^(j))`` for action ``i = 1..m`` and state
@@ -208,6 +248,15 @@ class StateActionCopy:
         if theta.shape != (self.n_features,):
             raise ValueError(f"theta has shape {theta.shape}, expected ({self.n_features},)")
         return phi_s @ theta.reshape(self.state_features.n_features, self.n_actions)
+
+    def _state(self) -> dict:
+        return {"state_features": self.state_features, "n_actions": self.n_actions}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> StateActionCopy:
+        if not isinstance(state["state_features"], StateFeatures):
+            raise ValueError("state_features must be state features")
+        return cls(state["state_features"], state_number(state, "n_actions", integer=True))
 
     def __repr__(self) -> str:
         return f"StateActionCopy({self.state_features!r}, n_actions={self.n_actions})"

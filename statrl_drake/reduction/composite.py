@@ -15,11 +15,12 @@ import copy
 import numpy as np
 
 from statrl_drake.density.lscde import _as_2d, check_x, check_xy
+from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 
 __all__ = ["FixedProjection", "ReducedDensity"]
 
 
-class FixedProjection:
+class FixedProjection(Saveable):
     """A reducer with a given projection (the book's "True" subspace, or none at all).
 
     Parameters
@@ -65,8 +66,20 @@ class FixedProjection:
             raise RuntimeError("FixedProjection is not fitted; call fit(X, Y) first")
         return check_x(X, self.components_.shape[1]) @ self.components_.T
 
+    def _state(self) -> dict:
+        return {"params": init_params(self), "fitted": fitted_attributes(self, ["components_"])}
 
-class ReducedDensity:
+    @classmethod
+    def _from_state(cls, state: dict) -> FixedProjection:
+        est = cls(**state["params"])
+        if state["fitted"]:
+            W = state_array(state["fitted"], "components_", (None, None))
+            est.components_ = est.subspace_ = W
+            est.n_components_ = W.shape[0]
+        return est
+
+
+class ReducedDensity(Saveable):
     """Dimension reduction followed by conditional density estimation (e.g. SCE-LSCDE).
 
     Parameters
@@ -148,6 +161,33 @@ class ReducedDensity:
             self.reducer_.subspace_ = (q * np.where(np.diag(r) < 0, -1.0, 1.0)).T
         self.estimator_ = fits[best]
         self.selection_scores_ = scores
+
+    _FITTED = ("reducer_", "estimator_", "n_components_", "d_x_", "selection_scores_")
+
+    def _state(self) -> dict:
+        """The reducer and the estimator (unfitted and fitted), as their own states."""
+        return {"params": init_params(self), "fitted": fitted_attributes(self, self._FITTED)}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> ReducedDensity:
+        est = cls(**state["params"])
+        fitted = state["fitted"]
+        if not fitted:
+            return est
+        est.reducer_, est.estimator_ = fitted["reducer_"], fitted["estimator_"]
+        if not hasattr(est.reducer_, "components_"):
+            raise ValueError("reducer_ must be a fitted reducer")
+        est.d_x_ = state_number(fitted, "d_x_", integer=True)
+        est.n_components_ = state_number(fitted, "n_components_", integer=True)
+        if est.reducer_.components_.shape != (est.n_components_, est.d_x_):
+            raise ValueError(
+                f"reducer_ projects {est.reducer_.components_.shape[1]} inputs to "
+                f"{est.reducer_.components_.shape[0]}, expected {est.d_x_} to "
+                f"{est.n_components_}"
+            )
+        scores = fitted["selection_scores_"]
+        est.selection_scores_ = None if scores is None else dict(scores)
+        return est
 
     def _z(self, X) -> np.ndarray:
         if not hasattr(self, "estimator_"):

@@ -48,6 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from statrl_drake.density.lscde import _as_2d, check_x, check_xy, make_folds, standardiser
+from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 from statrl_drake.reduction.criteria import SubspaceCriterion
 from statrl_drake.reduction.grassmann import geodesic_line_search, random_projection
 from statrl_drake.reduction.selection import lscde_cv, lsmi_cv, sigma_grid
@@ -55,7 +56,7 @@ from statrl_drake.reduction.selection import lscde_cv, lsmi_cv, sigma_grid
 __all__ = ["SCEReducer", "SMIReducer"]
 
 
-class _SufficientReducer:
+class _SufficientReducer(Saveable):
     """Shared fitting machinery; subclasses set ``_kind`` (``"sce"`` or ``"smi"``)."""
 
     _kind = "sce"
@@ -250,6 +251,47 @@ class _SufficientReducer:
         state["W"] = W
         state["n_iter"] = n_iter
         return state
+
+    # ------------------------------------------------------------ save, load
+    _FITTED = ("x_mean_", "x_scale_", "centers_", "components_path_", "objective_path_",
+               "cde_cv_path_", "n_components_", "components_", "objective_", "cde_cv_score_",
+               "sigma_", "lam_", "n_iter_", "restart_objectives_", "subspace_")  # fmt: skip
+
+    def _state(self) -> dict:
+        """Hyper-parameters and, once fitted, the projection and the fit's diagnostics."""
+        return {"params": init_params(self), "fitted": fitted_attributes(self, self._FITTED)}
+
+    @classmethod
+    def _from_state(cls, state: dict):
+        est = cls(**state["params"])
+        fitted = state["fitted"]
+        if not fitted:
+            return est
+        est.components_ = state_array(fitted, "components_", (None, None))
+        d_z, d_x = est.components_.shape
+        est.subspace_ = state_array(fitted, "subspace_", (d_z, d_x))
+        est.x_mean_ = state_array(fitted, "x_mean_", (d_x,))
+        est.x_scale_ = state_array(fitted, "x_scale_", (d_x,))
+        if np.any(est.x_scale_ <= 0):
+            raise ValueError("x_scale_ must be positive")
+        est.n_components_ = state_number(fitted, "n_components_", integer=True)
+        if est.n_components_ != d_z:
+            raise ValueError(f"n_components_ is {est.n_components_}, components_ has {d_z} rows")
+        est.centers_ = state_array(fitted, "centers_", (None,), integer=True)
+        paths = [fitted[name] for name in ("components_path_", "objective_path_", "cde_cv_path_")]
+        if not all(isinstance(p, dict) for p in paths):
+            raise ValueError("components_path_, objective_path_, cde_cv_path_ must be dicts")
+        est.components_path_ = {
+            d: state_array({f"components_path_[{d}]": W}, f"components_path_[{d}]", (d, d_x))
+            for d, W in paths[0].items()
+        }
+        est.objective_path_ = {d: float(v) for d, v in paths[1].items()}
+        est.cde_cv_path_ = {d: float(v) for d, v in paths[2].items()}
+        for name in ("objective_", "cde_cv_score_", "sigma_", "lam_"):
+            setattr(est, name, float(fitted[name]))
+        est.n_iter_ = state_number(fitted, "n_iter_", integer=True)
+        est.restart_objectives_ = [float(v) for v in fitted["restart_objectives_"]]
+        return est
 
     # -------------------------------------------------------------- inference
     def transform(self, X) -> np.ndarray:

@@ -10,11 +10,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+
+from statrl_drake.io import Saveable, state_array
 
 __all__ = [
     "DEVIATION_RESET",
@@ -65,7 +68,7 @@ class GradientEstimate:
 
 
 @dataclass(frozen=True)
-class SearchResult:
+class SearchResult(Saveable):
     """What a policy-search driver learned, one history row per iteration.
 
     Attributes
@@ -126,6 +129,28 @@ class SearchResult:
         if self.test_returns is not None:
             out["test_returns"] = self.test_returns.tolist()
         return out
+
+    def _state(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    @classmethod
+    def _from_state(cls, state: dict) -> SearchResult:
+        params = state_array(state, "params", (None, None))
+        k = params.shape[0] - 1
+        fields = {"params": params}
+        for name in ("returns", "gradient_norms", "max_log_weights", "baselines"):
+            fields[name] = state_array(state, name, (k,), finite=False)
+        fields["effective_sample_sizes"] = state_array(
+            state, "effective_sample_sizes", (k,), finite=False
+        )
+        for name in ("n_samples", "resets"):
+            fields[name] = state_array(state, name, (k,), integer=True)
+        if state.get("test_returns") is not None:
+            fields["test_returns"] = state_array(state, "test_returns", (None,), finite=False)
+        unknown = set(state) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise ValueError(f"unknown fields {sorted(unknown)}")
+        return cls(**fields)
 
 
 def ascent_step(
