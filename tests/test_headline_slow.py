@@ -18,10 +18,9 @@ def test_reduced_fig10_9_main_job_improves_the_real_return(tmp_path):
         progress=False,
         overrides={
             "methods": "m_pgpe_lscde",
-            "collection": "policy",
-            "n_iterations": 30,
-            "n_artificial": 300,
-            "test_every": 10,
+            "target_window": 60.0,
+            "n_iterations": 50,
+            "test_every": 25,
         },
     )
     trial = result.trials[0]["m_pgpe_lscde"]
