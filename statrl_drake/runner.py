@@ -69,7 +69,12 @@ Files in ``out_dir``
     it, and nothing is lost and nothing is computed twice. A truncated last line (the run was
     killed mid-write) is dropped with a note and that trial is rerun. Lines written under a
     different config hash or root seed raise :class:`ResumeMismatchError` instead of mixing
-    results; pass ``fresh=True`` (``--fresh``) to start over. Lines for trials beyond
+    results; pass ``fresh=True`` (``--fresh``) to start over. A stored ``config.json`` that
+    lacks a field the Config has gained since counts as having that field's default
+    (:func:`complete_config_fields`): if, so completed, it is this run's config, its trials
+    are kept and rewritten (atomically) under this config's hash, so adding an option to
+    an experiment keeps its stored runs. A stored field the Config no longer has still
+    refuses. Lines for trials beyond
     ``n_trials`` are kept on disk and left out of the summary.
     A line that is not a valid record (not JSON, NaN or Infinity in it, a field missing)
     and is not a truncated last line raises :class:`TrialsFileError`; the file is not
@@ -159,6 +164,7 @@ __all__ = [
     "TrialError",
     "TrialFailure",
     "TrialsFileError",
+    "complete_config_fields",
     "config_hash",
     "config_to_dict",
     "experiment_name",
@@ -381,9 +387,30 @@ def config_to_dict(config: Any) -> dict:
 
 def config_hash(name: str, config: Any) -> str:
     """SHA-256 (first 16 hex digits) of the experiment name and config, ``n_trials`` excepted."""
-    fields = {k: v for k, v in config_to_dict(config).items() if k not in _HASH_EXCLUDED}
+    return _fields_hash(name, config_to_dict(config))
+
+
+def _fields_hash(name: str, fields: Mapping[str, Any]) -> str:
+    """:func:`config_hash` of a config's fields as stored in ``config.json``."""
+    fields = {k: v for k, v in fields.items() if k not in _HASH_EXCLUDED}
     text = _dumps({"experiment": name, "config": fields}, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def complete_config_fields(stored: Mapping[str, Any], config_class: type) -> dict:
+    """Stored config fields with every field ``config_class`` has gained since given its
+    default (as JSON values), so that adding an option to an experiment keeps its stored
+    runs. Fields without a default stay missing; stored fields the class no longer has
+    are kept (the config then differs)."""
+    completed = dict(stored)
+    for f in dataclasses.fields(config_class):
+        if f.name in completed:
+            continue
+        if f.default is not dataclasses.MISSING:
+            completed[f.name] = to_json_value(f.default, f.name)
+        elif f.default_factory is not dataclasses.MISSING:
+            completed[f.name] = to_json_value(f.default_factory(), f.name)
+    return completed
 
 
 _UMASK = os.umask(0)
@@ -976,11 +1003,16 @@ def _check_resume(
     config_path: pathlib.Path,
     config: dict,
     root_seed: int,
+    equivalent: str | None = None,
+    config_class: type | None = None,
 ) -> dict[int, dict]:
-    """The records of this run's trials, after checking they were written by this run."""
+    """The records of this run's trials, after checking they were written by this run.
+
+    Records under the hash ``equivalent`` (that of a stored config which, completed with
+    the defaults of the fields added since, is this run's) count as this run's."""
     for index, record in sorted(records.items()):
-        if record["config_hash"] != digest:
-            diff = _config_diff(config_path, config)
+        if record["config_hash"] not in (digest, equivalent):
+            diff = _config_diff(config_path, config, config_class)
             raise ResumeMismatchError(
                 f"{config_path.parent / TRIALS_FILE} holds trials of another config (hash "
                 f"{record['config_hash']}, this run's is {digest}){diff}; "
@@ -996,12 +1028,54 @@ def _check_resume(
     return {index: record for index, record in records.items() if index < len(seeds)}
 
 
-def _config_diff(config_path: pathlib.Path, config: dict) -> str:
-    """``"; fields differ: a: 1 -> 2"`` from the previous ``config.json``, if readable."""
+def _stored_fields(config_path: pathlib.Path) -> dict | None:
+    """The config fields of a previous run's ``config.json``; None if it is unreadable."""
     try:
-        old = json.loads(config_path.read_text())["config"]
+        fields = json.loads(config_path.read_text())["config"]
     except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return fields if isinstance(fields, dict) else None
+
+
+def _equivalent_hash(
+    config_path: pathlib.Path, name: str, digest: str, config_class: type
+) -> str | None:
+    """The hash the trials of the stored config carry, if that config lacks only fields
+    added since and, completed with their defaults, is this run's config (hash ``digest``)."""
+    stored = _stored_fields(config_path)
+    if stored is None:
+        return None
+    try:
+        completed = complete_config_fields(stored, config_class)
+        if completed == stored or _fields_hash(name, completed) != digest:
+            return None
+        return _fields_hash(name, stored)
+    except (TypeError, ValueError):
+        return None
+
+
+def _restamp_trials(trials_path: pathlib.Path, old: str, new: str) -> None:
+    """Rewrite ``trials.jsonl`` (atomically) with the records under hash ``old`` under
+    ``new``: trials of a stored config completed with defaults become this config's."""
+    lines = []
+    for raw in trials_path.read_bytes().split(b"\n"):
+        if raw.strip():
+            record = json.loads(raw)
+            if record["config_hash"] == old:
+                record["config_hash"] = new
+            raw = _dumps(record, separators=(",", ":")).encode()
+        lines.append(raw)
+    _write_atomic(trials_path, b"\n".join(lines))
+
+
+def _config_diff(config_path: pathlib.Path, config: dict, config_class: type | None = None) -> str:
+    """``"; fields differ: a: 1 -> 2"`` from the previous ``config.json``, if readable; a
+    field it lacks counts as ``config_class``'s default."""
+    old = _stored_fields(config_path)
+    if old is None:
         return ""
+    if config_class is not None:
+        old = complete_config_fields(old, config_class)
     keys = sorted((set(old) | set(config)) - _HASH_EXCLUDED)
     diffs = [
         f"{k}: {old.get(k)!r} -> {config.get(k)!r}" for k in keys if old.get(k) != config.get(k)
@@ -1105,7 +1179,18 @@ def run_experiment(
                 for path in (trials_path, summary_path):
                     path.unlink(missing_ok=True)
             stored = read_trials(trials_path, repair=True)
-            done = _check_resume(stored, digest, seeds, config_path, fields, root_seed)
+            equivalent = None
+            if any(record["config_hash"] != digest for record in stored.values()):
+                equivalent = _equivalent_hash(config_path, name, digest, type(config))
+            done = _check_resume(
+                stored, digest, seeds, config_path, fields, root_seed, equivalent, type(config)
+            )
+            if equivalent is not None and any(
+                record["config_hash"] == equivalent for record in stored.values()
+            ):
+                _restamp_trials(trials_path, equivalent, digest)
+                for record in stored.values():
+                    record["config_hash"] = digest
             _write_json(
                 config_path,
                 {
