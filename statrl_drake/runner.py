@@ -636,6 +636,18 @@ def _pool_worker_init(parent_pid: int, progress_queue: Any) -> None:
     global _PROGRESS_QUEUE
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _PROGRESS_QUEUE = progress_queue
+    die_with_parent(parent_pid)
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Make this process (a pool worker) exit when its parent ``parent_pid`` does.
+
+    On Linux the kernel kills it when the parent dies (``PR_SET_PDEATHSIG``), even by
+    SIGKILL; elsewhere a thread polls the parent's pid. Call it first thing in a worker's
+    initializer, with the parent's ``os.getpid()`` passed from the parent: a parent that
+    died before the call is noticed too. Used by the runner's trial pool and by
+    :class:`statrl_drake.drake.env.RolloutPool`.
+    """
     if _set_parent_death_signal(signal.SIGKILL):
         if os.getppid() != parent_pid:  # the parent died before the call
             os._exit(1)

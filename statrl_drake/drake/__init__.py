@@ -17,11 +17,17 @@ Build a task's env from its scenario and roll a policy out::
 - :mod:`~statrl_drake.drake.gym`: ``make_gym_env(name)`` (needs the optional gymnasium).
 """
 
-from statrl_drake.drake.env import DrakeEnv, RolloutError, RolloutInfo, RolloutPool
+from statrl_drake.drake.env import (
+    DrakeEnv,
+    RolloutError,
+    RolloutInfo,
+    RolloutPool,
+    SimulationDiverged,
+)
 from statrl_drake.drake.model_plant import ModelPlant
 from statrl_drake.drake.model_rollout import BatchedPolicySystem, ModelDiagram
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
-from statrl_drake.drake.systems import PolicySystem, SimulationDiverged
+from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.drake.tasks import TASKS, Acrobot, CartPoleSwingUp, MountainCar, make_env
 
 __all__ = [

@@ -1084,9 +1084,12 @@ def _positive_int(name: str, value) -> int:
 _WORKER_ENV: DrakeEnv | None = None
 
 
-def _worker_init(source: str) -> None:
+def _worker_init(source: str, parent_pid: int) -> None:
     global _WORKER_ENV
     from statrl_drake.drake.tasks import TASKS  # a task's class may compute its own rewards
+    from statrl_drake.runner import die_with_parent
+
+    die_with_parent(parent_pid)  # a killed parent leaves no worker behind
 
     _WORKER_ENV = TASKS[source]() if source in TASKS else DrakeEnv(source)
 
@@ -1102,7 +1105,8 @@ class RolloutPool:
 
     ``pool.rollout(policy, n, T, rng)`` returns exactly what ``DrakeEnv(source).rollout``
     returns for the same generator state (the seeds are drawn here and split across the
-    workers). Use as a context manager, or call :meth:`close`.
+    workers). Use as a context manager, or call :meth:`close`. The workers die with the
+    process that made the pool, however it ends (:func:`statrl_drake.runner.die_with_parent`).
 
     Parameters
     ----------
@@ -1121,7 +1125,10 @@ class RolloutPool:
         self.n_workers = _positive_int("n_workers", n_workers)
         context = multiprocessing.get_context(start_method)
         self._executor = concurrent.futures.ProcessPoolExecutor(
-            self.n_workers, mp_context=context, initializer=_worker_init, initargs=(self.source,)
+            self.n_workers,
+            mp_context=context,
+            initializer=_worker_init,
+            initargs=(self.source, os.getpid()),
         )
 
     def rollout(
