@@ -274,3 +274,80 @@ def test_reduced_model_drives_model_env():
     assert ep_a.states.shape == (20, 5, 3)
     np.testing.assert_array_equal(ep_a.states, ep_b.states)
     assert np.all(np.isfinite(model.log_density(X, s_next)))
+
+
+# ------------------------------------------------------- eigensolver on badly scaled matrices
+def _badly_scaled_gram(seed: int = 0) -> np.ndarray:
+    """An SMI ``H-hat`` of the failing kind: narrow kernels on integer-valued (tied) data.
+
+    The product of two kernel Grams at a width below the data's spacing (tied inputs give
+    exact 1s, the rest underflows to exact zeros), times per-centre scales spanning 300
+    orders of magnitude, plus subnormal entries where a pair of centres barely overlaps.
+    """
+    rng = np.random.default_rng(seed)
+    x = rng.integers(0, 6, size=(80, 2)).astype(float)
+    y = rng.poisson(1.0, size=(80, 1)).astype(float)  # zero-inflated, tied
+    c = np.arange(40)
+    kx = np.exp(-sq_dist(x, x[c]) / (2 * 0.05**2))
+    ly = np.exp(-sq_dist(y, y[c]) / (2 * 0.05**2))
+    h = (kx.T @ kx / 80) * (ly.T @ ly / 80)
+    scale = np.exp(-rng.uniform(0.0, 340.0, size=40))
+    h = h * scale[:, None] * scale[None, :]
+    far = np.triu(rng.random((40, 40)) < 0.1, 1) & (h == 0)
+    h[far] = np.finfo(float).tiny * rng.uniform(1e-6, 0.5, size=far.sum())
+    return np.triu(h) + np.triu(h, 1).T
+
+
+def test_badly_scaled_gram_has_the_failing_structure():
+    h = _badly_scaled_gram()
+    tiny = np.finfo(float).tiny
+    assert np.all(np.isfinite(h)) and np.array_equal(h, h.T)
+    assert np.mean(h == 0) > 0.5
+    assert np.sum((h != 0) & (np.abs(h) < tiny)) > 20
+
+
+def test_symmetric_eigh_decomposes_a_badly_scaled_gram():
+    from statrl_drake.density.lscde import symmetric_eigh
+
+    h = _badly_scaled_gram()
+    e, q = symmetric_eigh(h)
+    assert np.all(np.diff(e) >= 0)
+    np.testing.assert_allclose(q.T @ q, np.eye(len(e)), atol=1e-12)
+    np.testing.assert_allclose(q @ np.diag(e) @ q.T, h, atol=1e-14 * max(1e-300, np.abs(h).max()))
+
+
+def test_symmetric_eigh_falls_back_when_divide_and_conquer_fails(monkeypatch):
+    """LAPACK's 'Eigenvalues did not converge' from evd: the next driver takes over, and
+    ridge_path (SMI's lam path) still gives the direct solves."""
+    import scipy.linalg
+
+    from statrl_drake.density import lscde as lscde_module
+    from statrl_drake.reduction.selection import ridge_path
+
+    calls = []
+
+    def failing_evd(a, *args, driver=None, **kwargs):
+        calls.append(driver)
+        if driver == "evd":
+            raise np.linalg.LinAlgError("Eigenvalues did not converge")
+        return scipy.linalg.eigh(a, *args, driver=driver, **kwargs)
+
+    monkeypatch.setattr(lscde_module, "eigh", failing_evd)
+    h = _badly_scaled_gram() + np.diag(np.linspace(0.0, 1.0, 40))  # a well-posed solve too
+    v = np.random.default_rng(1).uniform(size=40)
+    lams = [1e-3, 1e-2, 1e-1]
+    path = ridge_path(h, v, lams)
+    assert calls[:2] == ["evd", "evr"]
+    for j, lam in enumerate(lams):
+        np.testing.assert_allclose(path[:, j], np.linalg.solve(h + lam * np.eye(40), v), rtol=1e-8)
+
+
+def test_symmetric_eigh_names_every_driver_when_all_fail(monkeypatch):
+    from statrl_drake.density import lscde as lscde_module
+
+    def always_fails(a, *args, driver=None, **kwargs):
+        raise np.linalg.LinAlgError(f"{driver} did not converge")
+
+    monkeypatch.setattr(lscde_module, "eigh", always_fails)
+    with pytest.raises(np.linalg.LinAlgError, match="evd.*evr.*ev.*subnormals flushed"):
+        lscde_module.symmetric_eigh(_badly_scaled_gram())

@@ -559,7 +559,7 @@ def _alpha_path(u: np.ndarray, h: np.ndarray, lams, warn: bool = False) -> np.nd
             return np.maximum(0.0, out)
         except np.linalg.LinAlgError:
             pass  # U + lam I numerically indefinite: the eigen path below handles it
-    e, q = eigh(u, driver="evd", check_finite=False)
+    e, q = symmetric_eigh(u)
     qh = q.T @ h
     denom = e[:, None] + lams[None, :]
     tiny = np.finfo(float).eps * max(float(np.abs(e).max()), 1e-300) * len(e)
@@ -568,6 +568,44 @@ def _alpha_path(u: np.ndarray, h: np.ndarray, lams, warn: bool = False) -> np.nd
             _warn_conditioning((e.max() + lam) / max(e.min() + lam, tiny), lam)
     inv = np.where(np.abs(denom) > tiny, 1.0 / np.where(denom == 0, 1.0, denom), 0.0)
     return np.maximum(0.0, q @ (inv * qh[:, None]))
+
+
+_EIGH_DRIVERS = ("evd", "evr", "ev")
+"""LAPACK symmetric eigensolvers tried in turn by :func:`symmetric_eigh`."""
+
+
+def symmetric_eigh(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``eigh`` of a finite symmetric matrix that does not give up on badly scaled ones.
+
+    First LAPACK's divide and conquer (``driver="evd"``, the fastest; numpy's ``eigh`` is
+    the same family). Kernel Gram products with narrow widths have many exact zeros and
+    subnormal entries, on which its iteration can stop with "Eigenvalues did not
+    converge" (seen in about 1 of 9 SMI fits on integer-valued regression data); then
+    the relatively robust representations driver (``"evr"``) and the QR iteration
+    (``"ev"``) are tried, first on ``u`` and then on ``u`` with its subnormal entries set
+    to 0 (a change below ``2.3e-308`` per entry, far under the rounding of any entry that
+    matters). Only when all of those fail is ``LinAlgError`` raised, naming what was tried.
+
+    Returns
+    -------
+    (eigenvalues ascending, eigenvectors as columns)
+    """
+    errors = []
+    flushed = None
+    for matrix in ("as given", "subnormals flushed"):
+        if matrix == "subnormals flushed":
+            flushed = np.where(np.abs(u) < np.finfo(float).tiny, 0.0, u)
+            if np.array_equal(flushed, u):
+                break
+        a = u if flushed is None else flushed
+        for driver in _EIGH_DRIVERS:
+            try:
+                return eigh(a, driver=driver, check_finite=False)
+            except (np.linalg.LinAlgError, ValueError) as err:
+                errors.append(f"{driver} ({matrix}): {err}")
+    raise np.linalg.LinAlgError(
+        f"symmetric eigendecomposition of a {u.shape} matrix failed: " + "; ".join(errors)
+    )
 
 
 def _warn_conditioning(cond: float, lam: float) -> None:

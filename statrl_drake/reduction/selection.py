@@ -24,7 +24,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import logsumexp
 
-from statrl_drake.density.lscde import log_mixture_weights, mixture_criterion, sq_dist
+from statrl_drake.density.lscde import (
+    log_mixture_weights,
+    mixture_criterion,
+    sq_dist,
+    symmetric_eigh,
+)
 
 __all__ = ["lscde_cv", "lsmi_cv", "ridge_path", "sigma_grid"]
 
@@ -32,10 +37,13 @@ __all__ = ["lscde_cv", "lsmi_cv", "ridge_path", "sigma_grid"]
 def ridge_path(u: np.ndarray, h: np.ndarray, lams) -> np.ndarray:
     """``(u + lam I)^-1 h`` for every ``lam`` from one ``eigh``; shape ``(B, len(lams))``.
 
+    The eigendecomposition is :func:`statrl_drake.density.lscde.symmetric_eigh`, which
+    falls back to other LAPACK drivers where divide and conquer does not converge (SMI's
+    ``H-hat``, a product of two kernel Grams, is often full of zeros and subnormals).
     Directions with ``e + lam`` at round-off level (``lam = 0`` on a singular ``u``) are
     dropped, giving the minimum-norm solution instead of an overflow.
     """
-    e, q = np.linalg.eigh(u)
+    e, q = symmetric_eigh(u)
     qh = q.T @ h
     denom = e[:, None] + np.asarray(lams, dtype=float)[None, :]
     tiny = np.finfo(float).eps * max(float(np.abs(e).max()), 1e-300) * len(e)
