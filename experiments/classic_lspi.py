@@ -241,14 +241,23 @@ def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathli
     """Meshcat HTML recordings of trial 0's final (Gibbs) policy, one per task."""
     if not config.record:
         return []
+    return [_record_task(task, trials[0], pathlib.Path(out_dir) / f"{task}.html")
+            for task in config.tasks]  # fmt: skip
+
+
+def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
+    """Meshcat HTML of ``trial``'s final (Gibbs) policy: at ``path`` for one task, at
+    ``<stem>-<task>.html`` beside it for several (``statrl record``)."""
+    path = pathlib.Path(path)
+    if len(config.tasks) == 1:
+        return [_record_task(config.tasks[0], trial, path)]
+    return [_record_task(task, trial, path.with_name(f"{path.stem}-{task}{path.suffix}"))
+            for task in config.tasks]  # fmt: skip
+
+
+def _record_task(task: str, trial: dict, path: pathlib.Path) -> pathlib.Path:
     from statrl_drake.drake.meshcat import record
 
-    paths = []
-    for task in config.tasks:
-        policy = GibbsPolicy(
-            features_for(task), np.array(trials[0][task]["theta"]), tau=trials[0][task]["tau"]
-        )
-        path = pathlib.Path(out_dir) / f"{task}.html"
-        record(make_env(task, "drake"), policy, path, seed=0)
-        paths.append(path)
-    return paths
+    policy = GibbsPolicy(features_for(task), np.array(trial[task]["theta"]), tau=trial[task]["tau"])
+    record(make_env(task, "drake"), policy, path, seed=0)
+    return path

@@ -68,5 +68,10 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
 
 
 def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    return record(config, trials[0], summary, pathlib.Path(out_dir) / "fig9_6.html")
+
+
+def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
+    """Meshcat HTML of ``trial``'s final deterministic policy (``statrl record``)."""
     method = "iw_pgpe_ob" if "iw_pgpe_ob" in config.methods else config.methods[0]
-    return _reaching.record_final(TASK, trials, method, pathlib.Path(out_dir) / "fig9_6.html")
+    return _reaching.record_final(TASK, [trial], method, pathlib.Path(path))

@@ -1,10 +1,17 @@
-"""The ``statrl`` command: list the book's experiments and run one.
+"""The ``statrl`` command: list the book's experiments, run one, and look at finished runs.
 
 ::
 
     statrl list
     statrl run NAME [--quick] [--trials K] [--seed S] [--out DIR] [--workers W] [--fresh]
                     [--set FIELD=VALUE ...] [--no-progress]
+    statrl record RUN_DIR [--trial I] [--out FILE.html]
+    statrl show RUN_DIR
+
+``record`` writes a Meshcat HTML recording of trial ``I``'s learned policy (default 0) on its
+robot, from the stored trial, without rerunning anything (experiments with a ``record``
+hook, see :mod:`statrl_drake.runs`); ``show`` prints the run's summary as a table (final
+means ± standard errors per method, the book's claims and their verdicts).
 
 ``NAME`` is a name from ``statrl list`` or a full dotted module path of an experiment that follows
 the protocol of :mod:`statrl_drake.runner`. The outputs go to ``runs/NAME`` (``runs/NAME-quick``
@@ -14,7 +21,8 @@ name, bad argument or ``--set`` value, a directory holding another config's tria
 ``trials.jsonl``, an output directory that is a file or cannot be written, a directory in
 use), each reported as one line on stderr before anything is created or changed; 130
 interrupted (Ctrl-C), 143 terminated (SIGTERM). Both stop the worker processes, keep the
-finished trials and can be resumed.
+finished trials and can be resumed. ``record`` and ``show`` exit 2 for a directory that is not
+a readable run, a trial that has not finished, or an experiment without a ``record`` hook.
 """
 
 from __future__ import annotations
@@ -115,6 +123,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--fresh", action="store_true", help="discard trials already in the out dir")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    record = commands.add_parser(
+        "record", help="write a Meshcat HTML of a finished run's learned policy"
+    )
+    record.set_defaults(handler=_record)
+    record.add_argument("run_dir", type=pathlib.Path, metavar="RUN_DIR", help="a run's --out")
+    record.add_argument(
+        "--trial", type=_non_negative_int, default=0, metavar="I", help="trial (default: 0)"
+    )
+    record.add_argument(
+        "--out",
+        type=pathlib.Path,
+        metavar="FILE",
+        help="the HTML file (default: RUN_DIR/NAME-trialI.html)",
+    )
+    show = commands.add_parser("show", help="print a finished run's summary as a table")
+    show.set_defaults(handler=_show)
+    show.add_argument("run_dir", type=pathlib.Path, metavar="RUN_DIR", help="a run's --out")
     return parser
 
 
@@ -192,6 +217,35 @@ def _run(args: argparse.Namespace) -> int:
         return TERMINATED if terminated else INTERRUPTED
     if args.no_progress:
         print(runner.format_report(result))
+    return 0
+
+
+def _record(args: argparse.Namespace) -> int:
+    from statrl_drake import runs
+
+    try:
+        run = runs.load_run(args.run_dir)
+        paths = runs.record_trial(run, args.trial, args.out)
+    except (runs.RunDirError, runs.NoRecordHookError) as error:
+        return _error(str(error))
+    except OSError as error:
+        return _error(f"cannot write the recording: {error}")
+    for path in paths:
+        print(f"recording: {path}")
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    from statrl_drake import runs
+
+    try:
+        run = runs.load_run(args.run_dir)
+    except runs.RunDirError as error:
+        return _error(str(error))
+    if run.summary is None:
+        finished = f"{len(run.trials)} of {run.config.n_trials} trials finished"
+        return _error(f"{args.run_dir} has no summary.json yet ({finished}); rerun to finish it")
+    print(runs.format_summary(run.summary))
     return 0
 
 

@@ -1,0 +1,345 @@
+"""Finished runs, read back: :func:`load_run`, :func:`record_trial` and :func:`format_summary`.
+
+A run directory (written by :func:`statrl_drake.runner.run_experiment`) holds
+``config.json``, ``trials.jsonl`` and, once the run has finished, ``summary.json``.
+:func:`load_run` returns them as the experiment's own ``Config`` dataclass, the trial
+results and the summary, without running anything; ``statrl record`` and ``statrl show``
+are built on it.
+
+The recording hook
+------------------
+An experiment that records its learned policy defines
+
+``record(config, trial, summary, path) -> list[pathlib.Path]``
+    Write a Meshcat HTML recording of ``trial``'s learned policy (``trial`` is one result
+    of ``run_trial``; ``summary`` is ``summary.json``, or ``None`` for a run that has not
+    finished) to ``path``, and return the paths written. An experiment with several
+    policies per trial (one per task) may write several files named after ``path``.
+
+:func:`record_trial` calls it, staged like the runner's outputs: every file appears whole
+or not at all.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import pathlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
+
+from statrl_drake import runner
+
+__all__ = [
+    "NoRecordHookError",
+    "RunDirError",
+    "StoredRun",
+    "format_summary",
+    "load_run",
+    "record_trial",
+]
+
+
+class RunDirError(ValueError):
+    """A directory given to :func:`load_run` is not a readable run directory."""
+
+
+class NoRecordHookError(LookupError):
+    """The run's experiment has no ``record`` hook (it makes no recordings)."""
+
+
+@dataclass(frozen=True)
+class StoredRun:
+    """A run read back from its directory.
+
+    Attributes
+    ----------
+    out_dir : pathlib.Path
+    module : module
+        The experiment module (``config.json``'s ``module``).
+    config
+        The experiment's ``Config``; fields the Config has gained since the run count
+        as their defaults.
+    trials : list of dict
+        Results of the finished trials among ``0 .. n_trials - 1``, in index order.
+    indices : list of int
+        The index of each of ``trials`` (``0 .. n_trials - 1`` once the run is complete).
+    summary : dict or None
+        ``summary.json``, or ``None`` before the run has finished.
+    root_seed : int
+    quick : bool
+    """
+
+    out_dir: pathlib.Path
+    module: ModuleType
+    config: Any
+    trials: list[dict]
+    indices: list[int]
+    summary: dict | None
+    root_seed: int
+    quick: bool
+
+    @property
+    def name(self) -> str:
+        return runner.experiment_name(self.module)
+
+    def trial(self, index: int) -> dict:
+        """The result of trial ``index``; :class:`RunDirError` if it has not finished."""
+        if index not in self.indices:
+            done = ", ".join(map(str, self.indices)) or "none"
+            raise RunDirError(f"{self.out_dir} has no finished trial {index} (finished: {done})")
+        return self.trials[self.indices.index(index)]
+
+
+def load_run(out_dir: str | os.PathLike) -> StoredRun:
+    """Read a run directory: its config (as the experiment's ``Config``), trials, summary.
+
+    Raises
+    ------
+    RunDirError
+        One line naming the problem: no ``config.json``, one that is not the runner's, an
+        experiment module that cannot be imported, a stored field its ``Config`` no
+        longer has, or a damaged ``trials.jsonl`` or ``summary.json``.
+
+    Examples
+    --------
+    >>> import sys, tempfile
+    >>> from statrl_drake import runner
+    >>> out = tempfile.mkdtemp()
+    >>> _ = runner.run_experiment("fig1_8", quick=True, out_dir=out, progress=False)
+    >>> run = load_run(out)
+    >>> type(run.config).__name__, run.indices, run.summary["meta"]["experiment"]
+    ('Config', [0], 'fig1_8')
+    """
+    out_dir = pathlib.Path(out_dir)
+    config_path = out_dir / runner.CONFIG_FILE
+    stored = _read_json(config_path, "the run's config")
+    if not isinstance(stored, dict) or not isinstance(stored.get("config"), dict):
+        raise RunDirError(f"{config_path} is not a run's config.json (no 'config' object)")
+    module = _module(config_path, stored)
+    config = _config(config_path, module, stored["config"])
+    try:
+        records = runner.read_trials(out_dir / runner.TRIALS_FILE)
+    except runner.TrialsFileError as err:
+        raise RunDirError(str(err)) from err
+    name = runner.experiment_name(module)
+    hashes = {runner.config_hash(name, config), runner._fields_hash(name, stored["config"])}
+    indices = sorted(
+        i for i, r in records.items() if i < config.n_trials and r["config_hash"] in hashes
+    )
+    summary_path = out_dir / runner.SUMMARY_FILE
+    summary = _read_json(summary_path, "the summary") if summary_path.exists() else None
+    return StoredRun(
+        out_dir=out_dir,
+        module=module,
+        config=config,
+        trials=[records[i]["result"] for i in indices],
+        indices=indices,
+        summary=summary,
+        root_seed=int(stored.get("root_seed", 0)),
+        quick=bool(stored.get("quick", False)),
+    )
+
+
+def _read_json(path: pathlib.Path, what: str) -> Any:
+    if not path.exists():
+        raise RunDirError(f"{path.parent} is not a run directory: it has no {path.name}")
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise RunDirError(f"{path} is not readable as {what}: {err}") from err
+
+
+def _module(config_path: pathlib.Path, stored: dict) -> ModuleType:
+    path = stored.get("module") or stored.get("experiment")
+    if not isinstance(path, str):
+        raise RunDirError(f"{config_path} names no experiment module")
+    try:
+        return runner.load_experiment(path)
+    except (ImportError, LookupError, runner.ExperimentProtocolError) as err:
+        raise RunDirError(f"{config_path}: experiment {path!r} cannot be loaded: {err}") from err
+
+
+def _config(config_path: pathlib.Path, module: ModuleType, fields: dict):
+    cls = module.Config
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    gone = sorted(set(fields) - set(known))
+    if gone:
+        raise RunDirError(
+            f"{config_path} has fields {module.__name__}.Config no longer has: {', '.join(gone)}"
+        )
+    completed = runner.complete_config_fields(fields, cls)
+    defaults = cls() if all(_has_default(f) for f in known.values()) else None
+    values = {}
+    for key, value in completed.items():
+        template = getattr(defaults, key, None)
+        values[key] = _as_tuples(value) if isinstance(template, tuple) else value
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as err:
+        raise RunDirError(f"{config_path}: not a {module.__name__}.Config: {err}") from err
+
+
+def _has_default(f: dataclasses.Field) -> bool:
+    return f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+
+
+def _as_tuples(value: Any) -> Any:
+    """JSON lists back to the tuples a Config field holds (nested ones included)."""
+    return tuple(_as_tuples(v) for v in value) if isinstance(value, list) else value
+
+
+# ------------------------------------------------------------------ recording
+def record_trial(
+    run: StoredRun, index: int = 0, path: str | os.PathLike | None = None
+) -> list[pathlib.Path]:
+    """Write the Meshcat HTML recording of trial ``index``'s learned policy.
+
+    ``path`` defaults to ``<run dir>/<name>-trial<index>.html``. The experiment's ``record``
+    hook (see the module docstring) writes into a staging directory beside ``path``; its
+    files are then moved into place whole.
+
+    Raises
+    ------
+    NoRecordHookError
+        If the experiment has no ``record`` hook.
+    RunDirError
+        If trial ``index`` has not finished.
+    """
+    hook = getattr(run.module, "record", None)
+    if not callable(hook):
+        raise NoRecordHookError(
+            f"experiment {run.name} ({run.module.__name__}) has no record hook: it makes no "
+            "recordings"
+        )
+    trial = run.trial(index)
+    path = pathlib.Path(path) if path is not None else run.out_dir / f"{run.name}-trial{index}.html"
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    def write(staging: pathlib.Path) -> list:
+        return hook(run.config, trial, run.summary, staging / path.name)
+
+    return runner._write_outputs(write, "record", (), path.parent)
+
+
+# -------------------------------------------------------------------- showing
+def format_summary(summary: Mapping) -> str:
+    """``summary.json`` as a readable table: the run, the final means ± standard errors
+    per method, and the book's claims with their verdicts.
+
+    Examples
+    --------
+    >>> print(format_summary({"final_mean": {"a": 1.0, "b": 0.5}, "final_se": {"a": 0.1, "b": 0.2},
+    ...                       "claims": [{"claim": "a beats b", "verdict": "supported",
+    ...                                   "mean_difference": 0.5, "se_difference": 0.1,
+    ...                                   "p_value": 0.01, "n_runs": 10}]}))
+    final (mean ± s.e. over trials)
+      a  1 ± 0.1
+      b  0.5 ± 0.2
+    claims (one-sided paired t-tests)
+      supported        a beats b  (difference 0.5 ± 0.1, p = 0.01, 10 runs)
+    """
+    lines = _header(summary.get("meta"))
+    finals = _finals(summary)
+    if finals:
+        lines.append("final (mean ± s.e. over trials)")
+        width = max(len(name) for name, _, _ in finals)
+        for name, mean, se in finals:
+            lines.append(
+                f"  {name:<{width}}  {_number(mean)}{'' if se is None else ' ± ' + _number(se)}"
+            )
+    tests = _tests(summary.get("claims"))
+    if tests:
+        lines.append("claims (one-sided paired t-tests)")
+        lines += tests
+    improvement = summary.get("improvement")
+    if isinstance(improvement, Mapping):
+        tests = _tests(list(improvement.values()))
+        if tests:
+            lines.append("improvement (final against start, paired by run)")
+            lines += tests
+    checks = _checks(summary.get("claims"), "")
+    if checks:
+        lines.append("claims")
+        lines += checks
+    if not finals and not tests and not checks:
+        keys = ", ".join(sorted(k for k in summary if k != "meta"))
+        lines.append(f"no final means or claims in this summary; its keys: {keys}")
+    return "\n".join(lines)
+
+
+def _header(meta: Any) -> list[str]:
+    if not isinstance(meta, Mapping):
+        return []
+    n = meta.get("n_trials")
+    text = f"{meta.get('experiment', '?')}: {n} trial{'' if n == 1 else 's'}"
+    text += f", root seed {meta.get('root_seed')}, config {meta.get('config_hash')}"
+    if meta.get("quick"):
+        text += ", --quick"
+    if isinstance(meta.get("elapsed_seconds"), (int, float)):
+        text += f", {meta['elapsed_seconds']:.1f} s"
+    return [text]
+
+
+def _finals(summary: Mapping) -> list[tuple[str, float, float | None]]:
+    """``(method, mean, se)`` from ``final_mean``/``final_se`` maps, per-method entries
+    holding ``final_mean``, or a ``final`` map of numbers."""
+    means, ses = summary.get("final_mean"), summary.get("final_se")
+    if isinstance(means, Mapping):
+        ses = ses if isinstance(ses, Mapping) else {}
+        return [(k, v, ses.get(k)) for k, v in means.items() if _is_number(v)]
+    rows = [
+        (key, value["final_mean"], value.get("final_se"))
+        for key, value in summary.items()
+        if isinstance(value, Mapping) and _is_number(value.get("final_mean"))
+    ]
+    final = summary.get("final")
+    if not rows and isinstance(final, Mapping):
+        rows = [(k, v, None) for k, v in final.items() if _is_number(v)]
+    return rows
+
+
+def _tests(claims: Any, indent: str = "  ") -> list[str]:
+    """One line per claim tested by :mod:`experiments._claims` (``paired`` or ``best``)."""
+    if not isinstance(claims, list):
+        return []
+    lines = []
+    for claim in claims:
+        if not (isinstance(claim, Mapping) and "claim" in claim and "verdict" in claim):
+            continue
+        line = f"{indent}{claim['verdict']:<16} {claim['claim']}"
+        if _is_number(claim.get("mean_difference")):
+            line += f"  (difference {_number(claim['mean_difference'])}"
+            if _is_number(claim.get("se_difference")):
+                line += f" ± {_number(claim['se_difference'])}"
+            if _is_number(claim.get("p_value")):
+                line += f", p = {_number(claim['p_value'])}"
+            line += f", {claim.get('n_runs')} runs)"
+        lines.append(line)
+        lines += _tests(claim.get("comparisons"), indent + "    ")
+    return lines
+
+
+def _checks(claims: Any, where: str) -> list[str]:
+    """The yes/no readings of a ``claims`` dict (``{"holds": {"...": True}}`` and the like)."""
+    if not isinstance(claims, Mapping):
+        return []
+    lines = []
+    for key, value in claims.items():
+        if isinstance(value, bool):
+            lines.append(f"  {'holds' if value else 'does not hold':<16} {where}{key}")
+        elif isinstance(value, Mapping):
+            lines += _checks(value, f"{where}{key}.")
+    return lines
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _number(value: float) -> str:
+    return f"{value:.4g}"
