@@ -191,6 +191,15 @@ class Episodes:
         ``[0, n_actions)``. ``None`` for continuous actions.
     logp_behavior, policy_params, iteration:
         Optional per-step or per-episode arrays (see the module docstring).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> e = Episodes(np.zeros((2, 4, 1)), np.zeros((2, 3, 1), int), np.ones((2, 3)), n_actions=2)
+    >>> e
+    Episodes(N=2, T=3, ds=1, actions=discrete(2))
+    >>> e.returns(0.5)
+    array([1.75, 1.75])
     """
 
     states: np.ndarray

@@ -88,7 +88,20 @@ CLASSES: dict[str, str] = {
 
 
 class ModelFileError(ValueError):
-    """A file given to :func:`load` is not a valid archive of a saved object."""
+    """A file given to :func:`load` is not a valid archive of a saved object.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> import numpy as np
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "theta.npy"
+    >>> np.save(path, np.zeros(3))
+    >>> try:
+    ...     load(path)
+    ... except ModelFileError as error:
+    ...     print(str(error).endswith("statrl_drake.io.save writes .npz files"))
+    True
+    """
 
 
 class _StateError(ValueError):

@@ -182,7 +182,13 @@ class _QPolicy(DiscretePolicy):
 
 
 class GreedyPolicy(_QPolicy):
-    """Deterministic greedy improvement ``a = argmax_a Q(s, a)`` (§2.1.2)."""
+    """Deterministic greedy improvement ``a = argmax_a Q(s, a)`` (§2.1.2).
+
+    >>> from statrl_drake.features import GaussianKernel, StateActionCopy
+    >>> features = StateActionCopy(GaussianKernel([1.0, 5.0, 9.0], sigma=2.0), n_actions=2)
+    >>> GreedyPolicy(features, np.tile([0.0, 1.0], 3)).sample([[3.0], [8.0]])
+    array([1, 1])
+    """
 
     stochastic = False
 
@@ -194,7 +200,13 @@ class GreedyPolicy(_QPolicy):
 
 
 class EpsilonGreedyPolicy(_QPolicy):
-    """Epsilon-greedy improvement (§2.1.2), ``eps`` in ``(0, 1]``."""
+    """Epsilon-greedy improvement (§2.1.2), ``eps`` in ``(0, 1]``.
+
+    >>> from statrl_drake.features import GaussianKernel, StateActionCopy
+    >>> features = StateActionCopy(GaussianKernel([1.0, 5.0, 9.0], sigma=2.0), n_actions=2)
+    >>> EpsilonGreedyPolicy(features, np.tile([0.0, 1.0], 3), epsilon=0.2).probabilities([[3.0]])
+    array([[0.1, 0.9]])
+    """
 
     def __init__(
         self, features: StateActionCopy, theta: np.ndarray | None = None, epsilon: float = 0.1
@@ -214,6 +226,14 @@ class GibbsPolicy(_QPolicy):
     """Gibbs (softmax) improvement ``pi(a|s) ∝ exp(Q(s, a) / tau)`` (§2.1.2), ``tau > 0``.
 
     Differentiable in ``theta``: ``d log pi / d theta = (phi(s, a) - E_pi[phi(s, .)]) / tau``.
+
+    >>> from statrl_drake.features import GaussianKernel, StateActionCopy
+    >>> features = StateActionCopy(GaussianKernel([1.0, 5.0, 9.0], sigma=2.0), n_actions=2)
+    >>> policy = GibbsPolicy(features, np.zeros(6), tau=0.5)
+    >>> policy.probabilities([[3.0]])
+    array([[0.5, 0.5]])
+    >>> policy.sample([[3.0], [7.0]], np.random.default_rng(0)).shape
+    (2,)
     """
 
     def __init__(
@@ -260,6 +280,10 @@ class TabularPolicy(DiscretePolicy):
 
     The tabular tasks label states as the book does (``1..n``), hence ``offset = 1``.
     ``params`` is the flattened table (settable; rows must stay distributions).
+
+    >>> TabularPolicy.deterministic([1, 0], n_actions=2).probabilities([1, 2])
+    array([[0., 1.],
+           [1., 0.]])
     """
 
     def __init__(self, probs: np.ndarray, offset: int = 1) -> None:
@@ -315,7 +339,11 @@ class TabularPolicy(DiscretePolicy):
 
 
 class UniformPolicy(DiscretePolicy):
-    """Uniformly random actions, the usual exploratory behaviour policy."""
+    """Uniformly random actions, the usual exploratory behaviour policy.
+
+    >>> UniformPolicy(4).probabilities([[1.0]])
+    array([[0.25, 0.25, 0.25, 0.25]])
+    """
 
     n_params = 0
 
@@ -387,6 +415,13 @@ class GaussianLinearPolicy(_LinearContinuous):
 
     ``params = (vec(mu), sigma)`` with ``mu`` of shape ``(B, da)`` (row-major) and one shared
     standard deviation ``sigma > 0``, the parameterisation the book differentiates in §7.2.
+
+    >>> from statrl_drake.features import LinearStateFeatures
+    >>> policy = GaussianLinearPolicy(LinearStateFeatures(1), mu=[[2.0]], sigma=0.5)
+    >>> policy.mean([[1.0]]), policy.params
+    (array([[2.]]), array([2. , 0.5]))
+    >>> round(float(policy.log_prob([[1.0]], [[2.0]])[0]), 4)  # log N(0; 0, 0.5^2)
+    -0.2258
     """
 
     def __init__(
@@ -443,6 +478,10 @@ class DeterministicLinearPolicy(_LinearContinuous):
     """``a = theta^T phi(s)`` with ``theta`` of shape ``(B, da)``; ``params = vec(theta)``.
 
     The deterministic policies whose parameters PGPE draws from a prior (§9.1).
+
+    >>> from statrl_drake.features import LinearStateFeatures
+    >>> DeterministicLinearPolicy(LinearStateFeatures(2), theta=[1.0, -1.0]).sample([[3.0, 1.0]])
+    array([[2.]])
     """
 
     stochastic = False
@@ -506,6 +545,12 @@ class GaussianPrior(Saveable):
         ``B``, the number of policy parameters.
     n_params : int
         ``2 B``, the size of ``params = (eta, tau)``.
+
+    Examples
+    --------
+    >>> prior = GaussianPrior([0.0, 1.0], tau=0.1)
+    >>> prior.sample(3, np.random.default_rng(0)).shape, prior.params
+    ((3, 2), array([0. , 1. , 0.1, 0.1]))
     """
 
     def __init__(self, eta: np.ndarray, tau: float | np.ndarray = 1.0) -> None:

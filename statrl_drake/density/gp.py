@@ -68,6 +68,15 @@ class GaussianProcessModel(Saveable):
     x_train_ : ndarray (n, dx)
         Standardised training inputs.
     x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> X = rng.uniform(-1, 1, size=(50, 1))
+    >>> Y = 2 * X + 0.1 * rng.normal(size=(50, 1))
+    >>> mean, var = GaussianProcessModel(random_state=0).fit(X, Y).predict([[0.5]])
+    >>> bool(abs(mean[0, 0] - 1.0) < 0.1), bool(var[0, 0] < 0.05)
+    (True, True)
     """
 
     def __init__(

@@ -56,6 +56,16 @@ class EpsNeighbourKDE(Saveable):
         The radius and width in use.
     cv_scores_ : ndarray (len(epss), len(hs)) or None
     x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> X = rng.uniform(-1, 1, size=(100, 1))
+    >>> Y = X + 0.1 * rng.normal(size=(100, 1))
+    >>> model = EpsNeighbourKDE(random_state=0).fit(X, Y)
+    >>> near, far = model.log_density([[0.0], [0.0]], [[0.0], [0.8]])
+    >>> bool(near > far), model.sample(np.zeros((2, 1)), rng=1).shape
+    (True, (2, 1))
     """
 
     def __init__(

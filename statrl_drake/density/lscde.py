@@ -108,6 +108,18 @@ class LSCDE(Saveable):
         nothing was left to choose.
     x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
         The standardisation (zeros and ones with ``standardize=False``).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> X = rng.uniform(-1, 1, size=(200, 1))
+    >>> Y = X + 0.1 * rng.normal(size=(200, 1))
+    >>> model = LSCDE(n_centers=50, random_state=0).fit(X, Y)
+    >>> model.sample(np.zeros((3, 1)), rng=1).shape
+    (3, 1)
+    >>> near, far = model.log_density([[0.0], [0.0]], [[0.0], [0.8]])
+    >>> bool(near > far)
+    True
     """
 
     def __init__(

@@ -64,6 +64,11 @@ class GaussianKernel(StateFeatures):
         Optional batched map ``x(s)`` from states ``(M, ds)`` to the space of the centres
         ``(M, d)``, e.g. a maze cell label to its grid coordinates, or an angle to its wrapped
         value. ``None`` uses the state itself.
+
+    Examples
+    --------
+    >>> GaussianKernel([0.0, 1.0], sigma=1.0)([[0.0]])
+    array([[1.        , 0.60653066]])
     """
 
     def __init__(
@@ -129,7 +134,11 @@ class GaussianKernel(StateFeatures):
 
 class LinearStateFeatures(StateFeatures):
     """The linear basis ``phi(s) = s`` (``n_features = ds``), used with the toy and LQ tasks
-    (§7.2.3, §7.3.2, §9.2.3) and the humanoid (§9.3.3.1)."""
+    (§7.2.3, §7.3.2, §9.2.3) and the humanoid (§9.3.3.1).
+
+    >>> LinearStateFeatures(2)([[1.0, 2.0]])
+    array([[1., 2.]])
+    """
 
     def __init__(self, state_dim: int = 1) -> None:
         if isinstance(state_dim, bool) or int(state_dim) != state_dim or state_dim < 1:
@@ -152,7 +161,12 @@ class LinearStateFeatures(StateFeatures):
 
 
 class ConstantFeature(StateFeatures):
-    """The constant feature ``phi(s) = 1`` (a bias, as in the 12-basis set of §5.1.5)."""
+    """The constant feature ``phi(s) = 1`` (a bias, as in the 12-basis set of §5.1.5).
+
+    >>> ConstantFeature()([[1.0], [2.0]])
+    array([[1.],
+           [1.]])
+    """
 
     n_features = 1
 
@@ -172,7 +186,11 @@ class ConstantFeature(StateFeatures):
 
 
 class FeatureConcat(StateFeatures):
-    """Columns of several state features side by side."""
+    """Columns of several state features side by side.
+
+    >>> FeatureConcat([GaussianKernel([0.0], 1.0), ConstantFeature()])([[0.0]])
+    array([[1., 1.]])
+    """
 
     def __init__(self, parts: Sequence[StateFeatures]) -> None:
         if not parts:
@@ -207,6 +225,9 @@ class StateActionCopy(Saveable):
 
     ``phi_{i + (j-1) m}(s, a) = I(a = a^(i)) K(s, c^(j))`` for action ``i = 1..m`` and state
     feature ``j = 1..p``: zero-based column ``j * m + i``. ``n_features = m p``.
+
+    >>> StateActionCopy(GaussianKernel([0.0, 1.0], 1.0), n_actions=2)([[0.0]], [1])
+    array([[0.        , 1.        , 0.        , 0.60653066]])
     """
 
     def __init__(self, state_features: StateFeatures, n_actions: int) -> None:
