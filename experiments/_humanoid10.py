@@ -486,7 +486,11 @@ def record_final(task: str, params: list, path: pathlib.Path) -> list:
     return [path]
 
 
-def record_best_schedule(task: str, trials, summary: dict, out_dir, name: str) -> list:
-    """Meshcat HTML of trial 0's final policy under the schedule with the best final mean."""
-    best = summary["best_schedule"].split("x")[0]
-    return record_final(task, trials[0][best]["final"], pathlib.Path(out_dir) / f"{name}.html")
+def record_schedule(task: str, config, trial: dict, summary: dict | None, path) -> list:
+    """Meshcat HTML of ``trial``'s final policy under the schedule with the best final mean
+    of ``summary`` (the first of ``config.schedules`` without a summary)."""
+    if summary is not None and "best_schedule" in summary:
+        k = summary["best_schedule"].split("x")[0]
+    else:
+        k = str(config.schedules[0])
+    return record_final(task, trial[k]["final"], pathlib.Path(path))

@@ -71,7 +71,9 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
 
 
 def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    method = config.methods[0]
-    return _humanoid10.record_final(
-        TASK, trials[0][method]["final"], pathlib.Path(out_dir) / f"{NAME}.html"
-    )
+    return record(config, trials[0], summary, pathlib.Path(out_dir) / f"{NAME}.html")
+
+
+def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
+    """Meshcat HTML of ``trial``'s final prior mean under the first method (``statrl record``)."""
+    return _humanoid10.record_final(TASK, trial[config.methods[0]]["final"], pathlib.Path(path))

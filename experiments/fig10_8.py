@@ -68,4 +68,10 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
 
 
 def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    return _humanoid10.record_best_schedule(TASK, trials, summary, out_dir, NAME)
+    return record(config, trials[0], summary, pathlib.Path(out_dir) / f"{NAME}.html")
+
+
+def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
+    """Meshcat HTML of ``trial``'s final prior mean under the schedule with the best final
+    mean of ``summary`` (the first schedule without one) (``statrl record``)."""
+    return _humanoid10.record_schedule(TASK, config, trial, summary, pathlib.Path(path))
