@@ -1,0 +1,148 @@
+"""A standard conditional KDE to compare against: statsmodels' ``KDEMultivariateConditional``.
+
+Not a method of the book: an outside reference for Tables 11.1 / 11.2, from a well-kept
+library (``pip install statrl_drake[peers]``). statsmodels chooses one bandwidth per input
+and output coordinate by likelihood cross-validation (``bw="cv_ml"``, leave-one-out,
+Nelder-Mead over all bandwidths); the estimate is then the Nadaraya-Watson-weighted
+Gaussian product-kernel mixture
+
+    p-hat(y | x) = sum_i w_i(x) N(y; y_i, diag(h_y^2)),
+    w_i(x) ∝ prod_k exp(-(x_k - x_ik)^2 / (2 h_xk^2)),
+
+which is what statsmodels' ``pdf`` evaluates. We evaluate it ourselves from the chosen
+bandwidths (in log space, so far queries keep finite weights; a test checks it against
+statsmodels' ``pdf``) because Table 11.1's criterion needs ``∫ p-hat(y|x)^2 dy``, which
+for this mixture is closed form.
+
+Cost of ``cv_ml``: each likelihood evaluation is ``O(n^2 (d_x + d_y))`` and Nelder-Mead
+takes hundreds of them per bandwidth vector, so it grows quickly with ``n`` and the
+dimension (measured timings are in :mod:`experiments.table11_1`'s docstring).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from statrl_drake.density.lscde import (
+    _check_fitted,
+    check_x,
+    check_xy,
+    log_mixture_density,
+    log_mixture_weights,
+    mixture_criterion,
+    sample_categorical,
+    standardiser,
+)
+
+__all__ = ["StatsmodelsConditionalKDE"]
+
+
+class StatsmodelsConditionalKDE:
+    """statsmodels' conditional KDE with per-coordinate bandwidths (outside reference).
+
+    Parameters
+    ----------
+    bw : str or array_like
+        statsmodels' bandwidth rule for all coordinates: ``"cv_ml"`` (likelihood
+        cross-validation, default), ``"cv_ls"``, ``"normal_reference"``, or explicit
+        bandwidths ``(d_y + d_x,)`` (outputs first, standardised units).
+
+    Attributes
+    ----------
+    bw_y_, bw_x_ : ndarray
+        The bandwidths of the output and input coordinates (standardised units).
+    x_train_, y_train_ : ndarray
+        Standardised training samples.
+    x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
+    fit_seconds_ : float
+        Wall time of statsmodels' bandwidth selection.
+    """
+
+    def __init__(self, bw="cv_ml") -> None:
+        self.bw = bw
+
+    def fit(self, X, Y) -> StatsmodelsConditionalKDE:
+        """Standardise, let statsmodels choose the bandwidths, keep the samples."""
+        X, Y = check_xy(X, Y)
+        try:
+            from statsmodels.nonparametric.kernel_density import KDEMultivariateConditional
+        except ImportError as err:
+            raise ImportError(
+                "StatsmodelsConditionalKDE needs statsmodels: "
+                "`pip install statrl_drake[peers]` (or `pip install statsmodels`)"
+            ) from err
+        self.x_mean_, self.x_scale_ = standardiser(X)
+        self.y_mean_, self.y_scale_ = standardiser(Y)
+        xs = (X - self.x_mean_) / self.x_scale_
+        ys = (Y - self.y_mean_) / self.y_scale_
+        dx, dy = xs.shape[1], ys.shape[1]
+        bw = self.bw if isinstance(self.bw, str) else np.asarray(self.bw, dtype=float)
+        if not isinstance(bw, str) and (bw.shape != (dx + dy,) or not np.all(bw > 0)):
+            raise ValueError(f"bw must be a rule name or {dx + dy} positive bandwidths, got {bw}")
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            # statsmodels' bandwidth search calls a pandas helper that warns about a
+            # future default of its own random generator; the search does not use it
+            warnings.filterwarnings(
+                "ignore", message=".*entropy initialized", category=FutureWarning
+            )
+            model = KDEMultivariateConditional(
+                endog=[ys[:, j] for j in range(dy)],
+                exog=[xs[:, k] for k in range(dx)],
+                dep_type="c" * dy,
+                indep_type="c" * dx,
+                bw=bw,
+            )
+        self.fit_seconds_ = time.perf_counter() - t0
+        chosen = np.asarray(model.bw, dtype=float)
+        if not np.all(np.isfinite(chosen) & (chosen > 0)):
+            raise RuntimeError(f"statsmodels chose non-positive bandwidths {chosen}")
+        self.bw_y_, self.bw_x_ = chosen[:dy].copy(), chosen[dy:].copy()
+        self.x_train_, self.y_train_ = xs, ys
+        return self
+
+    def _log_weights(self, X) -> np.ndarray:
+        _check_fitted(self, "x_train_")
+        X = check_x(X, self.x_train_.shape[1])
+        u = (X - self.x_mean_) / self.x_scale_ / self.bw_x_
+        c = self.x_train_ / self.bw_x_
+        d2 = (u**2).sum(1)[:, None] + (c**2).sum(1)[None, :] - 2.0 * u @ c.T
+        return log_mixture_weights(-0.5 * np.maximum(d2, 0.0), np.zeros(len(c)))
+
+    def _scaled_y(self, Y, n: int) -> np.ndarray:
+        Y = check_x(Y, self.y_train_.shape[1], name="Y")
+        if Y.shape[0] != n:
+            raise ValueError(f"Y has {Y.shape[0]} rows, expected {n} to match X")
+        return (Y - self.y_mean_) / self.y_scale_ / self.bw_y_
+
+    def log_density(self, X, Y) -> np.ndarray:
+        """``log p-hat(y_i | x_i)`` in the original units of ``Y``, shape ``(n,)``."""
+        log_w = self._log_weights(X)
+        v = self._scaled_y(Y, log_w.shape[0])
+        jac = np.sum(np.log(self.bw_y_)) + np.sum(np.log(self.y_scale_))
+        return log_mixture_density(log_w, self.y_train_ / self.bw_y_, v, 1.0) - jac
+
+    def score_samples(self, X, Y) -> np.ndarray:
+        """Alias of :meth:`log_density`."""
+        return self.log_density(X, Y)
+
+    def score(self, X, Y) -> float:
+        """Table 11.1's held-out error ``1/2 mean ∫p-hat^2 dy - mean p-hat(y_i|x_i)``.
+
+        Closed form, original units, lower is better (see :meth:`LSCDE.score`).
+        """
+        log_w = self._log_weights(X)
+        v = self._scaled_y(Y, log_w.shape[0])
+        crit = mixture_criterion(log_w, self.y_train_ / self.bw_y_, v, 1.0)
+        return float(crit / np.prod(self.bw_y_) / np.prod(self.y_scale_))
+
+    def sample(self, X, rng=None) -> np.ndarray:
+        """Draw a training sample by its weight, then ``y = y_i + h_y eps``; ``(n, d_y)``."""
+        rng = np.random.default_rng(rng)
+        log_w = self._log_weights(X)
+        y = self.y_train_[sample_categorical(log_w, rng)]
+        ys = y + self.bw_y_ * rng.standard_normal(y.shape)
+        return self.y_mean_ + self.y_scale_ * ys
