@@ -6,6 +6,60 @@ PGPE-OB updates on 1,000 + 1,000 artificial trajectories each; IW-PGPE gathers 5
 10 times (the schedule of Figure 10.8) with 100 updates after each batch. 10 runs. The book's
 reading: M-PGPE (LSCDE) tends to beat both M-PGPE (GP) and IW-PGPE. Protocol and choices:
 :mod:`experiments._humanoid10`. Also writes a Meshcat recording of the learned reach.
+
+**The book's data scheme fails on our robot; a wider target window works.** With the book's
+random scheme (each target uniform within 5 degrees of the current angle, start states
+uniform over the angles' box at rest) M-PGPE (LSCDE) makes the real return *worse* while
+its model's own estimate rises. The options below test why, one at a time; each row is
+M-PGPE (LSCDE) alone over the default 10 runs (same seeds, same initial priors), "model"
+is the model's own estimate of the last prior's return, and ``p`` the one-sided paired
+t-test of final > start (``summary.json``'s ``improvement``):
+
+=====================================  =======  ===============  ======  =============
+scheme (``--set``)                     start    final (± s.e.)   model   p (final >
+                                                                         start)
+=====================================  =======  ===============  ======  =============
+the book's (default; an earlier run)   -0.83    -1.13 (0.03)     +0.82   (falls)
+start speeds uniform on ±40 rad/s      -0.83    -1.10 (0.06)     +0.90   contradicted
+(``start_speed=40``, the box the
+initial policies reach, 99th pct.)
+separate LSCDE widths for x and y      -0.86    -1.15 (0.05)     +0.81   contradicted
+(``lscde_widths=separate``; 6 runs)
+initial prior 10x narrower             -0.16    -1.19 (0.04)     +0.78   contradicted
+(``prior_scale=0.1``)
+targets within ±60°                    -0.83    **+0.04 (0.20)** +0.43   3e-4
+(``target_window=60``)
+targets within ±180°, start speeds     -0.83    -0.27 (0.16)     -0.12   4e-4
+±40 rad/s (``target_window=180``,
+``start_speed=40``)
+initial prior's policies               -0.83    -0.12 (0.11)     0.00    (see below)
+(``collection=policy``)
+=====================================  =======  ===============  ======  =============
+
+Why: the initial prior's policies (``eta ~ N(0, I)``, ``tau = 1``, as in ch. 9) command
+targets far from the current angle -- ``|a - q| > 1.5`` rad in 79-91% of their steps --
+and press the joints to 35-40 rad/s, while the book's window keeps ``|a - q| <= 0.087``
+rad. LSCDE fitted to such data assigns the policies' real transitions a mean
+log-likelihood of -2,851 to -3,996 (-2.6 to -3.0 on data of its own kind), and its mean
+next-state errors on them are 0.7-0.9 rad and 18-23 rad/s (``python -m
+experiments.fig10_9_coverage --trials 0 2``). The model then believes the arm goes where
+it is told at little cost, and M-PGPE climbs its errors. Start speeds put fast states in
+the data, but only for the first steps of each episode and still with gentle targets; the
+narrow prior starts from tame policies but learns to exploit the same errors. Separate
+kernel widths for inputs and outputs change the fit, not what the data contain. Widening the
+window covers the commands: with ±60° the log-likelihood on the initial policies'
+transitions is -80 to -103, with ±180° and fast starts -9 to -10, and M-PGPE improves the
+real return in both (with ±60° the model is still optimistic by about 0.4 at the end, but
+it ranks the priors well enough). The ±180° data cover the initial policies best yet learn
+less than ±60°; we have not measured why (our guess: the ±60° data are denser where the
+learned, gentler policies go, and the control cost pulls the policies there). Some runs
+do not improve under any random scheme (3 of 10 with ±180°, 1 or 2 of 10 with ±60°: their
+initial priors slam both joints into the box corners). The last row is from
+an earlier run of the same protocol (gathering the budget with the initial prior's
+policies; not the book's scheme).
+
+The default keeps the book's scheme; ``--set target_window=60`` is the configuration of
+the README's main job.
 """
 
 from __future__ import annotations
@@ -144,7 +198,9 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
 
 
 def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    method = config.methods[0]
-    return _humanoid10.record_final(
-        TASK, trials[0][method]["final"], pathlib.Path(out_dir) / f"{NAME}.html"
-    )
+    return record(config, trials[0], summary, pathlib.Path(out_dir) / f"{NAME}.html")
+
+
+def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
+    """Meshcat HTML of ``trial``'s final prior mean under the first method (``statrl record``)."""
+    return _humanoid10.record_final(TASK, trial[config.methods[0]]["final"], pathlib.Path(path))
