@@ -43,8 +43,24 @@ class EpsNeighbourKDE(Saveable):
     hs : array_like, optional
         Candidate widths. Default ``logspace(-1.5, 0, 7)``.
     n_folds : int
-        Folds for cross-validation, which minimises the held-out criterion of :meth:`score`
-        (the book's "may be chosen by cross-validation").
+        Folds for cross-validation.
+    cv_loss : {"squared", "kl"}
+        Held-out criterion minimised by cross-validation: ``"squared"``, the criterion of
+        :meth:`score` (the book's least-squares cross-validation, §11.3.1; default), or
+        ``"kl"``, the held-out negative mean log-density.
+    h_floor : {"ties"} or float or None
+        Lower bound on the cross-validated ``h`` (standardised units). Candidates below it
+        are dropped (if none is left, the bound itself is the only candidate); an explicit
+        ``h`` is never bounded. ``"ties"`` (default): half the data's resolution at its
+        ties, :func:`tie_resolution` of the standardised outputs, 0 when no output value
+        repeats. Why: when outputs have ties (integer-valued or zero-inflated targets) a
+        held-out point often equals a training output exactly, where the squared loss
+        earns ``-p-hat ~ -1/h`` without bound while a missed point costs at most 0, so
+        least-squares CV drives ``h`` to the smallest candidate; the estimate then looks
+        excellent by that criterion and its held-out log-likelihood is hopeless. A
+        Gaussian comb over atoms spaced ``r`` with ``h = r / 2`` is flat to about 1.4%
+        (ripple ``2 exp(-2 pi^2 h^2 / r^2)``), a density of the underlying continuous
+        variable rather than of the atoms. ``None``: no bound.
     random_state : int or numpy.random.Generator, optional
         Seeds the fold split.
 
@@ -54,7 +70,10 @@ class EpsNeighbourKDE(Saveable):
         Standardised training samples.
     eps_, h_ : float
         The radius and width in use.
+    h_floor_ : float
+        The lower bound applied to the ``h`` candidates (0: none).
     cv_scores_ : ndarray (len(epss), len(hs)) or None
+        Mean held-out ``cv_loss`` of every candidate pair (lower is better).
     x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
 
     Examples
@@ -76,6 +95,8 @@ class EpsNeighbourKDE(Saveable):
         hs=None,
         n_folds: int = 5,
         random_state=None,
+        cv_loss: str = "squared",
+        h_floor="ties",
     ) -> None:
         self.eps = eps
         self.h = h
@@ -83,6 +104,8 @@ class EpsNeighbourKDE(Saveable):
         self.hs = hs
         self.n_folds = n_folds
         self.random_state = random_state
+        self.cv_loss = cv_loss
+        self.h_floor = h_floor
 
     def fit(self, X, Y) -> EpsNeighbourKDE:
         """Store the standardised samples; choose ``eps`` and ``h`` by CV where not given.
@@ -111,12 +134,16 @@ class EpsNeighbourKDE(Saveable):
             d = np.sqrt(d2[np.triu_indices(len(xs), 1)])
             epss = np.quantile(d, [0.02, 0.05, 0.1, 0.2, 0.35, 0.5])
             epss = np.unique(np.maximum(epss, 1e-12))
+        if self.cv_loss not in ("squared", "kl"):
+            raise ValueError(f"cv_loss must be 'squared' or 'kl', got {self.cv_loss!r}")
+        self.h_floor_ = self._h_floor(ys)
         if self.h is not None:
             hs = _positive_grid([self.h], "h")
-        elif self.hs is not None:
-            hs = _positive_grid(self.hs, "hs")
         else:
-            hs = np.logspace(-1.5, 0.0, 7)
+            hs = np.logspace(-1.5, 0.0, 7) if self.hs is None else _positive_grid(self.hs, "hs")
+            hs = hs[hs >= self.h_floor_]
+            if hs.size == 0:
+                hs = np.array([self.h_floor_])
         if len(epss) > 1 or len(hs) > 1:
             folds = make_folds(len(xs), self.n_folds, rng)
             scores = np.zeros((len(epss), len(hs)))
@@ -126,7 +153,10 @@ class EpsNeighbourKDE(Saveable):
                 for i, e in enumerate(epss):
                     log_w = _neighbour_log_weights(d2_f, e)
                     for j, hh in enumerate(hs):
-                        scores[i, j] += mixture_criterion(log_w, ys[tr], ys[f], hh)
+                        if self.cv_loss == "squared":
+                            scores[i, j] += mixture_criterion(log_w, ys[tr], ys[f], hh)
+                        else:
+                            scores[i, j] -= log_mixture_density(log_w, ys[tr], ys[f], hh).mean()
             self.cv_scores_ = scores / len(folds)
             i, j = np.unravel_index(np.argmin(self.cv_scores_), self.cv_scores_.shape)
             self.eps_, self.h_ = float(epss[i]), float(hs[j])
@@ -136,8 +166,20 @@ class EpsNeighbourKDE(Saveable):
         self.x_train_, self.y_train_ = xs, ys
         return self
 
+    def _h_floor(self, ys: np.ndarray) -> float:
+        if self.h_floor is None:
+            return 0.0
+        if isinstance(self.h_floor, str):
+            if self.h_floor != "ties":
+                raise ValueError(f"h_floor must be 'ties', a number or None, got {self.h_floor!r}")
+            return 0.5 * tie_resolution(ys)
+        floor = float(self.h_floor)
+        if not (np.isfinite(floor) and floor >= 0):
+            raise ValueError(f"h_floor must be finite and >= 0, got {self.h_floor}")
+        return floor
+
     _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "x_train_", "y_train_", "eps_",
-               "h_", "cv_scores_")  # fmt: skip
+               "h_", "h_floor_", "cv_scores_")  # fmt: skip
 
     def _state(self) -> dict:
         """Hyper-parameters and, once fitted, the standardised samples and widths."""
@@ -155,6 +197,7 @@ class EpsNeighbourKDE(Saveable):
         _set_standardisation(est, fitted, dx, est.y_train_.shape[1])
         est.eps_ = state_number(fitted, "eps_", positive=True)
         est.h_ = state_number(fitted, "h_", positive=True)
+        est.h_floor_ = float(fitted["h_floor_"]) if "h_floor_" in fitted else 0.0
         cv = fitted.get("cv_scores_")
         est.cv_scores_ = None if cv is None else state_array(fitted, "cv_scores_", finite=False)
         return est
@@ -200,6 +243,26 @@ class EpsNeighbourKDE(Saveable):
         y = self.y_train_[sample_categorical(log_w, rng)]
         ys = y + self.h_ * rng.standard_normal(y.shape)
         return self.y_mean_ + self.y_scale_ * ys
+
+
+def tie_resolution(Y: np.ndarray) -> float:
+    """The data's resolution at its ties: 0 if no value of any column repeats.
+
+    Per column, for every value that occurs more than once, the distance to the nearest
+    other value of that column; the smallest of those is the column's resolution (the step
+    of an integer-valued column; the gap between an atom, e.g. the zeros of a zero-inflated
+    target, and the nearest other value). Returns the largest over columns: a kernel
+    narrower than it can put a spike on some column's atoms.
+    """
+    out = 0.0
+    for col in np.asarray(Y, dtype=float).T:
+        values, counts = np.unique(col, return_counts=True)
+        if values.size < 2 or not np.any(counts > 1):
+            continue
+        gaps = np.diff(values)
+        nearest = np.minimum(np.r_[np.inf, gaps], np.r_[gaps, np.inf])
+        out = max(out, float(nearest[counts > 1].min()))
+    return out
 
 
 def _neighbour_log_weights(d2: np.ndarray, eps: float) -> np.ndarray:
