@@ -49,9 +49,9 @@ def test_matplotlib_is_a_core_dependency():
     assert any(dep.startswith("matplotlib") for dep in project["dependencies"])
 
 
-@pytest.mark.slow
-def test_a_wheel_install_finds_the_scenarios(tmp_path):
-    """Build the wheel, install it into a folder and make a task from outside the tree."""
+def test_a_wheel_install_finds_the_scenarios_and_runs_experiments(tmp_path):
+    """Build the wheel, install it into a folder, make a task and run two experiments (one
+    on Drake) from outside the source tree (about 20 s)."""
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(ROOT)],
         check=True,
@@ -70,8 +70,15 @@ def test_a_wheel_install_finds_the_scenarios(tmp_path):
         "import statrl_drake, numpy as np; from statrl_drake.drake import make_env;"
         "from statrl_drake.policies import UniformPolicy;"
         f"assert statrl_drake.__file__.startswith({str(target)!r}), statrl_drake.__file__;"
+        "import experiments;"
+        f"assert experiments.__file__.startswith({str(target)!r}), experiments.__file__;"
         "make_env('cartpole').rollout(UniformPolicy(3), 1, 3, np.random.default_rng(0));"
         "make_env('humanoid_2dof')"
     )
-    env = dict(os.environ, PYTHONPATH=str(target))
+    env = dict(os.environ, PYTHONPATH=str(target), MPLBACKEND="Agg")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path, env=env, timeout=300)
+    for name in ("fig1_8", "fig9_6"):
+        out = tmp_path / "runs" / name
+        cli = [sys.executable, "-m", "statrl_drake.cli", "run", name, "--quick", "--no-progress"]
+        subprocess.run([*cli, "--out", str(out)], check=True, cwd=tmp_path, env=env, timeout=300)
+        assert (out / "summary.json").is_file()
