@@ -519,21 +519,28 @@ def summarize_drake(config: DrakeSRPIConfig, trials: list[dict], label: str) -> 
 
 
 def record_policies(config: DrakeSRPIConfig, trials: list[dict], out_dir, stem: str) -> list:
-    """Meshcat HTML of trial 0's final SRPI and nu = 1 policies."""
+    """Meshcat HTML of trial 0's final SRPI and nu = 1 policies (``STEM_srpi.html``, ...)."""
     if not config.record:
         return []
+    return record_trial(config, trials[0], pathlib.Path(out_dir) / f"{stem}.html")
+
+
+def record_trial(config: DrakeSRPIConfig, trial: dict, path) -> list:
+    """Meshcat HTML of ``trial``'s final SRPI and nu = 1 policies, beside ``path``:
+    ``<stem>_srpi.html`` and ``<stem>_nu1.html`` (``statrl record``)."""
     from statrl_drake.drake import record
     from statrl_drake.policies import GibbsPolicy
 
+    path = pathlib.Path(path)
     env, features, paths = drake_env(config.task), book_features(config.task), []
     for method in ("srpi", "nu1"):
         if method not in config.methods:
             continue
-        result = trials[0][method]
+        result = trial[method]
         policy = GibbsPolicy(features, np.array(result["theta"]), tau=result["tau"])
-        path = pathlib.Path(out_dir) / f"{stem}_{method}.html"
-        record(env, policy, path, seed=0, horizon=config.horizon)
-        paths.append(path)
+        out = path.with_name(f"{path.stem}_{method}.html")
+        record(env, policy, out, seed=0, horizon=config.horizon)
+        paths.append(out)
     return paths
 
 

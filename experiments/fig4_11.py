@@ -43,3 +43,8 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
 
 def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
     return _ch4.record_policies(config, trials, out_dir, NAME)
+
+
+def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
+    """Meshcat HTML of ``trial``'s final SRPI and nu = 1 policies (``statrl record``)."""
+    return _ch4.record_trial(config, trial, path)
