@@ -3,7 +3,15 @@
 One *run* (one trial of the runner) takes a data set, draws ``n`` samples at random for
 fitting and keeps the rest as the ``n'`` test samples, fits the six combinations
 {SCE, SMI, no reduction} x {LSCDE, eps-KDE} on the same training samples and records, per
-method, the held-out CDE error of §11.3.1 and the dimension of ``z`` the method chose.
+method, the held-out CDE error of §11.3.1, the held-out mean log-likelihood
+``mean log p-hat(y|x)`` beside it (the error alone can look excellent for a collapsed
+estimate, see :class:`statrl_drake.density.EpsNeighbourKDE`'s ``h_floor``), and the
+dimension of ``z`` the method chose. Two outside references can be added to a table's
+``methods`` (:data:`OUTSIDE_METHODS`): SIR + LSCDE and statsmodels' conditional KDE.
+
+A method that raises, or whose error or log-likelihood is not finite, is a failed cell
+(its message recorded); the run's other cells stand, and the summary's means are over the
+runs where the method succeeded, with the count of failures beside them.
 
 Units of the error
 ------------------
@@ -45,11 +53,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-REDUCERS: tuple[str, ...] = ("sce", "smi", "none")
-ESTIMATORS: tuple[str, ...] = ("lscde", "kde")
-METHODS: tuple[str, ...] = tuple(f"{r}_{e}" for r in REDUCERS for e in ESTIMATORS)
-"""Method keys ``<reducer>_<estimator>`` in the book's column order."""
+REDUCERS: tuple[str, ...] = ("sce", "smi", "none", "sir")
+"""Reducers in the order they are fitted (and their seeds drawn); ``sir`` (sliced inverse
+regression) is outside the book and last, so adding it leaves the book's methods' seeds."""
+ESTIMATORS: tuple[str, ...] = ("lscde", "kde", "smkde")
+"""Estimators; ``smkde`` (statsmodels' conditional KDE, ``cv_ml``) is outside the book."""
+METHODS: tuple[str, ...] = tuple(
+    f"{r}_{e}" for r in ("sce", "smi", "none") for e in ("lscde", "kde")
+)
+"""The book's six method keys ``<reducer>_<estimator>`` in its column order (the default)."""
+OUTSIDE_METHODS: tuple[str, ...] = ("sir_lscde", "none_smkde")
+"""Outside references, run when listed in a table's ``methods``: SIR + LSCDE (a classical
+sufficient-dimension-reduction baseline, :class:`statrl_drake.reduction.SIRReducer`) and
+statsmodels' ``KDEMultivariateConditional`` with ``cv_ml`` bandwidths (``peers`` extra)."""
+ALL_METHODS: tuple[str, ...] = METHODS + OUTSIDE_METHODS
 REDUCED_METHODS: tuple[str, ...] = tuple(m for m in METHODS if not m.startswith("none"))
+"""The book's methods with a reducer (their dimensions are Table 11.2)."""
 METHOD_LABELS = {
     "sce_lscde": "SCE / LSCDE",
     "sce_kde": "SCE / eps-KDE",
@@ -57,6 +76,8 @@ METHOD_LABELS = {
     "smi_kde": "SMI / eps-KDE",
     "none_lscde": "none / LSCDE",
     "none_kde": "none / eps-KDE",
+    "sir_lscde": "SIR / LSCDE",
+    "none_smkde": "none / statsmodels KDE",
 }
 
 # -------------------------------------------------------------------------- book numbers
@@ -334,13 +355,17 @@ class MethodSettings:
 
 
 def make_estimator(kind: str, seed: int, settings: MethodSettings):
-    """A fresh LSCDE or eps-KDE (each cross-validates its own widths in ``fit``)."""
+    """A fresh LSCDE, eps-KDE or statsmodels KDE (each chooses its own widths in ``fit``)."""
     from statrl_drake import density
 
     if kind == "lscde":
         return density.LSCDE(random_state=seed, **(settings.lscde_options or {}))
     if kind == "kde":
         return density.EpsNeighbourKDE(random_state=seed, **(settings.kde_options or {}))
+    if kind == "smkde":
+        from statrl_drake.density.peers import StatsmodelsConditionalKDE
+
+        return StatsmodelsConditionalKDE()
     raise ValueError(f"unknown estimator {kind!r}; expected one of {ESTIMATORS}")
 
 
@@ -361,11 +386,15 @@ def fit_reducer(kind: str, X, Y, seed: int, settings: MethodSettings):
     ``SMIReducer``) fit every candidate ``d`` (its ``components_path_``); the estimators
     then choose among them (:func:`fit_method`).
     """
-    from statrl_drake.reduction import SCEReducer, SMIReducer
+    from statrl_drake.reduction import SCEReducer, SIRReducer, SMIReducer
 
+    if kind == "sir":
+        return SIRReducer(
+            candidate_components=candidate_dims(X.shape[1], settings.dims), random_state=seed
+        ).fit(X, Y)
     cls = {"sce": SCEReducer, "smi": SMIReducer}.get(kind)
     if cls is None:
-        raise ValueError(f"unknown reducer {kind!r}; expected 'sce' or 'smi'")
+        raise ValueError(f"unknown reducer {kind!r}; expected 'sce', 'smi' or 'sir'")
     return cls(
         n_components=None,
         candidate_components=candidate_dims(X.shape[1], settings.dims),
@@ -410,25 +439,32 @@ def evaluate_split(
     ``n_train`` samples for fitting, ``n_test`` of the rest (all of them if None) for the
     error. Both are standardised with the training split's means and deviations. Each
     reducer is fitted once on the training split (all candidate dimensions) and shared by
-    LSCDE and eps-KDE; each estimator then picks its dimension by its cross-validation
+    its estimators; each estimator then picks its dimension by its cross-validation
     (:func:`fit_method`).
     ``y_range`` is the per-output range used for ``error_unit_range`` (default: the range
     of ``Y``).
 
+    A method that raises (a reducer's or estimator's fit, or its scoring; e.g. a LAPACK
+    error) or whose held-out error or log-likelihood is not finite is a *failed cell*:
+    ``{"failed": "<ExceptionType>: <message>", "stage": "reducer" | "estimator"}``. The
+    other methods of the run are unaffected; the summary counts the failures. An
+    ``ImportError`` (a missing optional package) is a configuration error and is raised.
+
     Returns
     -------
     dict
-        ``{method: {"error", "error_unit_range", "dim", "seconds", "cv"}}`` and
-        ``"reducer_seconds": {reducer: s}``; ``cv`` (the estimator's cross-validation
-        score per candidate dimension) only for the reduced methods; ``seconds`` excludes
-        the reducer's fit.
+        ``{method: {"error", "error_unit_range", "loglik", "loglik_unit_range", "dim",
+        "seconds", "cv"}}`` and ``"reducer_seconds": {reducer: s}``; ``loglik`` is the mean
+        held-out ``log p-hat(y | x)`` (higher is better) in the same units as ``error``;
+        ``cv`` (the estimator's cross-validation score per candidate dimension) only for
+        the reduced methods; ``seconds`` excludes the reducer's fit.
     """
     n = X.shape[0]
     if not 2 <= n_train < n:
         raise ValueError(f"n_train must be in [2, {n}), got {n_train}")
-    unknown = sorted(set(methods) - set(METHODS))
+    unknown = sorted(set(methods) - set(ALL_METHODS))
     if unknown:
-        raise ValueError(f"unknown methods {unknown}; expected some of {METHODS}")
+        raise ValueError(f"unknown methods {unknown}; expected some of {ALL_METHODS}")
     perm = rng.permutation(n)
     train, test = perm[:n_train], perm[n_train:]
     if n_test is not None:
@@ -438,35 +474,61 @@ def evaluate_split(
     xs, ys = (X - x_mean) / x_sd, (Y - y_mean) / y_sd
     y_range = np.ptp(Y, axis=0) if y_range is None else np.asarray(y_range, dtype=float)
     to_unit_range = float(np.prod(y_range / y_sd))
+    log_to_unit_range = float(np.sum(np.log(y_range / y_sd)))
     out: dict = {"reducer_seconds": {}}
     for reducer in REDUCERS:
-        wanted = [m for m in methods if m.startswith(reducer + "_")]
+        wanted = [m for m in ALL_METHODS if m in methods and m.startswith(reducer + "_")]
         if not wanted:
             continue
         seed = int(rng.integers(2**31 - 2))
         t0 = time.perf_counter()
-        fitted = None
+        fitted, failure = None, None
         if reducer != "none":
-            fitted = fit_reducer(reducer, xs[train], ys[train], seed, settings)
+            try:
+                fitted = fit_reducer(reducer, xs[train], ys[train], seed, settings)
+            except ImportError:
+                raise
+            except Exception as err:  # noqa: BLE001 - recorded as the cells' failure
+                failure = {"failed": _describe(err), "stage": "reducer"}
         out["reducer_seconds"][reducer] = time.perf_counter() - t0
         for method in wanted:
             estimator = method.split("_")[1]
-            seed = int(rng.integers(2**31 - 2))
+            seed = int(rng.integers(2**31 - 2))  # drawn even for a failed cell: seeds stay put
+            if failure is not None:
+                out[method] = dict(failure)
+                continue
             t0 = time.perf_counter()
-            model = fit_method(fitted, estimator, xs[train], ys[train], seed, settings)
-            error = float(model.score(xs[test], ys[test]))
+            try:
+                model = fit_method(fitted, estimator, xs[train], ys[train], seed, settings)
+                error = float(model.score(xs[test], ys[test]))
+                loglik = float(np.mean(model.log_density(xs[test], ys[test])))
+                if not (math.isfinite(error) and math.isfinite(loglik)):
+                    raise FloatingPointError(
+                        f"held-out error {error}, log-likelihood {loglik}: not finite"
+                    )
+            except ImportError:
+                raise
+            except Exception as err:  # noqa: BLE001 - recorded as the cell's failure
+                out[method] = {"failed": _describe(err), "stage": "estimator"}
+                continue
             dim, cv = model.n_components_, model.selection_scores_
-            if not math.isfinite(error):
-                raise FloatingPointError(f"{method}: the held-out error is {error}")
             out[method] = {
                 "error": error,
                 "error_unit_range": error * to_unit_range,
+                "loglik": loglik,
+                "loglik_unit_range": loglik + log_to_unit_range,
                 "dim": int(dim),
                 "seconds": time.perf_counter() - t0,
             }
             if cv is not None:
                 out[method]["cv"] = {str(d): float(v) for d, v in cv.items()}
     return out
+
+
+def _describe(err: BaseException) -> str:
+    """``"<ExceptionType>: <first line of the message>"`` (at most 300 characters)."""
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0] if text else ''}"[:300]
 
 
 def _standardiser(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -482,6 +544,10 @@ def mark_best(errors: dict[str, Sequence[float]], alpha: float = 0.05) -> dict[s
     every method on the same split) does not reject equal means at level ``alpha``. Two
     methods with identical errors in every run are comparable; with fewer than 2 runs no
     test is possible and only the best mean (and exact ties with it) is marked.
+
+    A NaN marks a failed run of a method: its mean is over its other runs, and each test
+    pairs only the runs where both methods have a value. A method with no value at all is
+    not marked.
     """
     from scipy import stats
 
@@ -490,54 +556,86 @@ def mark_best(errors: dict[str, Sequence[float]], alpha: float = 0.05) -> dict[s
     lengths = {a.shape for a in arrays.values()}
     if len(lengths) != 1 or len(next(iter(lengths))) != 1:
         raise ValueError(f"errors must be equal-length 1-D sequences, got shapes {lengths}")
-    means = {m: float(a.mean()) for m, a in arrays.items()}
-    best = min(names, key=lambda m: means[m])
+    means = {m: float(np.nanmean(a)) for m, a in arrays.items() if np.any(np.isfinite(a))}
+    if not means:
+        return {m: False for m in names}
+    best = min(means, key=lambda m: means[m])
     marks = {}
     for m in names:
-        diff = arrays[m] - arrays[best]
-        if m == best or np.all(diff == 0):
+        both = np.isfinite(arrays[m]) & np.isfinite(arrays[best])
+        diff = arrays[m][both] - arrays[best][both]
+        if m not in means:
+            marks[m] = False
+        elif m == best or (diff.size and np.all(diff == 0)):
             marks[m] = True
         elif diff.size < 2:
             marks[m] = False
         elif np.all(diff == diff[0]):
             marks[m] = False  # a constant non-zero difference: t is infinite
         else:
-            p = float(stats.ttest_rel(arrays[m], arrays[best]).pvalue)
+            p = float(stats.ttest_rel(arrays[m][both], arrays[best][both]).pvalue)
             marks[m] = bool(p >= alpha)
     return marks
 
 
 # -------------------------------------------------------------------- summary, table
+SUMMARY_KEYS = ("error", "error_unit_range", "loglik", "loglik_unit_range", "dim", "seconds")
+"""The per-cell quantities summarised over runs (``loglik*``: held-out mean log-density)."""
+
+
 def _stats(values) -> dict:
     """Mean, standard error (0 for one run) and median over runs."""
     v = np.asarray(values, dtype=float)
     se = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0
-    return {"mean": float(v.mean()), "se": se, "median": float(np.median(v))}
+    return {"mean": float(v.mean()), "se": se, "median": float(np.median(v)), "n": int(v.size)}
+
+
+def _succeeded(cell) -> bool:
+    return cell is not None and "failed" not in cell
 
 
 def summarize_runs(datasets: Sequence[str], trials: list[dict]) -> dict:
-    """Per data set and method: mean/se of the errors and dimensions, marks, book values."""
-    out: dict = {"datasets": list(datasets), "methods": list(METHODS), "n_runs": len(trials)}
-    for key in ("error", "error_unit_range", "dim", "seconds"):
+    """Per data set and method: mean/se of the errors, log-likelihoods and dimensions over
+    the runs where the method succeeded, the failures, the marks, the book's values.
+
+    A quantity absent from every successful run of a method (e.g. ``loglik`` in runs
+    stored before it was recorded) is absent from the summary; ``failures[ds][method]``
+    gives ``{"n": count, "messages": {message: count}}`` for methods that failed.
+    """
+    present = {m for t in trials for ds in datasets for m in t[ds] if m in ALL_METHODS}
+    out: dict = {
+        "datasets": list(datasets),
+        "methods": [m for m in ALL_METHODS if m in present],
+        "n_runs": len(trials),
+    }
+    for key in SUMMARY_KEYS:
         out[key] = {}
-    out["best_or_comparable"] = {}
-    out["best_or_comparable_unit_range"] = {}
+    for key in ("failures", "best_or_comparable", "best_or_comparable_unit_range"):
+        out[key] = {}
     out["book"] = {}
     out["book_dim"] = {}
     out["book_scale"] = {}
     for ds in datasets:
         runs = [t[ds] for t in trials]
-        methods = [m for m in METHODS if m in runs[0]]
-        for key in ("error", "error_unit_range", "dim", "seconds"):
+        methods = [m for m in ALL_METHODS if any(m in r for r in runs)]
+        for key in SUMMARY_KEYS:
             out[key][ds] = {}
-            for m in methods:
-                out[key][ds][m] = _stats([r[m][key] for r in runs])
-        out["best_or_comparable"][ds] = mark_best(
-            {m: [r[m]["error"] for r in runs] for m in methods}
-        )
-        out["best_or_comparable_unit_range"][ds] = mark_best(
-            {m: [r[m]["error_unit_range"] for r in runs] for m in methods}
-        )
+        out["failures"][ds] = {}
+        for m in methods:
+            ok = [r[m] for r in runs if _succeeded(r.get(m))]
+            for key in SUMMARY_KEYS:
+                values = [c[key] for c in ok if key in c]
+                if values:
+                    out[key][ds][m] = _stats(values)
+            failed = [r[m]["failed"] for r in runs if m in r and not _succeeded(r[m])]
+            if failed:
+                messages = {f: failed.count(f) for f in dict.fromkeys(failed)}
+                out["failures"][ds][m] = {"n": len(failed), "messages": messages}
+        for key, mark in (("error", "best_or_comparable"),
+                          ("error_unit_range", "best_or_comparable_unit_range")):  # fmt: skip
+            out[mark][ds] = mark_best(
+                {m: [r[m][key] if _succeeded(r.get(m)) else np.nan for r in runs] for m in methods}
+            )
         book = BOOK_TABLE_11_1.get(ds)
         if book is not None:
             (dxy, n, scale, cells) = book
@@ -563,7 +661,7 @@ def _claims(summary: dict, datasets) -> dict:
         row = {}
         if "sce_lscde" in err:
             row["sce_lscde_best_or_comparable"] = bool(marks.get("sce_lscde", False))
-        for est in ESTIMATORS:
+        for est in ("lscde", "kde"):
             none, sce = f"none_{est}", f"sce_{est}"
             if none in err and sce in err:
                 row[f"sce_beats_no_reduction_{est}"] = bool(err[sce]["mean"] < err[none]["mean"])
@@ -587,6 +685,29 @@ def _fmt_sig(mean: float, se: float) -> str:
     return f"{mean:.3g}({se:.2g})"
 
 
+def _cell(summary: dict, ds: str, m: str, unit_range: bool, scale: float = 1.0) -> str:
+    """``error(se) / loglik(se)`` of one cell, ``[k failed]`` appended; ``-`` if nothing.
+
+    The error is divided by the book's ``scale``; the log-likelihood is not scaled.
+    """
+    err_key, ll_key = (
+        ("error_unit_range", "loglik_unit_range") if unit_range else ("error", "loglik")
+    )
+    v, ll = summary[err_key][ds].get(m), summary.get(ll_key, {}).get(ds, {}).get(m)
+    if v is None:
+        text = "-"
+    elif unit_range:
+        text = _fmt(v["mean"], v["se"], scale)
+    else:
+        text = _fmt_sig(v["mean"], v["se"])
+    if ll is not None:
+        text += f" / {ll['mean']:.2f}({ll['se']:.2f})"
+    failed = summary.get("failures", {}).get(ds, {}).get(m)
+    if failed:
+        text += f" [{failed['n']} failed]"
+    return text
+
+
 def markdown_tables(summary: dict, row_info: dict[str, tuple[tuple[int, int], int]]) -> str:
     """Tables 11.1 and 11.2 as markdown: ours (both units) and the book's, bold = marked.
 
@@ -595,8 +716,11 @@ def markdown_tables(summary: dict, row_info: dict[str, tuple[tuple[int, int], in
     methods = summary["methods"]
     head = "| Dataset | (d_x, d_y) | n | " + " | ".join(METHOD_LABELS[m] for m in methods)
     lines = [
-        f"Runs: {summary['n_runs']}. Mean (standard error) of the held-out CDE error, smaller"
-        " is better; **bold**: the best mean and the methods the paired t-test at 5% cannot"
+        f"Runs: {summary['n_runs']}. Each cell: mean (standard error) of the held-out CDE"
+        " error (the book's criterion, smaller is better) / of the held-out mean"
+        " log-likelihood log p-hat(y|x) (larger is better, not scaled), over the runs where"
+        " the method succeeded ([k failed]: runs where it raised; see Failures below);"
+        " **bold**: the best mean error and the methods the paired t-test at 5% cannot"
         " tell from it.",
         "",
         "### Table 11.1, ours, y in unit-range units (our reading of the book's units)",
@@ -608,9 +732,8 @@ def markdown_tables(summary: dict, row_info: dict[str, tuple[tuple[int, int], in
         scale = summary["book_scale"].get(ds, 1)
         cells = []
         for m in methods:
-            v = summary["error_unit_range"][ds].get(m)
-            text = "-" if v is None else _fmt(v["mean"], v["se"], scale)
-            if v is not None and summary["best_or_comparable_unit_range"][ds].get(m):
+            text = _cell(summary, ds, m, unit_range=True, scale=scale)
+            if summary["best_or_comparable_unit_range"][ds].get(m):
                 text = f"**{text}**"
             cells.append(text)
         dxy, n = row_info[ds]
@@ -645,7 +768,7 @@ def markdown_tables(summary: dict, row_info: dict[str, tuple[tuple[int, int], in
         if book is None:
             continue
         scale = summary["book_scale"][ds]
-        cells = [_fmt(book[m]["mean"], book[m]["se"], scale) for m in methods]
+        cells = [_fmt(book[m]["mean"], book[m]["se"], scale) if m in book else "-" for m in methods]
         lines.append(
             f"| {DATASET_LABELS.get(ds, ds)} | {tuple(book['_d_xy'])} | {book['_n']} | "
             + " | ".join(cells)
@@ -661,16 +784,15 @@ def markdown_tables(summary: dict, row_info: dict[str, tuple[tuple[int, int], in
     for ds in summary["datasets"]:
         cells = []
         for m in methods:
-            v = summary["error"][ds].get(m)
-            text = "-" if v is None else _fmt_sig(v["mean"], v["se"])
-            if v is not None and summary["best_or_comparable"][ds].get(m):
+            text = _cell(summary, ds, m, unit_range=False)
+            if summary["best_or_comparable"][ds].get(m):
                 text = f"**{text}**"
             cells.append(text)
         dxy, n = row_info[ds]
         lines.append(
             f"| {DATASET_LABELS.get(ds, ds)} | {tuple(dxy)} | {n} | " + " | ".join(cells) + " |"
         )
-    reduced = [m for m in methods if m in REDUCED_METHODS]
+    reduced = [m for m in methods if not m.startswith("none")]
     lines += [
         "",
         "### Table 11.2: chosen dimension of z, ours [book]",
@@ -689,6 +811,13 @@ def markdown_tables(summary: dict, row_info: dict[str, tuple[tuple[int, int], in
             cells.append(text)
         dxy, _ = row_info[ds]
         lines.append(f"| {DATASET_LABELS.get(ds, ds)} | {tuple(dxy)} | " + " | ".join(cells) + " |")
+    failures = [
+        f"- {DATASET_LABELS.get(ds, ds)}, {METHOD_LABELS[m]}: {f['n']} of {summary['n_runs']}"
+        " runs: " + "; ".join(f"{msg} (x{k})" for msg, k in f["messages"].items())
+        for ds in summary["datasets"]
+        for m, f in summary.get("failures", {}).get(ds, {}).items()
+    ]
+    lines += ["", "### Failures", ""] + (failures or ["None."])
     return "\n".join(lines) + "\n"
 
 
@@ -700,7 +829,7 @@ def plot_tables(
     from matplotlib.figure import Figure
 
     methods = summary["methods"]
-    reduced = [m for m in methods if m in REDUCED_METHODS]
+    reduced = [m for m in methods if not m.startswith("none")]
     datasets = summary["datasets"]
     col_labels = ["Dataset", "(dx, dy)", "n"] + [METHOD_LABELS[m] for m in methods] + ["Scale"]
     ours_rows, ours_bold, book_rows, dim_rows = [], [], [], []
@@ -710,8 +839,7 @@ def plot_tables(
         label = DATASET_LABELS.get(ds, ds)
         cells, bold = [], []
         for m in methods:
-            v = summary["error_unit_range"][ds].get(m)
-            cells.append("-" if v is None else _fmt(v["mean"], v["se"], scale))
+            cells.append(_cell(summary, ds, m, unit_range=True, scale=scale).replace(" / ", "\n"))
             bold.append(bool(summary["best_or_comparable_unit_range"][ds].get(m)))
         ours_rows.append([label, str(tuple(dxy)), str(n)] + cells + [f"x{scale}"])
         ours_bold.append(bold)
@@ -719,7 +847,10 @@ def plot_tables(
         if book is not None:
             book_rows.append(
                 [label, str(tuple(book["_d_xy"])), str(book["_n"])]
-                + [_fmt(book[m]["mean"], book[m]["se"], scale) for m in methods]
+                + [
+                    _fmt(book[m]["mean"], book[m]["se"], scale) if m in book else "-"
+                    for m in methods
+                ]
                 + [f"x{scale}"]
             )
         dim_cells = []
@@ -731,16 +862,22 @@ def plot_tables(
         dim_rows.append([label, str(tuple(dxy))] + dim_cells)
 
     n_rows = len(ours_rows) + len(book_rows) + len(dim_rows)
-    fig = Figure(figsize=(13.5, 2.4 + 0.36 * n_rows + 1.2))
+    fig = Figure(
+        figsize=(
+            13.5 + 1.6 * max(0, len(methods) - 6),
+            2.4 + 0.36 * (n_rows + len(ours_rows)) + 1.2,
+        )
+    )
     FigureCanvasAgg(fig)
     panels = [
         (f"{title}: Table 11.1, ours ({summary['n_runs']} runs; y per output divided by its "
-         "range; bold = best and comparable, paired t-test 5%)", col_labels, ours_rows, ours_bold),
+         "range; per cell the error over the held-out log-likelihood; bold = best error and "
+         "comparable, paired t-test 5%)", col_labels, ours_rows, ours_bold),
         ("Table 11.1, the book's values", col_labels, book_rows, None),
         ("Table 11.2: chosen dimension, ours [book]",
          ["Dataset", "(dx, dy)"] + [METHOD_LABELS[m] for m in reduced], dim_rows, None),
     ]  # fmt: skip
-    heights = [len(p[2]) + 1.8 for p in panels]
+    heights = [len(p[2]) * (2 if k == 0 else 1) + 1.8 for k, p in enumerate(panels)]
     grid = fig.add_gridspec(len(panels), 1, height_ratios=heights)
     for k, (panel_title, cols, rows, bold) in enumerate(panels):
         ax = fig.add_subplot(grid[k])
@@ -751,7 +888,7 @@ def plot_tables(
         table = ax.table(cellText=rows, colLabels=cols, loc="center", cellLoc="center")
         table.auto_set_font_size(False)
         table.set_fontsize(8.5)
-        table.scale(1.0, 1.3)
+        table.scale(1.0, 2.4 if k == 0 else 1.3)  # two lines per cell in ours
         if bold is not None:
             for i, row_bold in enumerate(bold):
                 for j, is_bold in enumerate(row_bold):

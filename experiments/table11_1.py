@@ -22,9 +22,22 @@ by cross-validation (see :mod:`experiments._ch11` for how, and for the units of 
 ``summary.json`` gives per data set and method the mean and standard error over runs of
 the error in standardised units (``error``) and in unit-range units (``error_unit_range``,
 our reading of the book's units, placed beside the book's values under ``book``), of the
-chosen dimension (``dim``, beside ``book_dim`` from Table 11.2), the paired t-test marks
-(``best_or_comparable``), and the book's claims checked on ours (``claims``). The figure and
-``table11_1.md`` lay the tables out like the book's.
+held-out mean log-likelihood in the same two units (``loglik``, ``loglik_unit_range``), of
+the chosen dimension (``dim``, beside ``book_dim`` from Table 11.2), the paired t-test marks
+(``best_or_comparable``), the failed cells (``failures``: a method that raised in a run is
+recorded with its message, the run's other methods stand), and the book's claims checked on
+ours (``claims``). The figure and ``table11_1.md`` lay the tables out like the book's, each
+cell giving the error and the log-likelihood.
+
+Outside the book, ``methods`` may also list ``sir_lscde`` (sliced inverse regression, then
+LSCDE with the dimension chosen by its cross-validation) and ``none_smkde`` (statsmodels'
+``KDEMultivariateConditional``, ``bw="cv_ml"``; ``pip install statrl_drake[peers]``). Its
+likelihood cross-validation costs, measured on one busy core, 15 s per fit at n = 100 with
+13 inputs (Housing), 9 s with 7 (Auto MPG) and 61 s at n = 300 with 8 (Concrete), so about
+1.5 minutes per run for the three rows. The run with both::
+
+    statrl run table11_1 --workers 2 --set \\
+        methods=sce_lscde,sce_kde,smi_lscde,smi_kde,none_lscde,none_kde,sir_lscde,none_smkde
 """
 
 from __future__ import annotations
@@ -57,7 +70,7 @@ class Config:
     n_test: int | None = None
     """Held-out samples; None: all samples not used for fitting (the book)."""
     methods: tuple[str, ...] = _ch11.METHODS
-    """Which of the six methods to run."""
+    """Which methods to run: the book's six (default) and any of ``_ch11.OUTSIDE_METHODS``."""
     dims: list[int] | None = None
     """Candidate dimensions of z; None: 1 .. d_x."""
     reducer_options: dict | None = None

@@ -18,10 +18,12 @@ rest; a fresh data set per run. The noise is added by the data-collection policy
 than by the scenario's actuators, which is the same thing since it only enters through the
 commanded target.
 
-One trial is one run of the book's 10; methods, dimension choice, units, t-test marks and
-the ``summary.json`` keys are those of :mod:`experiments.table11_1`
+One trial is one run of the book's 10; methods (the outside references ``sir_lscde`` and
+``none_smkde`` included), dimension choice, units, log-likelihoods, failed cells, t-test
+marks and the ``summary.json`` keys are those of :mod:`experiments.table11_1`
 (:mod:`experiments._ch11`). For these rows ``error_unit_range`` divides every output by its
-range over that run's whole data set.
+range over that run's whole data set. statsmodels' ``cv_ml`` grows quickly with the
+dimension: at 9 joints (45 bandwidths, n = 500) it is the slowest cell by far.
 
 Cost: about 4.5 minutes per run on one busy core, most of it the 9-joint reducers (every
 candidate dimension, 3 restarts each) and eps-KDE's selection over them at n = 500. The
@@ -65,7 +67,7 @@ class Config:
     start_spread: float = 0.3
     """Half-width [rad] of the uniform start angles around the standing pose (our choice)."""
     methods: tuple[str, ...] = _ch11.METHODS
-    """Which of the six methods to run."""
+    """Which methods to run: the book's six (default) and any of ``_ch11.OUTSIDE_METHODS``."""
     dims: list[int] | None = None
     """Candidate dimensions of z; None: 1 .. d_x."""
     reducer_options: dict | None = None

@@ -131,3 +131,88 @@ def test_humanoid_collection_shapes_and_determinism(env4):
     starts = X1[::5, :8]
     assert np.all(np.abs(starts[:, :4] - np.array([0.0, 0.1, 0.3, 0.0])) <= 0.3 + 1e-12)
     np.testing.assert_allclose(starts[:, 4:], 0.0, atol=1e-12)
+
+
+# ------------------------------------------------- failed cells and the log-likelihood
+_TINY = _ch11.MethodSettings(
+    dims=[1, 2],
+    reducer_options={"n_restarts": 1, "max_iter": 2, "n_folds": 3, "n_centers": 20},
+    lscde_options={"n_centers": 20, "n_folds": 3, "lams": [0.01, 0.1, 1.0]},
+    kde_options={"n_folds": 3},
+)
+
+
+def _toy(seed: int):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(90, 3))
+    return x, (x[:, :1] + 0.3 * rng.normal(size=(90, 1))) * 4.0 + 10.0
+
+
+def test_a_failing_reducer_is_a_failed_cell_not_a_lost_run(monkeypatch):
+    real = _ch11.fit_reducer
+
+    def smi_fails(kind, *args, **kwargs):
+        if kind == "smi":
+            raise np.linalg.LinAlgError("Eigenvalues did not converge")
+        return real(kind, *args, **kwargs)
+
+    monkeypatch.setattr(_ch11, "fit_reducer", smi_fails)
+    methods = ("sce_lscde", "smi_lscde", "smi_kde", "none_lscde", "sir_lscde")
+    runs = []
+    for seed in range(3):
+        x, y = _toy(seed)
+        runs.append({"toy": _ch11.evaluate_split(
+            x, y, 60, None, np.random.default_rng(seed), _TINY, methods)})  # fmt: skip
+    for run in runs:
+        cell = run["toy"]["smi_lscde"]
+        assert cell == {"failed": "LinAlgError: Eigenvalues did not converge", "stage": "reducer"}
+        assert run["toy"]["smi_kde"]["failed"] == cell["failed"]
+        for m in ("sce_lscde", "none_lscde", "sir_lscde"):
+            assert np.isfinite(run["toy"][m]["error"]) and np.isfinite(run["toy"][m]["loglik"])
+    summary = _ch11.summarize_runs(["toy"], runs)
+    assert summary["failures"]["toy"]["smi_lscde"] == {
+        "n": 3, "messages": {"LinAlgError: Eigenvalues did not converge": 3}
+    }  # fmt: skip
+    assert "smi_lscde" not in summary["error"]["toy"]
+    assert summary["best_or_comparable"]["toy"]["smi_lscde"] is False
+    assert summary["error"]["toy"]["sce_lscde"]["n"] == 3
+    text = _ch11.markdown_tables(summary, {"toy": ((3, 1), 60)})
+    assert "[3 failed]" in text and "SMI / LSCDE: 3 of 3 runs: LinAlgError" in text
+
+
+def test_a_failing_estimator_fails_only_its_cell(monkeypatch):
+    from statrl_drake.density import EpsNeighbourKDE
+
+    def broken(self, X, Y):
+        raise FloatingPointError("no width gave a density")
+
+    monkeypatch.setattr(EpsNeighbourKDE, "fit", broken)
+    x, y = _toy(0)
+    run = _ch11.evaluate_split(
+        x, y, 60, None, np.random.default_rng(0), _TINY, ("none_lscde", "none_kde")
+    )
+    assert run["none_kde"] == {
+        "failed": "FloatingPointError: no width gave a density", "stage": "estimator"
+    }  # fmt: skip
+    assert np.isfinite(run["none_lscde"]["error"])
+
+
+def test_loglik_is_the_held_out_mean_log_density_in_both_units():
+    from statrl_drake.density import LSCDE
+
+    x, y = _toy(1)
+    run = _ch11.evaluate_split(x, y, 60, None, np.random.default_rng(5), _TINY, ("none_lscde",))
+    perm = np.random.default_rng(5).permutation(90)
+    tr, te = perm[:60], perm[60:]
+    xs = (x - x[tr].mean(0)) / x[tr].std(0)
+    ys = (y - y[tr].mean(0)) / y[tr].std(0)
+    rng = np.random.default_rng(5)  # evaluate_split's draws, in its order
+    rng.permutation(90)
+    rng.integers(2**31 - 2)  # the reducer's seed ("none": unused)
+    seed = int(rng.integers(2**31 - 2))
+    model = LSCDE(random_state=seed, **_TINY.lscde_options).fit(xs[tr], ys[tr])
+    ll = float(np.mean(model.log_density(xs[te], ys[te])))
+    assert run["none_lscde"]["loglik"] == pytest.approx(ll, rel=1e-12)
+    # unit-range units: y / range, so log p gains log(range / sd) per output
+    shift = np.log(np.ptp(y) / y[tr].std())
+    assert run["none_lscde"]["loglik_unit_range"] == pytest.approx(ll + shift, rel=1e-12)
