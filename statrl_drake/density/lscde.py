@@ -38,9 +38,12 @@ class LSCDE(Saveable):
 
     Parameters
     ----------
-    n_centers : int
+    n_centers : int or None
         Number ``B`` of kernel centres, subsampled without replacement from the training
-        pairs (all pairs when ``n < n_centers``).
+        pairs (all pairs when ``n < n_centers``). ``None``: every training pair, the
+        book's ``B = M`` (§10.1.3). On Table 11.1's Concrete row (n = 300) plain LSCDE's
+        unit-range error was -0.87 with 100 centres and -1.10 with all 300 (the book:
+        -1.11; 3 splits, ``experiments/bench/study_lscde.py``).
     sigma : float, optional
         Kernel width ``kappa`` of §10.1.3 in standardised units (with
         ``widths="separate"``: the input kernel's width). ``None``: chosen by K-fold
@@ -124,7 +127,7 @@ class LSCDE(Saveable):
 
     def __init__(
         self,
-        n_centers: int = 100,
+        n_centers: int | None = 100,
         sigma: float | None = None,
         lam: float | None = None,
         sigmas=None,
@@ -186,8 +189,8 @@ class LSCDE(Saveable):
             raise ValueError("sigma_y/sigmas_y need widths='separate'")
         n = X.shape[0]
         rng = np.random.default_rng(self.random_state)
-        if int(self.n_centers) < 1:
-            raise ValueError(f"n_centers must be >= 1, got {self.n_centers}")
+        if self.n_centers is not None and int(self.n_centers) < 1:
+            raise ValueError(f"n_centers must be >= 1 or None, got {self.n_centers}")
         if self.standardize:
             self.x_mean_, self.x_scale_ = standardiser(X)
             self.y_mean_, self.y_scale_ = standardiser(Y)
@@ -196,7 +199,7 @@ class LSCDE(Saveable):
             self.y_mean_, self.y_scale_ = np.zeros(Y.shape[1]), np.ones(Y.shape[1])
         Xs = (X - self.x_mean_) / self.x_scale_
         Ys = (Y - self.y_mean_) / self.y_scale_
-        b = min(int(self.n_centers), n)
+        b = n if self.n_centers is None else min(int(self.n_centers), n)
         idx = np.sort(rng.choice(n, size=b, replace=False))
         self.centers_x_ = Xs[idx].copy()
         self.centers_y_ = Ys[idx].copy()
