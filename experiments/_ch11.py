@@ -354,6 +354,31 @@ class MethodSettings:
     """Keyword arguments of eps-KDE (default: the package's 6 x 7 CV grid)."""
 
 
+TABLE_LSCDE_OPTIONS: dict = {"n_centers": None}
+"""LSCDE's options in Tables 11.1 / 11.2 (their Configs' ``lscde_options`` default): every
+training pair a kernel centre, the book's ``B = M`` (§10.1.3), instead of the package's 100.
+
+Why, from ``experiments/bench/study_lscde.py`` (plain LSCDE, 5 splits per row, unit-range
+error / held-out log-likelihood; 100 centres -> all): Concrete (n = 300) -0.91 / 0.34 ->
+-1.12 / 0.57 (the book: -1.11); 4 joints (n = 200) +5.5 +- 11.9 (runs from -25 to +48) /
+2.79 -> -50.7 +- 6.1 (every run negative) / 3.40; 9 joints (n = 500) -585 / 4.21 -> -1166 /
+5.37; Housing, Auto MPG and 2 joints (n = 100) unchanged. One CV fit costs 0.9 s at
+Concrete's size and 2.6 s at 9 joints (0.2 s with 100 centres).
+
+Kept as they are, also from that study: the held-out log-loss as the CV criterion (with
+100 centres the book's squared loss was worse on 4 of 6 rows, exploded at 4 and 9 joints
+(+3,309 and +5e8) and gave a lower log-likelihood on 5 of 6); one width for ``x`` and
+``y`` (with all centres ``widths="separate"`` lowered the error on Auto MPG -1.80 -> -1.90,
+2 joints -5.75 -> -8.94 and 4 joints -50.7 -> -68.3 and raised the log-likelihood on 5 of 6
+rows, but worsened Concrete, -1.12 -> -0.99, and at 9 joints chose narrow output widths in
+2 of 5 runs whose squared-loss error, which scales like ``sigma_y^-18`` there, became
++150,367 and -34,778 against about -1,200; at 10-14 times the cost); the width and
+ridge grids and the standardisation (3 splits of the UCI rows: a wider or an absolute width
+grid moved the error by at most 0.15 either way; fitting in raw units was far worse on
+Housing and Auto MPG, -1.02 and -0.38 against -1.48 and -1.81).
+"""
+
+
 def make_estimator(kind: str, seed: int, settings: MethodSettings):
     """A fresh LSCDE, eps-KDE or statsmodels KDE (each chooses its own widths in ``fit``)."""
     from statrl_drake import density

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -75,8 +75,9 @@ class Config:
     """Candidate dimensions of z; None: 1 .. d_x."""
     reducer_options: dict | None = None
     """Options of the SCE / SMI reducers (None: the package's defaults)."""
-    lscde_options: dict | None = None
-    """Options of LSCDE (None: the package's defaults)."""
+    lscde_options: dict | None = field(default_factory=lambda: dict(_ch11.TABLE_LSCDE_OPTIONS))
+    """Options of LSCDE: every training pair a centre (:data:`experiments._ch11.TABLE_LSCDE_OPTIONS`
+    says why); None: the package's defaults (100 centres)."""
     kde_options: dict | None = None
     """Options of eps-KDE (None: the package's defaults)."""
 

@@ -42,8 +42,8 @@ class LSCDE(Saveable):
         Number ``B`` of kernel centres, subsampled without replacement from the training
         pairs (all pairs when ``n < n_centers``). ``None``: every training pair, the
         book's ``B = M`` (§10.1.3). On Table 11.1's Concrete row (n = 300) plain LSCDE's
-        unit-range error was -0.87 with 100 centres and -1.10 with all 300 (the book:
-        -1.11; 3 splits, ``experiments/bench/study_lscde.py``).
+        unit-range error was -0.91 with 100 centres and -1.12 with all 300 (the book:
+        -1.11; 5 splits, ``experiments/bench/study_lscde.py``).
     sigma : float, optional
         Kernel width ``kappa`` of §10.1.3 in standardised units (with
         ``widths="separate"``: the input kernel's width). ``None``: chosen by K-fold
