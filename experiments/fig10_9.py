@@ -23,8 +23,10 @@ the book's (default; an earlier run)   -0.83    -1.13 (0.03)     +0.82   (falls)
 start speeds uniform on ±40 rad/s      -0.83    -1.10 (0.06)     +0.90   contradicted
 (``start_speed=40``, the box the
 initial policies reach, 99th pct.)
-separate LSCDE widths for x and y      -0.86    -1.15 (0.05)     +0.81   contradicted
-(``lscde_widths=separate``; 6 runs)
+separate LSCDE widths for x and y      -0.83    -1.14 (0.04)     +0.80   contradicted
+(``lscde_widths=separate``; its CV
+over 9 x 9 x 9 candidates costs 2.5x
+the trial)
 initial prior 10x narrower             -0.16    -1.19 (0.04)     +0.78   contradicted
 (``prior_scale=0.1``)
 targets within ±60°                    -0.83    **+0.04 (0.20)** +0.43   3e-4
@@ -53,8 +55,8 @@ real return in both (with ±60° the model is still optimistic by about 0.4 at t
 it ranks the priors well enough). The ±180° data cover the initial policies best yet learn
 less than ±60°; we have not measured why (our guess: the ±60° data are denser where the
 learned, gentler policies go, and the control cost pulls the policies there). Some runs
-do not improve under any random scheme (3 of 10 with ±180°, 1 or 2 of 10 with ±60°: their
-initial priors slam both joints into the box corners). The last row is from
+do not improve under any random scheme (3 of 10 with ±180°, 1 of 10 with ±60°); in the
+one we looked at, 92-98% of the initial policies' targets sit on the edges of the box. The last row is from
 an earlier run of the same protocol (gathering the budget with the initial prior's
 policies; not the book's scheme).
 
