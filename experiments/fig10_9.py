@@ -56,9 +56,9 @@ it ranks the priors well enough). The ±180° data cover the initial policies be
 less than ±60°; we have not measured why (our guess: the ±60° data are denser where the
 learned, gentler policies go, and the control cost pulls the policies there). Some runs
 do not improve under any random scheme (3 of 10 with ±180°, 1 of 10 with ±60°); in the
-one we looked at, 92-98% of the initial policies' targets sit on the edges of the box. The last row is from
-an earlier run of the same protocol (gathering the budget with the initial prior's
-policies; not the book's scheme).
+one we looked at, 92-98% of the initial policies' targets sit on the edges of the box.
+The last row is from an earlier run of the same protocol (gathering the budget with the
+initial prior's policies; not the book's scheme).
 
 The default keeps the book's scheme; ``--set target_window=60`` is the configuration of
 the README's main job.
