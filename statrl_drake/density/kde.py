@@ -47,7 +47,14 @@ class EpsNeighbourKDE(Saveable):
     cv_loss : {"squared", "kl"}
         Held-out criterion minimised by cross-validation: ``"squared"``, the criterion of
         :meth:`score` (the book's least-squares cross-validation, §11.3.1; default), or
-        ``"kl"``, the held-out negative mean log-density.
+        ``"kl"``, the held-out negative mean log-density. Measured on Tables 11.1 / 11.2's
+        rows (no reduction, 10 splits, ``experiments/bench/study_lscde.py``), ``"kl"``
+        raised the held-out log-likelihood on all six rows (Housing -0.10 -> 0.45, Auto MPG
+        0.31 -> 0.82) and worsened the squared-loss error on all six (Housing -1.46 ->
+        -1.38, Auto MPG -1.69 -> -1.56, 9 joints -1773 -> -980): each criterion wins by its
+        own measure. Auto MPG's mpg is mostly whole numbers: in some splits least-squares CV
+        picks the narrowest ``h`` there (held-out log-likelihood -2.8 and, in one run of
+        ``table11_1``, -33 with an error of +1.2), which ``"kl"`` avoids.
     h_floor : {"ties"} or float or None
         Lower bound on the cross-validated ``h`` (standardised units). Candidates below it
         are dropped (if none is left, the bound itself is the only candidate); an explicit
@@ -60,7 +67,11 @@ class EpsNeighbourKDE(Saveable):
         excellent by that criterion and its held-out log-likelihood is hopeless. A
         Gaussian comb over atoms spaced ``r`` with ``h = r / 2`` is flat to about 1.4%
         (ripple ``2 exp(-2 pi^2 h^2 / r^2)``), a density of the underlying continuous
-        variable rather than of the atoms. ``None``: no bound.
+        variable rather than of the atoms. It fixes integer-valued outputs (held-out
+        log-likelihood on Poisson counts -73 -> -2.5, ``tests/test_kde_ties.py``) but not
+        an atom next to continuous values (zero-inflated outputs) nor outputs heaped on
+        whole numbers among a few decimals (Auto MPG: the bound is below every candidate);
+        there ``cv_loss="kl"`` is the guard. ``None``: no bound.
     random_state : int or numpy.random.Generator, optional
         Seeds the fold split.
 
