@@ -362,8 +362,11 @@ Why, from ``experiments/bench/study_lscde.py`` (plain LSCDE, 5 splits per row, u
 error / held-out log-likelihood; 100 centres -> all): Concrete (n = 300) -0.91 / 0.34 ->
 -1.12 / 0.57 (the book: -1.11); 4 joints (n = 200) +5.5 +- 11.9 (runs from -25 to +48) /
 2.79 -> -50.7 +- 6.1 (every run negative) / 3.40; 9 joints (n = 500) -585 / 4.21 -> -1166 /
-5.37; Housing, Auto MPG and 2 joints (n = 100) unchanged. One CV fit costs 0.9 s at
-Concrete's size and 2.6 s at 9 joints (0.2 s with 100 centres).
+5.37; Housing, Auto MPG and 2 joints (n = 100) unchanged. On artificial data with known
+densities at n = 400 (Figure 11.2's (a) and (b), and a bimodal conditional; 5 data sets
+each) the error went -0.08 -> -0.10, -0.12 -> -0.16, -0.16 -> -0.22 and the
+log-likelihood rose on all three. One CV fit costs 0.9 s at Concrete's size, 1.4 s at
+n = 400 and 2.6 s at 9 joints (0.2 s with 100 centres).
 
 Kept as they are, also from that study: the held-out log-loss as the CV criterion (with
 100 centres the book's squared loss was worse on 4 of 6 rows, exploded at 4 and 9 joints

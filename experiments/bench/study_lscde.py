@@ -8,7 +8,8 @@ are the variant's alone:
   (:func:`experiments._ch11.evaluate_split`'s split and standardisation, the book's ``n``,
   all other samples held out), error and log-likelihood in unit-range units;
 - rows ``fig11_2a``, ``fig11_2b``: §11.3.1's artificial data (5 inputs ``N(0, I)``,
-  ``y = x1 + x1^2 + x1^3 + e`` and ``y = x1^2 + x2^2 + e``, ``e ~ N(0, 1/16)``), n = 100,
+  ``y = x1 + x1^2 + x1^3 + e`` and ``y = x1^2 + x2^2 + e``, ``e ~ N(0, 1/16)``), n = 100
+  (``--n-synthetic``),
   1,000 test samples, in ``y``'s own units; the true conditional density is known, so the
   oracle's expected error ``-1 / (4 sqrt(pi) 0.25) = -0.564`` and log-likelihood
   ``-log(0.25 sqrt(2 pi)) - 1/2 = -0.03`` are the floor and the ceiling;
@@ -143,13 +144,13 @@ class _ArdLSCDE:
         return self.lscde_.log_density(self._x(X), Y)
 
 
-def run_row(row: str, n_splits: int, variants, root_seed: int = 0):
+def run_row(row: str, n_splits: int, variants, root_seed: int = 0, n_synthetic: int = 100):
     """``{variant: [(error, loglik, seconds, widths)]}`` over the splits."""
     out = {v: [] for v in variants}
     for split in range(n_splits):
         rng = np.random.default_rng([root_seed, split, sum(map(ord, row))])
         if row in SYNTHETIC:
-            X, Y, _ = synthetic(row, 100, rng)
+            X, Y, _ = synthetic(row, n_synthetic, rng)
             Xte, Yte, _ = synthetic(row, 1000, rng)
             to_unit, log_to_unit = 1.0, 0.0
             raw = (X, Y, Xte, Yte)
@@ -214,13 +215,16 @@ def main(argv=None) -> None:
     parser.add_argument("--splits", type=int, default=5)
     parser.add_argument("--rows", default="housing,auto_mpg,concrete,fig11_2a,fig11_2b,bimodal")
     parser.add_argument("--variants", default=",".join(list(VARIANTS) + list(PEERS)))
+    parser.add_argument(
+        "--n-synthetic", type=int, default=100, help="training n of artificial rows"
+    )
     args = parser.parse_args(argv)
     rows = [r for r in args.rows.split(",") if r]
     variants = [v for v in args.variants.split(",") if v]
     results = {}
     with threadpool_limits(1):
         for row in rows:
-            results[row] = run_row(row, args.splits, variants)
+            results[row] = run_row(row, args.splits, variants, n_synthetic=args.n_synthetic)
     for k, title in ((0, "held-out error (Table 11.1's criterion, lower is better)"),
                      (1, "held-out log-likelihood (higher is better)"),
                      (2, "fit seconds")):  # fmt: skip
