@@ -48,9 +48,9 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import _claims
+from statrl_drake.experiments._curves import mean_se
 
-from experiments import _claims
-from experiments._curves import mean_se
 from statrl_drake.value import NU_GRID, IllConditionedWarning
 
 METHODS = ("nu0", "nu1", "srpi")

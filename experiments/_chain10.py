@@ -26,8 +26,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-
-from experiments._curves import plot_curves, summarize_curves
+from statrl_drake.experiments._curves import plot_curves, summarize_curves
 
 
 @dataclass
@@ -249,8 +248,8 @@ def iterations(config) -> list[int]:
 
 def summarize(config, trials: list[dict], claims=()) -> dict:
     """Curves per method, and ``claims``: ``(a, b, text)`` triples "a beats b", each
-    tested on the final returns paired by run (:func:`experiments._claims.paired`)."""
-    from experiments import _claims
+    tested on the final returns paired by run (:func:`statrl_drake.experiments._claims.paired`)."""
+    from statrl_drake.experiments import _claims
 
     curves = {m: [t[m] for t in trials] for m in config.methods}
     out = summarize_curves(config.methods, curves, iterations(config))
@@ -316,7 +315,7 @@ def schedule_summary(config: ScheduleConfig, trials: list[dict], book_reading: s
     out["book_best_schedule"] = schedule_label(config.budget, config.budget)
     out["book_reading"] = book_reading
     if out["book_best_schedule"] in labels:
-        from experiments import _claims
+        from statrl_drake.experiments import _claims
 
         finals = {label: [t[label][-1] for t in trials] for label in labels}
         out["claims"] = [_claims.best(finals, out["book_best_schedule"], book_reading)]

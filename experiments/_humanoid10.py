@@ -34,8 +34,8 @@ import functools
 import pathlib
 
 import numpy as np
+from statrl_drake.experiments._curves import mean_se
 
-from experiments._curves import mean_se
 from statrl_drake.policies import GaussianPrior
 
 METHOD_LABELS = {
@@ -309,8 +309,8 @@ def _mean_se(curves) -> tuple[list, list]:
 def summarize_methods(config, trials: list[dict], book: dict, claims=()) -> dict:
     """Curves per method; ``claims`` (``(a, b, text)``: "a ends above b") tested on the
     final real returns paired by run, and for every method whether its final real return
-    is above its start (:mod:`experiments._claims`)."""
-    from experiments import _claims
+    is above its start (:mod:`statrl_drake.experiments._claims`)."""
+    from statrl_drake.experiments import _claims
 
     out: dict = {"methods": list(config.methods), "n_trials": len(trials), "book": book}
     for m in config.methods:
@@ -435,7 +435,7 @@ def summarize_schedules(config, trials: list[dict], book: dict) -> dict:
     out["best_schedule"] = best
     book_best = book.get("best_schedule")
     if book_best in out["schedules"]:
-        from experiments import _claims
+        from statrl_drake.experiments import _claims
 
         finals = {
             f"{k}x{config.budget // k}": [t[str(k)]["test_return"][-1] for t in trials]

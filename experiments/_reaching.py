@@ -18,8 +18,8 @@ import functools
 import pathlib
 
 import numpy as np
+from statrl_drake.experiments._curves import plot_curves, summarize_curves
 
-from experiments._curves import plot_curves, summarize_curves
 from statrl_drake.features import LinearStateFeatures
 from statrl_drake.policies import DeterministicLinearPolicy, GaussianLinearPolicy, GaussianPrior
 

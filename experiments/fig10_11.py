@@ -3,7 +3,7 @@
 §10.3.2.3. A budget of 1,000 real trajectories gathered in batches of k, 1,000 / k times, with
 100 importance-weighted PGPE-OB updates after each batch. 10 runs. The book's reading: the
 schedule 5 x 10 performs well (it is the one Figure 10.9 uses). Protocol:
-:mod:`experiments._humanoid10`.
+:mod:`statrl_drake.experiments._humanoid10`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import pathlib
 from dataclasses import dataclass
 
-from experiments import _humanoid10, fig10_8
+from statrl_drake.experiments import _humanoid10, fig10_8
 
 NAME = "fig10_11"
 REPRODUCES = "Figure 10.11: IW-PGPE sampling schedules k x 1000/k, noisy 9-joint CB-i reaching"

@@ -7,7 +7,8 @@ artificial trajectories each; IW-PGPE gathers all 1,000 at once (the schedule of
 10.11) with 100 updates after it. 30 runs. The book's reading: M-PGPE (LSCDE) tends to beat
 IW-PGPE. LSCDE is fitted to ``fit_samples`` transitions drawn from the 100,000 (its
 cross-validation would otherwise hold a 100,000 x 5,000 kernel matrix per width). Protocol
-and choices: :mod:`experiments._humanoid10`. Also writes a Meshcat recording of the learned
+and choices: :mod:`statrl_drake.experiments._humanoid10`. Also writes a Meshcat recording of the
+learned
 reach.
 """
 
@@ -17,7 +18,7 @@ import dataclasses
 import pathlib
 from dataclasses import dataclass
 
-from experiments import _humanoid10, fig10_9
+from statrl_drake.experiments import _humanoid10, fig10_9
 
 NAME = "fig10_12"
 REPRODUCES = "Figure 10.12: M-PGPE (LSCDE) vs IW-PGPE, noisy 9-joint CB-i reaching"

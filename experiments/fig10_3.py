@@ -3,14 +3,14 @@
 §10.3.1.2. Both models are fitted to the budget of 20 random trajectories; the figure shows
 p(s' | s, a) at a fixed action for the true dynamics and both estimates, and the summary the
 mean held-out log-density of each on fresh transitions.
-Protocol: :func:`experiments._chain10.density_trial`.
+Protocol: :func:`statrl_drake.experiments._chain10.density_trial`.
 """
 
 from __future__ import annotations
 
 import pathlib
 
-from experiments import _chain10
+from statrl_drake.experiments import _chain10
 
 NAME = "fig10_3"
 REPRODUCES = "Figure 10.3: bimodal chain-walk transition vs its LSCDE and GP estimates"

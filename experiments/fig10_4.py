@@ -2,14 +2,14 @@
 
 §10.3.1. The book's reading: GP-based M-PGPE performs very well and LSCDE reasonably;
 M-PGPE keeps improving while IW-PGPE stops after its budget.
-Protocol: :mod:`experiments._chain10`.
+Protocol: :mod:`statrl_drake.experiments._chain10`.
 """
 
 from __future__ import annotations
 
 import pathlib
 
-from experiments import _chain10
+from statrl_drake.experiments import _chain10
 
 NAME = "fig10_4"
 REPRODUCES = (

@@ -3,14 +3,14 @@
 §10.3.1.3. The budget of 20 real trajectories is gathered k at a time, 20 / k times, and
 after every batch the prior makes 100 importance-weighted PGPE-OB updates on all the
 trajectories so far. The book's reading: the schedule matters a lot, and gathering all
-k = 20 at once is best. Protocol: :mod:`experiments._chain10` (``ScheduleConfig``).
+k = 20 at once is best. Protocol: :mod:`statrl_drake.experiments._chain10` (``ScheduleConfig``).
 """
 
 from __future__ import annotations
 
 import pathlib
 
-from experiments import _chain10
+from statrl_drake.experiments import _chain10
 
 NAME = "fig10_6"
 REPRODUCES = (

@@ -3,7 +3,7 @@
 §10.3.2.2. A budget of 50 real trajectories gathered in batches of k, 50 / k times, with
 100 importance-weighted PGPE-OB updates after each batch. 10 runs. The book's reading: the
 schedule 5 x 10 performs well (it is the one Figure 10.9 uses). Protocol:
-:mod:`experiments._humanoid10`.
+:mod:`statrl_drake.experiments._humanoid10`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import dataclasses
 import pathlib
 from dataclasses import dataclass
 
-from experiments import _humanoid10
+from statrl_drake.experiments import _humanoid10
 
 NAME = "fig10_8"
 REPRODUCES = "Figure 10.8: IW-PGPE sampling schedules k x 50/k, noisy 2-joint CB-i reaching"

@@ -5,7 +5,7 @@ all 50 at first with the book's random scheme (5,000 transitions), fit the model
 PGPE-OB updates on 1,000 + 1,000 artificial trajectories each; IW-PGPE gathers 5 trajectories
 10 times (the schedule of Figure 10.8) with 100 updates after each batch. 10 runs. The book's
 reading: M-PGPE (LSCDE) tends to beat both M-PGPE (GP) and IW-PGPE. Protocol and choices:
-:mod:`experiments._humanoid10`. Also writes a Meshcat recording of the learned reach.
+:mod:`statrl_drake.experiments._humanoid10`. Also writes a Meshcat recording of the learned reach.
 
 **The book's data scheme fails on our robot; a wider target window works.** With the book's
 random scheme (each target uniform within 5 degrees of the current angle, start states
@@ -44,7 +44,8 @@ and press the joints to 35-40 rad/s, while the book's window keeps ``|a - q| <= 
 rad. LSCDE fitted to such data assigns the policies' real transitions a mean
 log-likelihood of -2,851 to -3,996 (-2.6 to -3.0 on data of its own kind), and its mean
 next-state errors on them are 0.7-0.9 rad and 18-23 rad/s (``python -m
-experiments.fig10_9_coverage --trials 0 2``). The model then believes the arm goes where
+statrl_drake.experiments.fig10_9_coverage --trials 0
+2``). The model then believes the arm goes where
 it is told at little cost, and M-PGPE climbs its errors. Start speeds put fast states in
 the data, but only for the first steps of each episode and still with gentle targets; the
 narrow prior starts from tame policies but learns to exploit the same errors. Separate
@@ -70,7 +71,7 @@ import dataclasses
 import pathlib
 from dataclasses import dataclass
 
-from experiments import _humanoid10
+from statrl_drake.experiments import _humanoid10
 
 NAME = "fig10_9"
 REPRODUCES = "Figure 10.9: M-PGPE (LSCDE / GP) vs IW-PGPE, noisy 2-joint CB-i reaching"

@@ -1,7 +1,8 @@
 """How well each data scheme of Figure 10.9 covers the transitions of the initial policies.
 
 Not a registered experiment: a measurement behind the data-scheme study in
-:mod:`experiments.fig10_9`. For each trial (``--trials 0 1``: the indices of fig10_9's runs
+:mod:`statrl_drake.experiments.fig10_9`. For each trial (``--trials 0 1``: the indices of fig10_9's
+runs
 with the default root seed 0) it draws the trial's initial prior as fig10_9 does, collects
 a 50-episode budget by each scheme, fits LSCDE to it with cross-validation, and scores the
 model on 50 episodes of the initial prior's policies on the Drake robot (the transitions
@@ -15,7 +16,7 @@ M-PGPE's first updates rely on):
 
 Usage::
 
-    python -m experiments.fig10_9_coverage [--trials 0 1 2] [--centres 500]
+    python -m statrl_drake.experiments.fig10_9_coverage [--trials 0 1 2] [--centres 500]
 
 About a minute per scheme and trial on one core.
 """
@@ -37,7 +38,7 @@ BINS = ((0.0, 0.1), (0.1, 0.5), (0.5, 1.5), (1.5, np.inf))
 
 
 def _budget(env, prior, config, n, seed):
-    from experiments import _humanoid10
+    from statrl_drake.experiments import _humanoid10
 
     rng = np.random.default_rng(seed)
     if config.collection == "policy":
@@ -48,10 +49,10 @@ def _budget(env, prior, config, n, seed):
 def measure(seed: int, n_centres: int = 500) -> dict:
     """The coverage numbers of every scheme for the initial prior of the trial whose seed
     is ``seed`` (:func:`statrl_drake.runner.trial_seeds`)."""
+    import statrl_drake.experiments.fig10_9 as fig
+    from statrl_drake.experiments import _humanoid10
     from threadpoolctl import threadpool_limits
 
-    import experiments.fig10_9 as fig
-    from experiments import _humanoid10
     from statrl_drake import density
     from statrl_drake.model_based import collect_transitions
 

@@ -28,8 +28,8 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments._curves import mean_se
 
-from experiments._curves import mean_se
 from statrl_drake.density import LSCDE, EpsNeighbourKDE
 from statrl_drake.reduction import (
     FixedProjection,

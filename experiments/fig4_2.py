@@ -2,7 +2,8 @@
 
 §4.2.4 and §4.3.2 on the 10-state chain walk: the AIW estimator of a random current policy
 from episodes of a random sampling policy, for N = 10, 30, 50 episodes of T = 10 steps
-(protocol: :mod:`experiments._ch4`). The book's reading: for N = 50, G falls as nu grows
+(protocol: :mod:`statrl_drake.experiments._ch4`). The book's reading: for N = 50, G falls as nu
+grows
 (consistency wins); for N = 30 the best nu is about 0.7 and nu = 1 does poorly; for N = 10
 the best is about 0.4 and nu = 1 is worse than nu = 0; the IWCV estimate follows G's trend.
 The summary tests these on the runs: paired one-sided t-tests of G at the named nu, and the
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 import pathlib
 
-from experiments import _ch4
+from statrl_drake.experiments import _ch4
 
 NAME = "fig4_2"
 REPRODUCES = "Figure 4.2: true G and 5-fold IWCV estimate vs flattening nu, chain walk, N=10/30/50"

@@ -1,6 +1,7 @@
 """Figure 4.3: true generalisation error of NIW, PIW and AIW+IWCV against N.
 
-§4.3.2 on the 10-state chain walk (protocol: :mod:`experiments._ch4`): nu = 0, nu = 1, and
+§4.3.2 on the 10-state chain walk (protocol: :mod:`statrl_drake.experiments._ch4`): nu = 0, nu = 1,
+and
 nu chosen from {0, 0.1, ..., 1} by 5-fold IWCV in each trial. The book's reading: NIW stops
 improving from N = 30 on (its bias), PIW is worse than NIW for N <= 20 (its variance), and
 AIW+IWCV is best or comparable at every N. The summary tests, per N, AIW+IWCV against each
@@ -14,8 +15,7 @@ import dataclasses
 import pathlib
 
 import numpy as np
-
-from experiments import _ch4, _claims
+from statrl_drake.experiments import _ch4, _claims
 
 NAME = "fig4_3"
 REPRODUCES = "Figure 4.3: true G of NIW, PIW and AIW+IWCV vs number of episodes, chain walk"

@@ -1,6 +1,6 @@
 """Figure 4.4: SRPI against fixed nu = 0 and nu = 1 on the 10-state chain walk.
 
-§4.4.2 (protocol: :mod:`experiments._ch4`): N = 5 or 10 episodes of T = 10 steps per
+§4.4.2 (protocol: :mod:`statrl_drake.experiments._ch4`): N = 5 or 10 episodes of T = 10 steps per
 round, three Gaussian kernels at random states, Gibbs improvement with tau = 2L, 30 runs.
 The book's reading: SRPI learns stably and fastest, nu = 0 saturates early, nu = 1 improves
 but lags behind SRPI. The summary tests SRPI's final and mean-over-rounds returns against
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pathlib
 
-from experiments import _ch4
+from statrl_drake.experiments import _ch4
 
 NAME = "fig4_4"
 REPRODUCES = "Figure 4.4: SRPI vs nu=0 and nu=1, return vs total episodes, chain walk, N=5/10"

@@ -1,6 +1,6 @@
 """Figure 4.5: the flattening parameter SRPI chose by IWCV, per round, on the chain walk.
 
-The run of Figure 4.4 (:mod:`experiments.fig4_4`: same config, trials and summary; the
+The run of Figure 4.4 (:mod:`statrl_drake.experiments.fig4_4`: same config, trials and summary; the
 seeds give identical numbers), plotted as the mean nu chosen against the total number of
 episodes. The book's reading: nu rises while the return rises quickly (up to 15 episodes
 for N = 5, 30 for N = 10) and falls once the policy has converged.
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pathlib
 
-from experiments import _ch4, fig4_4
+from statrl_drake.experiments import _ch4, fig4_4
 
 NAME = "fig4_5"
 REPRODUCES = "Figure 4.5: flattening nu chosen by IWCV in SRPI per round, chain walk, N=5/10"

@@ -5,7 +5,8 @@ coasting, decisions every 0.1 s, uniform start over the book's state box, reward
 next angle), the book's 48 basis functions (16 Gaussian kernels, sigma = pi, over
 {0, 2pi/3, 4pi/3, 2pi} x {-3pi, -pi, pi, 3pi}, copied over the 3 actions), N = 10 episodes
 of T = 100 steps per round, gamma 0.95, Gibbs improvement with tau = L, 20 runs (protocol:
-:mod:`experiments._ch4`). Performance: the mean discounted return of 20 test episodes (the
+:mod:`statrl_drake.experiments._ch4`). Performance: the mean discounted return of 20 test episodes
+(the
 same start states for every policy of a run). The book's reading: SRPI keeps improving over
 all rounds while nu = 0 and nu = 1 stop after the middle ones; IWCV's nu rises quickly and
 then stays at medium values. Writes Meshcat recordings of run 0's final SRPI and nu = 1
@@ -16,7 +17,7 @@ from __future__ import annotations
 
 import pathlib
 
-from experiments import _ch4
+from statrl_drake.experiments import _ch4
 
 NAME = "fig4_7"
 REPRODUCES = "Figure 4.7: SRPI vs nu=0 and nu=1 on the Drake swing-up pendulum; chosen nu; Meshcat"

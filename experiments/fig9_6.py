@@ -5,7 +5,7 @@
 IW-REINFORCE-OB, NIW-PGPE-OB, PGPE-OB and IW-PGPE-OB; CMA-ES with the same episode budget is
 an extra, outside line. 10 trials; the return of each is measured on 50 fresh test episodes.
 The book's reading: IW-PGPE-OB improves fastest, PGPE-OB improves slowly, NIW-PGPE-OB falls
-behind late. Policy and protocol details: :mod:`experiments._reaching`.
+behind late. Policy and protocol details: :mod:`statrl_drake.experiments._reaching`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import dataclasses
 import pathlib
 from dataclasses import dataclass
 
-from experiments import _reaching
+from statrl_drake.experiments import _reaching
 
 NAME = "fig9_6"
 REPRODUCES = "Figure 9.6: CB-i 2-DOF reaching, IW-REINFORCE-OB / NIW-PGPE-OB / PGPE-OB / IW-PGPE-OB"

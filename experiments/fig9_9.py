@@ -4,7 +4,7 @@
 samples of the last 5 iterations; the truncated version caps the importance weights at
 ``w = min(w, 2)`` (Wawrzynski 2009). ``N = 3`` new episodes of ``T = 100`` steps per
 iteration, 400 iterations, 10 trials, returns on 50 fresh test episodes. The book's reading:
-the truncated version performs best. Policy details: :mod:`experiments._reaching`.
+the truncated version performs best. Policy details: :mod:`statrl_drake.experiments._reaching`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import dataclasses
 import pathlib
 from dataclasses import dataclass
 
-from experiments import _reaching
+from statrl_drake.experiments import _reaching
 
 NAME = "fig9_9"
 REPRODUCES = "Figure 9.9: CB-i 9-DOF reaching, IW-PGPE-OB vs truncated IW-PGPE-OB"

@@ -11,14 +11,16 @@ Auto MPG      ``ISLR::Auto``        (7, 1)      7 numeric attributes -> mpg     
 Concrete      ``modeldata::concrete`` (8, 1)    7 ingredients and age -> strength    300
 ============  ====================  ==========  ===================================  ====
 
-(:data:`experiments._ch11.UCI` has the columns.) The book prints Housing as ``(3, 1)`` in
+(:data:`statrl_drake.experiments._ch11.UCI` has the columns.) The book prints Housing as ``(3, 1)``
+in
 Table 11.1 and ``(13, 1)`` in Table 11.2; the data have 13 attributes. Auto MPG is the
 392 cars with a known horsepower (the UCI file has 398).
 
 One trial is one run of the book's 10: for every data set, ``n`` samples drawn at random
 for fitting and all the others held out (``n'`` = 406, 292 and 730), and the six methods
 {SCE, SMI, none} x {LSCDE, eps-KDE} fitted to the same split; the dimension of ``z`` chosen
-by cross-validation (see :mod:`experiments._ch11` for how, and for the units of the error).
+by cross-validation (see :mod:`statrl_drake.experiments._ch11` for how, and for the units of the
+error).
 ``summary.json`` gives per data set and method the mean and standard error over runs of
 the error in standardised units (``error``) and in unit-range units (``error_unit_range``,
 our reading of the book's units, placed beside the book's values under ``book``), of the
@@ -47,8 +49,7 @@ import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from experiments import _ch11
+from statrl_drake.experiments import _ch11
 
 NAME = "table11_1"
 REPRODUCES = (
@@ -64,7 +65,7 @@ class Config:
     n_trials: int = 10
     """Runs (random splits); the book: 10."""
     datasets: tuple[str, ...] = ("housing", "auto_mpg", "concrete")
-    """Rows of the table (keys of :data:`experiments._ch11.UCI`)."""
+    """Rows of the table (keys of :data:`statrl_drake.experiments._ch11.UCI`)."""
     n_train: int | None = None
     """Training samples per data set; None: the book's n (100, 100, 300)."""
     n_test: int | None = None
@@ -76,7 +77,8 @@ class Config:
     reducer_options: dict | None = None
     """Options of the SCE / SMI reducers (None: the package's defaults)."""
     lscde_options: dict | None = field(default_factory=lambda: dict(_ch11.TABLE_LSCDE_OPTIONS))
-    """Options of LSCDE: every training pair a centre (:data:`experiments._ch11.TABLE_LSCDE_OPTIONS`
+    """Options of LSCDE: every training pair a centre
+    (:data:`statrl_drake.experiments._ch11.TABLE_LSCDE_OPTIONS`
     says why); None: the package's defaults (100 centres)."""
     kde_options: dict | None = None
     """Options of eps-KDE (None: the package's defaults)."""

@@ -7,7 +7,7 @@
 ``x = (s, a)`` has ``3 x joints`` entries (angles [rad], angular velocities [rad/s],
 target angles [rad]) and the output ``y = s'`` ``2 x joints``: (6, 4), (12, 8), (27, 18).
 
-Data (:func:`experiments._ch11.collect_humanoid`): every command is the joint's current
+Data (:func:`statrl_drake.experiments._ch11.collect_humanoid`): every command is the joint's current
 angle plus ``U[-0.087, 0.087]`` rad, sent to the PD controller with the book's bimodal noise
 added (``N(0, 0.034^2)`` w.p. 0.6, ``N(-0.087, 0.034^2)`` w.p. 0.4, per joint and step); the
 recorded action is the command without the noise. 500, 1,000 and 1,500 transitions, of which
@@ -20,8 +20,9 @@ commanded target.
 
 One trial is one run of the book's 10; methods (the outside references ``sir_lscde`` and
 ``none_smkde`` included), dimension choice, units, log-likelihoods, failed cells, t-test
-marks and the ``summary.json`` keys are those of :mod:`experiments.table11_1`
-(:mod:`experiments._ch11`). For these rows ``error_unit_range`` divides every output by its
+marks and the ``summary.json`` keys are those of :mod:`statrl_drake.experiments.table11_1`
+(:mod:`statrl_drake.experiments._ch11`). For these rows ``error_unit_range`` divides every output
+by its
 range over that run's whole data set. statsmodels' ``cv_ml`` grows quickly with the
 dimension: at 9 joints (45 bandwidths, n = 500) it is the slowest cell by far.
 
@@ -39,9 +40,8 @@ import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from experiments import _ch11
-from experiments.table11_1 import settings
+from statrl_drake.experiments import _ch11
+from statrl_drake.experiments.table11_1 import settings
 
 NAME = "table11_2"
 REPRODUCES = (
@@ -73,7 +73,8 @@ class Config:
     reducer_options: dict | None = None
     """Options of the SCE / SMI reducers (None: the package's defaults)."""
     lscde_options: dict | None = field(default_factory=lambda: dict(_ch11.TABLE_LSCDE_OPTIONS))
-    """Options of LSCDE: every training pair a centre (:data:`experiments._ch11.TABLE_LSCDE_OPTIONS`
+    """Options of LSCDE: every training pair a centre
+    (:data:`statrl_drake.experiments._ch11.TABLE_LSCDE_OPTIONS`
     says why); None: the package's defaults (100 centres)."""
     kde_options: dict | None = None
     """Options of eps-KDE (None: the package's defaults)."""

@@ -149,7 +149,7 @@ def _error(message: str, code: int = USAGE_ERROR) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
-    import experiments
+    from statrl_drake import experiments
 
     rows = []
     for name in experiments.names():
@@ -166,8 +166,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import experiments
-    from statrl_drake import runner
+    from statrl_drake import experiments, runner
 
     try:
         module = runner.load_experiment(args.name)

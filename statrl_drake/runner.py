@@ -903,7 +903,7 @@ def _run_pool(
 
 
 def load_experiment(module_or_name: ModuleType | str) -> ModuleType:
-    """The experiment module for a module or a name (see :func:`experiments.load`).
+    """The experiment module for a module or a name (see :func:`statrl_drake.experiments.load`).
 
     Raises
     ------
@@ -912,7 +912,9 @@ def load_experiment(module_or_name: ModuleType | str) -> ModuleType:
         ``plot``).
     """
     if isinstance(module_or_name, str):
-        import experiments  # the registry; imported here so the runner works without it
+        from statrl_drake import (
+            experiments,  # the registry; imported here so the runner works without it
+        )
 
         module = experiments.load(module_or_name)
     elif isinstance(module_or_name, ModuleType):

@@ -304,7 +304,8 @@ def _finals(summary: Mapping) -> list[tuple[str, float, float | None]]:
 
 
 def _tests(claims: Any, indent: str = "  ") -> list[str]:
-    """One line per claim tested by :mod:`experiments._claims` (``paired`` or ``best``)."""
+    """One line per claim tested by :mod:`statrl_drake.experiments._claims` (``paired`` or
+    ``best``)."""
     if not isinstance(claims, list):
         return []
     lines = []

@@ -6,8 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-
-from experiments import _ch11
+from statrl_drake.experiments import _ch11
 
 
 # ------------------------------------------------------------------ paired t-test marks

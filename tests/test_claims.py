@@ -1,12 +1,11 @@
-"""The book's claims tested on paired runs (experiments._claims)."""
+"""The book's claims tested on paired runs (statrl_drake.experiments._claims)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from scipy import stats
-
-from experiments import _claims
+from statrl_drake.experiments import _claims
 
 
 def test_paired_matches_scipy_one_sided_paired_t_test():

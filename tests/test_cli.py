@@ -10,8 +10,7 @@ import sys
 
 import pytest
 
-import experiments
-from statrl_drake import runner
+from statrl_drake import experiments, runner
 from statrl_drake.cli import main
 
 TESTS_DIR = pathlib.Path(__file__).resolve().parent
@@ -125,7 +124,7 @@ def test_help_exits_0(capsys):
 
 
 def test_registry_resolves_names_and_dotted_paths(toy):
-    assert experiments.module_path(experiments.EXPERIMENTS[0]).startswith("experiments.")
+    assert experiments.module_path(experiments.EXPERIMENTS[0]).startswith("statrl_drake.experiments.")
     assert experiments.module_path("toy") == "_toy_experiment"
     assert experiments.module_path("a.b") == "a.b"
     with pytest.raises(experiments.UnknownExperimentError, match="unknown experiment 'zz'"):

@@ -29,7 +29,7 @@ def _one_error_line(capsys) -> str:
 # ------------------------------------------------------------------ load_run
 def test_load_run_gives_the_config_dataclass_trials_and_summary(fig9_6_run):
     run = runs.load_run(fig9_6_run.out_dir)
-    from experiments import fig9_6
+    from statrl_drake.experiments import fig9_6
 
     assert run.config == fig9_6.Config().quick()  # tuples come back as tuples
     assert isinstance(run.config.methods, tuple)
@@ -104,7 +104,7 @@ def test_record_refuses_an_unfinished_trial(fig9_6_run, capsys):
 def test_record_refuses_an_experiment_without_a_hook(tmp_path, capsys):
     runner.run_experiment("fig1_8", quick=True, out_dir=tmp_path, progress=False)
     assert main(["record", str(tmp_path)]) == 2
-    assert "fig1_8 (experiments.fig1_8) has no record hook" in _one_error_line(capsys)
+    assert "fig1_8 (statrl_drake.experiments.fig1_8) has no record hook" in _one_error_line(capsys)
 
 
 def test_record_and_show_refuse_a_directory_that_is_not_a_run(tmp_path, capsys):
@@ -114,7 +114,7 @@ def test_record_and_show_refuse_a_directory_that_is_not_a_run(tmp_path, capsys):
 
 
 def test_the_classic_lspi_hook_records_every_task(tmp_path):
-    from experiments import classic_lspi
+    from statrl_drake.experiments import classic_lspi
 
     config = dataclasses.replace(classic_lspi.Config(), tasks=("pendulum", "mountain_car"))
     trial = {

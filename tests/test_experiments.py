@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-import experiments
+from statrl_drake import experiments
 from statrl_drake.runner import run_experiment
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -212,7 +212,8 @@ def test_gp_subset_of_data_and_bad_values():
 
 
 def test_fig10_9_collection_option(tmp_path):
-    import experiments.fig10_9 as fig
+    import statrl_drake.experiments.fig10_9 as fig
+
     from statrl_drake.runner import run_experiment
 
     with pytest.raises(ValueError, match="collection"):
@@ -247,7 +248,8 @@ def test_uniform_start_speeds_cover_their_box_and_keep_the_angles(env2):
 def test_fig10_9_hypothesis_options_and_claims(tmp_path):
     """Each option of the data-scheme study runs, and the summary tests the book's claims
     on paired final returns."""
-    import experiments.fig10_9 as fig
+    import statrl_drake.experiments.fig10_9 as fig
+
     from statrl_drake.runner import run_experiment
 
     for field, bad in (("lscde_widths", "both"), ("model_units", "furlongs")):
@@ -284,7 +286,7 @@ def test_fig10_9_drake_rollout_gives_the_numpy_trial():
     numpy or through the learned model as a Drake plant."""
     import dataclasses
 
-    import experiments.fig10_9 as fig
+    import statrl_drake.experiments.fig10_9 as fig
 
     config = dataclasses.replace(fig.Config().quick(), methods=("m_pgpe_lscde",))
     with pytest.raises(ValueError, match="rollout"):
@@ -298,8 +300,8 @@ def test_fig10_9_drake_rollout_gives_the_numpy_trial():
 def test_humanoid_trials_report_every_update():
     import dataclasses
 
-    import experiments.fig10_8 as f8
-    import experiments.fig10_9 as f9
+    import statrl_drake.experiments.fig10_8 as f8
+    import statrl_drake.experiments.fig10_9 as f9
 
     seen = []
     config = f9.Config().quick()

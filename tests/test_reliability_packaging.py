@@ -1,8 +1,8 @@
-"""A wheel (non-editable install) carries models/ and systems/, and what every run needs."""
+"""A wheel (non-editable install) carries everything inside the statrl_drake namespace:
+the package, its experiments (statrl_drake.experiments), models/ and systems/."""
 
 from __future__ import annotations
 
-import fnmatch
 import os
 import pathlib
 import subprocess
@@ -20,28 +20,25 @@ def _setuptools_config() -> tuple[dict, dict]:
     return project["project"], project["tool"]["setuptools"]
 
 
-def _shipped(path: pathlib.Path, include: list[str], package_data: dict) -> bool:
-    """Whether setuptools' find + package-data of pyproject.toml put ``path`` in a wheel."""
-    relative = path.relative_to(ROOT)
-    package = ".".join(relative.parent.parts)
-    for name in (package, *(package.rsplit(".", k)[0] for k in range(1, package.count(".") + 1))):
-        if not any(fnmatch.fnmatch(name, pattern) for pattern in include):
-            continue
-        inside = relative.relative_to(pathlib.Path(*name.split("."))).as_posix()
-        if any(fnmatch.fnmatch(inside, glob) for glob in package_data.get(name, [])):
-            return True
-    return False
+def _source_dir(package: str, package_dir: dict) -> pathlib.Path:
+    """Where setuptools takes ``package`` from (the longest mapped prefix wins)."""
+    for prefix in sorted(package_dir, key=len, reverse=True):
+        if package == prefix or package.startswith(prefix + "."):
+            rest = package[len(prefix) + 1 :].split(".") if package != prefix else []
+            return ROOT / package_dir[prefix] / pathlib.Path(*rest)
+    return ROOT / pathlib.Path(*package.split("."))
 
 
-@pytest.mark.parametrize("folder", ["models", "systems"])
-def test_pyproject_ships_every_model_and_scenario_file(folder):
+def test_every_python_package_of_the_tree_is_installed_inside_statrl_drake():
     _, setuptools = _setuptools_config()
-    include = setuptools["packages"]["find"]["include"]
-    package_data = setuptools["package-data"]
-    files = [p for p in (ROOT / folder).rglob("*") if p.is_file()]
-    assert files
-    missing = [str(p.relative_to(ROOT)) for p in files if not _shipped(p, include, package_data)]
-    assert missing == []
+    packages, package_dir = setuptools["packages"], setuptools["package-dir"]
+    assert all(p == "statrl_drake" or p.startswith("statrl_drake.") for p in packages)
+    listed = {_source_dir(p, package_dir).resolve() for p in packages}
+    for top in ("statrl_drake", "experiments"):
+        for init in (ROOT / top).rglob("__init__.py"):
+            assert init.parent.resolve() in listed, f"{init.parent} is not installed"
+    for folder in ("models", "systems"):
+        assert (ROOT / folder).resolve() in listed
 
 
 def test_matplotlib_is_a_core_dependency():
@@ -58,8 +55,14 @@ def test_a_wheel_install_finds_the_scenarios_and_runs_experiments(tmp_path):
         timeout=600,
     )
     (wheel,) = tmp_path.glob("*.whl")
-    names = zipfile.ZipFile(wheel).namelist()
-    assert "models/urdf/package.xml" in names and "systems/cartpole.yaml" in names
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for folder in ("models", "systems"):
+        for path in (ROOT / folder).rglob("*"):
+            if path.is_file():
+                assert f"statrl_drake/{path.relative_to(ROOT).as_posix()}" in names
+    assert "statrl_drake/experiments/fig10_9.py" in names
+    tops = {n.split("/")[0] for n in names if "/" in n and ".dist-info" not in n}
+    assert tops == {"statrl_drake"}, tops
     target = tmp_path / "site"
     subprocess.run(
         [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), wheel],
@@ -70,8 +73,8 @@ def test_a_wheel_install_finds_the_scenarios_and_runs_experiments(tmp_path):
         "import statrl_drake, numpy as np; from statrl_drake.drake import make_env;"
         "from statrl_drake.policies import UniformPolicy;"
         f"assert statrl_drake.__file__.startswith({str(target)!r}), statrl_drake.__file__;"
-        "import experiments;"
-        f"assert experiments.__file__.startswith({str(target)!r}), experiments.__file__;"
+        "import statrl_drake.experiments as ex;"
+        f"assert ex.__file__.startswith({str(target)!r}), ex.__file__;"
         "make_env('cartpole').rollout(UniformPolicy(3), 1, 3, np.random.default_rng(0));"
         "make_env('humanoid_2dof')"
     )

@@ -18,8 +18,7 @@ import time
 
 import pytest
 
-import experiments
-from statrl_drake import runner
+from statrl_drake import experiments, runner
 from statrl_drake.cli import main
 
 TESTS_DIR = pathlib.Path(__file__).resolve().parent
@@ -51,7 +50,7 @@ _CLI_RUN = textwrap.dedent(
     """
     import sys
     sys.path.insert(0, {tests_dir!r})
-    import experiments
+    from statrl_drake import experiments
     experiments.register("toy", "_toy_experiment")
     from statrl_drake.cli import main
     if __name__ == "__main__":

@@ -3,8 +3,7 @@
 import dataclasses
 
 import numpy as np
-
-from experiments import fig4_2, fig4_3, fig4_4, fig4_7
+from statrl_drake.experiments import fig4_2, fig4_3, fig4_4, fig4_7
 
 
 def _run(module, config, seeds=(0, 1)):

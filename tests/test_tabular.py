@@ -365,7 +365,7 @@ def test_bad_policies_and_arguments_raise_clear_errors(chain5: TabularMDP) -> No
 
 
 def test_fig1_8_experiment_reproduces_the_values(tmp_path) -> None:
-    from experiments import fig1_8
+    from statrl_drake.experiments import fig1_8
 
     config = fig1_8.Config().quick()
     trials = [fig1_8.run_trial(config, seed) for seed in (0, 1)]

@@ -1,6 +1,7 @@
 """Throughput of the batched §4.5 tasks: swing-up pendulum and mountain car.
 
-Run ``python -m experiments.bench.bench_classic``. Collects 1,000 episodes of 100 steps (the
+Run ``python -m statrl_drake.experiments.bench.bench_classic``. Collects 1,000 episodes of 100
+steps (the
 book's ``T``) of each task at once under a uniform random policy, and under a Gibbs policy
 over the book's Gaussian state-action basis (which also evaluates ``log_prob`` every step),
 and prints episodes/s and steps/s, best of a few repeats.

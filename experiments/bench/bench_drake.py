@@ -1,4 +1,5 @@
-"""Benchmarks of the Drake machinery: ``python -m experiments.bench.bench_drake [--quick]``.
+"""Benchmarks of the Drake machinery:
+``python -m statrl_drake.experiments.bench.bench_drake [--quick]``.
 
 Prints
 

@@ -1,4 +1,5 @@
-"""Benchmarks of the CB-i humanoid tasks: ``python -m experiments.bench.bench_humanoid [--quick]``.
+"""Benchmarks of the CB-i humanoid tasks:
+``python -m statrl_drake.experiments.bench.bench_humanoid [--quick]``.
 
 Prints
 

@@ -1,6 +1,7 @@
 """Wall time of an LSCDE fit (book §10.1.3) at the 9-joint humanoid's size, and of GP regression.
 
-Run ``python -m experiments.bench.bench_lscde``. Synthetic transitions with the dimensions
+Run ``python -m statrl_drake.experiments.bench.bench_lscde``. Synthetic transitions with the
+dimensions
 of §11.3.2's 9-joint case (27 inputs -> 18 outputs): ``x ~ N(0, I)``, ``y = tanh(x W)`` plus
 §11.3.2's bimodal noise (N(0, .034^2) w.p. .6, N(-.087, .034^2) w.p. .4) per coordinate.
 

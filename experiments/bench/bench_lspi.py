@@ -1,6 +1,7 @@
 """Wall time of LSPI policy evaluation (``fit_q``) and of one ``policy_iteration`` round.
 
-Run ``python -m experiments.bench.bench_lspi``. Two problem sizes, on rollouts of the §4.5
+Run ``python -m statrl_drake.experiments.bench.bench_lspi``. Two problem sizes, on rollouts of the
+§4.5
 tasks under a uniform random policy:
 
 - ``10k x 30``: 100 episodes x 100 steps of :class:`BookMountainCar`, 10 Gaussian state

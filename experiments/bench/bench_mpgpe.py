@@ -1,6 +1,6 @@
 """One M-PGPE update on the 9-joint humanoid's learned model, end to end (§10.3.2.3).
 
-Run ``python -m experiments.bench.bench_mpgpe [--trajectories N --fit-samples M]
+Run ``python -m statrl_drake.experiments.bench.bench_mpgpe [--trajectories N --fit-samples M]
 [--rollout numpy|drake|both] [--artificial K]``.
 
 Real data: ``N`` random trajectories (default 1,000, the book's budget; ``T = 100``) of the
@@ -19,7 +19,8 @@ rollout="drake")`` runs; target: within 1.2x of the numpy path) or ``both`` (def
 which also checks that both paths give the same gradient bit for bit. ``--artificial``
 sets the trajectories per batch (default 1,000). Also printed:
 the centres left after pruning, the split between model draws and the rest, and the naive
-sampler's figure (:func:`experiments.bench.bench_mpgpe_sampling.naive_sample`) for the same
+sampler's figure (:func:`statrl_drake.experiments.bench.bench_mpgpe_sampling.naive_sample`) for the
+same
 update. Wall and CPU seconds; the machine is shared (check ``uptime``).
 """
 
@@ -50,7 +51,8 @@ def main() -> None:
     )
     args = parser.parse_args()
 
-    from experiments.bench.bench_mpgpe_sampling import naive_sample
+    from statrl_drake.experiments.bench.bench_mpgpe_sampling import naive_sample
+
     from statrl_drake.density import LSCDE
     from statrl_drake.drake import make_env
     from statrl_drake.drake.humanoid import RandomTargetPolicy

@@ -1,11 +1,12 @@
 """Cost of the model rollouts of one M-PGPE update at the 9-joint humanoid's size (§10.3.2).
 
-Run ``python -m experiments.bench.bench_mpgpe_sampling``. One policy update of M-PGPE on
+Run ``python -m statrl_drake.experiments.bench.bench_mpgpe_sampling``. One policy update of M-PGPE
+on
 the 9-joint humanoid draws 2,000 artificial trajectories x 100 steps from the learned
 model: 100 calls of ``LSCDE.sample`` on 2,000 rows of 27 inputs (18 state + 9 action) each,
 18 outputs. The model here is fitted with fixed ``(sigma, lam)`` (``--sigma``, ``--lam``)
 on 5,000 synthetic transitions with 5,000 centres: ``x ~ N(0, I)``, ``y = tanh(x W)`` plus
-§11.3.2's bimodal noise per coordinate (see :mod:`experiments.bench.bench_lscde`). The
+§11.3.2's bimodal noise per coordinate (see :mod:`statrl_drake.experiments.bench.bench_lscde`). The
 queries are fresh draws from the same input distribution.
 
 It prints, measured in the same run and excluding the policy:
@@ -24,9 +25,9 @@ import os
 import time
 
 import numpy as np
+from statrl_drake.experiments.bench.bench_lscde import humanoid_like
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from experiments.bench.bench_lscde import humanoid_like
 from statrl_drake.density import LSCDE
 from statrl_drake.density.lscde import log_mixture_weights, sample_categorical, sq_dist
 

@@ -1,6 +1,6 @@
 """PGPE: the cost of an IW-PGPE-OB update at the humanoid's size, and the LQ peer benchmark.
 
-Run ``python -m experiments.bench.bench_pgpe``. Two parts:
+Run ``python -m statrl_drake.experiments.bench.bench_pgpe``. Two parts:
 
 1. **Update cost** (§9.3.3.3). The 9-joint CB-i reaching task has an 18-dimensional state and
    9 actions, so the linear policy ``a = Theta^T s`` has ``B = 18 x 9 = 162`` parameters;

@@ -1,6 +1,7 @@
 """Wall time of one SCE dimension-reduction fit (book §11.2) at the 9-joint humanoid's size.
 
-Run ``python -m experiments.bench.bench_sce``. Synthetic transitions with the dimensions of
+Run ``python -m statrl_drake.experiments.bench.bench_sce``. Synthetic transitions with the
+dimensions of
 §11.3.2's 9-joint case and Table 11.1's sample size: n = 500 pairs, 27 inputs, 18 outputs
 (``x ~ N(0, I)``, ``y = tanh(x A)`` plus §11.3.2's bimodal noise, as in ``bench_lscde``).
 One ``SCEReducer.fit`` reducing 27 -> ``--dz`` dimensions (default 18, the brief's

@@ -13,7 +13,7 @@ basis, 16 centres x 3 actions = 48 functions (the book's "forty-eight kernels");
 book's own data size, 10 rounds of N = 10 (100 episodes), and a 48-centre basis
 (8 x 6 grid, 144 functions). Target: under 1 s per round with BLAS on one thread.
 
-    python -m experiments.bench.bench_srpi [--repeats R]
+    python -m statrl_drake.experiments.bench.bench_srpi [--repeats R]
 """
 
 from __future__ import annotations

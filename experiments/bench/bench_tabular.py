@@ -1,6 +1,7 @@
 """Throughput of batched tabular rollouts: chain-walk steps per second.
 
-Run ``python -m experiments.bench.bench_tabular``. Collects 1,000 episodes of 1,000 steps on
+Run ``python -m statrl_drake.experiments.bench.bench_tabular``. Collects 1,000 episodes of 1,000
+steps on
 the §5.1.5 chain walk with a uniform policy and with a Gibbs policy over the book's 12
 Gaussian basis functions (§5.1.5), and prints steps/s for each (the target is above one
 million). The Gibbs rollout also evaluates ``log_prob`` at every step, as importance

@@ -1,11 +1,13 @@
 """Why plain LSCDE is weaker than Table 11.1's: one hypothesis per variant, measured.
 
-Run ``python -m experiments.bench.study_lscde [--splits K --rows housing,concrete,...]``.
+Run
+``python -m statrl_drake.experiments.bench.study_lscde [--splits K --rows housing,concrete,...]``.
 Every variant is plain LSCDE (no reduction) fitted to the same splits, so the differences
 are the variant's alone:
 
 - rows ``housing``, ``auto_mpg``, ``concrete``: Table 11.1's protocol
-  (:func:`experiments._ch11.evaluate_split`'s split and standardisation, the book's ``n``,
+  (:func:`statrl_drake.experiments._ch11.evaluate_split`'s split and standardisation, the book's
+  ``n``,
   all other samples held out), error and log-likelihood in unit-range units;
 - rows ``fig11_2a``, ``fig11_2b``: §11.3.1's artificial data (5 inputs ``N(0, I)``,
   ``y = x1 + x1^2 + x1^3 + e`` and ``y = x1^2 + x2^2 + e``, ``e ~ N(0, 1/16)``), n = 100
@@ -14,7 +16,7 @@ are the variant's alone:
   oracle's expected error ``-1 / (4 sqrt(pi) 0.25) = -0.564`` and log-likelihood
   ``-log(0.25 sqrt(2 pi)) - 1/2 = -0.03`` are the floor and the ceiling;
 - rows ``joints2``, ``joints4``, ``joints9``: Table 11.2's humanoid transitions
-  (:func:`experiments._ch11.collect_humanoid`, 500 / 1,000 / 1,500 transitions of which
+  (:func:`statrl_drake.experiments._ch11.collect_humanoid`, 500 / 1,000 / 1,500 transitions of which
   100 / 200 / 500 fitted), error and log-likelihood in unit-range units;
 - row ``bimodal``: 2 inputs ``U[-2, 2]``, ``y = sin(2 x1) +- 0.8`` (equal weights)
   ``+ N(0, 0.15^2)``; oracle log-likelihood and error computed from the true mixture.
@@ -40,9 +42,9 @@ import argparse
 import time
 
 import numpy as np
+from statrl_drake.experiments import _ch11
 from threadpoolctl import threadpool_limits
 
-from experiments import _ch11
 from statrl_drake.density import LSCDE, EpsNeighbourKDE
 from statrl_drake.density.lscde import sq_dist
 

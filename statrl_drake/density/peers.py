@@ -16,7 +16,7 @@ for this mixture is closed form.
 
 Cost of ``cv_ml``: each likelihood evaluation is ``O(n^2 (d_x + d_y))`` and Nelder-Mead
 takes hundreds of them per bandwidth vector, so it grows quickly with ``n`` and the
-dimension (measured timings are in :mod:`experiments.table11_1`'s docstring).
+dimension (measured timings are in :mod:`statrl_drake.experiments.table11_1`'s docstring).
 """
 
 from __future__ import annotations

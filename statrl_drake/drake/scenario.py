@@ -65,9 +65,16 @@ __all__ = [
 ]
 
 PACKAGE_NAME = "statrl_drake_models"
-# The folder that holds statrl_drake/, models/ and systems/: the source tree, or
-# site-packages after a wheel install (pyproject.toml ships both folders beside the package).
-_REPO_ROOT = Path(__file__).resolve().parents[2]
+_PACKAGE_DIR = Path(__file__).resolve().parents[1]
+
+
+def _data_dir(name: str) -> Path:
+    """``models/`` or ``systems/``: inside the installed package (a wheel ships them as
+    ``statrl_drake/models`` and ``statrl_drake/systems``), else beside the package in the
+    source tree (a checkout or an editable install)."""
+    inside = _PACKAGE_DIR / name
+    return inside if inside.is_dir() else _PACKAGE_DIR.parent / name
+
 
 QUANTITIES = ("position", "velocity")
 WRAPS = ("none", "zero_to_two_pi", "minus_pi_to_pi")
@@ -83,12 +90,12 @@ class ScenarioError(ValueError):
 
 def models_package_xml() -> Path:
     """``models/urdf/package.xml``, the manifest of the ``statrl_drake_models`` package."""
-    return _REPO_ROOT / "models" / "urdf" / "package.xml"
+    return _data_dir("models") / "urdf" / "package.xml"
 
 
 def systems_dir() -> Path:
     """The directory of the scenario files, ``systems/``."""
-    return _REPO_ROOT / "systems"
+    return _data_dir("systems")
 
 
 def package_map() -> PackageMap:
