@@ -30,7 +30,10 @@ Cost: about 4.5 minutes per run on one busy core, most of it the 9-joint reducer
 candidate dimension, 3 restarts each) and eps-KDE's selection over them at n = 500. The
 stored full run used ``--set dims=[1,2,3,4,5,6,7,8,9,10,12,14,16,18,21,24,27]`` (17 of the
 27 candidate dimensions for 9 joints; all of them for 2 joints, 11 of 12 for 4) and took
-45 minutes for the 10 runs; the default (``dims=None``) tries every dimension.
+45 minutes for the 10 runs; the default (``dims=None``) tries every dimension. That was
+with LSCDE's 100 centres; with every training pair a centre (the Config's default
+``lscde_options``) one LSCDE fit at 9 joints takes about 2.6 s instead of 0.2 s, which adds
+an estimated 2-3 minutes per run (27 candidate dimensions after each reducer).
 """
 
 from __future__ import annotations
