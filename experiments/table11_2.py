@@ -24,7 +24,8 @@ marks and the ``summary.json`` keys are those of :mod:`statrl_drake.experiments.
 (:mod:`statrl_drake.experiments._ch11`). For these rows ``error_unit_range`` divides every output
 by its
 range over that run's whole data set. statsmodels' ``cv_ml`` grows quickly with the
-dimension: at 9 joints (45 bandwidths, n = 500) it is the slowest cell by far.
+dimension: one fit took 40 s at the 4-joint size (n = 200, 20 bandwidths) and 277 s at the
+9-joint size (n = 500, 45 bandwidths) on synthetic data of those shapes, one core.
 
 Cost: about 4.5 minutes per run on one busy core, most of it the 9-joint reducers (every
 candidate dimension, 3 restarts each) and eps-KDE's selection over them at n = 500. The
