@@ -23,6 +23,8 @@ the book's (default; an earlier run)   -0.83    -1.13 (0.03)     +0.82   (falls)
 start speeds uniform on ±40 rad/s      -0.83    -1.10 (0.06)     +0.90   contradicted
 (``start_speed=40``, the box the
 initial policies reach, 99th pct.)
+the book's degrees, not standardised   -0.83    -1.06 (0.05)     +0.92   contradicted
+(``model_units=degrees``)
 separate LSCDE widths for x and y      -0.83    -1.14 (0.04)     +0.80   contradicted
 (``lscde_widths=separate``; its CV
 over 9 x 9 x 9 candidates costs 2.5x
@@ -48,8 +50,9 @@ statrl_drake.experiments.fig10_9_coverage --trials 0
 2``). The model then believes the arm goes where
 it is told at little cost, and M-PGPE climbs its errors. Start speeds put fast states in
 the data, but only for the first steps of each episode and still with gentle targets; the
-narrow prior starts from tame policies but learns to exploit the same errors. Separate
-kernel widths for inputs and outputs change the fit, not what the data contain. Widening the
+narrow prior starts from tame policies but learns to exploit the same errors. The units
+and separate kernel widths for inputs and outputs change the fit, not what the data
+contain. Widening the
 window covers the commands: with ±60° the log-likelihood on the initial policies'
 transitions is -80 to -103, with ±180° and fast starts -9 to -10, and M-PGPE improves the
 real return in both (with ±60° the model is still optimistic by about 0.4 at the end, but
