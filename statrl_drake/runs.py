@@ -155,7 +155,16 @@ def _read_json(path: pathlib.Path, what: str) -> Any:
 
 
 def _module(config_path: pathlib.Path, stored: dict) -> ModuleType:
-    path = stored.get("module") or stored.get("experiment")
+    """The run's experiment: its registered name if it has one (so runs stored before the
+    experiments moved into ``statrl_drake.experiments``, whose ``module`` reads
+    ``experiments.<name>``, still load), else its stored module path."""
+    from statrl_drake import experiments
+
+    name, path = stored.get("experiment"), stored.get("module")
+    if isinstance(name, str) and name in experiments.names():
+        path = name
+    elif not isinstance(path, str):
+        path = name
     if not isinstance(path, str):
         raise RunDirError(f"{config_path} names no experiment module")
     try:

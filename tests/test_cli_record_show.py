@@ -59,6 +59,22 @@ def test_load_run_gives_fields_added_since_their_defaults(fig9_6_run, tmp_path):
     assert run.indices == [0] and run.trials == fig9_6_run.trials
 
 
+def test_load_run_and_show_read_a_run_stored_under_the_old_module_path(
+    fig9_6_run, tmp_path, capsys
+):
+    """Runs written before the experiments moved into statrl_drake.experiments store
+    ``"module": "experiments.fig9_6"``; their registered name still finds the module."""
+    out = _copy_run(fig9_6_run, tmp_path)
+    stored = json.loads((out / runner.CONFIG_FILE).read_text())
+    assert stored["module"] == "statrl_drake.experiments.fig9_6"
+    (out / runner.CONFIG_FILE).write_text(json.dumps(dict(stored, module="experiments.fig9_6")))
+    run = runs.load_run(out)
+    assert run.module.__name__ == "statrl_drake.experiments.fig9_6"
+    assert run.trials == fig9_6_run.trials
+    assert main(["show", str(out)]) == 0
+    assert "fig9_6" in capsys.readouterr().out
+
+
 def test_load_run_refuses_fields_the_config_no_longer_has(fig9_6_run, tmp_path):
     out = _copy_run(fig9_6_run, tmp_path)
     stored = json.loads((out / runner.CONFIG_FILE).read_text())
