@@ -355,7 +355,7 @@ def plot_methods(config, summary: dict, title: str, path: pathlib.Path) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
     top = None
     schedule = f" ({config.iw_k} x {config.budget // config.iw_k})"
     colours = {"m_pgpe_lscde": "C0", "m_pgpe_gp": "C1", "iw_pgpe": "C2"}
@@ -393,11 +393,11 @@ def plot_methods(config, summary: dict, title: str, path: pathlib.Path) -> list:
     if top is not None:
         top.set_xlabel(f"IW-PGPE update ({config.updates_per_batch} after each batch)")
     ax.set_ylabel("discounted return (mean and standard error)")
-    ax.set_title(title, fontsize=10)
+    ax.set_title(title, fontsize=10, pad=30 if top is not None else 6)
     ax.grid(alpha=0.3)
     handles = [h for a in (ax, top) if a is not None for h in a.get_legend_handles_labels()[0]]
     labels = [lb for a in (ax, top) if a is not None for lb in a.get_legend_handles_labels()[1]]
-    ax.legend(handles, labels, fontsize=7, loc="best")
+    ax.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
