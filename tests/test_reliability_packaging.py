@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -49,8 +50,18 @@ def test_matplotlib_is_a_core_dependency():
 def test_a_wheel_install_finds_the_scenarios_and_runs_experiments(tmp_path):
     """Build the wheel, install it into a folder, make a task and run two experiments (one
     on Drake) from outside the source tree (about 20 s)."""
+    # Build from a copy without build/ and *.egg-info: setuptools reuses build/lib, so a
+    # checkout that built a wheel before would ship that build's stale files.
+    source = tmp_path / "source"
+    shutil.copytree(
+        ROOT,
+        source,
+        ignore=shutil.ignore_patterns(
+            ".git", ".venv", "build", "dist", "runs", "*.egg-info", "__pycache__"
+        ),
+    )
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(source)],
         check=True,
         timeout=600,
     )
