@@ -56,6 +56,27 @@ from statrl_drake.reduction.selection import lscde_cv, lsmi_cv, sigma_grid
 __all__ = ["SCEReducer", "SMIReducer"]
 
 
+def component_candidates(n_components, candidate_components, d_x: int) -> list[int]:
+    """The reduced dimensions a reducer tries: ``[n_components]`` if given, else the sorted
+    ``candidate_components`` (default ``1 .. d_x``); each must lie in ``[1, d_x]``."""
+    if n_components is not None:
+        d = n_components
+        if isinstance(d, bool) or not isinstance(d, (int, np.integer)):
+            raise ValueError(f"n_components must be an int or None, got {d!r}")
+        if not 1 <= int(d) <= d_x:
+            raise ValueError(
+                f"n_components={d} is out of range: expected 1 <= n_components <= {d_x} "
+                "(the input dimension)"
+            )
+        return [int(d)]
+    if candidate_components is None:
+        return list(range(1, d_x + 1))
+    dims = sorted({int(d) for d in np.atleast_1d(candidate_components)})
+    if not dims or dims[0] < 1 or dims[-1] > d_x:
+        raise ValueError(f"candidate_components must lie in [1, {d_x}], got {candidate_components}")
+    return dims
+
+
 class _SufficientReducer(Saveable):
     """Shared fitting machinery; subclasses set ``_kind`` (``"sce"`` or ``"smi"``)."""
 
@@ -91,24 +112,7 @@ class _SufficientReducer(Saveable):
 
     # ------------------------------------------------------------- validation
     def _dims(self, d_x: int) -> list[int]:
-        if self.n_components is not None:
-            d = self.n_components
-            if isinstance(d, bool) or not isinstance(d, (int, np.integer)):
-                raise ValueError(f"n_components must be an int or None, got {d!r}")
-            if not 1 <= int(d) <= d_x:
-                raise ValueError(
-                    f"n_components={d} is out of range: expected 1 <= n_components <= {d_x} "
-                    "(the input dimension)"
-                )
-            return [int(d)]
-        if self.candidate_components is None:
-            return list(range(1, d_x + 1))
-        dims = sorted({int(d) for d in np.atleast_1d(self.candidate_components)})
-        if not dims or dims[0] < 1 or dims[-1] > d_x:
-            raise ValueError(
-                f"candidate_components must lie in [1, {d_x}], got {self.candidate_components}"
-            )
-        return dims
+        return component_candidates(self.n_components, self.candidate_components, d_x)
 
     def _check_params(self) -> None:
         for name in ("n_restarts", "cv_every", "max_iter", "n_centers"):

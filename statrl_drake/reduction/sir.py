@@ -22,6 +22,7 @@ import numpy as np
 from scipy.cluster.vq import kmeans2
 
 from statrl_drake.density.lscde import _as_2d, check_x, check_xy, standardiser, symmetric_eigh
+from statrl_drake.reduction.reducers import component_candidates
 
 __all__ = ["SIRReducer"]
 
@@ -104,19 +105,7 @@ class SIRReducer:
         return self
 
     def _dims(self, d_x: int) -> list[int]:
-        if self.n_components is not None:
-            d = self.n_components
-            if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or not 1 <= d <= d_x:
-                raise ValueError(f"n_components must be an int in [1, {d_x}], got {d!r}")
-            return [int(d)]
-        if self.candidate_components is None:
-            return list(range(1, d_x + 1))
-        dims = sorted({int(d) for d in np.atleast_1d(self.candidate_components)})
-        if not dims or dims[0] < 1 or dims[-1] > d_x:
-            raise ValueError(
-                f"candidate_components must lie in [1, {d_x}], got {self.candidate_components}"
-            )
-        return dims
+        return component_candidates(self.n_components, self.candidate_components, d_x)
 
     def _slice(self, Y: np.ndarray, h: int) -> np.ndarray:
         if Y.shape[1] == 1:
