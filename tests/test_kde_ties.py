@@ -46,7 +46,7 @@ def _fit_and_test(data, **options):
 
 def test_squared_loss_cv_collapses_on_counts_and_the_floor_prevents_it():
     data = _counts(0)
-    bare, err_bare, ll_bare = _fit_and_test(data, h_floor=None)
+    bare, err_bare, ll_bare = _fit_and_test(data, h_floor=None, cv_loss="squared")
     guarded, err_guarded, ll_guarded = _fit_and_test(data)
     assert bare.h_ == pytest.approx(10**-1.5)  # the smallest candidate
     assert ll_bare < -10.0  # "excellent" squared loss, hopeless likelihood
@@ -58,14 +58,28 @@ def test_squared_loss_cv_collapses_on_counts_and_the_floor_prevents_it():
 def test_zero_inflated_outputs_need_the_likelihood_criterion():
     """The atom at 0 sits next to small positive values: the floor (half that gap) is far
     below a useful width and least-squares CV still picks the narrowest candidate above
-    it; the held-out log-likelihood as the criterion does not collapse."""
+    it; the held-out log-likelihood as the criterion does not collapse, and the default
+    ``"auto"`` switches to it."""
     for rep in range(3):
         data = _zero_inflated(rep)
-        squared, _, ll_squared = _fit_and_test(data)
+        squared, _, ll_squared = _fit_and_test(data, cv_loss="squared")
         kl, _, ll_kl = _fit_and_test(data, cv_loss="kl")
+        auto, _, ll_auto = _fit_and_test(data)
         kept = np.logspace(-1.5, 0, 7)
         assert squared.h_ == pytest.approx(kept[kept >= squared.h_floor_].min())
         assert ll_squared < -40.0 and ll_kl > -10.0 and kl.h_ > 5 * squared.h_
+        assert auto.cv_loss_ == "kl" and auto.h_ == kl.h_ and ll_auto == ll_kl
+
+
+def test_auto_is_the_squared_loss_on_continuous_outputs():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(200, 2))
+    y = (np.sin(2 * x[:, 0]) + 0.3 * rng.normal(size=200))[:, None]
+    auto = EpsNeighbourKDE(random_state=0).fit(x, y)
+    squared = EpsNeighbourKDE(random_state=0, cv_loss="squared").fit(x, y)
+    assert tie_resolution(y) == 0.0 and auto.cv_loss_ == "squared"
+    assert (auto.eps_, auto.h_) == (squared.eps_, squared.h_)
+    np.testing.assert_array_equal(auto.cv_scores_, squared.cv_scores_)
 
 
 def test_explicit_h_is_not_bounded_and_bad_options_raise():

@@ -17,7 +17,14 @@ from statrl_drake.density.lscde import (
     sq_dist,
     standardiser,
 )
-from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
+from statrl_drake.io import (
+    ModelFileError,
+    Saveable,
+    fitted_attributes,
+    init_params,
+    state_array,
+    state_number,
+)
 
 __all__ = ["EpsNeighbourKDE"]
 
@@ -44,17 +51,24 @@ class EpsNeighbourKDE(Saveable):
         Candidate widths. Default ``logspace(-1.5, 0, 7)``.
     n_folds : int
         Folds for cross-validation.
-    cv_loss : {"squared", "kl"}
+    cv_loss : {"auto", "squared", "kl"}
         Held-out criterion minimised by cross-validation: ``"squared"``, the criterion of
-        :meth:`score` (the book's least-squares cross-validation, §11.3.1; default), or
-        ``"kl"``, the held-out negative mean log-density. Measured on Tables 11.1 / 11.2's
-        rows (no reduction, 10 splits, ``experiments/bench/study_lscde.py``), ``"kl"``
-        raised the held-out log-likelihood on all six rows (Housing -0.10 -> 0.45, Auto MPG
-        0.31 -> 0.82) and worsened the squared-loss error on all six (Housing -1.46 ->
-        -1.38, Auto MPG -1.69 -> -1.56, 9 joints -1773 -> -980): each criterion wins by its
-        own measure. Auto MPG's mpg is mostly whole numbers: in some splits least-squares CV
-        picks the narrowest ``h`` there (held-out log-likelihood -2.8 and, in one run of
-        ``table11_1``, -33 with an error of +1.2), which ``"kl"`` avoids.
+        :meth:`score` (the book's least-squares cross-validation, §11.3.1), ``"kl"``, the
+        held-out negative mean log-density, or ``"auto"`` (default): ``"squared"`` unless
+        the outputs have ties and least-squares CV picks the narrowest ``h`` candidate, in
+        which case ``"kl"``. Why: with an atom in the outputs (a value held by several
+        samples: whole numbers, a cap, the zeros of a zero-inflated target) the squared-loss
+        criterion has no minimum in ``h`` -- a spike of mass ``m`` on the atom lowers it by
+        about ``0.52 m^2 / h`` -- so its minimiser at the lower edge of the grid is that
+        divergence, not a width the data support; the log-loss stays bounded because a
+        missed held-out point costs without limit. On continuous outputs (no ties) ``"auto"``
+        is the book's criterion exactly. ``cv_loss_`` records the criterion used.
+        Measured on Tables 11.1 / 11.2's rows (no reduction, 10 splits,
+        ``experiments/bench/study_lscde.py``), ``"kl"`` everywhere raised the held-out
+        log-likelihood on all six rows (Housing -0.10 -> 0.45, Auto MPG 0.31 -> 0.82) and
+        worsened the squared-loss error on all six (Housing -1.46 -> -1.38, Auto MPG -1.69
+        -> -1.56, 9 joints -1773 -> -980): each criterion wins by its own measure, which is
+        why ``"auto"`` switches only where the squared loss has diverged.
     h_floor : {"ties"} or float or None
         Lower bound on the cross-validated ``h`` (standardised units). Candidates below it
         are dropped (if none is left, the bound itself is the only candidate); an explicit
@@ -71,7 +85,7 @@ class EpsNeighbourKDE(Saveable):
         log-likelihood on Poisson counts -73 -> -2.5, ``tests/test_kde_ties.py``) but not
         an atom next to continuous values (zero-inflated outputs) nor outputs heaped on
         whole numbers among a few decimals (Auto MPG: the bound is below every candidate);
-        there ``cv_loss="kl"`` is the guard. ``None``: no bound.
+        there ``cv_loss="auto"`` is the guard. ``None``: no bound.
     random_state : int or numpy.random.Generator, optional
         Seeds the fold split.
 
@@ -83,8 +97,10 @@ class EpsNeighbourKDE(Saveable):
         The radius and width in use.
     h_floor_ : float
         The lower bound applied to the ``h`` candidates (0: none).
+    cv_loss_ : {"squared", "kl"} or None
+        The criterion that chose ``eps_`` and ``h_`` (``None``: both were given).
     cv_scores_ : ndarray (len(epss), len(hs)) or None
-        Mean held-out ``cv_loss`` of every candidate pair (lower is better).
+        Mean held-out ``cv_loss_`` of every candidate pair (lower is better).
     x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
 
     Examples
@@ -106,7 +122,7 @@ class EpsNeighbourKDE(Saveable):
         hs=None,
         n_folds: int = 5,
         random_state=None,
-        cv_loss: str = "squared",
+        cv_loss: str = "auto",
         h_floor="ties",
     ) -> None:
         self.eps = eps
@@ -145,8 +161,8 @@ class EpsNeighbourKDE(Saveable):
             d = np.sqrt(d2[np.triu_indices(len(xs), 1)])
             epss = np.quantile(d, [0.02, 0.05, 0.1, 0.2, 0.35, 0.5])
             epss = np.unique(np.maximum(epss, 1e-12))
-        if self.cv_loss not in ("squared", "kl"):
-            raise ValueError(f"cv_loss must be 'squared' or 'kl', got {self.cv_loss!r}")
+        if self.cv_loss not in ("auto", "squared", "kl"):
+            raise ValueError(f"cv_loss must be 'auto', 'squared' or 'kl', got {self.cv_loss!r}")
         self.h_floor_ = self._h_floor(ys)
         if self.h is not None:
             hs = _positive_grid([self.h], "h")
@@ -157,21 +173,29 @@ class EpsNeighbourKDE(Saveable):
                 hs = np.array([self.h_floor_])
         if len(epss) > 1 or len(hs) > 1:
             folds = make_folds(len(xs), self.n_folds, rng)
-            scores = np.zeros((len(epss), len(hs)))
+            squared = np.zeros((len(epss), len(hs)))
+            kl = np.zeros((len(epss), len(hs)))
             for f in folds:
                 tr = np.setdiff1d(np.arange(len(xs)), f)
                 d2_f = d2[np.ix_(f, tr)]
                 for i, e in enumerate(epss):
                     log_w = _neighbour_log_weights(d2_f, e)
                     for j, hh in enumerate(hs):
-                        if self.cv_loss == "squared":
-                            scores[i, j] += mixture_criterion(log_w, ys[tr], ys[f], hh)
-                        else:
-                            scores[i, j] -= log_mixture_density(log_w, ys[tr], ys[f], hh).mean()
-            self.cv_scores_ = scores / len(folds)
+                        if self.cv_loss != "kl":
+                            squared[i, j] += mixture_criterion(log_w, ys[tr], ys[f], hh)
+                        if self.cv_loss != "squared":
+                            kl[i, j] -= log_mixture_density(log_w, ys[tr], ys[f], hh).mean()
+            loss = self.cv_loss
+            if loss == "auto":
+                j = np.unravel_index(np.argmin(squared), squared.shape)[1]
+                diverged = len(hs) > 1 and j == 0 and tie_resolution(ys) > 0
+                loss = "kl" if diverged else "squared"
+            self.cv_loss_ = loss
+            self.cv_scores_ = (squared if loss == "squared" else kl) / len(folds)
             i, j = np.unravel_index(np.argmin(self.cv_scores_), self.cv_scores_.shape)
             self.eps_, self.h_ = float(epss[i]), float(hs[j])
         else:
+            self.cv_loss_ = None
             self.cv_scores_ = None
             self.eps_, self.h_ = float(epss[0]), float(hs[0])
         self.x_train_, self.y_train_ = xs, ys
@@ -190,7 +214,7 @@ class EpsNeighbourKDE(Saveable):
         return floor
 
     _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "x_train_", "y_train_", "eps_",
-               "h_", "h_floor_", "cv_scores_")  # fmt: skip
+               "h_", "h_floor_", "cv_loss_", "cv_scores_")  # fmt: skip
 
     def _state(self) -> dict:
         """Hyper-parameters and, once fitted, the standardised samples and widths."""
@@ -209,6 +233,10 @@ class EpsNeighbourKDE(Saveable):
         est.eps_ = state_number(fitted, "eps_", positive=True)
         est.h_ = state_number(fitted, "h_", positive=True)
         est.h_floor_ = float(fitted["h_floor_"]) if "h_floor_" in fitted else 0.0
+        loss = fitted.get("cv_loss_")
+        if loss not in (None, "squared", "kl"):
+            raise ModelFileError(f"cv_loss_ must be 'squared', 'kl' or None, got {loss!r}")
+        est.cv_loss_ = loss
         cv = fitted.get("cv_scores_")
         est.cv_scores_ = None if cv is None else state_array(fitted, "cv_scores_", finite=False)
         return est
