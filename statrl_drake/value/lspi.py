@@ -52,6 +52,7 @@ from statrl_drake.value import solvers
 
 if TYPE_CHECKING:
     from statrl_drake.value.model_selection import CrossValidation
+    from statrl_drake.value.robust import RobustFit
 
 __all__ = [
     "ESTIMATORS",
@@ -272,6 +273,9 @@ class LSPIFit:
     lam: float
     condition: float
     jitter: float
+    loss: str = "squared"
+    solver: RobustFit | None = None
+    """The loss program's solution and solver report for a loss other than squared (ch. 6)."""
 
 
 def _projected(design: BellmanDesign) -> tuple[np.ndarray, np.ndarray]:
@@ -291,8 +295,17 @@ def solve_q(
     regularizer: str = "none",
     lam: float = 0.0,
     lasso_method: str = "clarabel",
+    loss: str = "squared",
+    loss_params: dict | None = None,
 ) -> LSPIFit:
-    """Estimate ``theta`` from a :class:`BellmanDesign` (eq. 2.2 or LSTD-Q, §2.2.2-2.2.3)."""
+    """Estimate ``theta`` from a :class:`BellmanDesign` (eq. 2.2 or LSTD-Q, §2.2.2-2.2.3).
+
+    ``loss`` other than ``"squared"`` fits the Bellman-residual model under a loss of ch. 6
+    (``"absolute"`` is LAPI's, §6.2.1) as a convex program; see
+    :mod:`statrl_drake.value.robust` for the losses and their ``loss_params``.
+    """
+    if loss != "squared":
+        return _solve_robust(design, estimator, regularizer, lam, loss, loss_params)
     if estimator not in ESTIMATORS:
         raise ValueError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
     if regularizer not in REGULARIZERS:
@@ -326,6 +339,34 @@ def solve_q(
     return LSPIFit(theta, estimator, regularizer, lam_eff, cond, jitter)
 
 
+def _solve_robust(
+    design: BellmanDesign,
+    estimator: str,
+    regularizer: str,
+    lam: float,
+    loss: str,
+    loss_params: dict | None,
+) -> LSPIFit:
+    from statrl_drake.value.robust import solve_loss
+
+    if estimator != "bellman_residual":
+        raise ValueError(
+            f"loss={loss!r} fits the Bellman-residual model (ch. 6); estimator must be "
+            f"'bellman_residual', got {estimator!r}"
+        )
+    fit = solve_loss(
+        design.psi,
+        design.rewards,
+        loss,
+        loss_params,
+        weights=design.weights,
+        regularizer=regularizer,
+        lam=lam,
+    )
+    lam_eff = 0.0 if regularizer == "none" else float(lam)
+    return LSPIFit(fit.theta, estimator, regularizer, lam_eff, np.nan, 0.0, loss, fit)
+
+
 def fit_q(
     episodes: Episodes,
     features: StateActionCopy,
@@ -337,6 +378,8 @@ def fit_q(
     pool_same_state_action: bool = True,
     importance: str = "none",
     nu: float = 1.0,
+    loss: str = "squared",
+    loss_params: dict | None = None,
 ) -> LSPIFit:
     """Policy evaluation by least squares: :func:`bellman_design` then :func:`solve_q`.
 
@@ -346,7 +389,7 @@ def fit_q(
     design = bellman_design(
         episodes, features, policy, gamma, pool_same_state_action, importance, nu
     )
-    return solve_q(design, estimator, regularizer, lam)
+    return solve_q(design, estimator, regularizer, lam, loss=loss, loss_params=loss_params)
 
 
 def improve(
@@ -410,6 +453,8 @@ def policy_iteration(
     reuse_samples: bool = False,
     pool_same_state_action: bool = True,
     cv: CrossValidation | None = None,
+    loss: str = "squared",
+    loss_params: dict | None = None,
 ) -> PolicyIterationResult:
     """LSPI: alternate least-squares evaluation and improvement (Fig. 1.13, §2.2).
 
@@ -428,6 +473,9 @@ def policy_iteration(
     evaluation first chooses the kernel width and ``lam`` by K-fold CV (§2.2.4) on that
     round's samples (the same folds every round); the choices are in ``result.selected``.
 
+    ``loss`` and ``loss_params`` choose the evaluation's loss (ch. 6): ``loss="absolute"`` is
+    LAPI (§6.2); see :mod:`statrl_drake.value.robust`.
+
     Offline, iteration also stops when the improved policy assigns the same action
     probabilities as the evaluated one at every sampled next state (then the next
     evaluation would reproduce the last one exactly).
@@ -438,6 +486,12 @@ def policy_iteration(
         raise ValueError("give exactly one of episodes (offline) or collect (on-policy)")
     if max_iterations < 1:
         raise ValueError(f"max_iterations must be >= 1, got {max_iterations}")
+    if loss != "squared":
+        from statrl_drake.value.robust import check_loss
+
+        check_loss(loss, loss_params)
+        if cv is not None:
+            raise ValueError("cv selects lam for the squared loss only; give cv=None")
     policy = initial_policy or GibbsPolicy(features, np.zeros(features.n_features), tau=1.0)
     result = PolicyIterationResult(np.zeros(features.n_features), policy, False, 0)
     pool: list[Episodes] = []
@@ -475,6 +529,8 @@ def policy_iteration(
             regularizer,
             lam_used,
             pool_same_state_action,
+            loss=loss,
+            loss_params=loss_params,
         )
         result.evaluated.append(policy)
         policy = improve(
