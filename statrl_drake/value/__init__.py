@@ -11,6 +11,7 @@ from statrl_drake.value.lspi import (
     solve_q,
 )
 from statrl_drake.value.model_selection import CrossValidation, CVResult, cross_validate
+from statrl_drake.value.robust import LOSSES, LossProgramError, RobustFit, lapi, solve_loss
 from statrl_drake.value.sample_reuse import (
     NU_GRID,
     IWCVResult,
@@ -23,6 +24,11 @@ from statrl_drake.value.sample_reuse import (
 from statrl_drake.value.solvers import IllConditionedWarning
 
 __all__ = [
+    "LOSSES",
+    "LossProgramError",
+    "RobustFit",
+    "lapi",
+    "solve_loss",
     "NU_GRID",
     "BellmanDesign",
     "CVResult",
