@@ -271,7 +271,7 @@ class GibbsPolicy(_QPolicy):
         a = self._check_actions(actions, phi_s.shape[0])
         # In the copy layout of eq. (3.1), E_pi[phi(s, .)] is phi_s (x) pi(. | s).
         probs = self.probabilities_from_state_features(phi_s)
-        expected = (phi_s[:, :, None] * probs[:, None, :]).reshape(phi_s.shape[0], -1)
+        expected = self.features.mix_over_actions(phi_s, probs)
         return (self.features.from_state_features(phi_s, a) - expected) / self.tau
 
 

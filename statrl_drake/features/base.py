@@ -256,6 +256,10 @@ class StateActionCopy(Saveable):
         # out[k, i, j*m + l] = phi_s[k, j] * I(i == l)
         return np.einsum("kj,il->kijl", phi_s, eye).reshape(m, self.n_actions, p * self.n_actions)
 
+    def mix_over_actions(self, phi_s: np.ndarray, probs: np.ndarray) -> np.ndarray:
+        """``E_{a ~ probs}[phi(s, a)]`` per row, ``(M, m p)``, from ``phi_s`` and ``probs``."""
+        return (phi_s[:, :, None] * probs[:, None, :]).reshape(phi_s.shape[0], -1)
+
     def all_actions(self, states: np.ndarray) -> np.ndarray:
         """``phi(s, a)`` for every action ``a``: ``(M, m, m p)``."""
         return self.all_actions_from_state_features(self.state_features(states))

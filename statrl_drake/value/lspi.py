@@ -139,7 +139,7 @@ def _expected_next_features(
         raise ValueError(
             f"policy has {probs.shape[1]} actions, features were built for {features.n_actions}"
         )
-    return (phi_next[:, :, None] * probs[:, None, :]).reshape(phi_next.shape[0], -1)
+    return features.mix_over_actions(phi_next, probs)
 
 
 def _group_mean(keys: np.ndarray, values: np.ndarray) -> np.ndarray:

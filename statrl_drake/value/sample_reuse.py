@@ -244,7 +244,7 @@ class ReuseStore:
         if probs.shape[1] != m:
             raise ValueError(f"policy has {probs.shape[1]} actions, features were built for {m}")
         phi_next = d["phi_next"]
-        next_term = (phi_next[:, :, None] * probs[:, None, :]).reshape(phi_next.shape[0], -1)
+        next_term = self.features.mix_over_actions(phi_next, probs)
         n, t = self.n_episodes, self.horizon
         log_w = iw.log_per_decision_weights(logp.reshape(n, t), d["logp_behavior"])
         return _Evaluation(next_term, log_w.reshape(-1))
