@@ -1,5 +1,11 @@
 """Part II of the book: policy iteration with value-function approximation."""
 
+from statrl_drake.value.active import (
+    ActivePIResult,
+    JResult,
+    active_policy_iteration,
+    estimate_j,
+)
 from statrl_drake.value.lspi import (
     BellmanDesign,
     LSPIFit,
@@ -24,6 +30,10 @@ from statrl_drake.value.sample_reuse import (
 from statrl_drake.value.solvers import IllConditionedWarning
 
 __all__ = [
+    "ActivePIResult",
+    "JResult",
+    "active_policy_iteration",
+    "estimate_j",
     "LOSSES",
     "LossProgramError",
     "RobustFit",
