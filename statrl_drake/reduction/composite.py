@@ -98,7 +98,10 @@ class ReducedDensity(Saveable):
         ``"reducer"`` keeps the reducer's choice; ``"estimator"`` fits the estimator on the
         ``z`` of every candidate in ``reducer.components_path_`` and keeps the one with the
         lowest cross-validation score ``min(estimator.cv_scores_)`` (the estimator must
-        cross-validate; Table 11.2 chooses ``d_z`` per estimator this way).
+        cross-validate; Table 11.2 chooses ``d_z`` per estimator this way). An estimator
+        with ``cv_loss="auto"`` (eps-KDE) that settles on different criteria for different
+        ``z`` is refitted with the log-loss on every ``z``, so the scores compared are of
+        one criterion.
 
     Attributes
     ----------
@@ -152,6 +155,17 @@ class ReducedDensity(Saveable):
                     "select='estimator' needs an estimator that cross-validates (cv_scores_)"
                 )
             fits[d], scores[d] = est, float(np.min(cv))
+        losses = {getattr(est, "cv_loss_", None) for est in fits.values()}
+        if len(losses) > 1 and getattr(self.estimator, "cv_loss", None) == "auto":
+            # "auto" chose the log-loss on some z and the squared loss on others: their
+            # scores are not comparable, so every z is scored by the log-loss.
+            for d, est in fits.items():
+                if est.cv_loss_ != "kl":
+                    self.reducer_.components_ = path[d]
+                    kl = copy.deepcopy(self.estimator)
+                    kl.cv_loss = "kl"
+                    fits[d] = kl.fit(self.reducer_.transform(X), Y)
+                    scores[d] = float(np.min(fits[d].cv_scores_))
         best = min(scores, key=scores.get)
         self.reducer_.components_ = path[best]
         if hasattr(self.reducer_, "n_components_"):
