@@ -351,3 +351,37 @@ def test_symmetric_eigh_names_every_driver_when_all_fail(monkeypatch):
     monkeypatch.setattr(lscde_module, "eigh", always_fails)
     with pytest.raises(np.linalg.LinAlgError, match="evd.*evr.*ev.*subnormals flushed"):
         lscde_module.symmetric_eigh(_badly_scaled_gram())
+
+
+class _AutoCriterion:
+    """A stand-in estimator whose ``cv_loss="auto"`` settles on the log-loss for 1-D ``z``
+    only; its squared-loss scores are on another scale than its log-loss ones."""
+
+    SCORES = {"kl": {1: 0.5, 5: 0.9}, "squared": {1: -0.4, 5: -0.3}}
+
+    def __init__(self, cv_loss="auto"):
+        self.cv_loss = cv_loss
+
+    def fit(self, z, y):
+        d = z.shape[1]
+        self.cv_loss_ = self.cv_loss if self.cv_loss != "auto" else ("kl" if d == 1 else "squared")
+        self.cv_scores_ = np.array([self.SCORES[self.cv_loss_][d]])
+        return self
+
+    def log_density(self, z, y):
+        return np.zeros(len(z))
+
+    def sample(self, z, rng):
+        return np.zeros((len(z), 1))
+
+
+def test_select_by_estimator_compares_one_criterion_across_z():
+    rng = np.random.default_rng(12)
+    x, y = _first_coordinate_data(rng, 120)
+    reducer = SMIReducer(candidate_components=[1, 5], random_state=0, **FAST).fit(x, y)
+    model = ReducedDensity(reducer, _AutoCriterion(), select="estimator", prefit=True).fit(x, y)
+    # mixed, the squared loss of z = x (-0.3) would beat the log-loss of 1-D z (0.5)
+    assert model.selection_scores_ == {1: 0.5, 5: 0.9}
+    assert model.n_components_ == 1 and model.estimator_.cv_loss_ == "kl"
+    fixed = ReducedDensity(reducer, _AutoCriterion("squared"), select="estimator", prefit=True)
+    assert fixed.fit(x, y).selection_scores_ == {1: -0.4, 5: -0.3}
