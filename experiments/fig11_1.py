@@ -14,6 +14,13 @@ training pairs ``(x1, y)`` of trial 0 with the true and estimated ``p(y|x)`` dra
 ``x = (x1, 0, 0, 0, 0)`` — the centre of the noise inputs, the most favourable slice for
 plain LSCDE. Book's claim: plain LSCDE does poorly because of the noise inputs; SCE-LSCDE
 gives much better estimates.
+
+Outside references beside the book's two (``methods``): ``sir_lscde``, sliced inverse
+regression (:class:`statrl_drake.reduction.SIRReducer`, ``d_z = 1``) then LSCDE, a classical
+sufficient-dimension-reduction baseline; and ``smkde``, statsmodels' conditional KDE with
+one likelihood-cross-validated bandwidth per input (:class:`statrl_drake.density.peers.
+StatsmodelsConditionalKDE`, the ``peers`` extra), which can shrink the noise inputs' weight
+without any projection. Without statsmodels the ``smkde`` line is left out of the run.
 """
 
 from __future__ import annotations
@@ -26,14 +33,22 @@ import numpy as np
 from scipy import stats
 
 from statrl_drake.density import LSCDE
-from statrl_drake.reduction import ReducedDensity, SCEReducer, subspace_error
+from statrl_drake.reduction import ReducedDensity, SCEReducer, SIRReducer, subspace_error
 
 NAME = "fig11_1"
 REPRODUCES = "Figure 11.1: plain LSCDE vs SCE-LSCDE, output depends on 1 of 5 inputs"
 
 DATASETS = ("bimodal", "heteroscedastic")
 METHODS = ("lscde", "sce_lscde")
-LABELS = {"lscde": "LSCDE (5 inputs)", "sce_lscde": "SCE-LSCDE"}
+"""The book's two methods (drawn as density images)."""
+OUTSIDE = ("sir_lscde", "smkde")
+"""Outside references (their errors are reported, not drawn)."""
+LABELS = {
+    "lscde": "LSCDE (5 inputs)",
+    "sce_lscde": "SCE-LSCDE",
+    "sir_lscde": "SIR-LSCDE",
+    "smkde": "statsmodels KDE (cv_ml)",
+}
 BOOK_CLAIM = (
     "Plain LSCDE performs poorly because of the 4 irrelevant noise inputs; "
     "SCE-LSCDE gives much better conditional density estimates."
@@ -56,6 +71,8 @@ class Config:
     """SCE random restarts."""
     datasets: tuple[str, ...] = DATASETS
     """Which data sets to run."""
+    methods: tuple[str, ...] = METHODS + OUTSIDE
+    """Methods scored; the book's two are always fitted (the figure draws them)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(self, n_trials=1, n=60, n_test=100, grid=15, n_restarts=1)
@@ -91,8 +108,23 @@ def _grid(config: Config, dataset: str):
     return x1, y
 
 
+def _methods(config: Config) -> tuple[str, ...]:
+    """The book's two, then the requested outside ones that can run here."""
+    unknown = [m for m in config.methods if m not in LABELS]
+    if unknown:
+        raise ValueError(f"unknown methods {unknown}; choose from {list(LABELS)}")
+    extra = [m for m in OUTSIDE if m in config.methods]
+    if "smkde" in extra:
+        try:
+            import statsmodels  # noqa: F401
+        except ImportError:
+            extra.remove("smkde")
+    return METHODS + tuple(extra)
+
+
 def run_trial(config: Config, seed: int) -> dict:
     streams = np.random.SeedSequence(seed).spawn(len(config.datasets))
+    methods = _methods(config)
     out: dict = {}
     for dataset, ss in zip(config.datasets, streams, strict=True):
         rng = np.random.default_rng(ss)
@@ -106,14 +138,27 @@ def run_trial(config: Config, seed: int) -> dict:
                 LSCDE(random_state=fit_seed),
             ).fit(x, y),
         }
+        if "sir_lscde" in methods:
+            models["sir_lscde"] = ReducedDensity(
+                SIRReducer(n_components=1, random_state=fit_seed), LSCDE(random_state=fit_seed)
+            ).fit(x, y)
+        if "smkde" in methods:
+            from statrl_drake.density.peers import StatsmodelsConditionalKDE
+
+            models["smkde"] = StatsmodelsConditionalKDE().fit(x, y)
         g1, gy = _grid(config, dataset)
         X1, YY = np.meshgrid(g1, gy, indexing="ij")
         xq = np.zeros((X1.size, 5))
         xq[:, 0] = X1.ravel()
         entry = {
-            "cde_error": {m: models[m].score(x_te, y_te) for m in METHODS},
-            "test_loglik": {m: float(np.mean(models[m].log_density(x_te, y_te))) for m in METHODS},
+            "cde_error": {m: models[m].score(x_te, y_te) for m in methods},
+            "test_loglik": {m: float(np.mean(models[m].log_density(x_te, y_te))) for m in methods},
             "dr_error": subspace_error(models["sce_lscde"].reducer_.subspace_, np.eye(5)[:1]),
+            "sir_dr_error": (
+                subspace_error(models["sir_lscde"].reducer_.subspace_, np.eye(5)[:1])
+                if "sir_lscde" in models
+                else None
+            ),
             "true_cde_error": float(
                 0.5 * _true_sq_integral(dataset, x_te[:, 0])
                 - np.mean(true_density(dataset, x_te[:, 0], y_te[:, 0]))
@@ -150,15 +195,18 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     summary: dict = {"book_claim": BOOK_CLAIM, "n": config.n}
     for dataset in config.datasets:
         rows = [t[dataset] for t in trials]
+        scored = [m for m in LABELS if all(m in r["cde_error"] for r in rows)]
         summary[dataset] = {
-            "cde_error": {m: _mean_se([r["cde_error"][m] for r in rows]) for m in METHODS},
-            "test_loglik": {m: _mean_se([r["test_loglik"][m] for r in rows]) for m in METHODS},
+            "cde_error": {m: _mean_se([r["cde_error"][m] for r in rows]) for m in scored},
+            "test_loglik": {m: _mean_se([r["test_loglik"][m] for r in rows]) for m in scored},
             "cde_error_true_density": _mean_se([r["true_cde_error"] for r in rows]),
             "sce_dr_error": _mean_se([r["dr_error"] for r in rows]),
             "sce_better_fraction": float(
                 np.mean([r["cde_error"]["sce_lscde"] < r["cde_error"]["lscde"] for r in rows])
             ),
         }
+        if all(r.get("sir_dr_error") is not None for r in rows):
+            summary[dataset]["sir_dr_error"] = _mean_se([r["sir_dr_error"] for r in rows])
     return summary
 
 
@@ -181,6 +229,11 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         titles = {"true": "true p(y|x)"} | {
             m: f"{LABELS[m]}: error {summary[dataset]['cde_error'][m]['mean']:.3f}" for m in METHODS
         }
+        others = [m for m in OUTSIDE if m in summary[dataset]["cde_error"]]
+        if others:
+            titles["true"] += "\n" + ", ".join(
+                f"{LABELS[m]} {summary[dataset]['cde_error'][m]['mean']:.3f}" for m in others
+            )
         # Square-root colour scale capped at the true density's 99th percentile, so the
         # narrow peak of the heteroscedastic set does not wash out the rest.
         norm = PowerNorm(0.5, vmin=0.0, vmax=float(np.quantile(images["true"], 0.99)))
