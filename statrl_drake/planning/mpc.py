@@ -110,9 +110,6 @@ class RecedingHorizonPolicy:
         self._warm = self.planner.shift(plan.actions)
         return plan.actions[:, 0].copy()
 
-    def log_prob(self, states, actions) -> np.ndarray:  # deterministic given the rng
-        raise TypeError("a RecedingHorizonPolicy is deterministic given its Generator")
-
 
 class PlannerSystem(PolicySystem):
     """A receding-horizon planner as a Drake LeafSystem, in place of a PolicySystem.
