@@ -6,6 +6,7 @@ name                     class                                       book
 ``cartpole``             :class:`CartPoleSwingUp`                    §4.5.1 (SRPI, Fig. 4.7)
 ``mountain_car``         :class:`MountainCar`                        §4.5.2 (SRPI, Fig. 4.11)
 ``acrobot``              :class:`Acrobot`                            §6.3 (LAPI, Fig. 6.6)
+``ball_batting``         :class:`~.ball_batting.BallBatting`         §5.3 (active PI, Fig. 5.7)
 ``humanoid_2dof``        :class:`~.humanoid.HumanoidReach2Dof`       §9.3.3.2 (Figs. 9.6-9.8)
 ``humanoid_9dof``        :class:`~.humanoid.HumanoidReach9Dof`       §9.3.3.3 (Figs. 9.9-9.10)
 ``humanoid_4dof``        :class:`~.humanoid.HumanoidReach4Dof`       §11.3.2 (Tables 11.1-11.2)
@@ -23,6 +24,7 @@ import os
 
 import numpy as np
 
+from statrl_drake.drake.ball_batting import BallBatting
 from statrl_drake.drake.env import DrakeEnv
 from statrl_drake.drake.humanoid import (
     HumanoidReach2Dof,
@@ -38,6 +40,7 @@ __all__ = [
     "CartPoleSwingUp",
     "MountainCar",
     "Acrobot",
+    "BallBatting",
     "HumanoidReach2Dof",
     "HumanoidReach9Dof",
     "HumanoidReach4Dof",
@@ -183,6 +186,7 @@ TASKS: dict[str, type[DrakeEnv]] = {
     "cartpole": CartPoleSwingUp,
     "mountain_car": MountainCar,
     "acrobot": Acrobot,
+    "ball_batting": BallBatting,
     "humanoid_2dof": HumanoidReach2Dof,
     "humanoid_9dof": HumanoidReach9Dof,
     "humanoid_4dof": HumanoidReach4Dof,
