@@ -1,0 +1,635 @@
+"""Ball balancing on a tray held by a 7-DOF arm, the robot task of Sugiyama (2015) §8.3.
+
+The diagram is the book's Fig. 8.3, two feedback loops:
+
+    plant --state--> BallOnTrayObserver --(x, xdot) per tray axis--> PolicySystem
+    PolicySystem --target angles a_t (every 0.2 s)--> TargetInterpolator
+    TargetInterpolator --(a_t + u adot_t, adot_t)--> PD (MatrixGain, Adder) --> plant (2 ms)
+
+- the plant (``systems/ball_balancing.yaml``): ``models/urdf/wam_tray.urdf``, a WAM-sized arm
+  hanging from the ceiling with five joints welded, the wrist roll and the elbow pitch
+  driven, a circular tray of radius 0.24 m at the end effector, and
+  ``models/urdf/tray_ball.urdf``, a free ball rolling on it with Drake's contact model
+  (discrete plant at 2 ms; it can roll off and fall);
+- :class:`BallOnTrayObserver`: the ball's position and velocity in the tray's frame, per
+  axis: ``(x_roll, xdot_roll, x_pitch, xdot_pitch)``, ``x_roll`` along the tray's y axis
+  (the wrist roll tilts the tray about its x axis) and ``x_pitch`` along its x axis;
+- :class:`~statrl_drake.drake.systems.PolicySystem`: the learned policy, an
+  :class:`~statrl_drake.search.rwr.IndependentPolicies` of one Gaussian policy per axis,
+  each on its own ``(x, xdot)``, as the book's two subsystems (:func:`book_policy`);
+- :class:`TargetInterpolator`: the book's ``a_{t,u} = a_t + u adot_t`` with ``adot_t =
+  (a_t - a_{t-1}) / 0.2`` and ``a_0`` the initial joint angle;
+- the PD law ``tau = mu_p * (a_{t,u} - alpha) + mu_d * (adot_t - alphadot)`` built from
+  Drake's MatrixGain and Adder (C++), plus a constant gravity compensation (below). Not
+  Drake's PidController: its integral state, unused here, would make the diagram
+  continuous and hand the discrete plant to an error-controlled integrator.
+
+Choices the book leaves open (documented in the YAML and the URDFs): the arm's dimensions and
+masses, the ball (radius 0.02 m, 0.03 kg, friction 0.6), the PD gains, and a constant
+feed-forward torque that cancels gravity at the nominal pose, the ball's weight at the
+tray's centre included (``gravity_compensation``), so that the action ``a = 0`` holds the
+tray level; without it the elbow would sag by ``tau_g / kp`` ~ 8 mrad and the ball would
+start rolling at once. A ball off the centre still tilts the tray by its moment over the
+PD stiffness (~1e-4 rad at 0.05 m), as on a real arm. Actions are joint angles
+relative to that nominal pose (the tray level), which is what the book's ``a^2`` cost and its
+initial mean near 0 suggest.
+"""
+
+# No "from __future__ import annotations": pydrake's yaml_load_typed reads the dataclass
+# field types at run time.
+import copy
+import gc
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, VectorLogSink
+
+from statrl_drake.data import Episodes
+from statrl_drake.drake.env import add_plant
+from statrl_drake.drake.scenario import (
+    Actuator,
+    PlantSpec,
+    Scenario,
+    ScenarioError,
+    _check_keys,
+    systems_dir,
+)
+from statrl_drake.drake.systems import PolicySystem
+from statrl_drake.features import GaussianKernel
+from statrl_drake.policies import GaussianLinearPolicy
+from statrl_drake.search.rwr import IndependentPolicies
+
+__all__ = [
+    "BOOK_CENTERS",
+    "BOOK_MU",
+    "BallBalancing",
+    "BallBalancingScenario",
+    "BallOnTrayObserver",
+    "BallRewardSpec",
+    "TargetInterpolator",
+    "ball_reward",
+    "book_policy",
+    "load_ball_scenario",
+]
+
+BOOK_CENTERS = np.array(
+    [[-0.2, -0.4], [-0.2, 0.0], [-0.1, 0.4], [0.0, -0.4], [0.0, 0.0], [0.0, 0.4],
+     [0.1, -0.4], [0.2, 0.0], [0.2, 0.4]]
+)  # fmt: skip
+"""The 9 kernel centres ``(x, xdot)`` of §8.3 (both subsystems)."""
+
+BOOK_MU = np.array([-0.5, -0.5, 0.0, -0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+"""The book's initial mean parameters ``mu_1`` (§8.3); ``sigma_1 = 0.1``."""
+
+INTERPOLATIONS = ("book", "continuous")
+
+OBSERVATION_NAMES = ("x_roll", "xdot_roll", "x_pitch", "xdot_pitch")
+
+
+# ------------------------------------------------------------------ scenario
+@dataclass
+class BallRewardSpec:
+    """``r = exp(-(wp x'^2 + wv xdot'^2 + wa a^2) / (2 width^2))`` per axis (§8.3)."""
+
+    position_weight: float = 5.0
+    velocity_weight: float = 1.0
+    action_weight: float = 1.0
+    width: float = 0.12
+    """The book's ``0.24 / 2``."""
+
+
+@dataclass
+class BallBalancingScenario:
+    """``systems/ball_balancing.yaml``: the plant, the two PD actuators, the task constants."""
+
+    name: str = "ball_balancing"
+    description: str = ""
+    source: str = ""
+    plant: PlantSpec = field(default_factory=PlantSpec)
+    actuators: list[Actuator] = field(default_factory=list)
+    """Roll joint (wrist) first, then pitch joint (elbow); both with PD gains."""
+    control_period: float = 0.2
+    horizon: int = 20
+    tray_radius: float = 0.24
+    """A ball whose centre is farther from the tray's centre than this has fallen off."""
+    ball_start: list[float] = field(default_factory=lambda: [-0.05, 0.05])
+    """``[low, high]`` of the uniform start position of the ball on each tray axis [m]."""
+    gravity_compensation: bool = True
+    interpolation: str = "book"
+    """``book``: ``a_t + u adot_t`` as printed (continuous for ramps, a jump of the second
+    difference at each decision otherwise); ``continuous``: ``a_{t-1} + u adot_t``, the
+    piecewise-linear path that reaches ``a_t`` one period later."""
+    reward: BallRewardSpec = field(default_factory=BallRewardSpec)
+
+    def plant_scenario(self) -> Scenario:
+        """The generic :class:`~statrl_drake.drake.scenario.Scenario` that builds the plant."""
+        return Scenario(
+            name=self.name,
+            plant=self.plant,
+            actuators=self.actuators,
+            control_period=self.control_period,
+            horizon=self.horizon,
+        )
+
+
+def load_ball_scenario(path: str | os.PathLike | None = None) -> BallBalancingScenario:
+    """Load ``systems/ball_balancing.yaml`` (or ``path``); :class:`ScenarioError` names the
+    field of a bad value."""
+    p = Path(path) if path is not None else systems_dir() / "ball_balancing.yaml"
+    if not p.is_file():
+        raise ScenarioError(f"scenario file {str(p)!r} does not exist")
+    text = p.read_text()
+    _check_keys(yaml.safe_load(text), BallBalancingScenario, "", str(p))
+    s = yaml_load_typed(schema=BallBalancingScenario, data=text)
+    if len(s.actuators) != 2 or any(a.pd is None for a in s.actuators):
+        raise ScenarioError(f"{p}: actuators: need exactly two joints with pd gains")
+    if not (s.tray_radius > 0 and s.control_period > 0 and s.horizon >= 1):
+        raise ScenarioError(f"{p}: tray_radius, control_period and horizon must be positive")
+    if s.plant.time_step <= 0:
+        raise ScenarioError(f"{p}: plant.time_step: the task needs a discrete plant (> 0)")
+    steps = s.control_period / s.plant.time_step
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        raise ScenarioError(f"{p}: control_period is not a multiple of plant.time_step")
+    if s.interpolation not in INTERPOLATIONS:
+        raise ScenarioError(f"{p}: interpolation must be one of {INTERPOLATIONS}")
+    lo, hi = s.ball_start
+    if not (-s.tray_radius < lo <= hi < s.tray_radius):
+        raise ScenarioError(f"{p}: ball_start must lie on the tray, got {s.ball_start}")
+    return s
+
+
+def ball_reward(next_obs: np.ndarray, actions: np.ndarray, spec: BallRewardSpec) -> np.ndarray:
+    """Per-axis rewards ``(..., 2)`` of the next observations ``(..., 4)`` and actions
+    ``(..., 2)``: ``exp(-(5 x'^2 + xdot'^2 + a^2) / (2 * 0.12^2))`` (§8.3)."""
+    o = np.asarray(next_obs, dtype=float)
+    a = np.asarray(actions, dtype=float)
+    x, v = o[..., 0::2], o[..., 1::2]
+    q = spec.position_weight * x**2 + spec.velocity_weight * v**2 + spec.action_weight * a**2
+    return np.exp(-q / (2.0 * spec.width**2))
+
+
+def book_policy(sigma: float = 0.1, mu: np.ndarray | None = None) -> IndependentPolicies:
+    """The book's two subsystem policies: 9 Gaussian kernels of width 0.1 on ``(x, xdot)``,
+    ``mu_1`` of §8.3 and ``sigma_1 = 0.1``; roll (state 0-1, action 0), pitch (2-3, 1)."""
+    features = GaussianKernel(BOOK_CENTERS, sigma=0.1)
+    mu = BOOK_MU if mu is None else np.asarray(mu, dtype=float)
+    parts = [GaussianLinearPolicy(features, mu=mu[:, None], sigma=sigma) for _ in range(2)]
+    return IndependentPolicies(parts, [[0, 1], [2, 3]])
+
+
+# ------------------------------------------------------------------ systems
+class BallOnTrayObserver(LeafSystem):
+    """The ball's state on the tray: ``(x_roll, xdot_roll, x_pitch, xdot_pitch)``.
+
+    Input ``plant_state`` (the plant's ``[q; v]``); output ``observation``: the ball centre's
+    position in the tray frame (origin at the centre of the top surface) along the tray's
+    y axis (roll) and x axis (pitch), and its velocity relative to the tray, expressed in
+    the tray frame. Evaluated only at decisions, in Python, on a private plant context.
+    """
+
+    def __init__(self, plant, tray_frame, ball_frame) -> None:
+        super().__init__()
+        self._plant = plant
+        self._tray = tray_frame
+        self._ball = ball_frame
+        self._context = plant.CreateDefaultContext()
+        n = plant.num_positions() + plant.num_velocities()
+        self._input = self.DeclareVectorInputPort("plant_state", n)
+        self.DeclareVectorOutputPort("observation", 4, self._calc)
+
+    def ball_in_tray(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(p_TB, v_TB)``, each ``(3,)``, of a plant state ``x``."""
+        self._plant.SetPositionsAndVelocities(self._context, x)
+        p = self._plant.CalcRelativeTransform(self._context, self._tray, self._ball)
+        v = self._ball.CalcSpatialVelocity(self._context, self._tray, self._tray)
+        return p.translation(), v.translational()
+
+    def observe(self, x: np.ndarray) -> np.ndarray:
+        p, v = self.ball_in_tray(x)
+        return np.array([p[1], v[1], p[0], v[0]])
+
+    def _calc(self, context, output: BasicVector) -> None:
+        output.SetFromVector(self.observe(self._input.Eval(context)))
+
+
+class TargetInterpolator(LeafSystem):
+    """The book's desired joint trajectory between decisions (§8.3).
+
+    ``a_{t,u} = a_t + u adot_t``, ``adot_t = (a_t - a_{t-1}) / period``, ``u`` the time since
+    decision ``t``; ``a_0`` is the initial joint angle (set per episode with
+    :meth:`reset`). Input ``target`` (the policy's command ``a_t``); output
+    ``desired_state`` ``(a_{t,u}, adot_t)``. The state ``(a_{t-1}, a_t, t)`` is latched by a
+    periodic discrete update at each decision instant, after the policy's (unrestricted)
+    update of the same instant. The plant's 2 ms step from that instant runs in the same
+    discrete phase and reads the output before the latch; the output therefore treats a
+    latch that is one period old as not yet done and uses the new target with ``u = 0``,
+    so the step from ``t_k`` already follows ``a_t``. ``mode="continuous"`` starts the
+    segment at ``a_{t-1}`` instead (see :attr:`BallBalancingScenario.interpolation`).
+    """
+
+    def __init__(self, size: int, period: float, mode: str = "book") -> None:
+        super().__init__()
+        if mode not in INTERPOLATIONS:
+            raise ValueError(f"mode must be one of {INTERPOLATIONS}, got {mode!r}")
+        self.size = int(size)
+        self.period = float(period)
+        self.mode = mode
+        self._input = self.DeclareVectorInputPort("target", self.size)
+        self._state = self.DeclareDiscreteState(2 * self.size + 1)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._latch)
+        # Depends on time, the input and the state: the default prerequisites (all sources).
+        self.DeclareVectorOutputPort("desired_state", 2 * self.size, self._calc)
+
+    def reset(self, context, initial_angles: np.ndarray) -> None:
+        """Start an episode at ``a_0 = initial_angles`` (nothing latched yet)."""
+        a0 = np.asarray(initial_angles, dtype=float).reshape(self.size)
+        x = np.concatenate([a0, a0, [-self.period]])
+        self.GetMyMutableContextFromRoot(context).SetDiscreteState(self._state, x)
+
+    def _latch(self, context, discrete_state) -> None:
+        x = context.get_discrete_state(self._state).get_value()
+        a = self._input.Eval(context)
+        out = np.concatenate([x[self.size : 2 * self.size], a, [context.get_time()]])
+        discrete_state.get_mutable_vector(self._state).SetFromVector(out)
+
+    def desired(self, t: float, target: np.ndarray, x: np.ndarray) -> np.ndarray:
+        n = self.size
+        u = t - x[2 * n]
+        if u >= self.period * (1.0 - 1e-9):  # the decision at t is not latched yet
+            prev, u = x[n : 2 * n], 0.0
+        else:
+            prev = x[:n]
+        rate = (target - prev) / self.period
+        start = target if self.mode == "book" else prev
+        return np.concatenate([start + u * rate, rate])
+
+    def _calc(self, context, output: BasicVector) -> None:
+        x = context.get_discrete_state(self._state).get_value()
+        output.SetFromVector(self.desired(context.get_time(), self._input.Eval(context), x))
+
+
+# ------------------------------------------------------------------ the env
+@dataclass
+class BallRollout:
+    """What one episode did besides its :class:`~statrl_drake.data.Episodes` row.
+
+    ``fell_at`` is the first step ``t`` whose next state has the ball off the tray (its
+    centre farther than the tray radius from the tray's centre), ``-1`` if it stayed on;
+    the rewards from that step on are 0. ``times``, ``joints`` ``(M, 4)`` (wrist, elbow
+    angle, wrist, elbow rate), ``desired`` ``(M, 4)`` (desired angles and rates) and
+    ``ball`` ``(M, 3)`` (position in the tray frame) are sampled every ``trace_period``;
+    ``plant_states`` ``(M, nx)`` for replay.
+    """
+
+    fell_at: int
+    times: np.ndarray
+    joints: np.ndarray
+    desired: np.ndarray
+    ball: np.ndarray
+    plant_states: np.ndarray
+
+
+class BallBalancing:
+    """Ball balancing with a 7-DOF arm, a Drake diagram (book §8.3, Fig. 8.3).
+
+    **Observation.** ``(x_roll, xdot_roll, x_pitch, xdot_pitch)`` [m, m/s]: the ball in the
+    tray frame along its y (roll) and x (pitch) axes, and its velocity relative to the tray.
+
+    **Action.** Target angles ``(a_roll, a_pitch)`` [rad] of the wrist roll and the elbow
+    pitch, relative to the nominal pose (tray level), every 0.2 s; unbounded (the URDF's
+    joint limits of +-1.5 rad stop the arm).
+
+    **Dynamics.** The module docstring's diagram: interpolated targets tracked by PD control
+    at 2 ms with gravity compensation at the nominal pose; the ball rolls on the tray under
+    Drake's point contact (friction 0.6).
+
+    **Reward.** The sum over the two axes of ``exp(-(5 x'^2 + xdot'^2 + a^2) / (2 *
+    0.12^2))`` (:func:`ball_reward`); :meth:`subsystem_rewards` gives each axis' own, which
+    each subsystem learns from. Zero from the step the ball leaves the tray.
+
+    **Start state.** Arm at the nominal pose at rest; the ball at rest on the tray at
+    ``x_roll, x_pitch ~ U[-0.05, 0.05]``.
+
+    **Episode end.** After ``T = 20`` steps (4 s). A ball that rolls off the tray falls past
+    the arm (only tray and ball collide); the episode still runs to ``T`` so every episode has
+    the same length, with rewards 0 from the fall on and ``BallRollout.fell_at`` recording
+    the step.
+
+    **Source.** Sugiyama (2015), *Statistical Reinforcement Learning*, §8.3.
+
+    Parameters
+    ----------
+    scenario:
+        A :class:`BallBalancingScenario` or the path of its YAML (default: the book's).
+    trace_period:
+        Sampling period [s] of the fine trajectory log (:class:`BallRollout`).
+    """
+
+    def __init__(
+        self,
+        scenario: BallBalancingScenario | str | os.PathLike | None = None,
+        trace_period: float = 0.01,
+    ) -> None:
+        if isinstance(scenario, BallBalancingScenario):
+            self.scenario = scenario
+        else:
+            self.scenario = load_ball_scenario(scenario)
+        self.trace_period = float(trace_period)
+        self._built = self._build()
+
+    # ----------------------------------------------------------- properties
+    @property
+    def control_period(self) -> float:
+        return self.scenario.control_period
+
+    @property
+    def horizon(self) -> int:
+        return self.scenario.horizon
+
+    observation_dim = 4
+    action_dim = 2
+    discrete = False
+    observed_names = OBSERVATION_NAMES
+
+    # ----------------------------------------------------------- diagram
+    def _build(self) -> dict:
+        s = self.scenario
+        builder = DiagramBuilder()
+        handle = add_plant(builder, s.plant_scenario())
+        plant = handle.plant
+        tray = plant.GetFrameByName("tray")
+        ball_body = plant.GetBodyByName("ball")
+        observer = builder.AddNamedSystem(
+            "ball_observer", BallOnTrayObserver(plant, tray, ball_body.body_frame())
+        )
+        builder.Connect(plant.get_state_output_port(), observer.get_input_port())
+        policy_system = builder.AddNamedSystem(
+            "policy", PolicySystem(_placeholder_policy(), 4, s.control_period, action_dim=2)
+        )
+        builder.Connect(observer.get_output_port(), policy_system.get_input_port())
+        interp = builder.AddNamedSystem(
+            "interpolator", TargetInterpolator(2, s.control_period, s.interpolation)
+        )
+        builder.Connect(policy_system.GetOutputPort("command"), interp.get_input_port())
+
+        layout = handle.layout
+        nx = handle.n_state
+        kp, kd = layout.kp, np.array([a.pd.kd for a in s.actuators])
+        gain_desired = np.zeros((layout.n_actuation, 4))
+        gain_state = np.zeros((layout.n_actuation, nx))
+        for i in range(2):
+            j = int(layout.actuation_index[i])
+            gain_desired[j, i], gain_desired[j, 2 + i] = kp[i], kd[i]
+            gain_state[j, int(layout.position_index[i])] = -kp[i]
+            gain_state[j, int(layout.velocity_index[i])] = -kd[i]
+        from_desired = builder.AddNamedSystem("pd_desired", MatrixGain(gain_desired))
+        from_state = builder.AddNamedSystem("pd_state", MatrixGain(gain_state))
+        feedforward = builder.AddNamedSystem(
+            "gravity_compensation", ConstantVectorSource(self._gravity_torque(plant, handle))
+        )
+        total = builder.AddNamedSystem("pd_sum", Adder(3, layout.n_actuation))
+        builder.Connect(interp.get_output_port(), from_desired.get_input_port())
+        builder.Connect(plant.get_state_output_port(), from_state.get_input_port())
+        builder.Connect(from_desired.get_output_port(), total.get_input_port(0))
+        builder.Connect(from_state.get_output_port(), total.get_input_port(1))
+        builder.Connect(feedforward.get_output_port(), total.get_input_port(2))
+        builder.Connect(total.get_output_port(), plant.get_actuation_input_port())
+
+        state_log = builder.AddNamedSystem("state_log", VectorLogSink(nx, self.trace_period))
+        builder.Connect(plant.get_state_output_port(), state_log.get_input_port())
+        desired_log = builder.AddNamedSystem("desired_log", VectorLogSink(4, self.trace_period))
+        builder.Connect(interp.get_output_port(), desired_log.get_input_port())
+        diagram = builder.Build()
+        simulator = Simulator(diagram)
+        context = simulator.get_mutable_context()
+        joint_index = np.concatenate([layout.position_index, layout.velocity_index])
+        return {
+            "diagram": diagram, "simulator": simulator, "context": context, "plant": plant,
+            "handle": handle, "observer": observer, "policy": policy_system, "interp": interp,
+            "state_log": state_log, "desired_log": desired_log, "ball": ball_body,
+            "tray": tray, "joint_index": joint_index,
+        }  # fmt: skip
+
+    def _gravity_torque(self, plant, handle) -> np.ndarray:
+        """Actuation that cancels gravity on the driven joints at the nominal pose, the
+        ball's weight at the tray's centre included (the nominal load)."""
+        u = np.zeros(handle.layout.n_actuation)
+        if not self.scenario.gravity_compensation:
+            return u
+        context = plant.CreateDefaultContext()
+        tau_g = np.array(plant.CalcGravityGeneralizedForces(context))  # on v; ball's own too
+        ball = plant.GetBodyByName("ball")
+        weight = ball.default_mass() * np.asarray(plant.gravity_field().gravity_vector())
+        # The weight acts on the tray at the contact point, the centre of its surface.
+        jac = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, plant.GetFrameByName("tray"), np.zeros(3),
+            plant.world_frame(), plant.world_frame(),
+        )  # fmt: skip
+        tau_g = tau_g + jac.T @ weight
+        nq = plant.num_positions()
+        for i in range(2):
+            v = int(handle.layout.velocity_index[i]) - nq
+            u[int(handle.layout.actuation_index[i])] = -tau_g[v]
+        return u
+
+    # ----------------------------------------------------------- episodes
+    def sample_initial_state(self, rng: np.random.Generator) -> np.ndarray:
+        """The plant state ``[q; v]`` of a start: nominal arm, the ball at rest on the tray."""
+        b = self._built
+        plant = b["plant"]
+        context = plant.CreateDefaultContext()
+        lo, hi = self.scenario.ball_start
+        x_roll, x_pitch = rng.uniform(lo, hi), rng.uniform(lo, hi)
+        X_WT = b["tray"].CalcPoseInWorld(context)
+        plant.SetFreeBodyPose(
+            context, b["ball"], X_WT @ RigidTransform([x_pitch, x_roll, BALL_RADIUS])
+        )
+        plant.SetFreeBodySpatialVelocity(context, b["ball"], SpatialVelocity(np.zeros(6)))
+        return np.array(plant.GetPositionsAndVelocities(context))
+
+    def _run(self, policy, rng: np.random.Generator, horizon: int, x0=None):
+        b = self._built
+        context, sim = b["context"], b["simulator"]
+        b["diagram"].SetDefaultContext(context)
+        context.SetTime(0.0)
+        x0 = self.sample_initial_state(rng) if x0 is None else np.asarray(x0, dtype=float)
+        plant_context = b["plant"].GetMyMutableContextFromRoot(context)
+        b["plant"].SetPositionsAndVelocities(plant_context, x0)
+        ps = b["policy"]
+        ps.set_params(context, policy.params)
+        ps.rng = rng
+        ps.clear_record()
+        b["interp"].reset(context, x0[b["joint_index"][:2]])
+        for log in (b["state_log"], b["desired_log"]):
+            log.FindMutableLog(context).Clear()
+        sim.Initialize()
+        t_end = horizon * self.control_period
+        sim.AdvanceTo(t_end)
+        obs, actions, _ = ps.record()
+        obs, actions = obs[:horizon], actions[:horizon]
+        if obs.shape[0] != horizon:
+            raise RuntimeError(f"the policy decided {obs.shape[0]} times, expected {horizon}")
+        x_end = b["plant"].GetPositionsAndVelocities(plant_context)
+        states = np.vstack([obs, b["observer"].observe(np.array(x_end))])
+        return states, actions, x_end
+
+    def rollout(self, policy, n_episodes: int, horizon: int | None, rng, param_sampler=None):
+        """``n_episodes`` episodes of ``policy`` (e.g. :func:`book_policy`) -> Episodes."""
+        return self.rollout_with_info(policy, n_episodes, horizon, rng, param_sampler)[0]
+
+    def rollout_with_info(
+        self,
+        policy,
+        n_episodes: int,
+        horizon: int | None,
+        rng,
+        param_sampler=None,
+        trace: bool = False,
+    ) -> tuple[Episodes, list[BallRollout]]:
+        """Episodes and a :class:`BallRollout` each.
+
+        Episode ``k`` draws from its own child generator (``rng.spawn``): the start state,
+        then the optional ``param_sampler(rng) -> params`` (a parameter vector of ``policy``
+        for this episode, as for CMA-ES), then the policy's actions.
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
+        horizon = self.horizon if horizon is None else int(horizon)
+        if n_episodes < 1 or horizon < 1:
+            raise ValueError(f"need n_episodes >= 1 and horizon >= 1, got {n_episodes}, {horizon}")
+        ps = self._built["policy"]
+        ps.set_policy(policy)
+        policy = copy.deepcopy(policy)
+        states, actions, infos, logp = [], [], [], []
+        for child in rng.spawn(int(n_episodes)):
+            x0 = self.sample_initial_state(child)
+            if param_sampler is not None:
+                policy.params = np.asarray(param_sampler(child), dtype=float)
+            s, a, _ = self._run(policy, child, horizon, x0)
+            states.append(s)
+            actions.append(a)
+            infos.append(self._info(s, trace))
+            log_prob = getattr(policy, "log_prob", None)
+            if log_prob is not None and getattr(policy, "stochastic", True):
+                logp.append(log_prob(s[:-1], a))
+        states, actions = np.array(states), np.array(actions)
+        rewards = self._masked_rewards(states, actions, infos).sum(axis=0)
+        episodes = Episodes(
+            states, actions, rewards, logp_behavior=np.array(logp) if logp else None
+        )
+        return episodes, infos
+
+    def _info(self, states: np.ndarray, trace: bool) -> BallRollout:
+        b = self._built
+        off = np.hypot(states[1:, 0], states[1:, 2]) > self.scenario.tray_radius
+        fell_at = int(np.argmax(off)) if off.any() else -1
+        if not trace:
+            empty = np.zeros((0, 4))
+            return BallRollout(fell_at, np.zeros(0), empty, empty, np.zeros((0, 3)), empty)
+        log = b["state_log"].FindLog(b["context"])
+        x, times = log.data().T.copy(), log.sample_times().copy()
+        desired = b["desired_log"].FindLog(b["context"]).data().T.copy()
+        ball = np.array([b["observer"].ball_in_tray(row)[0] for row in x])
+        return BallRollout(fell_at, times, x[:, b["joint_index"]], desired, ball, x)
+
+    def _masked_rewards(self, states, actions, infos) -> np.ndarray:
+        r = np.moveaxis(ball_reward(states[:, 1:], actions, self.scenario.reward), -1, 0)
+        for n, info in enumerate(infos):
+            if info.fell_at >= 0:
+                r[:, n, info.fell_at :] = 0.0
+        return r
+
+    def subsystem_rewards(self, episodes: Episodes) -> np.ndarray:
+        """``(2, N, T)``: each axis' own reward (roll, pitch), 0 from a fall on."""
+        s, a = episodes.states, np.asarray(episodes.actions)
+        off = np.hypot(s[:, 1:, 0], s[:, 1:, 2]) > self.scenario.tray_radius
+        r = np.moveaxis(ball_reward(s[:, 1:], a, self.scenario.reward), -1, 0)
+        fallen = np.cumsum(off, axis=1) > 0
+        return np.where(fallen[None], 0.0, r)
+
+    def simulate_targets(self, targets: np.ndarray, x0=None, rng=None):
+        """Run the diagram with given target angles ``(T, 2)`` instead of a policy."""
+        targets = np.atleast_2d(np.asarray(targets, dtype=float))
+        if targets.shape[1] != 2:
+            raise ValueError(f"targets has shape {targets.shape}, expected (T, 2)")
+        policy = _ScriptedTargets(targets, self._built["policy"].n_params)
+        rng = np.random.default_rng(0) if rng is None else rng
+        self._built["policy"].set_policy(policy)
+        states, actions, _ = self._run(policy, rng, targets.shape[0], x0)
+        return states, actions, self._info(states, trace=True)
+
+    def record(self, policy, path, seed: int = 0, params=None) -> Path:
+        """Meshcat HTML of one episode of ``policy`` (``params``: a fixed parameter vector)."""
+        from pydrake.geometry import (
+            Meshcat,
+            MeshcatParams,
+            MeshcatVisualizer,
+            MeshcatVisualizerParams,
+        )
+
+        sampler = None if params is None else (lambda rng: np.asarray(params, dtype=float))
+        rng = np.random.default_rng(seed)
+        _, infos = self.rollout_with_info(policy, 1, None, rng, sampler, trace=True)
+        info = infos[0]
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+        try:
+            builder = DiagramBuilder()
+            handle = add_plant(builder, self.scenario.plant_scenario())
+            vis_params = MeshcatVisualizerParams(publish_period=self.trace_period)
+            vis = MeshcatVisualizer.AddToBuilder(builder, handle.scene_graph, meshcat, vis_params)
+            diagram = builder.Build()
+            context = diagram.CreateDefaultContext()
+            plant_context = handle.plant.GetMyMutableContextFromRoot(context)
+            vis.StartRecording(set_transforms_while_recording=False)
+            for t, x in zip(info.times, info.plant_states, strict=True):
+                context.SetTime(float(t))
+                handle.plant.SetPositionsAndVelocities(plant_context, x)
+                diagram.ForcedPublish(context)
+            vis.StopRecording()
+            vis.PublishRecording()
+            out.write_text(meshcat.StaticHtml())
+        finally:
+            del meshcat
+            gc.collect()
+        return out
+
+    def __repr__(self) -> str:
+        return f"BallBalancing(T={self.horizon}, period={self.control_period})"
+
+
+BALL_RADIUS = 0.02
+"""Radius of ``models/urdf/tray_ball.urdf``'s sphere [m]."""
+
+
+class _ScriptedTargets:
+    """A policy that replays given actions in order (for :meth:`BallBalancing.simulate_targets`)."""
+
+    stochastic = False
+    discrete = False
+
+    def __init__(self, targets: np.ndarray, n_params: int) -> None:
+        self.targets = targets
+        self.action_dim = targets.shape[1]
+        self.n_params = int(n_params)  # the size of the diagram's policy parameter (unused)
+        self.params = np.zeros(self.n_params)
+        self._k = 0
+
+    def sample(self, states, rng=None) -> np.ndarray:
+        k = min(self._k, self.targets.shape[0] - 1)
+        self._k += 1
+        return self.targets[k][None, :]
+
+
+def _placeholder_policy() -> IndependentPolicies:
+    return book_policy()
