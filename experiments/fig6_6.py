@@ -1,0 +1,304 @@
+"""Fig. 6.6: LSPI against LAPI on the Drake acrobot, with and without outliers in the rewards.
+
+The protocol of §6.3: each policy-iteration round ``l = 1..10`` collects 20 training
+episodes of 150 steps with the current soft-max policy (temperature ``eta = 10 - l + 1``),
+evaluates it on them alone with the Bellman-residual model over the book's 405 Gaussian
+kernels (width pi, ``gamma = 1``) — under the squared loss (LSPI) or the absolute loss
+(LAPI, a linear program solved by Clarabel) — and improves it. Performance is the sum of
+the *true* rewards of 50 test episodes of 300 steps of the policy (never used for
+learning); the last entry of a curve is the policy after the tenth update.
+
+Reward models of the training samples (``envs``):
+
+- ``"noise_free"``: the height reward of §6.3 as computed from the joint angles;
+- ``"laplacian"``: the book's model, Laplacian noise (mean 0, standard deviation 2) added to
+  a reward with probability 0.1 (:func:`statrl_drake.envs.reward_noise.laplacian_outliers`);
+- ``"camera"``: the reward of the height read from a rendered camera image
+  (:mod:`statrl_drake.drake.camera`; the experiment ``fig6_6_camera``).
+
+The runs of LSPI and LAPI in one environment share their seed, so their first round sees
+the same episodes; the t-test marks ("o" in the book) are two-sided paired t-tests at 5 %
+against the best mean of each round. The claims: without noise the two are comparable; with
+Laplacian noise LAPI ends higher than LSPI and improves over its first round.
+
+The acrobot's masses, damping and start state are not in the book (see
+:class:`statrl_drake.drake.tasks.Acrobot`), so the absolute sums differ from the book's
+figure; the comparison is what is reproduced. Cost, measured on this 2-core machine (one
+run = both methods in both environments): about 3.5 minutes of rollouts and 10 LAPI
+solves of 25-30 s each per method and environment (see ``experiments/bench/lapi.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import pathlib
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from statrl_drake.experiments import _claims
+from statrl_drake.experiments._ch11 import mark_best
+from statrl_drake.experiments.classic_lspi import features_for, make_env, task_spec
+
+NAME = "fig6_6"
+REPRODUCES = (
+    "Fig. 6.6 (§6.3): sum of rewards over policy iterations, LSPI vs LAPI on the acrobot, "
+    "noise-free and Laplacian-noise rewards, t-test marks at 5 %"
+)
+METHODS = {"lspi": "squared", "lapi": "absolute"}
+ENVS = ("noise_free", "laplacian", "camera")
+
+
+@dataclass
+class Config:
+    """Settings of Fig. 6.6 (defaults: the book's protocol)."""
+
+    n_trials: int = 50
+    """Runs with different seeds (the book: 50)."""
+    envs: tuple[str, ...] = ("noise_free", "laplacian")
+    """Reward models of the training samples (see the module docstring)."""
+    methods: tuple[str, ...] = ("lspi", "lapi")
+    """``"lspi"`` (squared loss) and ``"lapi"`` (absolute loss)."""
+    n_iterations: int = 10
+    """Policy-iteration rounds (eta = 10 - l + 1 reaches 1 at round 10)."""
+    n_episodes: int = 20
+    """Training episodes per round."""
+    horizon: int = 150
+    """Training episode length."""
+    test_episodes: int = 50
+    """Test episodes per evaluated policy."""
+    test_horizon: int = 300
+    """Test episode length."""
+    noise_prob: float = 0.1
+    """Probability that a training reward receives Laplacian noise."""
+    noise_std: float = 2.0
+    """Standard deviation of the Laplacian noise."""
+    camera_pixel_noise: float = 12.0
+    """``camera``: standard deviation of the Gaussian sensor noise per pixel (0-255 scale)."""
+    camera_glare_prob: float = 0.05
+    """``camera``: probability per frame of a red glare blob that can be mistaken for the
+    end effector."""
+    record: bool = True
+    """Meshcat recordings of trial 0's LSPI and LAPI policies (Figs. 6.7 / 6.8)."""
+
+    def quick(self) -> Config:
+        return dataclasses.replace(
+            self,
+            n_trials=1,
+            n_iterations=2,
+            n_episodes=3,
+            horizon=30,
+            test_episodes=2,
+            test_horizon=30,
+            record=False,
+        )
+
+
+def _check(config: Config) -> None:
+    for env in config.envs:
+        if env not in ENVS:
+            raise ValueError(f"envs must be among {ENVS}, got {env!r}")
+    for m in config.methods:
+        if m not in METHODS:
+            raise ValueError(f"methods must be among {tuple(METHODS)}, got {m!r}")
+
+
+@functools.lru_cache(maxsize=2)
+def _camera(pixel_noise: float, glare_prob: float):
+    from statrl_drake.drake.camera import AcrobotCamera
+
+    return AcrobotCamera(pixel_noise=pixel_noise, glare_prob=glare_prob)
+
+
+def training_rewards(config: Config, env_name: str, episodes, info, rng) -> np.ndarray:
+    """The rewards the learner sees for training episodes in reward model ``env_name``."""
+    if env_name == "noise_free":
+        return episodes.rewards
+    if env_name == "laplacian":
+        from statrl_drake.envs.reward_noise import laplacian_outliers
+
+        return laplacian_outliers(episodes.rewards, rng, config.noise_prob, config.noise_std)[0]
+    camera = _camera(config.camera_pixel_noise, config.camera_glare_prob)
+    return camera.rewards(info.states[:, 1:], rng)
+
+
+def temperature(iteration: int) -> float:
+    """The acrobot's soft-max temperature ``eta = 10 - l + 1`` (§6.3), floored at 1."""
+    return float(max(10 - iteration + 1, 1))
+
+
+def learn(config: Config, env_name: str, method: str, rng: np.random.Generator,
+          progress=None) -> dict:  # fmt: skip
+    """One run of LSPI or LAPI in one reward model: the test curve and the final policy."""
+    from statrl_drake.value import IllConditionedWarning, policy_iteration
+
+    spec = task_spec("acrobot")
+    env = make_env("acrobot")
+    features = features_for("acrobot")
+    test_returns: list[float] = []
+
+    def collect(policy, iteration):
+        test = env.rollout(policy, config.test_episodes, config.test_horizon, rng)
+        test_returns.append(float(np.mean(test.rewards.sum(axis=1))))
+        train, info = env.rollout_with_info(policy, config.n_episodes, config.horizon, rng)
+        if progress is not None:
+            progress(iteration)
+        return train.replace(rewards=training_rewards(config, env_name, train, info, rng))
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IllConditionedWarning)
+        result = policy_iteration(
+            features,
+            spec.gamma,
+            collect=collect,
+            rule="gibbs",
+            tau=temperature,
+            max_iterations=config.n_iterations,
+            tol=0.0,
+            loss=METHODS[method],
+        )
+    test = env.rollout(result.policy, config.test_episodes, config.test_horizon, rng)
+    test_returns.append(float(np.mean(test.rewards.sum(axis=1))))
+    solve = [f.solver.solve_time for f in result.fits if f.solver is not None]
+    return {
+        "test_return": test_returns,
+        "train_return": result.returns,
+        "theta": result.theta.tolist(),
+        "tau": result.policy.tau,
+        "solve_seconds": solve,
+    }
+
+
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    """Both methods in every reward model; per model the methods share one seed."""
+    _check(config)
+    out: dict = {}
+    total = len(config.envs) * len(config.methods) * config.n_iterations
+    done = 0
+    for e, env_name in enumerate(config.envs):
+        out[env_name] = {}
+        for method in config.methods:
+            rng = np.random.default_rng([seed, e])
+
+            def step(_iteration):
+                nonlocal done
+                done += 1
+                if progress is not None:
+                    progress(done, total)
+
+            out[env_name][method] = learn(config, env_name, method, rng, step)
+    return out
+
+
+def summarize(config: Config, trials: list[dict]) -> dict:
+    """``returns``/``returns_se``/``returns_sd``: env -> method -> per round;
+    ``best_or_comparable``: env -> method -> per round; ``claims``: the book's statements."""
+    out: dict = {"returns": {}, "returns_se": {}, "returns_sd": {}, "best_or_comparable": {},
+                 "n_runs": len(trials), "envs": list(config.envs),
+                 "methods": list(config.methods)}  # fmt: skip
+    last: dict = {}
+    first: dict = {}
+    for env in config.envs:
+        curves = {m: np.array([t[env][m]["test_return"] for t in trials]) for m in config.methods}
+        out["returns"][env] = {m: c.mean(axis=0).tolist() for m, c in curves.items()}
+        n = len(trials)
+        out["returns_sd"][env] = {m: c.std(axis=0, ddof=1 if n > 1 else 0).tolist()
+                                  for m, c in curves.items()}  # fmt: skip
+        out["returns_se"][env] = {
+            m: (c.std(axis=0, ddof=1) / np.sqrt(n)).tolist() if n > 1 else [0.0] * c.shape[1]
+            for m, c in curves.items()
+        }
+        rounds = next(iter(curves.values())).shape[1]
+        marks = [mark_best({m: -c[:, k] for m, c in curves.items()}) for k in range(rounds)]
+        out["best_or_comparable"][env] = {m: [mk[m] for mk in marks] for m in config.methods}
+        last[env] = {m: c[:, -1] for m, c in curves.items()}
+        first[env] = {m: c[:, 0] for m, c in curves.items()}
+    out["claims"] = _claims_of(config, first, last)
+    return out
+
+
+def _claims_of(config: Config, first: dict, last: dict) -> dict:
+    claims: dict = {}
+    if not {"lspi", "lapi"} <= set(config.methods):
+        return claims
+    for env in config.envs:
+        a, b = last[env]["lapi"], last[env]["lspi"]
+        if env == "noise_free":
+            test = _claims.paired(a, b, "without noise LAPI and LSPI end comparable", "lapi",
+                                  "lspi")  # fmt: skip
+            test["verdict_two_sided"] = {
+                "not significant": "comparable",
+                "supported": "LAPI higher",
+                "contradicted": "LSPI higher",
+            }.get(test["verdict"], test["verdict"])
+        else:
+            test = _claims.paired(a, b, f"{env}: LAPI ends higher than LSPI", "lapi", "lspi")
+        claims[f"{env}_lapi_vs_lspi"] = test
+        for m in ("lspi", "lapi"):
+            claims[f"{env}_{m}_improves"] = _claims.paired(
+                last[env][m], first[env][m], f"{env}: {m} improves over round 1", m, "first"
+            )
+    return claims
+
+
+def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    return [plot_curves(summary, pathlib.Path(out_dir) / f"{NAME}.png", "Fig. 6.6")]
+
+
+def plot_curves(summary: dict, path: pathlib.Path, title: str) -> pathlib.Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    envs = summary["envs"]
+    labels = {"noise_free": "(a) no noise", "laplacian": "(b) Laplacian noise",
+              "camera": "camera-estimated height"}  # fmt: skip
+    fig, axes = plt.subplots(1, len(envs), figsize=(5.0 * len(envs), 3.8), squeeze=False)
+    styles = {"lspi": ("tab:blue", "LSPI"), "lapi": ("tab:red", "LAPI")}
+    for ax, env in zip(axes[0], envs, strict=True):
+        for m in summary["methods"]:
+            mean = np.array(summary["returns"][env][m])
+            sd = np.array(summary["returns_sd"][env][m])
+            rounds = np.arange(1, mean.size + 1)
+            color, label = styles[m]
+            ax.errorbar(rounds, mean, yerr=sd, color=color, label=label, capsize=2, alpha=0.9)
+            marks = np.array(summary["best_or_comparable"][env][m], dtype=bool)
+            ax.plot(rounds[marks], mean[marks], "o", mfc="none", mec=color, ms=9)
+        ax.set_title(labels.get(env, env))
+        ax.set_xlabel("iteration (last: policy after the final update)")
+        ax.set_ylabel("sum of rewards (test)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left")
+    fig.suptitle(f"{title}: acrobot, mean and s.d. over {summary['n_runs']} runs; "
+                 "o = best or comparable (paired t-test, 5 %)", fontsize=9)  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    """Meshcat HTML of trial 0's LSPI and LAPI policies in the noisiest reward model."""
+    if not config.record:
+        return []
+    return record(config, trials[0], summary, pathlib.Path(out_dir) / "acrobot.html")
+
+
+def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
+    """``<stem>-lspi.html`` and ``<stem>-lapi.html`` (Figs. 6.7 / 6.8) beside ``path``, for
+    the last reward model of ``config.envs`` (the noisy one by default)."""
+    from statrl_drake.drake.meshcat import record as record_episode
+    from statrl_drake.policies import GibbsPolicy
+
+    path = pathlib.Path(path)
+    env_name = config.envs[-1]
+    paths = []
+    for m in config.methods:
+        run = trial[env_name][m]
+        policy = GibbsPolicy(features_for("acrobot"), np.array(run["theta"]), tau=run["tau"])
+        target = path.with_name(f"{path.stem}-{env_name}-{m}{path.suffix}")
+        record_episode(make_env("acrobot"), policy, target, seed=0, horizon=config.test_horizon)
+        paths.append(target)
+    return paths
