@@ -41,6 +41,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "fig5_3",
     "fig5_4",
     "fig5_5",
+    "fig6_6",
     "fig7_4",
     "table9_1",
     "fig9_2",
