@@ -344,7 +344,17 @@ class BallBalancing:
         else:
             self.scenario = load_ball_scenario(scenario)
         self.trace_period = float(trace_period)
-        self._built = self._build()
+        self._diagrams: dict[int, dict] = {}
+        self._built = self._built_for(book_policy())
+
+    def _built_for(self, policy) -> dict:
+        """The diagram for policies of ``policy.n_params`` parameters (built once each; the
+        PolicySystem's parameter has a fixed size)."""
+        n = int(policy.n_params)
+        if n not in self._diagrams:
+            self._diagrams[n] = self._build(policy)
+        self._built = self._diagrams[n]
+        return self._built
 
     # ----------------------------------------------------------- properties
     @property
@@ -361,7 +371,7 @@ class BallBalancing:
     observed_names = OBSERVATION_NAMES
 
     # ----------------------------------------------------------- diagram
-    def _build(self) -> dict:
+    def _build(self, policy) -> dict:
         s = self.scenario
         builder = DiagramBuilder()
         handle = add_plant(builder, s.plant_scenario())
@@ -373,7 +383,7 @@ class BallBalancing:
         )
         builder.Connect(plant.get_state_output_port(), observer.get_input_port())
         policy_system = builder.AddNamedSystem(
-            "policy", PolicySystem(_placeholder_policy(), 4, s.control_period, action_dim=2)
+            "policy", PolicySystem(policy, 4, s.control_period, action_dim=2)
         )
         builder.Connect(observer.get_output_port(), policy_system.get_input_port())
         interp = builder.AddNamedSystem(
@@ -506,7 +516,7 @@ class BallBalancing:
         horizon = self.horizon if horizon is None else int(horizon)
         if n_episodes < 1 or horizon < 1:
             raise ValueError(f"need n_episodes >= 1 and horizon >= 1, got {n_episodes}, {horizon}")
-        ps = self._built["policy"]
+        ps = self._built_for(policy)["policy"]
         ps.set_policy(policy)
         policy = copy.deepcopy(policy)
         states, actions, infos, logp = [], [], [], []
@@ -561,7 +571,8 @@ class BallBalancing:
         targets = np.atleast_2d(np.asarray(targets, dtype=float))
         if targets.shape[1] != 2:
             raise ValueError(f"targets has shape {targets.shape}, expected (T, 2)")
-        policy = _ScriptedTargets(targets, self._built["policy"].n_params)
+        policy = _ScriptedTargets(targets, book_policy().n_params)
+        self._built_for(policy)
         rng = np.random.default_rng(0) if rng is None else rng
         self._built["policy"].set_policy(policy)
         states, actions, _ = self._run(policy, rng, targets.shape[0], x0)
@@ -629,7 +640,3 @@ class _ScriptedTargets:
         k = min(self._k, self.targets.shape[0] - 1)
         self._k += 1
         return self.targets[k][None, :]
-
-
-def _placeholder_policy() -> IndependentPolicies:
-    return book_policy()

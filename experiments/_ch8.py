@@ -1,0 +1,122 @@
+"""Shared by the ch. 8 experiments: the methods on the ball-balancing task (§8.3).
+
+Methods (all start from the book's policy, ``mu_1`` of §8.3 and ``sigma_1 = 0.1``, one
+Gaussian policy per tray axis):
+
+========  ================================================================================
+``niw``   sample reuse with ``nu = 0`` (the plain RWR formulas on every batch so far)
+``piw``   sample reuse with ``nu = 1`` (per-decision importance weights)
+``rrr``   sample reuse with ``nu`` chosen by 5-fold IWCV from {0, .25, .5, .75, 1} at every
+          iteration, per axis
+``rwr``   outside line: RWR without reuse, each update on its own 10 fresh episodes (the
+          textbook RWR, as MushroomRL ships it)
+``cma_es``  outside line: CMA-ES on the 18 mean parameters of the deterministic policy
+          (``sigma0`` 0.1, 10 candidates per generation), the same episode budget
+========  ================================================================================
+
+Returns are the sum of the two axes' discounted returns (``gamma`` 0.99, ``T`` 20; at most
+``2 sum_t 0.99^t = 36.4``), measured on fresh test episodes never used for learning.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from statrl_drake.drake.ball_balancing import (
+    BOOK_CENTERS,
+    BOOK_MU,
+    BallBalancing,
+    book_policy,
+    load_ball_scenario,
+)
+from statrl_drake.features import GaussianKernel
+from statrl_drake.policies import DeterministicLinearPolicy
+from statrl_drake.search.rwr import IndependentPolicies, rwr
+
+BOOK_METHODS = ("niw", "piw", "rrr")
+OUTSIDE_METHODS = ("rwr", "cma_es")
+METHOD_LABELS = {
+    "niw": "NIW (nu = 0)",
+    "piw": "PIW (nu = 1)",
+    "rrr": "RRR (nu by IWCV)",
+    "rwr": "RWR, no reuse (outside)",
+    "cma_es": "CMA-ES (outside)",
+}
+_NU = {"niw": 0.0, "piw": 1.0, "rrr": "iwcv", "rwr": 0.0}
+
+
+def make_env(config) -> BallBalancing:
+    """The task with the config's target interpolation (``book`` or ``continuous``)."""
+    scenario = load_ball_scenario()
+    return BallBalancing(dataclasses.replace(scenario, interpolation=config.interpolation))
+
+
+def deterministic_policy() -> IndependentPolicies:
+    """The book's two subsystems with deterministic means (what CMA-ES searches)."""
+    features = GaussianKernel(BOOK_CENTERS, sigma=0.1)
+    parts = [DeterministicLinearPolicy(features, 1, BOOK_MU.copy()) for _ in range(2)]
+    return IndependentPolicies(parts, [[0, 1], [2, 3]])
+
+
+def run_method(method: str, env: BallBalancing, config, seed: int, progress=None) -> dict:
+    """Learn with ``method``; test returns after every update (index 0: the initial policy)."""
+    rng = np.random.default_rng(seed)
+    if method == "cma_es":
+        from statrl_drake.search.cmaes import cma_es
+
+        result = cma_es(
+            env,
+            deterministic_policy(),
+            x0=np.concatenate([BOOK_MU, BOOK_MU]),
+            sigma0=config.sigma,
+            episode_budget=config.n_iterations * config.n_episodes,
+            horizon=config.horizon,
+            gamma=config.gamma,
+            rng=rng,
+            popsize=config.n_episodes,
+            test_episodes=config.test_episodes,
+        )
+        if progress is not None:
+            progress(config.n_iterations)
+        return {
+            "test_returns": result.test_returns.tolist(),
+            "episodes": [0] + result.episodes.tolist(),
+            "final": result.means[-1].tolist(),
+        }
+    nus: list[list[float]] = []
+
+    def callback(k, policy, info):
+        nus.append([float(v) for v in info["nu"]])
+        if progress is not None:
+            progress(k + 1)
+
+    result = rwr(
+        env,
+        book_policy(sigma=config.sigma),
+        n_iterations=config.n_iterations,
+        n_episodes=config.n_episodes,
+        horizon=config.horizon,
+        gamma=config.gamma,
+        rng=rng,
+        nu=_NU[method],
+        reuse=None if method == "rwr" else "all",
+        n_folds=config.n_folds,
+        test_episodes=config.test_episodes,
+        callback=callback,
+    )
+    return {
+        "test_returns": result.test_returns.tolist(),
+        "train_returns": result.returns.tolist(),
+        "nu": nus,
+        "params": result.params.tolist(),
+        "final": result.params[-1].tolist(),
+    }
+
+
+def policy_of(method: str, params) -> IndependentPolicies:
+    """The learned policy of a method's parameter vector (deterministic for CMA-ES)."""
+    policy = deterministic_policy() if method == "cma_es" else book_policy()
+    policy.params = np.asarray(params, dtype=float)
+    return policy

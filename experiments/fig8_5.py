@@ -1,0 +1,212 @@
+"""Figure 8.5: ball balancing, expected return over iterations for NIW, PIW and RRR.
+
+§8.3. A 7-DOF arm balances a ball on a tray (:class:`~statrl_drake.drake.ball_balancing.
+BallBalancing`); two Gaussian policies (one per tray axis, 9 kernels, the book's ``mu_1``,
+``sigma_1 = 0.1``) are updated by RWR with sample reuse, 10 new episodes of 20 steps per
+iteration, ``gamma = 0.99``: NIW (``nu = 0``), PIW (``nu = 1``) and RRR (``nu`` by IWCV).
+10 trials; after every update the policy is scored on 20 fresh test episodes. The marks are
+the book's "best or comparable to the best" (paired t-test at 5 % against the best mean of
+the three at that iteration). Outside lines on the same episode budget: RWR without reuse
+and CMA-ES (:mod:`statrl_drake.experiments._ch8`).
+
+The book's reading: RRR keeps improving; NIW saturates after the 3rd iteration; PIW improves
+first and drops at the 5th. :func:`summarize` tests each of these on the trials.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+from statrl_drake.experiments import _ch8, _claims
+from statrl_drake.experiments._curves import mean_se
+
+NAME = "fig8_5"
+REPRODUCES = "Figure 8.5: ball balancing with a 7-DOF arm, NIW / PIW / RRR (RWR with sample reuse)"
+
+
+@dataclass
+class Config:
+    """Settings of Figure 8.5 (defaults: the book's protocol)."""
+
+    n_trials: int = 10
+    """Independent runs (the book: 10)."""
+    n_iterations: int = 10
+    """Policy updates (the book's axis: 10)."""
+    n_episodes: int = 10
+    """New episodes per iteration (N = 10)."""
+    horizon: int = 20
+    """Decisions per episode (T = 20, 4 s)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    sigma: float = 0.1
+    """Initial policy deviation (the book's sigma_1); CMA-ES's initial step size."""
+    n_folds: int = 5
+    """Folds of the IWCV choice of nu (K = 5)."""
+    test_episodes: int = 20
+    """Fresh test episodes per evaluation (the book: 20)."""
+    methods: tuple[str, ...] = ("niw", "piw", "rrr", "rwr", "cma_es")
+    """Which methods to run (the first three are the book's)."""
+    interpolation: str = "book"
+    """Desired joint path between decisions: the book's ``a_t + u adot_t`` as printed, or
+    ``continuous`` (``a_{t-1} + u adot_t``); see :mod:`statrl_drake.drake.ball_balancing`."""
+
+    def quick(self) -> Config:
+        return dataclasses.replace(
+            self, n_trials=1, n_iterations=2, n_episodes=5, horizon=5, test_episodes=2
+        )
+
+
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    """Every method from the same seed (its first batch is then the same for all)."""
+    env = _ch8.make_env(config)
+    total = len(config.methods) * config.n_iterations
+    out = {}
+    for i, method in enumerate(config.methods):
+        report = None
+        if progress is not None:
+
+            def report(k, i=i):
+                progress(i * config.n_iterations + k, total)
+
+        out[method] = _ch8.run_method(method, env, config, seed, report)
+    return out
+
+
+def _best_or_comparable(curves: dict, methods) -> dict:
+    """Per iteration: is each method the best mean or not significantly worse (paired t-test
+    at 5 %, two-sided) than it."""
+    from scipy import stats
+
+    n_points = len(next(iter(curves.values()))[0])
+    marks = {m: [] for m in methods}
+    for k in range(n_points):
+        values = {m: np.array([c[k] for c in curves[m]]) for m in methods}
+        best = max(methods, key=lambda m: values[m].mean())
+        for m in methods:
+            if m == best:
+                marks[m].append(True)
+                continue
+            d = values[best] - values[m]
+            if d.size < 2 or np.all(d == d[0]):
+                marks[m].append(bool(d.size < 2 or d[0] == 0))
+                continue
+            marks[m].append(bool(stats.ttest_rel(values[best], values[m]).pvalue >= 0.05))
+    return marks
+
+
+def _at(curves, method: str, k: int) -> list[float]:
+    return [c[min(k, len(c) - 1)] for c in curves[method]]
+
+
+def summarize(config: Config, trials: list[dict]) -> dict:
+    methods = list(config.methods)
+    curves = {m: [t[m]["test_returns"] for t in trials] for m in methods}
+    out: dict = {"methods": methods, "iterations": list(range(config.n_iterations + 1))}
+    out["returns"], out["returns_se"] = {}, {}
+    for m in methods:
+        mean, se = mean_se(curves[m])
+        out["returns"][m] = mean.tolist()
+        out["returns_se"][m] = se.tolist()
+    if "rrr" in methods:
+        nus = np.array([t["rrr"]["nu"] for t in trials], dtype=float)  # (trials, K, axes)
+        out["nu_mean"] = nus.mean(axis=(0, 2)).tolist()
+        out["nu_mean_per_axis"] = nus.mean(axis=0).T.tolist()
+    book = [m for m in _ch8.BOOK_METHODS if m in methods]
+    if book:
+        out["best_or_comparable"] = _best_or_comparable(curves, book)
+    out["claims"] = _claims_of(config, curves, book)
+    return out
+
+
+def _claims_of(config: Config, curves: dict, book: list[str]) -> list[dict]:
+    k_end = config.n_iterations
+    claims = []
+    if "rrr" in book:
+        claims.append(
+            _claims.paired(
+                _at(curves, "rrr", k_end),
+                _at(curves, "rrr", 3),
+                f"RRR keeps improving: return after {k_end} updates > after 3",
+                "rrr@end",
+                "rrr@3",
+            )  # fmt: skip
+        )
+    if "niw" in book:
+        test = _claims.paired(_at(curves, "niw", k_end), _at(curves, "niw", 3),
+                              f"NIW after {k_end} updates > after 3 (the book: it saturates, "
+                              "so not supported)", "niw@end", "niw@3")  # fmt: skip
+        test["book_expects"] = "not supported"
+        claims.append(test)
+    if "piw" in book:
+        claims.append(
+            _claims.paired(
+                _at(curves, "piw", 4),
+                _at(curves, "piw", 5),
+                "PIW drops at the 5th update: return after 4 > after 5",
+                "piw@4",
+                "piw@5",
+            )  # fmt: skip
+        )
+        claims.append(
+            _claims.paired(
+                _at(curves, "piw", 4),
+                _at(curves, "piw", 0),
+                "PIW improves first: return after 4 updates > initial",
+                "piw@4",
+                "piw@0",
+            )  # fmt: skip
+        )
+    if len(book) > 1 and "rrr" in book:
+        final = {m: _at(curves, m, k_end) for m in book}
+        claims.append(_claims.best(final, "rrr", f"RRR is the best after {k_end} updates"))
+    return claims
+
+
+def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = pathlib.Path(out_dir) / "fig8_5.png"
+    fig, (ax, ax_nu) = plt.subplots(
+        2, 1, figsize=(6.4, 6.0), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+    )
+    x = np.array(summary["iterations"])
+    marks = summary.get("best_or_comparable", {})
+    for m in summary["methods"]:
+        mean, se = np.array(summary["returns"][m]), np.array(summary["returns_se"][m])
+        style = ":" if m in _ch8.OUTSIDE_METHODS else "-"
+        line = ax.errorbar(x, mean, yerr=se, fmt=style, capsize=2, label=_ch8.METHOD_LABELS[m])
+        if m in marks:
+            hit = np.array(marks[m], dtype=bool)
+            ax.plot(x[hit], mean[hit], "o", mfc="none", color=line[0].get_color(), ms=7)
+    ax.set_ylabel("return (mean, standard error)")
+    ax.set_title(f"Ball balancing, {len(trials)} trials (o: best or comparable, t-test 5 %)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    if "nu_mean" in summary:
+        ax_nu.plot(x[1:], summary["nu_mean"], "s-", color="tab:green", label="RRR: mean nu")
+        ax_nu.set_ylim(-0.05, 1.05)
+        ax_nu.set_ylabel("nu chosen")
+        ax_nu.grid(alpha=0.3)
+    ax_nu.set_xlabel(f"iteration (policy updates, {config.n_episodes} new episodes each)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]
+
+
+def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    return record(config, trials[0], summary, pathlib.Path(out_dir) / "fig8_8.html")
+
+
+def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
+    """Meshcat HTML of ``trial``'s final RRR policy balancing the ball (Fig. 8.8)."""
+    method = "rrr" if "rrr" in trial else next(iter(trial))
+    env = _ch8.make_env(config)
+    env.record(_ch8.policy_of(method, trial[method]["final"]), path, seed=0)
+    return [pathlib.Path(path)]
