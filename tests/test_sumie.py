@@ -1,0 +1,167 @@
+"""The brush agent of §7.4: shapes, state features, reward, actions and the training env."""
+
+import math
+
+import numpy as np
+import pytest
+
+from statrl_drake.sumie import brush as B
+from statrl_drake.sumie import env as E
+from statrl_drake.sumie import shapes as S
+
+
+@pytest.fixture(scope="module")
+def band():
+    return S.straight_band(half_width=10.0, length=120.0)
+
+
+@pytest.fixture(scope="module")
+def band_bank(band):
+    return B.ShapeBank.of([band])
+
+
+def test_band_axis_is_the_centre_line(band):
+    # The band is horizontal, centred at y = 80 (size 160), from x ~ 20 to x ~ 140.
+    assert np.allclose(band.axis[:, 1], 80.0, atol=0.3)
+    assert np.all(np.diff(band.axis[:, 0]) > 0)
+    inner = slice(30, -30)  # away from the round caps
+    assert np.allclose(band.half_width[inner], 10.0, atol=0.6)
+    assert np.allclose(band.left_width[inner], band.right_width[inner], atol=0.5)
+    assert np.allclose(band.kappa[inner], 0.0, atol=1e-3)  # an r = 50 px arc has ~0.06
+
+
+def test_arc_has_the_sign_and_size_of_its_curvature():
+    radius = 50.0
+    turn = 1.5
+    left = S.compose([S.PartProfile(radius * turn, (turn, turn), (8, 8))], heading=0.0)
+    right = S.compose([S.PartProfile(radius * turn, (-turn, -turn), (8, 8))], heading=0.0)
+    mid = slice(30, -30)
+    assert np.allclose(left.curvature[mid], 1.0 / radius, rtol=0.1)
+    # The book's sign: left-curved negative, right-curved positive.
+    expected = (2 / math.pi) * math.atan(0.05 * math.sqrt(left.size[0] / radius))
+    assert np.allclose(left.kappa[mid], -expected, rtol=0.1)
+    assert np.allclose(right.kappa[mid], expected, rtol=0.1)
+
+
+def test_library_and_new_shapes_are_disjoint_and_cover_the_styles():
+    lib = S.training_library()
+    assert len(lib) == 80 and len({s.name for s in lib}) == 80
+    assert {s.ink_style for s in lib} == set(S.INK_STYLES)
+    new = S.new_shapes(6)
+    assert not {s.name for s in new} & {s.name for s in lib}
+    for s in lib[:5] + new:
+        # start and end points lie inside, on the axis
+        assert s.mask[int(round(s.start[1])), int(round(s.start[0]))] > 0
+        assert s.mask[int(round(s.end[1])), int(round(s.end[0]))] > 0
+
+
+def _state_at(bank, xy, heading, radius, style="upright"):
+    st = B.start_state(bank, [0], style)
+    st.centre[:] = xy
+    idx, s, th, delta = bank.nearest(st.shape, st.centre)
+    st.near[:], st.arc[:], st.axis_angle[:], st.delta[:] = idx, s, th, delta
+    st.heading[:] = heading
+    st.velocity_angle[:] = heading
+    st.radius[:] = radius
+    return st
+
+
+def test_features_on_the_band(band_bank):
+    on_axis = B.features(band_bank, _state_at(band_bank, [[80.0, 80.0]], 0.0, 10.0))[0]
+    assert on_axis[0] == pytest.approx(0, abs=1e-6) and on_axis[2] == pytest.approx(0, abs=0.05)
+    assert on_axis[3] == 0 and on_axis[4] == 0
+    # 6 px left of the axis (screen-left facing +x is up, y smaller) with r = 4: d = +1.5.
+    off = B.features(band_bank, _state_at(band_bank, [[80.0, 74.0]], 0.3, 4.0))[0]
+    assert off[2] == pytest.approx(1.5, abs=0.05) and abs(off[2]) > 1
+    assert off[1] == pytest.approx(0.3, abs=1e-6)
+    right = B.features(band_bank, _state_at(band_bank, [[80.0, 89.0]], 0.0, 3.0))[0]
+    assert right[2] == pytest.approx(-2.0)  # clipped
+
+
+def test_posture_change_and_location_energy():
+    assert B.posture_change(np.array([0.0]), np.array([0.0]))[0] == 1.0
+    assert B.posture_change(np.array([1.0]), np.array([1.0]))[0] == 0.0
+    assert B.posture_change(np.array([1.0]), np.array([-1.0]))[0] == 1.0
+    assert B.posture_change(np.array([2.0]), np.array([1.0]))[0] == pytest.approx(1 / 9)
+    inside = B.location_energy(np.array([0.2]), np.array([0.5]), "upright")[0]
+    over = B.location_energy(np.array([0.2]), np.array([1.5]), "upright")[0]
+    assert inside == pytest.approx(0.5 * 0.2 + 0.5 * 0.5)
+    assert over == pytest.approx(0.5 * 0.2 + 0.5 * (1.5 + 5))
+
+
+def test_reward_is_zero_when_blocked_or_moving_into_covered_region(band_bank):
+    st = B.start_state(band_bank, [0, 0, 0], "upright")
+    # Forward three times, then straight back (onto painted paper), then into the wall.
+    for _ in range(3):
+        st, _, r1, b1, _ = B.step(band_bank, st, np.zeros(3), "upright")
+        assert np.all(r1 > 0) and not b1.any()
+    back, feats, r_back, b_back, _ = B.step(band_bank, st.select([0]), [math.pi], "upright")
+    assert not b_back[0] and feats[0, 5] == 0 and r_back[0] == 0
+    wall = st.select([0])
+    wall.radius[:] = 60.0  # a move of 20 px across the 20 px band leaves the shape
+    _, _, r_wall, b_wall, _ = B.step(band_bank, wall, [math.pi / 2], "upright")
+    assert b_wall[0] and r_wall[0] == 0
+
+
+def test_blocked_move_keeps_the_footprint(band_bank):
+    st = B.start_state(band_bank, [0], "upright")
+    st.radius[:] = 60.0
+    new, _, _, blocked, _ = B.step(band_bank, st, [math.pi / 2], "upright")
+    assert blocked[0]
+    for name in ("centre", "radius", "tip", "heading"):
+        assert np.array_equal(getattr(new, name), getattr(st, name))
+
+
+def _axis_policy():
+    policy = E.initial_policy()
+    policy.params = np.r_[np.zeros(6), 0.1]
+    return policy
+
+
+def test_upright_keeps_the_tip_on_the_axis_and_the_stroke_inside(band):
+    strokes = E.draw([band], _axis_policy(), "upright")
+    s = strokes[0]
+    assert s.finished and not s.blocked.any()
+    assert np.allclose(s.tips[:, 1], 80.0, atol=0.3)
+    # the circles stay inside the shape
+    sdf = band.signed_distance
+    for c, r in zip(s.centres, s.radii, strict=True):
+        assert S.sample_bilinear(sdf, c) >= r - 1e-6
+    assert np.all(s.rewards[:-1] == 1.0)
+
+
+def test_following_the_axis_stays_inside_curved_shapes():
+    lib = S.training_library()[::13]
+    for style in B.STYLES:
+        for shape, s in zip(lib, E.draw(lib, _axis_policy(), style), strict=True):
+            assert s.finished and not s.blocked.any()
+            inside = S.sample_bilinear(shape.signed_distance, s.centres)
+            assert np.all(inside > 0)
+
+
+def test_oblique_tip_touches_the_left_boundary(band):
+    s = E.draw([band], _axis_policy(), "oblique")[0]
+    # Facing +x the left side is y < 80; the boundary there is at y ~ 70.
+    assert np.allclose(s.tips[1:-2, 1], 80.0 - band.left_width[50], atol=0.6)
+
+
+def test_env_rollout_shapes_and_determinism():
+    lib = S.training_library()[:6]
+    episodes = []
+    for _ in range(2):
+        env = E.BrushEnv(lib, "upright")
+        episodes.append(env.rollout(E.initial_policy(), 7, 5, np.random.default_rng(3)))
+    a, b = episodes
+    assert a.states.shape == (7, 6, 6) and a.actions.shape == (7, 5, 1)
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.rewards, b.rewards)
+    assert np.all((a.rewards >= 0) & (a.rewards <= 1))
+
+
+def test_bad_inputs_raise(band_bank):
+    with pytest.raises(ValueError, match="style"):
+        B.start_state(band_bank, [0], "sideways")
+    st = B.start_state(band_bank, [0], "upright")
+    with pytest.raises(ValueError, match="turning angles"):
+        B.step(band_bank, st, [np.nan], "upright")
+    with pytest.raises(ValueError, match="ink_style"):
+        S.StrokeShape.from_mask(np.ones((5, 5)), np.zeros((2, 2)), ink_style="wet")
