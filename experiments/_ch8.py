@@ -106,8 +106,9 @@ def run_method(method: str, env: BallBalancing, config, seed: int, progress=None
         test_episodes=config.test_episodes,
         callback=callback,
     )
+    tests = None if result.test_returns is None else result.test_returns.tolist()
     return {
-        "test_returns": result.test_returns.tolist(),
+        "test_returns": tests,
         "train_returns": result.returns.tolist(),
         "nu": nus,
         "params": result.params.tolist(),
