@@ -144,7 +144,9 @@ class AcrobotCamera:
                 DepthRenderCamera(core, DepthRange(0.11, 9.9)),
             )
         )
-        builder.Connect(handle.scene_graph.get_query_output_port(), sensor.query_object_input_port())
+        builder.Connect(
+            handle.scene_graph.get_query_output_port(), sensor.query_object_input_port()
+        )
         self._diagram = builder.Build()
         self._context = self._diagram.CreateDefaultContext()
         self._plant = handle.plant
