@@ -41,6 +41,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "fig5_3",
     "fig5_4",
     "fig5_5",
+    "fig5_7",
     "fig6_6",
     "fig7_4",
     "fig8_4",
