@@ -1,0 +1,134 @@
+"""Shared parts of the planning experiments (planning_chain, planning_reach).
+
+Each trial gives every method one number: the mean discounted return of its real test
+episodes. Planner methods are named ``<planner>_<model>``: ``cem`` or ``mppi``, on
+``lscde``, ``gp`` (the learned models, fitted once per trial to the same real budget
+M-PGPE uses) or ``exact`` (the task's own dynamics: the oracle). This module builds the
+planners, runs receding-horizon test episodes, and summarises and plots the numbers.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+PLANNERS = ("cem", "mppi")
+MODELS = ("lscde", "gp", "exact")
+LABELS = {
+    "m_pgpe_lscde": "M-PGPE (LSCDE)",
+    "m_pgpe_gp": "M-PGPE (GP)",
+    "iw_pgpe": "IW-PGPE",
+    "random": "random actions",
+    **{f"{p}_{m}": f"{p.upper()}-MPC ({m.upper() if m != 'exact' else 'exact model'})"
+       for p in PLANNERS for m in MODELS},
+}  # fmt: skip
+
+
+def split(method: str) -> tuple[str, str] | None:
+    """``("cem", "lscde")`` for ``"cem_lscde"``; ``None`` for a method that is not a planner."""
+    head, _, tail = method.partition("_")
+    return (head, tail) if head in PLANNERS and tail in MODELS else None
+
+
+def check_methods(methods, known) -> None:
+    bad = [m for m in methods if m not in known and split(m) is None]
+    if bad:
+        raise ValueError(f"unknown methods {bad}; known: {sorted(known)} and <cem|mppi>_<model>")
+
+
+def make_planner(kind: str, config, low, high, population=None, iterations=None):
+    from statrl_drake.planning import CEMPlanner, MPPIPlanner
+
+    common = dict(
+        horizon=config.plan_horizon,
+        population=config.population if population is None else population,
+        iterations=config.plan_iterations if iterations is None else iterations,
+        n_samples=config.n_samples,
+        gamma=config.gamma,
+    )
+    if kind == "cem":
+        elites = max(1, round(config.elite_fraction * common["population"]))
+        return CEMPlanner(low, high, elites=elites, init_std=config.init_std, **common)
+    return MPPIPlanner(
+        low, high, temperature=config.temperature, noise_std=config.noise_std, **common
+    )
+
+
+def plan_test(env, planner, model_env, n_episodes: int, horizon: int, gamma: float, rng,
+              **rollout_kw) -> dict:  # fmt: skip
+    """Receding-horizon test episodes on the real ``env``: their mean discounted return,
+    the planning seconds per decision of one episode (a batched env plans all its episodes
+    in one call; the time is divided by the start states planned for) and the model's own
+    mean estimate of the plans' returns."""
+    from statrl_drake.planning import RecedingHorizonPolicy
+
+    policy = RecedingHorizonPolicy(planner, model_env)
+    episodes = env.rollout(policy, n_episodes, horizon, rng, **rollout_kw)
+    s = policy.stats
+    return {
+        "return": float(np.mean(episodes.returns(gamma))),
+        "seconds_per_decision": s.seconds / s.plans,
+        "model_return": float(np.mean(s.expected_returns)),
+    }
+
+
+def mean_se(values) -> tuple[float, float]:
+    v = np.asarray(values, dtype=float)
+    se = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0
+    return float(v.mean()), se
+
+
+def summarize(rows: dict[str, list[dict]], claims) -> dict:
+    """``rows[key]`` is the per-trial list of ``{"return", ...}`` of one method (key: the
+    method, or ``variant/method``). The summary keys of the planning experiments, and the
+    claims ``(a, b, text)`` tested with one-sided paired t-tests."""
+    from statrl_drake.experiments import _claims
+
+    out: dict = {"methods": list(rows), "returns": {}, "final_mean": {}, "final_se": {},
+                 "seconds_per_decision": {}, "model_return": {}}  # fmt: skip
+    for key, trials in rows.items():
+        r = [t["return"] for t in trials]
+        out["returns"][key] = r
+        out["final_mean"][key], out["final_se"][key] = mean_se(r)
+        if all("seconds_per_decision" in t for t in trials):
+            out["seconds_per_decision"][key] = float(
+                np.mean([t["seconds_per_decision"] for t in trials])
+            )
+        if all("model_return" in t for t in trials):
+            out["model_return"][key] = float(np.mean([t["model_return"] for t in trials]))
+    out["n_trials"] = len(next(iter(rows.values()))) if rows else 0
+    out["claims"] = [
+        _claims.paired(out["returns"][a], out["returns"][b], text, a, b)
+        for a, b, text in claims
+        if a in rows and b in rows
+    ]
+    return out
+
+
+def plot(summary: dict, groups: dict[str, list[str]], title: str, path: pathlib.Path) -> list:
+    """Bars of the final mean real return (± s.e.) of every method, one panel per group."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups) + 1, 4.4), squeeze=False)
+    for ax, (name, keys) in zip(axes[0], groups.items(), strict=True):
+        keys = [k for k in keys if k in summary["final_mean"]]
+        labels = [LABELS[k.split("/")[-1]] for k in keys]
+        mean = [summary["final_mean"][k] for k in keys]
+        se = [summary["final_se"][k] for k in keys]
+        colours = [("C0" if "lscde" in k else "C1" if "gp" in k else "C2" if "exact" in k
+                    else "C7") for k in keys]  # fmt: skip
+        ax.barh(range(len(keys)), mean, xerr=se, color=colours, capsize=3)
+        ax.set_yticks(range(len(keys)), labels, fontsize=8)
+        ax.invert_yaxis()
+        ax.set_xlabel("real return (mean ± s.e. over runs)")
+        ax.set_title(name, fontsize=10)
+        ax.grid(alpha=0.3, axis="x")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]
