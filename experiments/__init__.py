@@ -67,6 +67,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "fig11_2",
     "table11_1",
     "table11_2",
+    "planning_chain",
 )
 """Names of the book's experiments, each a module ``experiments.<name>``."""
 
