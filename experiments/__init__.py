@@ -43,6 +43,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "fig5_5",
     "fig5_7",
     "fig6_6",
+    "fig6_6_camera",
     "fig7_4",
     "fig8_4",
     "fig8_5",
