@@ -19,7 +19,7 @@ seeds for every policy of a trial. The book runs 500 trials and claims AL beats 
 
 Cost. A trial simulates about 2,700 episodes (AL's reward-free draws are 80 % of them):
 measured cost and the command of a full run are in the README's and the benchmark's notes
-(``python -m statrl_drake.experiments.bench.ball_batting``).
+(``python -m statrl_drake.experiments.bench.bench_ball_batting``).
 """
 
 from __future__ import annotations
