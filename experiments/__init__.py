@@ -45,6 +45,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "fig6_6",
     "fig6_6_camera",
     "fig7_4",
+    "fig7_9",
     "fig8_4",
     "fig8_5",
     "fig8_6_7",
