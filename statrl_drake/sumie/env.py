@@ -32,7 +32,15 @@ from statrl_drake.features import LinearStateFeatures
 from statrl_drake.policies import GaussianLinearPolicy
 from statrl_drake.sumie import brush as _b
 
-__all__ = ["BrushEnv", "Stroke", "draw", "initial_policy", "discounted_return"]
+__all__ = [
+    "BrushEnv",
+    "Stroke",
+    "draw",
+    "initial_policy",
+    "discounted_return",
+    "train",
+    "policy_with",
+]
 
 
 def initial_policy(sigma: float = 2.0) -> GaussianLinearPolicy:
@@ -205,3 +213,47 @@ def draw(
             )
         )
     return out
+
+
+def train(
+    shapes,
+    style: str,
+    *,
+    n_iterations: int,
+    n_episodes: int = 300,
+    horizon: int = 32,
+    gamma: float = 0.99,
+    learning_rate: float = 0.1,
+    sigma: float = 2.0,
+    rng: np.random.Generator,
+    callback=None,
+):
+    """Train the brush policy with REINFORCE and the optimal baseline (§7.2.2, §7.4.3).
+
+    Starts from :func:`initial_policy` (``theta = (0, ..., 0, sigma)``) on a fresh
+    :class:`BrushEnv` of ``shapes``; the step is the search drivers' default normalised one
+    (a move of length ``learning_rate`` along the gradient; the book gives no step size).
+    Returns :class:`~statrl_drake.search.common.SearchResult`.
+    """
+    from statrl_drake.search import reinforce
+
+    env = BrushEnv(shapes, style)
+    return reinforce(
+        env,
+        initial_policy(sigma),
+        n_iterations=n_iterations,
+        n_episodes=n_episodes,
+        horizon=horizon,
+        gamma=gamma,
+        learning_rate=learning_rate,
+        rng=rng,
+        baseline="optimal",
+        callback=callback,
+    )
+
+
+def policy_with(params) -> GaussianLinearPolicy:
+    """The brush policy with parameters ``params = (mu (6), sigma)``."""
+    policy = initial_policy()
+    policy.params = np.asarray(params, dtype=float)
+    return policy

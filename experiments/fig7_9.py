@@ -1,0 +1,151 @@
+"""Figure 7.9: the brush agent's return over REINFORCE updates, both brush styles (§7.4.3).
+
+Per trial and style: REINFORCE with the optimal baseline (§7.2.2) from ``theta = (0, ..., 0,
+2)``, ``N = 300`` episodes of ``T = 32`` moves per update, ``gamma = 0.99``, on the queue of
+the 80 generated training shapes (:func:`statrl_drake.sumie.shapes.training_library`), with
+the start-footprint rule between episodes (:class:`statrl_drake.sumie.env.BrushEnv`).
+Settings the book leaves open, our choices: 50 updates (the book's figure shows the rise and
+plateau; it says strokes are good after the 30th), the normalised step of length 0.1.
+
+The curve is the mean discounted return of the 300 training episodes of each update; the
+upper limit is reward 1 at every move, ``sum_{t<32} 0.99^t = 27.50``. The book: returns rise
+sharply early and approach the limit. The summary checks it: the final mean as a fraction
+of the limit and the first update whose mean passes 90% of it.
+
+Full run: ``statrl run fig7_9 --workers 2`` (10 trials).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from statrl_drake.sumie import env as E
+from statrl_drake.sumie import shapes as S
+
+NAME = "fig7_9"
+REPRODUCES = "Figure 7.9: return vs policy update of the sumi-e brush agent, both styles"
+
+
+@dataclass
+class Config:
+    """Settings of Figure 7.9 (defaults: the full run)."""
+
+    n_trials: int = 10
+    """Independent training runs per style."""
+    styles: list = field(default_factory=lambda: ["upright", "oblique"])
+    """Brush styles, trained separately."""
+    n_iterations: int = 50
+    """Policy updates (not given in §7.4.3)."""
+    n_episodes: int = 300
+    """Episodes per update N."""
+    horizon: int = 32
+    """Moves per episode T."""
+    gamma: float = 0.99
+    """Discount."""
+    learning_rate: float = 0.1
+    """Length of the normalised REINFORCE step (not given in the book)."""
+    sigma: float = 2.0
+    """Initial standard deviation (the last entry of the book's initial theta)."""
+    n_shapes: int = 80
+    """Training shapes in the queue (the first n of the library)."""
+
+    def quick(self) -> Config:
+        return dataclasses.replace(
+            self, n_trials=2, n_iterations=3, n_episodes=20, horizon=8, n_shapes=8
+        )
+
+
+def upper_limit(config: Config) -> float:
+    """Return of reward 1 at every move."""
+    return float(np.sum(config.gamma ** np.arange(config.horizon)))
+
+
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    """Train each style from its own random stream; returns the learning curves."""
+    shapes = S.training_library()[: config.n_shapes]
+    streams = np.random.SeedSequence(seed).spawn(len(config.styles))
+    out = {}
+    total = config.n_iterations * len(config.styles)
+    for n, (style, stream) in enumerate(zip(config.styles, streams, strict=True)):
+
+        def report(k, policy, estimate, n=n):
+            if progress is not None:
+                progress(n * config.n_iterations + k + 1, total)
+
+        start = time.perf_counter()
+        result = E.train(
+            shapes,
+            style,
+            n_iterations=config.n_iterations,
+            n_episodes=config.n_episodes,
+            horizon=config.horizon,
+            gamma=config.gamma,
+            learning_rate=config.learning_rate,
+            sigma=config.sigma,
+            rng=np.random.default_rng(stream),
+            callback=report,
+        )
+        out[style] = {
+            "returns": result.returns.tolist(),
+            "final_params": result.final_params.tolist(),
+            "seconds": time.perf_counter() - start,
+        }
+    return out
+
+
+def summarize(config: Config, trials: list[dict]) -> dict:
+    limit = upper_limit(config)
+    returns, sd, claims = {}, {}, {}
+    for style in config.styles:
+        curves = np.array([t[style]["returns"] for t in trials])
+        mean = curves.mean(axis=0)
+        returns[style] = mean.tolist()
+        sd[style] = curves.std(axis=0).tolist()
+        passed = np.flatnonzero(mean >= 0.9 * limit)
+        claims[style] = {
+            "initial_mean": float(mean[0]),
+            "final_mean": float(mean[-1]),
+            "final_fraction_of_limit": float(mean[-1] / limit),
+            "first_update_above_90pct": int(passed[0]) + 1 if passed.size else None,
+            "verdict": bool(mean[-1] >= 0.9 * limit and mean[-1] > mean[0]),
+            "seconds_per_trial": float(np.mean([t[style]["seconds"] for t in trials])),
+        }
+    return {
+        "returns": returns,
+        "returns_sd": sd,
+        "upper_limit": limit,
+        "claim": "returns rise sharply early and approach the upper limit (Figure 7.9)",
+        "claims": claims,
+        "n_trials": len(trials),
+    }
+
+
+def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for style, color in zip(config.styles, ("C0", "C3"), strict=False):
+        mean = np.array(summary["returns"][style])
+        sd = np.array(summary["returns_sd"][style])
+        it = np.arange(1, mean.size + 1)
+        ax.plot(it, mean, color=color, label=f"RL, {style} style")
+        ax.fill_between(it, mean - sd, mean + sd, color=color, alpha=0.2)
+    ax.axhline(summary["upper_limit"], color="k", ls="--", lw=1, label="upper limit")
+    ax.set_xlabel("policy update iteration")
+    ax.set_ylabel("return")
+    ax.set_title(f"Figure 7.9: mean and sd over {summary['n_trials']} trials")
+    ax.legend(loc="lower right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = pathlib.Path(out_dir) / "fig7_9.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]
