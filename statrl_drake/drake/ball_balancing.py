@@ -227,13 +227,13 @@ class TargetInterpolator(LeafSystem):
     ``a_{t,u} = a_t + u adot_t``, ``adot_t = (a_t - a_{t-1}) / period``, ``u`` the time since
     decision ``t``; ``a_0`` is the initial joint angle (set per episode with
     :meth:`reset`). Input ``target`` (the policy's command ``a_t``); output
-    ``desired_state`` ``(a_{t,u}, adot_t)``. The state ``(a_{t-1}, a_t, t)`` is latched by a
-    periodic discrete update at each decision instant, after the policy's (unrestricted)
-    update of the same instant. The plant's 2 ms step from that instant runs in the same
-    discrete phase and reads the output before the latch; the output therefore treats a
-    latch that is one period old as not yet done and uses the new target with ``u = 0``,
-    so the step from ``t_k`` already follows ``a_t``. ``mode="continuous"`` starts the
-    segment at ``a_{t-1}`` instead (see :attr:`BallBalancingScenario.interpolation`).
+    ``desired_state`` ``(a_{t,u}, adot_t)``, a function of the state ``(a_{t-1}, a_t, t)``
+    and the time only (no feedthrough). The state is latched by a periodic discrete update
+    at each decision instant, after the policy's (unrestricted) update of that instant. The
+    plant's 2 ms step from the decision instant runs in the same discrete phase and so reads
+    the previous segment at ``u = period``: the PD law is applied at ``u = 0.002, 0.004,
+    ..., 0.2`` of each cycle, the book's own list. ``mode="continuous"`` starts the segment
+    at ``a_{t-1}`` instead (see :attr:`BallBalancingScenario.interpolation`).
     """
 
     def __init__(self, size: int, period: float, mode: str = "book") -> None:
@@ -246,11 +246,16 @@ class TargetInterpolator(LeafSystem):
         self._input = self.DeclareVectorInputPort("target", self.size)
         self._state = self.DeclareDiscreteState(2 * self.size + 1)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._latch)
-        # Depends on time, the input and the state: the default prerequisites (all sources).
-        self.DeclareVectorOutputPort("desired_state", 2 * self.size, self._calc)
+        self.DeclareVectorOutputPort(
+            "desired_state",
+            2 * self.size,
+            self._calc,
+            {self.time_ticket(), self.discrete_state_ticket(self._state)},
+        )
 
     def reset(self, context, initial_angles: np.ndarray) -> None:
-        """Start an episode at ``a_0 = initial_angles`` (nothing latched yet)."""
+        """Start an episode at ``a_0 = initial_angles`` (until the first decision the
+        desired state is ``(a_0, 0)``)."""
         a0 = np.asarray(initial_angles, dtype=float).reshape(self.size)
         x = np.concatenate([a0, a0, [-self.period]])
         self.GetMyMutableContextFromRoot(context).SetDiscreteState(self._state, x)
@@ -261,20 +266,18 @@ class TargetInterpolator(LeafSystem):
         out = np.concatenate([x[self.size : 2 * self.size], a, [context.get_time()]])
         discrete_state.get_mutable_vector(self._state).SetFromVector(out)
 
-    def desired(self, t: float, target: np.ndarray, x: np.ndarray) -> np.ndarray:
+    def desired(self, t: float, x: np.ndarray) -> np.ndarray:
+        """``(a_{t,u}, adot_t)`` at time ``t`` of the state ``x = (a_{t-1}, a_t, t_k)``."""
         n = self.size
-        u = t - x[2 * n]
-        if u >= self.period * (1.0 - 1e-9):  # the decision at t is not latched yet
-            prev, u = x[n : 2 * n], 0.0
-        else:
-            prev = x[:n]
+        prev, target = x[:n], x[n : 2 * n]
+        u = min(t - x[2 * n], self.period)
         rate = (target - prev) / self.period
         start = target if self.mode == "book" else prev
         return np.concatenate([start + u * rate, rate])
 
     def _calc(self, context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state).get_value()
-        output.SetFromVector(self.desired(context.get_time(), self._input.Eval(context), x))
+        output.SetFromVector(self.desired(context.get_time(), x))
 
 
 # ------------------------------------------------------------------ the env

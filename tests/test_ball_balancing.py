@@ -1,0 +1,137 @@
+"""The ball-balancing diagram of §8.3: PD tracking, rolling physics, falls, determinism."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+
+from statrl_drake.drake.ball_balancing import (
+    BALL_RADIUS,
+    BallBalancing,
+    BallRewardSpec,
+    ball_reward,
+    book_policy,
+    load_ball_scenario,
+)
+from statrl_drake.drake.scenario import ScenarioError
+
+G = 9.81
+
+
+@pytest.fixture(scope="module")
+def env():
+    return BallBalancing()
+
+
+def _ball_at(env, x_roll: float, x_pitch: float) -> np.ndarray:
+    """A start state with the ball at rest at the given tray coordinates."""
+    b = env._built
+    plant = b["plant"]
+    context = plant.CreateDefaultContext()
+    X_WT = b["tray"].CalcPoseInWorld(context)
+    plant.SetFreeBodyPose(context, b["ball"], X_WT @ RigidTransform([x_pitch, x_roll, BALL_RADIUS]))
+    return np.array(plant.GetPositionsAndVelocities(context))
+
+
+def test_pd_tracks_a_ramp(env):
+    # 0.1 rad/s on both joints: the book's a_t + u adot_t is then the ramp itself.
+    targets = 0.02 * np.arange(1, 11)[:, None] * np.ones((1, 2))
+    _, _, info = env.simulate_targets(targets, x0=_ball_at(env, 0.0, 0.0))
+    after = info.times >= 0.2  # the first period starts from rest
+    error = np.abs(info.joints[after, :2] - info.desired[after, :2])
+    assert error.max() < 2e-3  # rad, both joints
+    np.testing.assert_allclose(info.desired[after, 2:], 0.1, atol=1e-12)
+
+
+def test_ball_at_rest_on_the_level_tray_stays_at_rest(env):
+    states, _, info = env.simulate_targets(np.zeros((20, 2)), x0=_ball_at(env, 0.0, 0.0))
+    assert np.abs(states[:, [0, 2]]).max() < 1e-5  # m, over 4 s
+    assert np.abs(states[:, [1, 3]]).max() < 1e-5  # m/s
+    assert info.fell_at == -1
+    # Off the centre (the compensation assumes the ball at the centre) the ball's weight
+    # tilts the tray towards it by m g d / kp and it rolls away from the centre with
+    # 5/7 g m g d / kp, d growing from 0.05 m: bounded by the drift at the start and end d.
+    start = 0.05
+    states, _, _ = env.simulate_targets(np.zeros((20, 2)), x0=_ball_at(env, start, start))
+    kp = np.array([a.pd.kp for a in env.scenario.actuators])  # roll (wrist), pitch (elbow)
+    drift = states[-1, [0, 2]] - start
+    t = 4.0
+    for d_lever, bound in ((start, "lower"), (states[-1, [0, 2]], "upper")):
+        closed = 0.5 * 5 / 7 * G * (0.03 * G * d_lever / kp) * t**2
+        assert np.all(drift >= 0.9 * closed) if bound == "lower" else np.all(drift <= closed)
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_a_tilted_tray_accelerates_the_ball_downhill(env, axis):
+    tilt = 0.05
+    targets = np.zeros((6, 2))
+    targets[1:, axis] = tilt  # after 0.4 s the joint holds the tilt
+    states, _, _ = env.simulate_targets(targets, x0=_ball_at(env, 0.0, 0.0))
+    velocity = states[3:, 1 + 2 * axis]
+    acceleration = np.diff(velocity) / env.control_period
+    # Wrist roll +theta raises the tray's +y edge (the ball rolls to -x_roll); elbow pitch
+    # +theta lowers its +x edge (to +x_pitch). A rolling solid ball: 5/7 g sin(theta).
+    sign = -1.0 if axis == 0 else 1.0
+    np.testing.assert_allclose(acceleration, sign * 5.0 / 7.0 * G * np.sin(tilt), rtol=0.05)
+    other = states[:, 2 - 2 * axis]
+    assert np.abs(other).max() < 2e-3
+
+
+def test_the_ball_falls_off_and_the_episode_records_it(env):
+    targets = np.zeros((10, 2))
+    targets[1:, 0] = 0.3
+    states, actions, info = env.simulate_targets(targets, x0=_ball_at(env, 0.0, 0.0))
+    assert info.fell_at > 0
+    assert np.hypot(states[info.fell_at + 1, 0], states[info.fell_at + 1, 2]) > 0.24
+    assert np.hypot(states[info.fell_at, 0], states[info.fell_at, 2]) <= 0.24
+    assert info.ball[-1, 2] < -0.5  # in the tray frame: far below the tray, it fell
+    from statrl_drake.data import Episodes
+
+    ep = Episodes(states[None], actions[None], np.zeros((1, 10)))
+    rewards = env.subsystem_rewards(ep)
+    assert np.all(rewards[:, 0, info.fell_at :] == 0.0)
+    assert np.all(rewards[:, 0, : info.fell_at] > 0.0)
+
+
+def test_rollouts_are_deterministic_per_seed(env):
+    policy = book_policy()
+    a = env.rollout(policy, 2, 5, np.random.default_rng(3))
+    b = env.rollout(policy, 2, 5, np.random.default_rng(3))
+    c = env.rollout(policy, 2, 5, np.random.default_rng(4))
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.actions, b.actions)
+    assert not np.allclose(a.states, c.states)
+    assert np.all(np.abs(a.states[:, 0, [0, 2]]) <= 0.05)  # the book's start range
+    np.testing.assert_array_equal(a.states[:, 0, [1, 3]], 0.0)
+    np.testing.assert_allclose(a.logp_behavior, _logp(policy, a))
+    np.testing.assert_allclose(env.subsystem_rewards(a).sum(axis=0), a.rewards)
+
+
+def _logp(policy, episodes):
+    s = episodes.states[:, :-1].reshape(-1, 4)
+    return policy.log_prob(s, episodes.actions.reshape(-1, 2)).reshape(episodes.rewards.shape)
+
+
+def test_reward_is_the_books_formula():
+    obs = np.array([0.1, -0.2, 0.0, 0.3])
+    a = np.array([0.05, -0.1])
+    r = ball_reward(obs, a, BallRewardSpec())
+    expected_roll = np.exp(-(5 * 0.01 + 0.04 + 0.0025) / (2 * 0.12**2))
+    expected_pitch = np.exp(-(0.0 + 0.09 + 0.01) / (2 * 0.12**2))
+    np.testing.assert_allclose(r, [expected_roll, expected_pitch])
+
+
+def test_bad_scenarios_raise(tmp_path):
+    text = (load_ball_scenario.__globals__["systems_dir"]() / "ball_balancing.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("interpolation: book", "interpolation: cubic"))
+    with pytest.raises(ScenarioError, match="interpolation"):
+        load_ball_scenario(bad)
+    bad.write_text(text + "\nunknown_key: 1\n")
+    with pytest.raises(ScenarioError):
+        load_ball_scenario(bad)
+    with pytest.raises(ValueError, match="targets"):
+        BallBalancing(dataclasses.replace(load_ball_scenario())).simulate_targets(np.zeros((3, 3)))
