@@ -31,7 +31,7 @@
       <material name="base_grey"><color rgba="0.4 0.4 0.4 1"/></material>
     </visual>
     <visual>
-      <origin xyz="-0.3 0 0.5"/>
+      <origin xyz="-0.3 0 -0.5"/>
       <geometry><box size="0.06 0.06 1.0"/></geometry>
       <material name="base_grey"/>
     </visual>
