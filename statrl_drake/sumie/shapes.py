@@ -41,6 +41,7 @@ Coordinates are pixels ``(x, y)`` with ``y`` pointing down (OpenCV's convention)
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -410,9 +411,15 @@ def training_library(size: int = 160) -> list[StrokeShape]:
     part ``L_j`` (10 x 8), the ink styles cycling through :data:`INK_STYLES`.
 
     Each shape is drawn on its own ``size x size`` canvas heading down (the stroke direction
-    of Figure 7.8(b)). The list order is the training queue.
+    of Figure 7.8(b)). The list order is the training queue. Built once per ``size`` and
+    cached (the shapes are shared: do not modify their arrays).
     """
-    shapes = []
+    return list(_training_library(int(size)))
+
+
+@functools.lru_cache(maxsize=4)
+def _training_library(size: int) -> tuple[StrokeShape, ...]:
+    shapes: list[StrokeShape] = []
     for i, upper in enumerate(_UPPER):
         for j, lower in enumerate(_LOWER):
             k = len(shapes)
@@ -425,7 +432,7 @@ def training_library(size: int = 160) -> list[StrokeShape]:
                     meta={"upper": i, "lower": j},
                 )
             )
-    return shapes
+    return tuple(shapes)
 
 
 def new_shapes(n: int = 8, seed: int = 12345, size: int = 200) -> list[StrokeShape]:

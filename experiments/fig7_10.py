@@ -1,0 +1,181 @@
+"""Figure 7.10: return and computation time of RL vs dynamic programming (§7.4.3).
+
+RL: the policy trained as in Figure 7.9 (one training run per trial) draws each evaluation
+shape from its start point with its mean action, ``T = 32`` moves. DP
+(:func:`statrl_drake.sumie.dp.dp_stroke`, after Xie et al. 2011): the best 32-move stroke
+over ``M`` footprint candidates per step, for each ``M`` of ``candidates``. Both are scored
+by the same exact reward, the discounted return of their 32 moves (upper limit 27.50).
+Times: DP's search per stroke; RL's drawing per stroke (applying the learned policy, what
+replaces the search once trained); RL's training time is reported beside it.
+
+Evaluation shapes: the first ``n_shapes`` of :func:`statrl_drake.sumie.shapes.new_shapes`
+(long enough for 32 moves, not in the training queue).
+
+The book: DP's best return is 26.27 at 180 candidates, RL's 26.44, and RL is about 50 times
+faster. The summary gives both returns, the DP time at every ``M``, and the time ratio at
+DP's best ``M``.
+
+Full run: ``statrl run fig7_10`` (1 trial).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from statrl_drake.sumie import brush as B
+from statrl_drake.sumie import dp as DP
+from statrl_drake.sumie import env as E
+from statrl_drake.sumie import shapes as S
+
+NAME = "fig7_10"
+REPRODUCES = "Figure 7.10: return and computation time of RL and DP vs footprint candidates"
+BOOK = {"dp_best": 26.27, "dp_best_candidates": 180, "rl": 26.44, "speedup": 50.0}
+
+
+@dataclass
+class Config:
+    """Settings of Figure 7.10 (defaults: the full run)."""
+
+    n_trials: int = 1
+    """Training runs (each evaluated on the same shapes)."""
+    style: str = "upright"
+    """Brush style of the comparison."""
+    candidates: list = field(default_factory=lambda: [5, 10, 20, 40, 60, 100, 140, 180, 240])
+    """Numbers M of DP footprint candidates per step."""
+    n_shapes: int = 3
+    """Evaluation shapes."""
+    n_moves: int = 32
+    """Moves per stroke T."""
+    gamma: float = 0.99
+    n_iterations: int = 50
+    """REINFORCE updates of the RL policy (as Figure 7.9)."""
+    n_episodes: int = 300
+    learning_rate: float = 0.1
+    n_train_shapes: int = 80
+
+    def quick(self) -> Config:
+        return dataclasses.replace(
+            self,
+            candidates=[5, 10],
+            n_shapes=1,
+            n_moves=6,
+            n_iterations=2,
+            n_episodes=10,
+            n_train_shapes=4,
+        )
+
+
+def eval_shapes(config: Config) -> list:
+    return S.new_shapes(max(config.n_shapes, 1))[: config.n_shapes]
+
+
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    total = 1 + len(config.candidates)
+    t0 = time.perf_counter()
+    result = E.train(
+        S.training_library()[: config.n_train_shapes],
+        config.style,
+        n_iterations=config.n_iterations,
+        n_episodes=config.n_episodes,
+        horizon=config.n_moves,
+        gamma=config.gamma,
+        learning_rate=config.learning_rate,
+        rng=np.random.default_rng(seed),
+    )
+    train_seconds = time.perf_counter() - t0
+    if progress is not None:
+        progress(1, total)
+    shapes = eval_shapes(config)
+    policy = E.policy_with(result.final_params)
+    bank = B.ShapeBank.of(shapes)
+    t0 = time.perf_counter()
+    strokes = E.draw(bank, policy, config.style, max_steps=config.n_moves)
+    rl_seconds = (time.perf_counter() - t0) / len(shapes)
+    rl = {
+        "return": float(np.mean([s.discounted_return(config.gamma) for s in strokes])),
+        "seconds": rl_seconds,
+        "train_seconds": train_seconds,
+        "final_params": result.final_params.tolist(),
+    }
+    dp = {}
+    for n, m in enumerate(config.candidates):
+        res = [
+            DP.dp_stroke(bank, k, config.style, m, config.n_moves, config.gamma)
+            for k in range(len(shapes))
+        ]
+        dp[str(m)] = {
+            "return": float(np.mean([r.discounted_return(config.gamma) for r in res])),
+            "seconds": float(np.mean([r.seconds for r in res])),
+        }
+        if progress is not None:
+            progress(n + 2, total)
+    return {"rl": rl, "dp": dp}
+
+
+def summarize(config: Config, trials: list[dict]) -> dict:
+    keys = [str(m) for m in config.candidates]
+    dp = {
+        m: {
+            "return": float(np.mean([t["dp"][m]["return"] for t in trials])),
+            "seconds": float(np.mean([t["dp"][m]["seconds"] for t in trials])),
+        }
+        for m in keys
+    }
+    rl = {
+        name: float(np.mean([t["rl"][name] for t in trials]))
+        for name in ("return", "seconds", "train_seconds")
+    }
+    best = max(keys, key=lambda m: (dp[m]["return"], -int(m)))
+    limit = float(np.sum(config.gamma ** np.arange(config.n_moves)))
+    return {
+        "rl": rl,
+        "dp": dp,
+        "upper_limit": limit,
+        "dp_best": {"candidates": int(best), **dp[best]},
+        "speedup_at_dp_best": dp[best]["seconds"] / max(rl["seconds"], 1e-12),
+        "dp_time_growth": dp[keys[-1]]["seconds"] / max(dp[keys[0]]["seconds"], 1e-12),
+        "claim": {
+            "book": BOOK,
+            "rl_at_least_dp_best": bool(rl["return"] >= dp[best]["return"] - 1e-9),
+            "rl_faster": bool(dp[best]["seconds"] > rl["seconds"]),
+        },
+        "n_trials": len(trials),
+    }
+
+
+def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = np.array(config.candidates)
+    ret = np.array([summary["dp"][str(k)]["return"] for k in m])
+    sec = np.array([summary["dp"][str(k)]["seconds"] for k in m])
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    a1.plot(m, ret, "o-", label="DP")
+    a1.axhline(summary["rl"]["return"], color="C3", label="RL")
+    a1.axhline(summary["upper_limit"], color="k", ls="--", lw=1, label="upper limit")
+    a1.set_xlabel("footprint candidates per step")
+    a1.set_ylabel("return")
+    a1.set_title("(a) return")
+    a1.legend(loc="lower right")
+    a1.grid(alpha=0.3)
+    a2.semilogy(m, sec, "o-", label="DP search")
+    a2.axhline(summary["rl"]["seconds"], color="C3", label="RL drawing")
+    a2.set_xlabel("footprint candidates per step")
+    a2.set_ylabel("seconds per stroke")
+    a2.set_title("(b) computation time")
+    a2.legend()
+    a2.grid(alpha=0.3, which="both")
+    fig.suptitle(f"Figure 7.10: RL vs DP, {config.style} style, {config.n_shapes} shapes")
+    fig.tight_layout()
+    path = pathlib.Path(out_dir) / "fig7_10.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]
