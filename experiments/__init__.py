@@ -42,6 +42,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "fig5_4",
     "fig5_5",
     "fig5_7",
+    "fig6_2",
     "fig6_6",
     "fig6_6_camera",
     "fig7_4",
