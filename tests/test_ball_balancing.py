@@ -135,3 +135,23 @@ def test_bad_scenarios_raise(tmp_path):
         load_ball_scenario(bad)
     with pytest.raises(ValueError, match="targets"):
         BallBalancing(dataclasses.replace(load_ball_scenario())).simulate_targets(np.zeros((3, 3)))
+
+
+def test_gym_env_steps_like_the_diagram(env):
+    pytest.importorskip("gymnasium")
+    from statrl_drake.drake.ball_balancing import make_ball_gym_env
+
+    gym_env = make_ball_gym_env(max_episode_steps=5)
+    obs, _ = gym_env.reset(seed=7)
+    x0 = env.sample_initial_state(np.random.default_rng(7))
+    targets = np.array([[0.02, -0.01]] * 5)
+    states, _, _ = env.simulate_targets(targets, x0=x0)
+    np.testing.assert_allclose(obs, states[0], atol=1e-12)
+    for k in range(5):
+        obs, reward, terminated, truncated, _ = gym_env.step(targets[k])
+        np.testing.assert_allclose(obs, states[k + 1], atol=1e-9)
+        expected = ball_reward(states[k + 1], targets[k], BallRewardSpec()).sum()
+        assert reward == pytest.approx(expected)
+    assert truncated and not terminated
+    with pytest.raises(ValueError, match="action"):
+        gym_env.step(np.array([np.nan, 0.0]))

@@ -79,6 +79,7 @@ __all__ = [
     "ball_reward",
     "book_policy",
     "load_ball_scenario",
+    "make_ball_gym_env",
 ]
 
 BOOK_CENTERS = np.array(
@@ -375,6 +376,8 @@ class BallBalancing:
 
     # ----------------------------------------------------------- diagram
     def _build(self, policy) -> dict:
+        """The diagram; ``policy=None`` exports the interpolator's target input as the
+        diagram input ``action`` and the observer's output as ``observation`` (Gymnasium)."""
         s = self.scenario
         builder = DiagramBuilder()
         handle = add_plant(builder, s.plant_scenario())
@@ -385,14 +388,19 @@ class BallBalancing:
             "ball_observer", BallOnTrayObserver(plant, tray, ball_body.body_frame())
         )
         builder.Connect(plant.get_state_output_port(), observer.get_input_port())
-        policy_system = builder.AddNamedSystem(
-            "policy", PolicySystem(policy, 4, s.control_period, action_dim=2)
-        )
-        builder.Connect(observer.get_output_port(), policy_system.get_input_port())
         interp = builder.AddNamedSystem(
             "interpolator", TargetInterpolator(2, s.control_period, s.interpolation)
         )
-        builder.Connect(policy_system.GetOutputPort("command"), interp.get_input_port())
+        policy_system = None
+        if policy is None:
+            builder.ExportInput(interp.get_input_port(), "action")
+            builder.ExportOutput(observer.get_output_port(), "observation")
+        else:
+            policy_system = builder.AddNamedSystem(
+                "policy", PolicySystem(policy, 4, s.control_period, action_dim=2)
+            )
+            builder.Connect(observer.get_output_port(), policy_system.get_input_port())
+            builder.Connect(policy_system.GetOutputPort("command"), interp.get_input_port())
 
         layout = handle.layout
         nx = handle.n_state
@@ -643,3 +651,77 @@ class _ScriptedTargets:
         k = min(self._k, self.targets.shape[0] - 1)
         self._k += 1
         return self.targets[k][None, :]
+
+
+def make_ball_gym_env(
+    scenario: BallBalancingScenario | str | os.PathLike | None = None,
+    max_episode_steps: int | None = -1,
+):
+    """The ball-balancing task as a ``gymnasium.Env`` through ``pydrake.gym.DrakeGymEnv``.
+
+    Action: the target angles ``(a_roll, a_pitch)`` of one decision (unbounded ``Box``);
+    observation: ``(x_roll, xdot_roll, x_pitch, xdot_pitch)``; reward: the sum of the two
+    axes' rewards of :func:`ball_reward`; ``terminated`` when the ball leaves the tray.
+    Decision ``k`` ends at ``k * 0.2`` s (see :mod:`statrl_drake.drake.gym` on
+    ``DrakeGymEnv``'s own step). ``max_episode_steps=-1`` truncates at the horizon,
+    ``None`` returns the env without a time limit. Needs the optional ``gymnasium``.
+    """
+    from pydrake.gym import DrakeGymEnv
+
+    from statrl_drake.drake.gym import _import_gymnasium
+
+    gym = _import_gymnasium()
+    task = BallBalancing(scenario)
+    b = task._build(None)
+    period, radius = task.control_period, task.scenario.tray_radius
+    diagram, simulator = b["diagram"], b["simulator"]
+    stream = {"rng": np.random.default_rng()}
+    last = {}
+
+    def reward(system, context) -> float:
+        obs = np.asarray(b["observer"].get_output_port().Eval(
+            b["observer"].GetMyContextFromRoot(context)), dtype=float)  # fmt: skip
+        if np.hypot(obs[0], obs[2]) > radius:
+            return 0.0
+        return float(ball_reward(obs, last["action"], task.scenario.reward).sum())
+
+    def reset_handler(sim, context, seed) -> None:
+        if seed is not None:
+            stream["rng"] = np.random.default_rng(seed)
+        x0 = task.sample_initial_state(stream["rng"])
+        context.SetTime(0.0)
+        b["plant"].SetPositionsAndVelocities(b["plant"].GetMyMutableContextFromRoot(context), x0)
+        b["interp"].reset(context, x0[b["joint_index"][:2]])
+        sim.Initialize()
+
+    class BallGymEnv(DrakeGymEnv):
+        """``DrakeGymEnv`` whose decision ``k`` ends at ``k * period``; ends on a fall."""
+
+        def step(self, action):
+            a = np.asarray(action, dtype=float).reshape(-1)
+            if a.shape != (2,) or not np.all(np.isfinite(a)):
+                raise ValueError(f"action must be 2 finite target angles, got {action!r}")
+            context = self.simulator.get_mutable_context()
+            k = round(context.get_time() / period) + 1
+            self.action_port.FixValue(context, a)
+            last["action"] = a
+            self.simulator.AdvanceTo(k * period)
+            obs = self.observation_port.Eval(context)
+            fell = bool(np.hypot(obs[0], obs[2]) > radius)
+            return obs, self.reward(diagram, context), fell, False, {}
+
+    inf = np.full(4, np.inf)
+    env = BallGymEnv(
+        simulator=simulator,
+        time_step=period,
+        action_space=gym.spaces.Box(-np.inf, np.inf, (2,), dtype=np.float64),
+        observation_space=gym.spaces.Box(-inf, inf, dtype=np.float64),
+        reward=reward,
+        action_port_id="action",
+        observation_port_id="observation",
+        reset_handler=reset_handler,
+    )
+    if max_episode_steps is None:
+        return env
+    steps = task.horizon if max_episode_steps == -1 else int(max_episode_steps)
+    return gym.wrappers.TimeLimit(env, max_episode_steps=steps)
