@@ -73,6 +73,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "table11_1",
     "table11_2",
     "planning_chain",
+    "planning_reach",
 )
 """Names of the book's experiments, each a module ``experiments.<name>``."""
 
