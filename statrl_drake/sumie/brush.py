@@ -72,6 +72,7 @@ __all__ = [
     "ShapeBank",
     "BrushState",
     "start_state",
+    "start_valid",
     "features",
     "step",
     "posture_change",
@@ -303,6 +304,15 @@ def start_state(bank: ShapeBank, shape_index, style: str, capacity: int = 64) ->
         n_circles=np.ones(n, np.intp),
         steps=np.zeros(n, np.intp),
     )
+
+
+def start_valid(bank: ShapeBank, style: str) -> np.ndarray:
+    """Which shapes of the bank admit a footprint at their start point ``(K,)`` bool."""
+    _check_style(style)
+    k = np.arange(len(bank))
+    c = bank.start_points(k)
+    idx, _, _, delta = bank.nearest(k, c)
+    return _posture(bank, k, c, idx, delta, style)[2]
 
 
 def _check_style(style: str) -> None:

@@ -30,7 +30,7 @@ import numpy as np
 
 from statrl_drake.sumie.shapes import INK_STYLES
 
-__all__ = ["N_BRISTLES", "ink_profile", "drop_polygon", "StrokeInk", "Canvas"]
+__all__ = ["N_BRISTLES", "ink_profile", "drop_polygon", "StrokeInk", "Canvas", "stroke_picture"]
 
 N_BRISTLES = 40
 PAPER_RGB = np.array([244, 239, 226], dtype=float) / 255.0
@@ -191,3 +191,24 @@ def _interpolated(c, r, q, k):
         r[i] * (1 - f[:, 0]) + r[i + 1] * f[:, 0],
         q[i] * (1 - f) + q[i + 1] * f,
     )
+
+
+def stroke_picture(
+    shape,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    tips: np.ndarray,
+    seed: int = 0,
+    outline: bool = True,
+    supersample: int = 3,
+) -> np.ndarray:
+    """One stroke painted on its shape's canvas, with the shape's contour as a faint line."""
+    h, w = shape.size
+    canvas = Canvas(h, w, supersample, seed)
+    if len(radii):
+        canvas.paint(centres, radii, tips, style=shape.ink_style, seed=seed)
+    img = canvas.image()
+    if outline:
+        contour = np.round(shape.contour * 16).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(img, [contour], True, (150, 150, 160), 1, cv2.LINE_AA, shift=4)
+    return img

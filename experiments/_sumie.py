@@ -1,0 +1,35 @@
+"""Shared by the §7.4 experiments (fig7_11, fig7_12, fig7_13): a trained brush policy."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from statrl_drake.sumie import env as E
+from statrl_drake.sumie import shapes as S
+
+
+def trained(config, style: str, seed: int, callback=None):
+    """``(policy, SearchResult or None)``: ``config.params[style]`` if given, else a policy
+    trained as in Figure 7.9 with the config's settings."""
+    given = (getattr(config, "params", None) or {}).get(style)
+    if given is not None:
+        return E.policy_with(given), None
+    result = E.train(
+        S.training_library()[: config.n_train_shapes],
+        style,
+        n_iterations=config.n_iterations,
+        n_episodes=config.n_episodes,
+        horizon=config.horizon,
+        gamma=config.gamma,
+        learning_rate=config.learning_rate,
+        rng=np.random.default_rng(seed),
+        callback=callback,
+    )
+    return E.policy_with(result.final_params), result
+
+
+def save_rgb(path, rgb: np.ndarray) -> None:
+    import cv2
+
+    if not cv2.imwrite(str(path), cv2.cvtColor(np.asarray(rgb, np.uint8), cv2.COLOR_RGB2BGR)):
+        raise OSError(f"could not write {path}")
