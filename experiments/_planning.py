@@ -119,8 +119,8 @@ def plot(summary: dict, groups: dict[str, list[str]], title: str, path: pathlib.
         labels = [LABELS[k.split("/")[-1]] for k in keys]
         mean = [summary["final_mean"][k] for k in keys]
         se = [summary["final_se"][k] for k in keys]
-        colours = [("C0" if "lscde" in k else "C1" if "gp" in k else "C2" if "exact" in k
-                    else "C7") for k in keys]  # fmt: skip
+        shade = {"lscde": "C0", "gp": "C1", "exact": "C2"}
+        colours = [shade.get(k.rsplit("_", 1)[-1], "C7") for k in keys]
         ax.barh(range(len(keys)), mean, xerr=se, color=colours, capsize=3)
         ax.set_yticks(range(len(keys)), labels, fontsize=8)
         ax.invert_yaxis()
