@@ -165,3 +165,57 @@ def test_bad_inputs_raise(band_bank):
         B.step(band_bank, st, [np.nan], "upright")
     with pytest.raises(ValueError, match="ink_style"):
         S.StrokeShape.from_mask(np.ones((5, 5)), np.zeros((2, 2)), ink_style="wet")
+
+
+def test_drake_system_and_numpy_path_draw_the_same_stroke():
+    from statrl_drake.sumie.system import draw_in_diagram
+
+    shape = S.training_library()[22]
+    policy = E.policy_with([0.0, -0.3, 0.6, 0.0, 0.0, 0.0, 0.3])
+    for style in B.STYLES:
+        numpy_stroke = E.draw(
+            [shape], policy, style, rng=np.random.default_rng(5), max_steps=12, greedy=False
+        )[0]
+        drake_stroke = draw_in_diagram(shape, policy, style, np.random.default_rng(5), 12)
+        assert numpy_stroke.centres.shape == drake_stroke.centres.shape
+        assert np.array_equal(numpy_stroke.centres, drake_stroke.centres)
+        assert np.array_equal(numpy_stroke.tips, drake_stroke.tips)
+        assert np.array_equal(numpy_stroke.rewards, drake_stroke.rewards)
+        # a different seed gives a different stroke
+        other = draw_in_diagram(shape, policy, style, np.random.default_rng(6), 12)
+        assert not np.array_equal(other.centres, drake_stroke.centres)
+
+
+def test_rendering_is_deterministic_and_looks_like_ink(band):
+    from statrl_drake.sumie.render import Canvas, stroke_picture
+
+    s = E.draw([band], _axis_policy(), "upright")[0]
+    a = stroke_picture(band, s.centres, s.radii, s.tips, seed=4)
+    b = stroke_picture(band, s.centres, s.radii, s.tips, seed=4)
+    assert np.array_equal(a, b) and a.shape == (160, 160, 3) and a.dtype == np.uint8
+    c = Canvas(160, 160, seed=4)
+    c.paint(s.centres, s.radii, s.tips, style="full_ink", seed=4)
+    grey = c.image().mean(axis=2)
+    inside = band.mask > 0
+    # ink inside the shape, paper outside; anti-aliased: intermediate tones on the edge
+    assert grey[inside].mean() < 110 and grey[~inside].mean() > 200
+    edge = (grey > 60) & (grey < 200)
+    assert edge.sum() > 50
+    # the ink fades along the stroke: the start is darker than the end region
+    start = grey[70:90, 25:45].mean()
+    end = grey[70:90, 115:135].mean()
+    assert start < end
+
+
+def test_dp_return_and_cost_grow_sensibly():
+    from statrl_drake.sumie import dp
+
+    bank = B.ShapeBank.of([S.new_shapes(1)[0]])
+    small = dp.dp_stroke(bank, 0, "upright", 3, n_moves=10)
+    big = dp.dp_stroke(bank, 0, "upright", 15, n_moves=10)
+    limit = np.sum(0.99 ** np.arange(10))
+    assert big.rewards.shape == (10,) and 0 <= big.discounted_return(0.99) <= limit + 1e-9
+    # evaluating the DP's own footprints reproduces its rewards
+    again, _, _ = dp.evaluate_footprints(bank, 0, "upright", big.centres)
+    assert np.array_equal(again, big.rewards)
+    assert small.n_candidates == 3 and big.n_candidates == 15
