@@ -227,11 +227,16 @@ def _claims_of(config: Config, first: dict, last: dict) -> dict:
         if env == "noise_free":
             test = _claims.paired(a, b, "without noise LAPI and LSPI end comparable", "lapi",
                                   "lspi")  # fmt: skip
-            test["verdict_two_sided"] = {
-                "not significant": "comparable",
-                "supported": "LAPI higher",
-                "contradicted": "LSPI higher",
-            }.get(test["verdict"], test["verdict"])
+            # "Comparable" is two-sided: neither direction significant at 5 % in total.
+            p_one = test["p_value"]
+            if p_one is None:
+                test["verdict_two_sided"] = test["verdict"]
+            else:
+                test["p_two_sided"] = float(min(1.0, 2 * min(p_one, 1 - p_one)))
+                higher = "LAPI higher" if test["mean_difference"] > 0 else "LSPI higher"
+                test["verdict_two_sided"] = (
+                    "comparable" if test["p_two_sided"] >= _claims.ALPHA else higher
+                )
         else:
             test = _claims.paired(a, b, f"{env}: LAPI ends higher than LSPI", "lapi", "lspi")
         claims[f"{env}_lapi_vs_lspi"] = test
