@@ -4,7 +4,9 @@ A stroke is the sequence of footprints the brush left (each the drop-shaped hull
 circle and tip). Rendering, at ``supersample`` times the canvas resolution:
 
 1. Between consecutive footprints, ``interpolate - 1`` more are put by linear
-   interpolation of centre, radius and tip, so the stroke's edge is smooth.
+   interpolation of centre, radius and tip, so the stroke's edge is smooth. Over the
+   first three footprints the tip grows from the centre to its place (a pressed brush
+   starts blunt).
 2. Each footprint is filled anti-aliased (``cv2.fillPoly`` with ``LINE_AA`` and sub-pixel
    ``shift``) into its own patch, and multiplied by the brush's ink: a tuft of
    :data:`N_BRISTLES` bristles side by side across the footprint (across the direction of
@@ -84,8 +86,10 @@ class StrokeInk:
         rng = np.random.default_rng(seed)
         self.style = style
         self.intensity = float(intensity)
-        self.load = 0.82 + 0.18 * rng.random(N_BRISTLES)
-        self.threshold = rng.random(N_BRISTLES)
+        across = np.linspace(-1.0, 1.0, N_BRISTLES)
+        # Outer bristles hold less ink and run dry first: the edge of a stroke is broken.
+        self.load = (0.82 + 0.18 * rng.random(N_BRISTLES)) * (1.0 - 0.22 * np.abs(across) ** 4)
+        self.threshold = rng.random(N_BRISTLES) * (1.0 - 0.35 * np.abs(across) ** 3)
         self.drift = rng.standard_normal((N_BRISTLES, 4)) * 0.12
         self.spread = 0.05 + 0.05 * rng.random(N_BRISTLES)
 
@@ -131,6 +135,9 @@ class Canvas:
         if not (np.all(np.isfinite(c)) and np.all(np.isfinite(r)) and np.all(np.isfinite(q))):
             raise ValueError("footprints must be finite")
         c, r, q = _interpolated(c, r, q, max(int(interpolate), 1))
+        # The tip trails in as the pressed brush starts to move: a blunt start, not a spike.
+        grow = np.minimum(1.0, np.arange(c.shape[0]) / (3.0 * max(int(interpolate), 1)))
+        q = c + (q - c) * grow[:, None]
         ink = StrokeInk(style, seed, intensity)
         motion = np.gradient(c, axis=0) if c.shape[0] > 1 else np.array([[1.0, 0.0]])
         norm = np.linalg.norm(motion, axis=1, keepdims=True)
