@@ -9,9 +9,29 @@ from statrl_drake.features.base import (
     StateFeatures,
     gaussian_grid_centers,
 )
+from statrl_drake.features.graph import (
+    DiffusionWavelets,
+    GeodesicGaussianKernel,
+    GraphFeatures,
+    GraphLaplacianEigenbasis,
+    GraphNotConnectedError,
+    ShiftedStateActionFeatures,
+    StateGraph,
+    TerminalMask,
+    graph_centers,
+)
 
 __all__ = [
     "ConstantFeature",
+    "DiffusionWavelets",
+    "GeodesicGaussianKernel",
+    "GraphFeatures",
+    "GraphLaplacianEigenbasis",
+    "GraphNotConnectedError",
+    "ShiftedStateActionFeatures",
+    "StateGraph",
+    "TerminalMask",
+    "graph_centers",
     "FeatureConcat",
     "GaussianKernel",
     "LinearStateFeatures",
