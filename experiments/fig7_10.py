@@ -6,7 +6,10 @@ shape from its start point with its mean action, ``T = 32`` moves. DP
 over ``M`` footprint candidates per step, for each ``M`` of ``candidates``. Both are scored
 by the same exact reward, the discounted return of their 32 moves (upper limit 27.50).
 Times: DP's search per stroke; RL's drawing per stroke (applying the learned policy, what
-replaces the search once trained); RL's training time is reported beside it.
+replaces the search once trained); RL's training time is reported beside it. Also
+reported: the return of the initial policy's mean action (``theta = 0``: turn by 0
+relative to the axis, i.e. follow it), a reference for how much the capped reward leaves
+to learn for a deterministic stroke.
 
 Evaluation shapes: the first ``n_shapes`` of :func:`statrl_drake.sumie.shapes.new_shapes`
 (long enough for 32 moves, not in the training queue).
@@ -96,8 +99,12 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
     t0 = time.perf_counter()
     strokes = E.draw(bank, policy, config.style, max_steps=config.n_moves)
     rl_seconds = (time.perf_counter() - t0) / len(shapes)
+    initial = E.draw(bank, E.initial_policy(), config.style, max_steps=config.n_moves)
     rl = {
         "return": float(np.mean([s.discounted_return(config.gamma) for s in strokes])),
+        "initial_policy_return": float(
+            np.mean([s.discounted_return(config.gamma) for s in initial])
+        ),
         "seconds": rl_seconds,
         "train_seconds": train_seconds,
         "final_params": result.final_params.tolist(),
@@ -126,9 +133,11 @@ def summarize(config: Config, trials: list[dict]) -> dict:
         }
         for m in keys
     }
+    names = ("return", "seconds", "train_seconds", "initial_policy_return")
     rl = {
-        name: float(np.mean([t["rl"][name] for t in trials]))
-        for name in ("return", "seconds", "train_seconds")
+        name: float(np.mean([t["rl"][name] for t in trials if name in t["rl"]]))
+        for name in names
+        if any(name in t["rl"] for t in trials)
     }
     best = max(keys, key=lambda m: (dp[m]["return"], -int(m)))
     limit = float(np.sum(config.gamma ** np.arange(config.n_moves)))
