@@ -242,3 +242,17 @@ def la_policy(features):
     from statrl_drake.policies import GibbsPolicy
 
     return GibbsPolicy(features, np.zeros(features.n_features), tau=1.0)
+
+
+@pytest.mark.parametrize(("loss", "params"), [("absolute", None), ("pinball", {"tau": 0.2})])
+def test_dual_form_equals_the_books_primal(loss, params):
+    psi, r = problem(10, n=50)
+    w = np.random.default_rng(10).uniform(0.2, 2.0, 50)
+    primal = solve_loss(psi, r, loss, params, weights=w, form="primal")
+    dual = solve_loss(psi, r, loss, params, weights=w, form="dual")
+    np.testing.assert_allclose(dual.theta, primal.theta, atol=1e-6)
+    assert dual.objective == pytest.approx(primal.objective, rel=1e-8)
+    ridge = solve_loss(psi, r, loss, params, regularizer="ridge", lam=0.1)  # primal: no dual
+    assert ridge.objective > solve_loss(psi, r, loss, params).objective
+    with pytest.raises(ValueError, match="form='dual'"):
+        solve_loss(psi, r, "huber", {"kappa": 1.0}, form="dual")
