@@ -5,8 +5,9 @@ Prints
 
 1. one policy evaluation at the acrobot's size (``scale = 1``: 20 x 150 samples, 405
    kernels; ``scale = 10``: 10 times the episodes) under the squared loss (LSPI's closed
-   form) and the absolute loss (LAPI's LP, Clarabel): wall time, Clarabel's iterations,
-   setup and solve time, and the LP's size (constraints, non-zeros);
+   form) and the absolute loss (LAPI's LP, Clarabel; its dual form, the default, and at
+   ``scale = 1`` also the book's primal form): wall time, Clarabel's iterations, setup and
+   solve time, and the primal LP's size (constraints, non-zeros);
 2. frames per second of the camera path: rendering alone (Drake RgbdSensor, VTK), and
    rendering plus noise plus OpenCV detection.
 
@@ -38,7 +39,7 @@ def _design(scale: int, rng: np.random.Generator):
 
 def bench_evaluation(scales: list[int]) -> None:
     from statrl_drake.value import IllConditionedWarning, solve_q
-    from statrl_drake.value.robust import _program
+    from statrl_drake.value.robust import _program, solve_loss
 
     print("1. one policy evaluation, acrobot design (405 kernels)")
     print(f"   load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
@@ -50,14 +51,16 @@ def bench_evaluation(scales: list[int]) -> None:
             solve_q(design)
             t_sq = time.perf_counter() - t0
         _, _, a, _, _, _ = _program(design.psi, design.rewards, np.ones(design.n), "absolute", {})
-        t0 = time.perf_counter()
-        fit = solve_q(design, loss="absolute")
-        t_abs = time.perf_counter() - t0
-        s = fit.solver
-        print(f"   T = {design.n:6d}: squared {t_sq:7.3f} s | absolute {t_abs:7.2f} s "
-              f"(Clarabel {s.iterations} iterations, setup {s.setup_time:.2f} s, solve "
-              f"{s.solve_time:.2f} s; LP {a.shape[0]} constraints x {a.shape[1]} variables, "
-              f"{a.nnz} non-zeros)", flush=True)  # fmt: skip
+        forms = ("dual", "primal") if scale == 1 else ("dual",)
+        for form in forms:
+            t0 = time.perf_counter()
+            fit = solve_loss(design.psi, design.rewards, "absolute", form=form)
+            t_abs = time.perf_counter() - t0
+            print(f"   T = {design.n:6d}: squared {t_sq:7.3f} s | absolute ({form}) {t_abs:7.2f} s "
+                  f"(Clarabel {fit.iterations} iterations, setup {fit.setup_time:.2f} s, solve "
+                  f"{fit.solve_time:.2f} s)", flush=True)  # fmt: skip
+        print(f"   the book's primal LP: {a.shape[0]} constraints x {a.shape[1]} variables, "
+              f"{a.nnz} non-zeros (sparse)", flush=True)  # fmt: skip
 
 
 def bench_camera(n_frames: int) -> None:
