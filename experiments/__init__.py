@@ -31,6 +31,9 @@ __all__ = [
 EXPERIMENTS: tuple[str, ...] = (
     "fig1_8",
     "ch2_lspi",
+    "fig3_2",
+    "fig3_3",
+    "fig3_4",
     "classic_lspi",
     "fig4_2",
     "fig4_3",
