@@ -134,7 +134,9 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     q_sampled: dict = {}
     right_share: dict = {}
     for key in config.losses:
-        q[key], choice[key], q_sampled[key], right_share[key] = {}, {}, {}, {}
+        q[key], choice[key] = {}, {}
+        if key in config.sampled_losses:
+            q_sampled[key], right_share[key] = {}, {}
         for variant in VARIANTS:
             values = exact_q(key, variant == "negated")
             q[key][variant] = dict(zip(ACTIONS, values, strict=True))
