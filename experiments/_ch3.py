@@ -231,3 +231,158 @@ def save(fig, path: pathlib.Path) -> list:
     fig.savefig(path, dpi=110)
     pyplot().close(fig)
     return [path]
+
+
+# ------------------------------------------------------------------ the robot arm (§3.3.1)
+ARM_METHODS = ("ggk", "ogk")
+
+
+@dataclass
+class ArmConfig:
+    """Settings of the arm experiments (defaults: the book's protocol where it gives one).
+
+    Data: ``n_series`` series of ``series_length`` random moves from random start states
+    (the book: 50 x 1,000); the graph has unit edge weights; the first centres are the goal
+    states, the rest drawn uniformly from the other nodes; GGKs use the shifting scheme
+    (eq. 3.3), OGKs (same centres and width, in joint-angle grid steps) the copy (eq. 3.1).
+    The kernel width is not in the book: ``sigma`` grid steps (one step is 5 degrees).
+    Bellman-residual LSPI, greedy improvement. Success: the greedy policy brings the hand
+    to the object within ``max_test_steps`` moves; ``success_rate`` is the fraction of
+    non-goal start states from which it does (every start once, so it is exact for a
+    uniformly random start).
+    """
+
+    n_trials: int = 30
+    n_series: int = 50
+    series_length: int = 1000
+    n_kernels: tuple[int, ...] = (5, 10, 16, 20, 25, 30, 40)
+    sigma: float = 20.0
+    estimator: str = "bellman_residual"
+    max_iterations: int = 10
+    max_test_steps: int = 200
+    methods: tuple[str, ...] = ARM_METHODS
+
+    def quick(self) -> ArmConfig:
+        return dataclasses.replace(
+            self, n_trials=1, series_length=500, n_kernels=(10,), max_iterations=1
+        )
+
+
+_ARM = {}
+
+
+def arm_task():
+    """The arm task, built once per process (its collision tables take a few seconds)."""
+    if "arm" not in _ARM:
+        from statrl_drake.drake.arm import TwoJointArm
+
+        _ARM["arm"] = TwoJointArm()
+    return _ARM["arm"]
+
+
+def arm_features(arm, graph, centers, sigma: float) -> dict:
+    goals = arm.goal_states
+    ggk = GeodesicGaussianKernel(graph, centers, sigma)
+    ogk = GaussianKernel(graph.coordinates[centers], sigma, transform=arm.coordinates_of)
+    return {
+        "ggk": ShiftedStateActionFeatures(ggk, 4, terminal=goals),
+        "ogk": StateActionCopy(TerminalMask(ogk, goals), 4),
+    }
+
+
+def arm_fit(config: ArmConfig, arm, data, features):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IllConditionedWarning)
+        return policy_iteration(
+            features,
+            arm.gamma,
+            episodes=data,
+            estimator=config.estimator,
+            max_iterations=config.max_iterations,
+        )
+
+
+def arm_data(config: ArmConfig, seed: int):
+    arm = arm_task()
+    rng = np.random.default_rng(seed)
+    data = arm.rollout(UniformPolicy(4), config.n_series, config.series_length, rng)
+    graph = StateGraph.from_episodes(data, transform=arm.coordinates_of)
+    return arm, rng, data, graph
+
+
+def arm_trial(config: ArmConfig, seed: int, progress=None, keep_values: bool = False) -> dict:
+    """One run: for every kernel count, GGK and OGK policies and their success rates."""
+    arm, rng, data, graph = arm_data(config, seed)
+    centers_rng = np.random.default_rng(rng.integers(2**32))
+    all_centers = graph_centers(
+        graph, max(config.n_kernels), centers_rng, goals=arm.goal_states, missing_goals="skip"
+    )
+    states = arm.states_deg
+    start_ok = np.ones(arm.n_states, dtype=bool)
+    start_ok[arm.goal_indices] = False
+    out: dict = {
+        "n_nodes": graph.n_nodes,
+        "n_edges": graph.n_edges,
+        "n_states": arm.n_states,
+        "n_goals": int(arm.goal_indices.size),
+        "success_rate": {m: [] for m in config.methods},
+        "reaches_from_start": {m: [] for m in config.methods},
+    }
+    total = len(config.n_kernels) * len(config.methods)
+    done = 0
+    for k in config.n_kernels:
+        # Nested centre sets: the first k of one draw (goals first).
+        feats = arm_features(arm, graph, all_centers[:k], config.sigma)
+        for method in config.methods:
+            result = arm_fit(config, arm, data, feats[method])
+            greedy = result.policy.greedy_actions(states)
+            steps = arm.greedy_paths(greedy, config.max_test_steps)
+            out["success_rate"][method].append(float(np.mean(steps[start_ok] >= 0)))
+            out["reaches_from_start"][method].append(bool(steps[arm.start] >= 0))
+            if keep_values:
+                q = feats[method].q_values(states, result.theta)
+                out.setdefault("values", {})[method] = q.max(axis=1).tolist()
+                out.setdefault("greedy", {})[method] = greedy.tolist()
+            done += 1
+            if progress is not None:
+                progress(done, total)
+    return out
+
+
+def arm_image(arm, values: np.ndarray) -> np.ndarray:
+    """``(elbow, shoulder)`` image of per-state values (NaN where no state), for imshow."""
+    img = np.full(arm.grid_shape, np.nan)
+    flat = arm._flat_index(arm.states_deg)
+    img.flat[flat] = values
+    return img.T
+
+
+def arm_extent(arm) -> tuple[float, float, float, float]:
+    h = arm.step_deg / 2
+    return (arm.axes[0][0] - h, arm.axes[0][-1] + h, arm.axes[1][0] - h, arm.axes[1][-1] + h)
+
+
+def show_arm(ax, arm, values, title, log=True, path=None, floor=1e-4):
+    v = np.asarray(values, dtype=float)
+    if log:
+        v = np.log10(np.maximum(v, floor))
+    im = ax.imshow(
+        arm_image(arm, v), origin="lower", extent=arm_extent(arm), aspect="auto", cmap="viridis"
+    )
+    free = np.zeros(arm.n_states)
+    mask = np.isnan(arm_image(arm, free))
+    ax.imshow(
+        np.where(mask, 1.0, np.nan), origin="lower", extent=arm_extent(arm), aspect="auto",
+        cmap="gray_r", vmin=0, vmax=1,
+    )  # fmt: skip
+    g = arm.goal_states
+    ax.plot(g[:, 0], g[:, 1], "s", mfc="none", mec="red", ms=4, label="goal (hand on object)")
+    if path is not None:
+        p = arm.states_deg[path]
+        ax.plot(p[:, 0], p[:, 1], "-", color="white", lw=1.5)
+        ax.plot(p[0, 0], p[0, 1], "o", color="white")
+        ax.annotate("A", p[0], color="white", xytext=(4, 4), textcoords="offset points")
+    ax.set_xlabel("shoulder angle theta1 [deg]")
+    ax.set_ylabel("elbow angle theta2 [deg]")
+    ax.set_title(title, fontsize=9)
+    return im

@@ -329,19 +329,24 @@ def graph_centers(
     n_centers: int,
     rng: np.random.Generator,
     goals: np.ndarray | None = None,
+    missing_goals: str = "error",
 ) -> np.ndarray:
     """Node indices of ``n_centers`` kernel centres: the goal states first, the rest drawn
     uniformly without replacement from the other nodes (§3.2.2, §3.3.1).
 
-    ``goals`` are states (``(g, ds)``); each must be a node. With ``n_centers <= g`` only
-    the first ``n_centers`` goals are used.
+    ``goals`` are states (``(g, ds)``); each must be a node, unless
+    ``missing_goals="skip"``, which leaves out the goals the samples never visited. With
+    ``n_centers <= g`` only the first ``n_centers`` goals are used.
     """
+    if missing_goals not in ("error", "skip"):
+        raise ValueError(f"missing_goals must be 'error' or 'skip', got {missing_goals!r}")
     if int(n_centers) < 1 or int(n_centers) > graph.n_nodes:
         raise ValueError(f"n_centers must be in [1, {graph.n_nodes}], got {n_centers}")
     n_centers = int(n_centers)
     goal_idx = np.zeros(0, dtype=np.int64)
     if goals is not None and np.size(goals):
-        goal_idx, _ = graph.locate(goals, exact=True)
+        goal_idx, dist = graph.locate(goals, exact=missing_goals == "error")
+        goal_idx = goal_idx[dist <= _EXACT_TOL]
         goal_idx = np.asarray(list(dict.fromkeys(goal_idx.tolist())), dtype=np.int64)
     if goal_idx.size >= n_centers:
         return goal_idx[:n_centers]
@@ -623,8 +628,8 @@ class ShiftedStateActionFeatures(StateActionCopy):
                 raise ValueError(f"successor matrix {i} has shape {op.shape}, expected ({n}, {n})")
             table[:, :, i] = op @ values
         if terminal is not None and np.size(terminal):
-            term, _ = base.graph.locate(terminal, exact=True)
-            table[term] = 0.0
+            term, dist = base.graph.locate(terminal)
+            table[term[dist <= _EXACT_TOL]] = 0.0  # terminal states never visited: no node
         self.base = base
         self.n_actions = m
         self.n_basis = p

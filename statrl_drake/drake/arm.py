@@ -1,0 +1,417 @@
+"""The two-joint planar arm among obstacles of book §3.3.1, on Drake geometry.
+
+:class:`TwoJointArm` builds the robot and its workspace from ``systems/two_joint_arm.yaml``
+(model directives into ``models/urdf/two_joint_arm.urdf`` and ``arm_workspace.urdf``) as a
+Drake ``RobotDiagram`` (MultibodyPlant + SceneGraph), and turns it into the book's
+deterministic grid task. Every collision question is answered by Drake: which joint-angle
+grid points are collision-free (``SceneGraphCollisionChecker.CheckConfigsCollisionFree``),
+which 5-degree moves are free along the whole swept motion
+(``CheckEdgesCollisionFree``, configurations ``edge_step_deg`` apart), and where the hand
+touches the object (the signed distance of their geometries from SceneGraph's
+``QueryObject``). The task tables are computed once, at construction; rollouts are then
+batched numpy, like :class:`~statrl_drake.envs.tabular.TabularMDP`'s.
+
+**Observation.** ``(theta1, theta2)`` in degrees: the shoulder angle from the world's +x
+axis and the elbow angle relative to the upper arm, on the scenario's 5-degree grid.
+
+**Action.** ``0..3``: shoulder +5, shoulder -5, elbow +5, elbow -5 degrees
+(:data:`ARM_ACTIONS`).
+
+**Dynamics.** Deterministic. A move leaving the grid, ending in collision, or whose swept
+arm hits the obstacle is refused: the arm stays where it is. The states are the
+collision-free grid points connected by free moves to the start ``A`` (grid points that
+only free moves from elsewhere cannot reach would be a separate task).
+
+**Reward.** ``+1`` for a move that brings the hand into contact with the object (a *goal*
+state: signed distance at most ``touch.distance``); the object itself is left out of the
+motion checks so the hand may touch it. Goal states are absorbing with reward 0, which
+stands for the end of the episode (as in :class:`~statrl_drake.envs.maze.GridMaze`).
+
+**Start state.** Uniform over the non-goal states (the book draws a random start for each
+series of random moves); ``start`` is the fixed start ``A`` of figs. 3.6-3.9.
+
+**Source.** Sugiyama (2015), *Statistical Reinforcement Learning*, §3.3.1. The book's
+figure 3.5 is missing; link lengths, the obstacle and the object are our choice (see the
+URDFs). Its graph has 1,605 nodes and 16 goal states; this one's sizes are ``n_states``
+and ``goal_indices``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from statrl_drake.data import Episodes, as_action_indices
+from statrl_drake.drake.scenario import models_package_xml, systems_dir
+from statrl_drake.features.base import as_state_batch
+
+__all__ = ["ARM_ACTIONS", "TwoJointArm", "load_arm_scenario"]
+
+ARM_ACTIONS = ("shoulder+", "shoulder-", "elbow+", "elbow-")
+_DELTAS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])
+
+_REQUIRED = ("directives", "robot_model", "joints", "grid", "edge_step_deg", "touch", "gamma")
+
+
+def load_arm_scenario(scenario: str | os.PathLike | dict = "two_joint_arm") -> dict:
+    """The arm scenario as a dict: a name in ``systems/``, a YAML path, or a dict."""
+    if isinstance(scenario, dict):
+        data = dict(scenario)
+    else:
+        path = Path(scenario)
+        if not path.suffix:
+            path = systems_dir() / f"{scenario}.yaml"
+        data = yaml.safe_load(path.read_text())
+    missing = [k for k in _REQUIRED if k not in data]
+    if missing:
+        raise ValueError(f"arm scenario lacks {missing}")
+    grid = data["grid"]
+    if not grid.get("step_deg", 0) > 0:
+        raise ValueError("grid.step_deg must be positive")
+    for joint in data["joints"]:
+        lo, hi = grid[joint]
+        if not hi > lo:
+            raise ValueError(f"grid.{joint} must be [first, last] with last > first")
+    if not 0 <= float(data["gamma"]) < 1:
+        raise ValueError("gamma must be in [0, 1)")
+    return data
+
+
+def build_arm_diagram(scenario: dict, meshcat=None):
+    """``(builder_or_diagram, plant, scene_graph)``: the scenario's models, finalised.
+
+    Without ``meshcat`` a ``RobotDiagram`` (what the collision checker needs); with it a
+    plain diagram with a MeshcatVisualizer for recordings.
+    """
+    from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
+
+    directives = LoadModelDirectivesFromString(
+        yaml.safe_dump({"directives": scenario["directives"]})
+    )
+    if meshcat is None:
+        from pydrake.planning import RobotDiagramBuilder
+
+        builder = RobotDiagramBuilder(time_step=0.0)
+        parser = builder.parser()
+        parser.package_map().AddPackageXml(str(models_package_xml()))
+        ProcessModelDirectives(directives, builder.plant(), parser)
+        builder.plant().Finalize()
+        return builder.Build()
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(models_package_xml()))
+    ProcessModelDirectives(directives, plant, parser)
+    plant.Finalize()
+    visualizer = MeshcatVisualizer.AddToBuilder(
+        builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=0.1)
+    )
+    return builder.Build(), plant, visualizer
+
+
+class TwoJointArm:
+    """The arm task of §3.3.1 (see the module docstring).
+
+    Parameters
+    ----------
+    scenario:
+        Name in ``systems/`` (default ``"two_joint_arm"``), a YAML path, or a dict.
+
+    Attributes
+    ----------
+    states_deg:
+        ``(S, 2)`` joint angles of the states, degrees.
+    next_index:
+        ``(S, 4)`` index of the next state of each action (itself when refused).
+    refused:
+        ``(S, 4)`` bool: the move is refused.
+    blocked_by_collision:
+        ``(S, 4)`` bool: refused because of a collision (not because it leaves the grid).
+    goal_indices:
+        Indices of the goal states (the hand touches the object).
+    start:
+        Index of the start state ``A``.
+    grid_shape, n_states, n_actions, gamma.
+    """
+
+    def __init__(self, scenario: str | os.PathLike | dict = "two_joint_arm") -> None:
+        from pydrake.planning import SceneGraphCollisionChecker
+
+        sc = load_arm_scenario(scenario)
+        self.scenario = sc
+        self.gamma = float(sc["gamma"])
+        self.step_deg = float(sc["grid"]["step_deg"])
+        joints = list(sc["joints"])
+        axes = []
+        for joint in joints:
+            lo, hi = (float(v) for v in sc["grid"][joint])
+            n = int(round((hi - lo) / self.step_deg)) + 1
+            axes.append(lo + self.step_deg * np.arange(n))
+        self.axes = axes
+        self.grid_shape = (axes[0].size, axes[1].size)
+        diagram = build_arm_diagram(sc)
+        plant = diagram.plant()
+        arm = plant.GetModelInstanceByName(sc["robot_model"])
+        checker = SceneGraphCollisionChecker(
+            model=diagram,
+            robot_model_instances=[arm],
+            edge_step_size=math.radians(float(sc["edge_step_deg"])),
+            env_collision_padding=0.0,
+            self_collision_padding=0.0,
+        )
+        self._checker = checker
+        plant = checker.plant()
+        touch = sc["touch"]
+        obj = plant.GetBodyByName(touch["object_body"])
+        for body_index in plant.GetBodyIndices(arm):
+            checker.SetCollisionFilteredBetween(plant.get_body(body_index), obj, True)
+        self._plant = plant
+        self._joint_q = [plant.GetJointByName(j, arm).position_start() for j in joints]
+        self._nq = plant.num_positions()
+
+        # 1. Collision-free grid points.
+        g1, g2 = np.meshgrid(axes[0], axes[1], indexing="ij")
+        grid_deg = np.stack([g1.ravel(), g2.ravel()], axis=1)
+        free = np.array(checker.CheckConfigsCollisionFree(list(self._q(grid_deg))), dtype=bool)
+        # 2. Free moves between grid neighbours (each undirected edge checked once).
+        n1, n2 = self.grid_shape
+        flat = np.arange(n1 * n2).reshape(n1, n2)
+        pairs = [
+            np.stack([flat[:-1, :].ravel(), flat[1:, :].ravel()], axis=1),
+            np.stack([flat[:, :-1].ravel(), flat[:, 1:].ravel()], axis=1),
+        ]
+        pairs = np.concatenate(pairs)
+        pairs = pairs[free[pairs[:, 0]] & free[pairs[:, 1]]]
+        q_all = self._q(grid_deg)
+        edges = [(q_all[a], q_all[b]) for a, b in pairs]
+        edge_free = np.array(checker.CheckEdgesCollisionFree(edges), dtype=bool)
+        ok = {(int(a), int(b)) for (a, b), f in zip(pairs, edge_free, strict=True) if f}
+        # 3. Moves per grid point, then the component reachable from the start.
+        start_deg = np.asarray(sc.get("start_deg", grid_deg[np.flatnonzero(free)[0]]), float)
+        start_flat = self._flat_index(start_deg[None, :])[0]
+        if start_flat < 0 or not free[start_flat]:
+            raise ValueError(f"start_deg {start_deg.tolist()} is not a free grid point")
+        idx2 = np.stack(np.unravel_index(np.arange(n1 * n2), (n1, n2)), axis=1)
+        nxt_flat = np.tile(np.arange(n1 * n2)[:, None], (1, 4))
+        collision = np.zeros((n1 * n2, 4), dtype=bool)
+        for a, d in enumerate(_DELTAS):
+            tgt = idx2 + d
+            inside = (tgt[:, 0] >= 0) & (tgt[:, 0] < n1) & (tgt[:, 1] >= 0) & (tgt[:, 1] < n2)
+            tflat = np.where(inside, tgt[:, 0] * n2 + tgt[:, 1], -1)
+            for k in np.flatnonzero(inside & free):
+                t = int(tflat[k])
+                if (min(k, t), max(k, t)) in ok:
+                    nxt_flat[k, a] = t
+                else:
+                    collision[k, a] = True
+        seen = {start_flat}
+        queue = deque([start_flat])
+        while queue:
+            k = queue.popleft()
+            for t in nxt_flat[k]:
+                if int(t) not in seen:
+                    seen.add(int(t))
+                    queue.append(int(t))
+        keep = np.array(sorted(seen))
+        self._grid_to_state = np.full(n1 * n2, -1, dtype=np.int64)
+        self._grid_to_state[keep] = np.arange(keep.size)
+        self.states_deg = grid_deg[keep]
+        self.n_states, self.n_actions = keep.size, 4
+        self.n_free_grid_points = int(free.sum())
+        self.n_grid_points = n1 * n2
+        self.refused = nxt_flat[keep] == keep[:, None]
+        self.blocked_by_collision = collision[keep]
+        self.start = int(self._grid_to_state[start_flat])
+        # 4. Goal states: the hand touches the object.
+        self.goal_distance = self._touch_distances(self.states_deg, touch)
+        goal = self.goal_distance <= float(touch["distance"])
+        if not goal.any():
+            raise ValueError("no reachable state touches the object; move it or the obstacle")
+        self.goal_indices = np.flatnonzero(goal)
+        nxt = self._grid_to_state[nxt_flat[keep]]
+        nxt[goal] = np.arange(self.n_states)[goal][:, None]
+        self.next_index = nxt
+        self.rewards = (goal[nxt] & ~goal[:, None]).astype(float)
+        self._goal = goal
+        initial = (~goal).astype(float)
+        self.initial = initial / initial.sum()
+
+    # ------------------------------------------------------------- geometry
+    def _q(self, deg: np.ndarray) -> np.ndarray:
+        q = np.zeros((deg.shape[0], self._nq))
+        for col, start in enumerate(self._joint_q):
+            q[:, start] = np.radians(deg[:, col])
+        return q
+
+    def _flat_index(self, deg: np.ndarray) -> np.ndarray:
+        n1, n2 = self.grid_shape
+        i = np.rint((deg[:, 0] - self.axes[0][0]) / self.step_deg).astype(np.int64)
+        j = np.rint((deg[:, 1] - self.axes[1][0]) / self.step_deg).astype(np.int64)
+        on = (
+            (i >= 0) & (i < n1) & (j >= 0) & (j < n2)
+            & np.isclose(self.axes[0][0] + i * self.step_deg, deg[:, 0])
+            & np.isclose(self.axes[1][0] + j * self.step_deg, deg[:, 1])
+        )  # fmt: skip
+        return np.where(on, i * n2 + j, -1)
+
+    def _touch_distances(self, deg: np.ndarray, touch: dict) -> np.ndarray:
+        plant = self._plant
+        ctx = self._checker.model().CreateDefaultContext()
+        plant_ctx = plant.GetMyMutableContextFromRoot(ctx)
+        ids_a = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(touch["robot_body"]))
+        ids_b = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(touch["object_body"]))
+        out = np.empty(deg.shape[0])
+        for k, q in enumerate(self._q(deg)):
+            plant.SetPositions(plant_ctx, q)
+            query = plant.get_geometry_query_input_port().Eval(plant_ctx)
+            out[k] = min(
+                query.ComputeSignedDistancePairClosestPoints(a, b).distance
+                for a in ids_a
+                for b in ids_b
+            )
+        return out
+
+    def config_collision_free(self, deg: np.ndarray) -> np.ndarray:
+        """Drake's verdict for joint angles ``(M, 2)`` in degrees (the object excluded)."""
+        q = self._q(as_state_batch(deg, 2))
+        return np.array(self._checker.CheckConfigsCollisionFree(list(q)), dtype=bool)
+
+    def move_collision_free(self, deg_from: np.ndarray, deg_to: np.ndarray) -> bool:
+        """Drake's verdict on the swept straight-line motion between two configurations."""
+        q = self._q(np.array([deg_from, deg_to], dtype=float))
+        return bool(self._checker.CheckEdgeCollisionFree(q[0], q[1]))
+
+    # ------------------------------------------------------------ the task
+    def state_index(self, states: np.ndarray) -> np.ndarray:
+        """Indices of states given as joint angles ``(M, 2)`` degrees; error if not states."""
+        s = as_state_batch(states, 2)
+        flat = self._flat_index(s)
+        idx = np.where(flat >= 0, self._grid_to_state[np.maximum(flat, 0)], -1)
+        if np.any(idx < 0):
+            bad = s[np.flatnonzero(idx < 0)[0]].tolist()
+            raise ValueError(f"{bad} is not a reachable state of the arm task")
+        return idx
+
+    def coordinates_of(self, states: np.ndarray) -> np.ndarray:
+        """Joint angles in grid steps (degrees / ``step_deg``), for kernels (``(M, 2)``)."""
+        return as_state_batch(states, 2) / self.step_deg
+
+    @property
+    def goal_states(self) -> np.ndarray:
+        return self.states_deg[self.goal_indices]
+
+    def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Next states (degrees) and rewards of a batch of moves."""
+        idx = self.state_index(states)
+        a = as_action_indices(actions, idx.size, 4)
+        nxt = self.next_index[idx, a]
+        return self.states_deg[nxt], self.rewards[idx, a]
+
+    def value_iteration(self, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+        """Exact ``V*`` and ``Q*`` ``(S,), (S, 4)`` of the deterministic task."""
+        v = np.zeros(self.n_states)
+        while True:
+            q = self.rewards + self.gamma * v[self.next_index]
+            v_new = q.max(axis=1)
+            if np.max(np.abs(v_new - v)) <= tol:
+                return v_new, q
+            v = v_new
+
+    def optimal_action_mask(self, tol: float = 1e-9) -> np.ndarray:
+        _, q = self.value_iteration()
+        return q >= q.max(axis=1, keepdims=True) - tol
+
+    def rollout(
+        self,
+        policy,
+        n_episodes: int,
+        horizon: int,
+        rng: np.random.Generator,
+        initial_states: np.ndarray | None = None,
+    ) -> Episodes:
+        """``n_episodes`` of ``horizon`` moves, batched (states in degrees)."""
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng must be a numpy Generator")
+        n, t_max = int(n_episodes), int(horizon)
+        if n < 1 or t_max < 1:
+            raise ValueError("n_episodes and horizon must be >= 1")
+        idx = np.empty((n, t_max + 1), dtype=np.int64)
+        if initial_states is None:
+            idx[:, 0] = rng.choice(self.n_states, size=n, p=self.initial)
+        else:
+            s0 = np.asarray(initial_states, dtype=float).reshape(-1, 2)
+            idx[:, 0] = np.broadcast_to(self.state_index(s0), (n,))
+        actions = np.empty((n, t_max), dtype=np.int64)
+        for t in range(t_max):
+            a = policy.sample(self.states_deg[idx[:, t]], rng)
+            actions[:, t] = as_action_indices(a, n, 4, "policy.sample")
+            idx[:, t + 1] = self.next_index[idx[:, t], actions[:, t]]
+        rewards = self.rewards[idx[:, :-1], actions]
+        return Episodes(self.states_deg[idx], actions, rewards, n_actions=4)
+
+    def greedy_paths(self, greedy: np.ndarray, max_steps: int = 200) -> np.ndarray:
+        """Steps to a goal from every state under the table ``greedy (S,)``; -1 if never."""
+        cur = np.arange(self.n_states)
+        steps = np.where(self._goal, 0, -1)
+        for t in range(1, max_steps + 1):
+            cur = self.next_index[cur, greedy[cur]]
+            hit = (steps < 0) & self._goal[cur]
+            steps[hit] = t
+        return steps
+
+    def path(self, greedy: np.ndarray, start: int | None = None, max_steps: int = 200):
+        """The state indices visited from ``start`` (default ``A``) under ``greedy``."""
+        k = self.start if start is None else int(start)
+        out = [k]
+        for _ in range(max_steps):
+            if self._goal[k]:
+                break
+            k = int(self.next_index[k, greedy[k]])
+            out.append(k)
+        return np.asarray(out)
+
+    # ------------------------------------------------------------ recording
+    def record(self, states_deg: np.ndarray, path: str | os.PathLike, period: float = 0.1):
+        """A Meshcat HTML replay of a sequence of joint angles ``(K, 2)`` degrees."""
+        import gc
+
+        from pydrake.geometry import Meshcat, MeshcatParams
+
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+        try:
+            diagram, plant, visualizer = build_arm_diagram(self.scenario, meshcat)
+            meshcat.Set2dRenderMode(xmin=-1.1, xmax=1.1, ymin=-1.0, ymax=1.1)
+            context = diagram.CreateDefaultContext()
+            plant_ctx = plant.GetMyMutableContextFromRoot(context)
+            visualizer.StartRecording(set_transforms_while_recording=False)
+            for k, q in enumerate(self._q(as_state_batch(states_deg, 2))):
+                context.SetTime(k * period)
+                plant.SetPositions(plant_ctx, q)
+                diagram.ForcedPublish(context)
+            visualizer.StopRecording()
+            visualizer.PublishRecording()
+            html = meshcat.StaticHtml()
+            del visualizer, diagram, context, plant_ctx, plant
+        finally:
+            del meshcat
+            gc.collect()
+        out.write_text(html)
+        return out
+
+    def __repr__(self) -> str:
+        return (
+            f"TwoJointArm(states={self.n_states}, goals={self.goal_indices.size}, "
+            f"grid={self.grid_shape})"
+        )
