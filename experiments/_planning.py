@@ -55,6 +55,15 @@ def make_planner(kind: str, config, low, high, population=None, iterations=None)
     )
 
 
+def open_loop(model_env, config, period: float = 1.0):
+    """``model_env`` simulated where ``config.plan_path`` says: numpy or the Drake plant."""
+    from statrl_drake.planning import DrakePlantReturns, ModelEnvReturns
+
+    if config.plan_path == "drake":
+        return DrakePlantReturns(model_env, period)
+    return ModelEnvReturns(model_env)
+
+
 def plan_test(env, planner, model_env, n_episodes: int, horizon: int, gamma: float, rng,
               **rollout_kw) -> dict:  # fmt: skip
     """Receding-horizon test episodes on the real ``env``: their mean discounted return,

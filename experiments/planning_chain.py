@@ -89,8 +89,15 @@ class Config:
     """MPPI: the temperature, in units of the return."""
     noise_std: float = 0.3
     """MPPI: the perturbation standard deviation, as a fraction of the box's half-width."""
+    plan_path: str = "numpy"
+    """Where the planners simulate a learned or exact model: ``"numpy"``
+    (:class:`~statrl_drake.planning.ModelEnvReturns`) or ``"drake"`` (the model as the
+    stochastic Drake plant, :class:`~statrl_drake.planning.DrakePlantReturns`); the same
+    seed gives the same plans on both."""
 
     def __post_init__(self) -> None:
+        if self.plan_path not in ("numpy", "drake"):
+            raise ValueError(f"plan_path must be 'numpy' or 'drake', got {self.plan_path!r}")
         _planning.check_methods(self.methods, POLICY_METHODS)
         bad = [v for v in self.variants if v not in VARIANTS]
         if bad:
@@ -159,7 +166,8 @@ def run_variant(variant: str, config: Config, rng: np.random.Generator) -> dict:
             continue
         planner = _planning.make_planner(parts[0], config, env.action_low, env.action_high)
         out[method] = _planning.plan_test(
-            env, planner, ModelEnv.like(env, models[parts[1]]), config.plan_test_episodes,
+            env, planner, _planning.open_loop(ModelEnv.like(env, models[parts[1]]), config),
+            config.plan_test_episodes,
             config.horizon, config.gamma, np.random.default_rng(plan_seed),
         )  # fmt: skip
     return out

@@ -100,8 +100,15 @@ class Config:
     """MPPI: the temperature, in units of the return."""
     noise_std: float = 0.3
     """MPPI: the perturbation standard deviation, as a fraction of the box's half-width."""
+    plan_path: str = "numpy"
+    """Where the planners simulate a learned or exact model: ``"numpy"``
+    (:class:`~statrl_drake.planning.ModelEnvReturns`) or ``"drake"`` (the model as the
+    stochastic Drake plant, :class:`~statrl_drake.planning.DrakePlantReturns`); the same
+    seed gives the same plans on both."""
 
     def __post_init__(self) -> None:
+        if self.plan_path not in ("numpy", "drake"):
+            raise ValueError(f"plan_path must be 'numpy' or 'drake', got {self.plan_path!r}")
         _planning.check_methods(self.methods, OTHER_METHODS)
 
     # fields _humanoid10.make_model reads
@@ -154,8 +161,11 @@ def planner_on(parts: tuple[str, str], config: Config, env, models: dict):
         planner = _planning.make_planner(
             kind, config, low, high, config.oracle_population, config.oracle_iterations
         )
-        return planner, env.model_env(DrakeStepModel(env))
-    return _planning.make_planner(kind, config, low, high), env.model_env(models[name])
+        model_env = env.model_env(DrakeStepModel(env))
+    else:
+        planner = _planning.make_planner(kind, config, low, high)
+        model_env = env.model_env(models[name])
+    return planner, _planning.open_loop(model_env, config, env.control_period)
 
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:

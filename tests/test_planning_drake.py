@@ -80,3 +80,17 @@ def test_drake_step_model_follows_the_real_plant():
     real = ep.states[:, 1:].reshape(-1, 4)
     move = np.abs(real - ep.states[:, :-1].reshape(-1, 4)).mean(axis=0)
     assert np.all(np.abs(pred - real).mean(axis=0) < 0.25 * move)
+
+
+def test_planning_chain_plans_the_same_on_the_drake_plant():
+    import dataclasses
+
+    from statrl_drake.experiments import planning_chain
+
+    base = planning_chain.Config(methods=("cem_exact", "mppi_lscde"), variants=("bimodal",))
+    base = base.quick()
+    numpy_run = planning_chain.run_trial(base, 3)["bimodal"]
+    drake_run = planning_chain.run_trial(dataclasses.replace(base, plan_path="drake"), 3)
+    for method in base.methods:
+        assert numpy_run[method]["return"] == drake_run["bimodal"][method]["return"]
+        assert numpy_run[method]["model_return"] == drake_run["bimodal"][method]["model_return"]
