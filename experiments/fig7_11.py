@@ -4,8 +4,9 @@ One policy is trained as in Figure 7.9 (upright style); the policy after each up
 ``snapshots`` draws the shapes (top rows), and DP
 (:func:`statrl_drake.sumie.dp.dp_stroke`) draws them with each number of footprint
 candidates in ``candidates`` (bottom rows). Shapes: library shapes with a curve and a
-taper. Each stroke is drawn until the end point (RL; at most ``max_moves``) or for DP over
-``max_moves`` moves, and rendered with :func:`statrl_drake.sumie.render.stroke_picture`.
+taper. Each stroke is drawn until the end point or ``max_moves`` moves (RL: also until
+blocked three times in a row), scored by its discounted return over all its moves, and
+rendered with :func:`statrl_drake.sumie.render.stroke_picture`.
 The RL strokes sample their actions from the policy (``greedy = False``, one seeded
 generator per snapshot), as in training: the mean action of the initial policy,
 ``theta = 0``, is already "follow the axis", so greedy strokes would not show what
@@ -48,7 +49,8 @@ class Config:
     """Updates after which the RL policy draws (0: the initial policy)."""
     candidates: list = field(default_factory=lambda: [5, 60, 100, 180])
     """DP footprint candidates per step."""
-    max_moves: int = 32
+    max_moves: int = 60
+    """Moves at most per stroke (RL and DP; enough to reach the end of these shapes)."""
     greedy: bool = False
     """RL strokes with the mean action instead of sampled ones."""
     n_iterations: int = 50
@@ -147,7 +149,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     rows += [("DP", m, t["dp"][str(m)]) for m in config.candidates]
     n_col = len(rows)
     fig, axes = plt.subplots(
-        len(shapes), n_col, figsize=(1.9 * n_col, 2.1 * len(shapes)), squeeze=False
+        len(shapes), n_col, figsize=(1.9 * n_col, 2.35 * len(shapes)), squeeze=False
     )
     for col, (kind, key, strokes) in enumerate(rows):
         for row, (shape, s) in enumerate(zip(shapes, strokes, strict=True)):
