@@ -1,8 +1,9 @@
 <?xml version="1.0"?>
 <!--
   Two-joint planar arm of Sugiyama (2015) section 3.3.1 (figure 3.5(a) is missing; the
-  dimensions are a choice). The arm moves in the horizontal x-y plane of the world; both
-  joints turn about +z. The shoulder sits at the origin of the base; angle 0 of the shoulder
+  dimensions are a choice). The arm moves in the x-z plane of the world (the plane
+  Meshcat's 2-D view shows); both joints turn about -y, so a positive angle turns +x towards
+  +z. Gravity plays no part: the task is kinematic. The shoulder sits at the origin of the base; angle 0 of the shoulder
   points the upper arm along +x; the elbow angle is relative to the upper arm.
 
   Upper arm: 0.50 m from shoulder axis to elbow axis; forearm: 0.40 m from the elbow axis to
@@ -15,6 +16,7 @@
 <robot name="two_joint_arm">
   <link name="base">
     <visual>
+      <origin rpy="1.5707963267948966 0 0"/>
       <geometry><cylinder radius="0.05" length="0.06"/></geometry>
       <material name="base_grey"><color rgba="0.3 0.3 0.3 1"/></material>
     </visual>
@@ -67,14 +69,14 @@
   <joint name="shoulder" type="revolute">
     <parent link="base"/>
     <child link="upper_arm"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="0 -1 0"/>
     <limit lower="-3.1416" upper="3.1416" effort="100" velocity="10"/>
   </joint>
   <joint name="elbow" type="revolute">
     <parent link="upper_arm"/>
     <child link="forearm"/>
     <origin xyz="0.5 0 0"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="0 -1 0"/>
     <limit lower="-3.1416" upper="3.1416" effort="100" velocity="10"/>
   </joint>
   <joint name="hand_mount" type="fixed">

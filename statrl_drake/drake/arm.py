@@ -12,7 +12,8 @@ touches the object (the signed distance of their geometries from SceneGraph's
 batched numpy, like :class:`~statrl_drake.envs.tabular.TabularMDP`'s.
 
 **Observation.** ``(theta1, theta2)`` in degrees: the shoulder angle from the world's +x
-axis and the elbow angle relative to the upper arm, on the scenario's 5-degree grid.
+axis (positive towards +z: the arm moves in the x-z plane, the plane Meshcat's 2-D view
+shows) and the elbow angle relative to the upper arm, on the scenario's 5-degree grid.
 
 **Action.** ``0..3``: shoulder +5, shoulder -5, elbow +5, elbow -5 degrees
 (:data:`ARM_ACTIONS`).
@@ -392,7 +393,7 @@ class TwoJointArm:
         meshcat = Meshcat(MeshcatParams(host="localhost"))
         try:
             diagram, plant, visualizer = build_arm_diagram(self.scenario, meshcat)
-            meshcat.Set2dRenderMode(xmin=-1.1, xmax=1.1, ymin=-1.0, ymax=1.1)
+            meshcat.Set2dRenderMode(xmin=-1.1, xmax=1.1, ymin=-0.7, ymax=1.1)
             context = diagram.CreateDefaultContext()
             plant_ctx = plant.GetMyMutableContextFromRoot(context)
             visualizer.StartRecording(set_transforms_while_recording=False)
