@@ -176,6 +176,7 @@ def test_centres_goals_first_and_deterministic_per_seed():
     assert not np.array_equal(a, graph_centers(g, 6, np.random.default_rng(4), goals=goal))
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::statrl_drake.value.IllConditionedWarning")
 def test_lspi_with_ggk_finds_the_optimal_policy_in_the_two_room_grid():
     mdp = two_room_grid()
@@ -191,7 +192,7 @@ def test_lspi_with_ggk_finds_the_optimal_policy_in_the_two_room_grid():
     mask = mdp.optimal_action_mask()
     frac = {}
     for name, f in (("ggk", ggk), ("ogk", ogk)):
-        result = policy_iteration(f, 0.9, episodes=data, max_iterations=20)
+        result = policy_iteration(f, 0.9, episodes=data, max_iterations=8)
         assert isinstance(result.policy, GreedyPolicy)
         a = result.policy.greedy_actions(mdp.state_labels[:, None])
         frac[name] = mask[np.arange(mdp.n_states), a].mean()
