@@ -1,13 +1,14 @@
 """Benchmarks of robust policy evaluation (ch. 6) and the camera path:
-``python -m statrl_drake.experiments.bench.bench_lapi [--scales 1,10] [--frames 300]``.
+``python -m statrl_drake.experiments.bench.bench_lapi [--scales 1,10] [--forms primal]
+[--frames 300]``.
 
 Prints
 
 1. one policy evaluation at the acrobot's size (``scale = 1``: 20 x 150 samples, 405
    kernels; ``scale = 10``: 10 times the episodes) under the squared loss (LSPI's closed
-   form) and the absolute loss (LAPI's LP, Clarabel; its dual form, the default, and at
-   ``scale = 1`` also the book's primal form): wall time, Clarabel's iterations, setup and
-   solve time, and the primal LP's size (constraints, non-zeros);
+   form) and the absolute loss (LAPI's LP, Clarabel; the book's primal form, and with
+   ``--forms both`` also its dual): wall time, Clarabel's iterations, setup and solve
+   time, and the primal LP's size (constraints, non-zeros);
 2. frames per second of the camera path: rendering alone (Drake RgbdSensor, VTK), and
    rendering plus noise plus OpenCV detection.
 
@@ -37,7 +38,7 @@ def _design(scale: int, rng: np.random.Generator):
     return bellman_design(episodes, features, policy, 1.0)
 
 
-def bench_evaluation(scales: list[int]) -> None:
+def bench_evaluation(scales: list[int], forms: list[str]) -> None:
     from statrl_drake.value import IllConditionedWarning, solve_q
     from statrl_drake.value.robust import _program, solve_loss
 
@@ -51,7 +52,6 @@ def bench_evaluation(scales: list[int]) -> None:
             solve_q(design)
             t_sq = time.perf_counter() - t0
         _, _, a, _, _, _ = _program(design.psi, design.rewards, np.ones(design.n), "absolute", {})
-        forms = ("dual", "primal") if scale == 1 else ("dual",)
         for form in forms:
             t0 = time.perf_counter()
             fit = solve_loss(design.psi, design.rewards, "absolute", form=form)
@@ -92,10 +92,12 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scales", default="1,10", help="sample multiples, e.g. 1,10")
     parser.add_argument("--frames", type=int, default=300, help="camera frames to time")
+    parser.add_argument("--forms", default="primal", help="LP forms: primal, dual or both")
     args = parser.parse_args(argv)
     scales = [int(s) for s in args.scales.split(",") if s]
     if scales:
-        bench_evaluation(scales)
+        forms = ["primal", "dual"] if args.forms == "both" else args.forms.split(",")
+        bench_evaluation(scales, forms)
     if args.frames > 0:
         bench_camera(args.frames)
 

@@ -316,7 +316,7 @@ def solve_loss(
     lam: float = 0.0,
     tol: float = 1e-8,
     max_iter: int = 200,
-    form: str = "auto",
+    form: str = "primal",
 ) -> RobustFit:
     """Minimise a ch. 6 loss of ``Psi theta - r`` (plus a penalty) with Clarabel.
 
@@ -343,8 +343,10 @@ def solve_loss(
         regularisation only): its LP dual ``min r^T y`` s.t. ``Psi^T y = 0``, ``y_t`` in
         ``[2 (tau - 1), 2 tau] w_t / T`` (``[-1, 1] w_t / T`` for the absolute loss), whose
         equality multipliers are ``-theta``. The same optimum with ``T`` variables instead
-        of ``B + T``: 2.5 times faster on the acrobot's 3000 x 405 design.
-        ``"auto"`` takes the dual where it applies.
+        of ``B + T``, and 2.5 times faster per interior-point iteration, but its equality
+        rows are as ill-conditioned as ``Psi``: on the acrobot's design (condition number
+        1e15) Clarabel needed 200 iterations against the primal's 37, so the primal is the
+        default. ``"auto"`` takes the dual where it applies.
 
     Raises
     ------
