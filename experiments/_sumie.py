@@ -15,7 +15,7 @@ def trained(config, style: str, seed: int, callback=None):
     if given is not None:
         return E.policy_with(given), None
     result = E.train(
-        S.training_library()[: config.n_train_shapes],
+        S.training_library(n=config.n_train_shapes),
         style,
         n_iterations=config.n_iterations,
         n_episodes=config.n_episodes,

@@ -81,7 +81,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
     total = 1 + len(config.candidates)
     t0 = time.perf_counter()
     result = E.train(
-        S.training_library()[: config.n_train_shapes],
+        S.training_library(n=config.n_train_shapes),
         config.style,
         n_iterations=config.n_iterations,
         n_episodes=config.n_episodes,
@@ -182,7 +182,8 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     a2.set_title("(b) computation time")
     a2.legend()
     a2.grid(alpha=0.3, which="both")
-    fig.suptitle(f"Figure 7.10: RL vs DP, {config.style} style, {config.n_shapes} shapes")
+    shapes = f"{config.n_shapes} shape" + ("s" if config.n_shapes != 1 else "")
+    fig.suptitle(f"Figure 7.10: RL vs DP, {config.style} style, mean over {shapes}")
     fig.tight_layout()
     path = pathlib.Path(out_dir) / "fig7_10.png"
     fig.savefig(path, dpi=120)

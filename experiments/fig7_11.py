@@ -1,12 +1,13 @@
 """Figure 7.11: strokes drawn by RL over its updates and by DP over candidate counts (§7.4.3).
 
 One policy is trained as in Figure 7.9 (upright style); the policy after each update in
-``snapshots`` draws the shapes (top rows), and DP
+``snapshots`` draws the shapes (left columns), and DP
 (:func:`statrl_drake.sumie.dp.dp_stroke`) draws them with each number of footprint
-candidates in ``candidates`` (bottom rows). Shapes: library shapes with a curve and a
-taper. Each stroke is drawn until the end point or ``max_moves`` moves (RL: also until
-blocked three times in a row), scored by its discounted return over all its moves, and
-rendered with :func:`statrl_drake.sumie.render.stroke_picture`.
+candidates in ``candidates`` (right columns; the book stacks them as rows). Shapes:
+library shapes with a curve and a taper. Each stroke is drawn until the end point or
+``max_moves`` moves (RL: also until blocked three times in a row), scored by its
+discounted return over all its moves, and rendered with
+:func:`statrl_drake.sumie.render.stroke_picture`.
 The RL strokes sample their actions from the policy (``greedy = False``, one seeded
 generator per snapshot), as in training: the mean action of the initial policy,
 ``theta = 0``, is already "follow the axis", so greedy strokes would not show what
@@ -81,7 +82,7 @@ def _stroke(s) -> dict:
 
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:
-    lib = S.training_library()
+    lib = S.training_library(n=max(config.shape_indices) + 1)
     shapes = [lib[i] for i in config.shape_indices]
     bank = B.ShapeBank.of(shapes)
     total = 1 + len(config.candidates)
@@ -128,11 +129,12 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
 
 def summarize(config: Config, trials: list[dict]) -> dict:
     t = trials[0]
+    lib = S.training_library(n=max(config.shape_indices) + 1)
     return {
         "rl_returns": {k: [s["return"] for s in v] for k, v in t["rl"].items()},
         "dp_returns": {k: [s["return"] for s in v] for k, v in t["dp"].items()},
         "dp_seconds": {k: [s["seconds"] for s in v] for k, v in t["dp"].items()},
-        "shapes": [S.training_library()[i].name for i in config.shape_indices],
+        "shapes": [lib[i].name for i in config.shape_indices],
     }
 
 
@@ -142,7 +144,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    lib = S.training_library()
+    lib = S.training_library(n=max(config.shape_indices) + 1)
     shapes = [lib[i] for i in config.shape_indices]
     t = trials[0]
     rows = [("RL", k, t["rl"][str(k)]) for k in config.snapshots]

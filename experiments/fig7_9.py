@@ -67,7 +67,7 @@ def upper_limit(config: Config) -> float:
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:
     """Train each style from its own random stream; returns the learning curves."""
-    shapes = S.training_library()[: config.n_shapes]
+    shapes = S.training_library(n=config.n_shapes)
     streams = np.random.SeedSequence(seed).spawn(len(config.styles))
     out = {}
     total = config.n_iterations * len(config.styles)

@@ -406,23 +406,28 @@ _LOWER = (
 )
 
 
-def training_library(size: int = 160) -> list[StrokeShape]:
+def training_library(size: int = 160, n: int = 80) -> list[StrokeShape]:
     """The 80 training shapes: every upper part ``U_i`` with the common part and every lower
     part ``L_j`` (10 x 8), the ink styles cycling through :data:`INK_STYLES`.
 
     Each shape is drawn on its own ``size x size`` canvas heading down (the stroke direction
-    of Figure 7.8(b)). The list order is the training queue. Built once per ``size`` and
-    cached (the shapes are shared: do not modify their arrays).
+    of Figure 7.8(b)). The list order is the training queue; ``n`` keeps its first ``n``
+    shapes (built alone, for small runs). Built once per ``(size, n)`` and cached (the
+    shapes are shared: do not modify their arrays).
     """
-    return list(_training_library(int(size)))
+    if not 1 <= int(n) <= len(_UPPER) * len(_LOWER):
+        raise ValueError(f"n must be in 1 ... {len(_UPPER) * len(_LOWER)}, got {n}")
+    return list(_training_library(int(size), int(n)))
 
 
-@functools.lru_cache(maxsize=4)
-def _training_library(size: int) -> tuple[StrokeShape, ...]:
+@functools.lru_cache(maxsize=8)
+def _training_library(size: int, n: int) -> tuple[StrokeShape, ...]:
     shapes: list[StrokeShape] = []
     for i, upper in enumerate(_UPPER):
         for j, lower in enumerate(_LOWER):
             k = len(shapes)
+            if k >= n:
+                return tuple(shapes)
             shapes.append(
                 compose(
                     [upper, _COMMON, lower],
