@@ -15,8 +15,8 @@ Evaluation shapes: the first ``n_shapes`` of :func:`statrl_drake.sumie.shapes.ne
 (long enough for 32 moves, not in the training queue).
 
 The book: DP's best return is 26.27 at 180 candidates, RL's 26.44, and RL is about 50 times
-faster. The summary gives both returns, the DP time at every ``M``, and the time ratio at
-DP's best ``M``.
+faster. The summary gives both returns, the DP time at every ``M``, and the DP/RL time
+ratio at every ``M`` (``speedup``) and at DP's best ``M`` (ties: the smallest).
 
 Full run: ``statrl run fig7_10`` (1 trial).
 """
@@ -147,6 +147,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
         "upper_limit": limit,
         "dp_best": {"candidates": int(best), **dp[best]},
         "speedup_at_dp_best": dp[best]["seconds"] / max(rl["seconds"], 1e-12),
+        "speedup": {m: dp[m]["seconds"] / max(rl["seconds"], 1e-12) for m in keys},
         "dp_time_growth": dp[keys[-1]]["seconds"] / max(dp[keys[0]]["seconds"], 1e-12),
         "claim": {
             "book": BOOK,

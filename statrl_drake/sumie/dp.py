@@ -13,9 +13,11 @@ DP discretises the brush's continuous choices: at each step ``t`` there is a fix
 The reward of a move needs the previous move too (``omega`` is the direction of motion and
 ``E_posture`` its change), so the DP runs over pairs of consecutive candidates: a Viterbi
 recursion with ``M^2`` states and ``M^3`` transitions per stage, which is why its time grows
-so fast with ``M``. One simplification: inside the recursion the coverage label ``l`` of a
-move looks at the previous footprint only (the full label needs the whole path). The best
-path is then scored with the exact reward (:func:`evaluate_footprints`), the number reported.
+so fast with ``M``. Ties between paths (frequent, since a move's reward is capped at 1) are
+broken towards candidates near the axis, by a ``1e-9 |d|`` term. One simplification:
+inside the recursion the coverage label ``l`` of a move looks at the previous footprint only
+(the full label needs the whole path). The best path is then scored with the exact reward
+(:func:`evaluate_footprints`), the number reported.
 """
 
 from __future__ import annotations
@@ -28,6 +30,9 @@ import numpy as np
 from statrl_drake.sumie import brush as _b
 
 __all__ = ["DPResult", "dp_stroke", "evaluate_footprints"]
+
+_TIE = 1e-9
+"""Tie-break weight on ``|d|`` of a candidate (far below any reward difference)."""
 
 
 @dataclass(frozen=True)
@@ -164,7 +169,10 @@ def dp_stroke(
         energy = (e_loc + e_pk)[None, :, :] + e_om
         reward = np.minimum(np.where(energy > 0, gain / np.where(energy > 0, energy, 1), 1), 1)
         reward = np.where(label_jk[None, :, :], reward, 0.0)
-        total = value[:, :, None] + gamma**t * reward
+        # Ties (common: the reward is capped at 1) go to the candidate nearest the axis.
+        total = (
+            value[:, :, None] + gamma**t * reward - _TIE * np.abs(feats[t + 1, :, 1])[None, None, :]
+        )
         total = np.where(ok[t + 1][None, None, :], total, neg)
         best_i = np.argmax(total, axis=0)  # (j, k)
         value = np.take_along_axis(total, best_i[None], axis=0)[0]
