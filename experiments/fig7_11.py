@@ -165,7 +165,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
             label = f"RL, update {key}" if kind == "RL" else f"DP, {key} cand."
             ax.set_title(f"{label}\nreturn {s['return']:.2f}", fontsize=8)
     fig.suptitle("Figure 7.11: strokes by RL (after k updates) and by DP (M candidates)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = pathlib.Path(out_dir) / "fig7_11.png"
     fig.savefig(path, dpi=130)
     plt.close(fig)

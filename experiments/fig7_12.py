@@ -129,7 +129,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
             ax.set_yticks([])
             ax.set_title(f"{style}, {shape.meta['family']}", fontsize=8)
     fig.suptitle("Figure 7.12: the learned brush on shapes not seen in training")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = pathlib.Path(out_dir) / "fig7_12.png"
     fig.savefig(path, dpi=130)
     plt.close(fig)

@@ -140,7 +140,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         ax.set_yticks([])
         ax.set_title(title)
     fig.suptitle(f"Figure 7.13: photo conversion ({summary['n_strokes']} strokes)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = out / "fig7_13.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
