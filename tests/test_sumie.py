@@ -219,3 +219,37 @@ def test_dp_return_and_cost_grow_sensibly():
     again, _, _ = dp.evaluate_footprints(bank, 0, "upright", big.centres)
     assert np.array_equal(again, big.rewards)
     assert small.n_candidates == 3 and big.n_candidates == 15
+
+
+def test_reinforce_learns_to_paint_the_queue():
+    lib = S.training_library(n=8)
+    result = E.train(
+        lib,
+        "upright",
+        n_iterations=8,
+        n_episodes=60,
+        horizon=16,
+        learning_rate=0.3,
+        rng=np.random.default_rng(0),
+    )
+    limit = np.sum(0.99 ** np.arange(16))
+    assert result.returns[0] < 0.6 * limit
+    assert result.returns[-1] > result.returns[0] + 0.2 * limit
+    assert result.final_params[-1] < 2.0  # the deviation shrinks from the book's 2
+
+
+def test_photo_conversion_makes_strokes_and_a_painting():
+    from statrl_drake.sumie import photo
+
+    rgb = photo.sample_photo(64)
+    labels, tones = photo.segment(rgb, 3, seed=1)
+    assert labels.shape == rgb.shape[:2] and set(np.unique(labels)) == {0, 1, 2}
+    assert np.all(np.diff(tones) > 0)  # 0 is the darkest
+    strokes = photo.convert(rgb, n_levels=3, max_half_width=4.0, min_area=20, seed=1)
+    assert len(strokes.shapes) >= 3 and set(strokes.layers) <= {0, 1}
+    painting = photo.paint(strokes, _axis_policy(), max_steps=40)
+    assert painting.shape == rgb.shape and painting.dtype == np.uint8
+    grey = painting.mean(axis=2)
+    dark = labels == 0
+    # ink where the photo is darkest, more than where it is lightest
+    assert grey[dark].mean() < grey[labels == 2].mean() - 30
