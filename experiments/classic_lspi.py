@@ -1,6 +1,6 @@
 """On-policy LSPI with the book's Gaussian kernels on the three classic control tasks.
 
-The demonstration of the Drake machinery (issue 3): the swing-up inverted pendulum
+The demonstration of the Drake machinery: the swing-up inverted pendulum
 (§4.5.1), the mountain car (§4.5.2) and the acrobot (§6.3), each a Drake diagram, learned
 by least-squares policy iteration (ch. 2) with Gibbs improvement, the book's kernels and
 sample sizes:

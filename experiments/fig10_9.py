@@ -127,7 +127,7 @@ class Config:
     """How M-PGPE gathers its budget: ``"random"``, the book's scheme (uniform start
     angles at rest, targets within 5 degrees of the current angle), or ``"policy"``, the
     initial prior's policies from the task's start state (not the book's; with it the
-    model covers the states those policies reach, see the closing note of issue 5)."""
+    model covers the states those policies reach; the module docstring's table measures it)."""
 
     start_speed: float = 0.0
     """Half-width [rad/s] of the uniform start velocities of the random scheme (0: at rest,

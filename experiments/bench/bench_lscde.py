@@ -9,7 +9,7 @@ It prints, measured in the same run:
 
 - the full ``LSCDE.fit`` with K-fold cross-validation over a ``sigmas x lams`` grid
   (default 9 x 9, 5 folds; log-loss CV) and with a fixed ``(sigma, lam)``, against the
-  target of issue 5: the CV fit within 5 x (one Gram product) per sigma candidate;
+  target: the CV fit within 5 x (one Gram product) per sigma candidate;
 - its building blocks at the same size: the centres' kernel Gram product
   ``K_x^T K_x`` (n x B -> B x B), one ``eigh`` of the B x B matrix ``U-hat`` and one
   held-out criterion evaluation, and for comparison one Cholesky solve of

@@ -12,7 +12,7 @@ queries are fresh draws from the same input distribution.
 It prints, measured in the same run and excluding the policy:
 
 - how many of the centres survive pruning (``alpha > 0``);
-- the time of the 100 ``sample`` calls of the sampler before issue 5 (copied below as
+- the time of the 100 ``sample`` calls of the earlier sampler (copied below as
   :func:`naive_sample`: float64 distances, ``logsumexp``, a full cumulative sum per row),
   and of the current ``LSCDE.sample``; target: under 2 s;
 - how far the current sampler's categorical probabilities are from the float64 ones.
@@ -33,7 +33,7 @@ from statrl_drake.density.lscde import log_mixture_weights, sample_categorical, 
 
 
 def naive_sample(est: LSCDE, X: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """``LSCDE.sample`` as it was before the issue-5 speed-up (commit 8dbe87a)."""
+    """``LSCDE.sample`` as it was before its speed-up (commit 8dbe87a)."""
     act = est.alpha_ > 0
     xs = (X - est.x_mean_) / est.x_scale_
     log_kx = -sq_dist(xs, est.centers_x_[act]) / (2.0 * est.sigma_**2)
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> None:
     print(f"one update = {args.steps} sample calls x {args.rows} rows (policy excluded):")
     print(f"  load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(
-        f"  naive (before issue 5, float64) wall {t_naive[0]:7.2f} s  CPU {t_naive[1]:7.2f} s"
+        f"  naive (earlier, float64) wall {t_naive[0]:7.2f} s  CPU {t_naive[1]:7.2f} s"
         f"  (timed on {args.naive_steps} calls, scaled)"
     )
     print(

@@ -13,7 +13,7 @@ Run ``python -m statrl_drake.experiments.bench.bench_pgpe``. Two parts:
    Drake needs to simulate the 3 episodes of one iteration (``DrakeEnv("cartpole")``, 3 x 100
    control steps, the cheapest Drake task here: the humanoid costs more, so the ratio is
    an upper bound).
-2. **LQ peer** (issue 4). ``x' = x + u``, ``x_1 = 10``, ``r = -(0.9 x^2 + 0.1 u^2)``,
+2. **LQ peer**. ``x' = x + u``, ``x_1 = 10``, ``r = -(0.9 x^2 + 0.1 u^2)``,
    ``gamma = 0.9``, ``T = 20`` (:func:`~statrl_drake.envs.lq.peer_benchmark_lq`), policy
    ``u = w x``, prior ``N(0, 1)``, ``N = 100`` episodes per update; Riccati optimum
    ``w* = -0.899``, ``J* = -98.99``. PGPE-OB with the normalised step runs 50 updates; we

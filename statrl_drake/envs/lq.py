@@ -8,7 +8,7 @@ contour plot of Figure 7.4 need. Two instances:
 
 - :func:`natural_gradient_lq`: the task of §7.3.2 (Figure 7.4), ``q = 0.5``, ``c = 0.05``,
   ``gamma = 0.95``; optimum ``(mu*, sigma*) = (-0.912, 0)``.
-- :func:`peer_benchmark_lq`: the benchmark of issue 4, ``x_1 = 10``, ``gamma = 0.9``,
+- :func:`peer_benchmark_lq`: the peer benchmark, ``x_1 = 10``, ``gamma = 0.9``,
   ``T = 20``, ``q = 0.9``, ``c = 0.1``; Riccati optimum ``w* = -0.899``.
 
 The best *stationary* linear gain of the deterministic task is the same for every horizon
@@ -293,7 +293,7 @@ def natural_gradient_lq(**overrides) -> LinearQuadraticTask:
 
 
 def peer_benchmark_lq(**overrides) -> LinearQuadraticTask:
-    """The peer-benchmark task of issue 4: ``x' = x + u``, ``x_1 = 10``, ``gamma = 0.9``
+    """The peer-benchmark task: ``x' = x + u``, ``x_1 = 10``, ``gamma = 0.9``
     (the issue's ``T = 20``, ``N = 100``, ``u = w x``, prior ``N(0, 1)``).
 
     The issue gives the Riccati optimum ``w* = -0.899`` but not the cost. Cost ``x^2 + u^2``
