@@ -226,7 +226,9 @@ class ShapeBank:
         lo = np.clip(index - _BEHIND, 0, curve.shape[1] - _BEHIND - 1)
         j = lo[:, None] + np.arange(_BEHIND + 1)[None, :]
         c = curve[k[:, None], j]
-        r = np.linalg.norm(c - xy[:, None, :], axis=2)
+        dx = c[:, :, 0] - xy[:, 0, None]
+        dy = c[:, :, 1] - xy[:, 1, None]
+        r = np.sqrt(dx * dx + dy * dy)
         m = c.shape[1]
         ok = (r >= dist[:, None]) & (j <= index[:, None])
         found = ok.any(axis=1)
@@ -387,13 +389,22 @@ def _uncovered(state: BrushState, c: np.ndarray, r: np.ndarray, beta: np.ndarray
     px = c[:, 0, None] + r[:, None] * np.cos(ang)  # (n, P)
     py = c[:, 1, None] + r[:, None] * np.sin(ang)
     cap = state.circles.shape[1]
-    used = np.minimum(state.n_circles, cap)
     circ = state.circles
-    dx = px[:, :, None] - circ[:, None, :, 0]
-    dy = py[:, :, None] - circ[:, None, :, 1]
+    used = np.arange(cap)[None, :] < np.minimum(state.n_circles, cap)[:, None]
+    # Only circles that overlap the new one can hold a rim point: test those alone.
+    gap = np.hypot(circ[:, :, 0] - c[:, 0, None], circ[:, :, 1] - c[:, 1, None])
+    near = used & (gap < r[:, None] + circ[:, :, 2])
+    k = int(near.sum(axis=1).max(initial=0))
+    if k == 0:
+        return np.ones(c.shape[0])
+    pick = np.argsort(~near, axis=1, kind="stable")[:, :k]
+    sub = np.take_along_axis(circ, pick[:, :, None], axis=1)  # (n, k, 3)
+    valid = np.take_along_axis(near, pick, axis=1)
+    dx = px[:, :, None] - sub[:, None, :, 0]
+    dy = py[:, :, None] - sub[:, None, :, 1]
     # Strictly inside (with a 1e-6 px margin), so a rim point on an earlier rim is bare.
-    inside = dx * dx + dy * dy < (circ[:, None, :, 2] - 1e-6) ** 2  # (n, P, cap)
-    inside &= (np.arange(cap) < used[:, None])[:, None, :]
+    inside = dx * dx + dy * dy < (sub[:, None, :, 2] - 1e-6) ** 2  # (n, P, k)
+    inside &= valid[:, None, :]
     return 1.0 - inside.any(axis=2).mean(axis=1)
 
 
