@@ -93,14 +93,17 @@ class StrokeInk:
         self.drift = rng.standard_normal((N_BRISTLES, 4)) * 0.12
         self.spread = 0.05 + 0.05 * rng.random(N_BRISTLES)
 
-    def bristles(self, u: float) -> np.ndarray:
-        """Ink of each bristle at position ``u`` along the stroke, in ``[0, 1]``."""
-        quantity, dry = ink_profile(self.style, np.array([u]))
-        basis = np.array([1.0, math.sin(math.pi * u), math.sin(2 * math.pi * u), u])
-        z = self.threshold + self.drift @ basis
+    def bristles(self, u) -> np.ndarray:
+        """Ink of each bristle at positions ``u`` along the stroke: ``(len(u), N_BRISTLES)``
+        in ``[0, 1]`` (one row for a scalar ``u``)."""
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        quantity, dry = ink_profile(self.style, u)
+        basis = np.stack([np.ones_like(u), np.sin(np.pi * u), np.sin(2 * np.pi * u), u], 1)
+        z = self.threshold[None, :] + basis @ self.drift.T
         # A soft threshold: bristles near it are half dry (a grey, broken trace).
-        wet = 1.0 / (1.0 + np.exp((dry[0] - z) / self.spread))
-        return self.intensity * quantity[0] * self.load * (0.06 + 0.94 * wet)
+        wet = 1.0 / (1.0 + np.exp((dry[:, None] - z) / self.spread[None, :]))
+        load = self.intensity * quantity[:, None] * self.load[None, :]
+        return load * (0.06 + 0.94 * wet)
 
 
 class Canvas:
@@ -145,6 +148,8 @@ class Canvas:
         stroke = np.zeros_like(self.dark)
         ss = self.ss
         n = c.shape[0]
+        loads = ink.bristles(np.arange(n) / max(n - 1, 1))
+        bristle_index = np.arange(N_BRISTLES)
         for f in range(n):
             poly = drop_polygon(c[f] * ss, r[f] * ss, q[f] * ss)
             lo = np.floor(poly.min(0)).astype(int) - 2
@@ -161,11 +166,11 @@ class Canvas:
             normal = np.array([-motion[f, 1], motion[f, 0]])
             lateral = (poly - c[f] * ss) @ normal
             lmin, lmax = float(lateral.min()), float(lateral.max())
-            ys, xs = np.mgrid[lo[1] : hi[1], lo[0] : hi[0]]
-            v = (xs + 0.5 - c[f, 0] * ss) * normal[0] + (ys + 0.5 - c[f, 1] * ss) * normal[1]
+            xs = np.arange(lo[0], hi[0]) + 0.5 - c[f, 0] * ss
+            ys = np.arange(lo[1], hi[1]) + 0.5 - c[f, 1] * ss
+            v = xs[None, :] * normal[0] + ys[:, None] * normal[1]
             pos = np.clip((v - lmin) / max(lmax - lmin, 1e-6), 0, 1) * (N_BRISTLES - 1)
-            b = ink.bristles(f / max(n - 1, 1))
-            texture = np.interp(pos.ravel(), np.arange(N_BRISTLES), b).reshape(pos.shape)
+            texture = np.interp(pos.ravel(), bristle_index, loads[f]).reshape(pos.shape)
             region = stroke[lo[1] : hi[1], lo[0] : hi[0]]
             np.maximum(region, alpha * texture.astype(np.float32), out=region)
         # Wet ink spreads a little into the paper.
