@@ -67,6 +67,9 @@ class BrushEnv:
         The training queue (a sequence of :class:`~statrl_drake.sumie.shapes.StrokeShape`
         or a :class:`~statrl_drake.sumie.brush.ShapeBank`).
     style : {"upright", "oblique"}
+    capacity : int
+        Earlier circles of a stroke the coverage label looks at (the most recent ones; 64
+        moves of r/3 reach about twenty radii back, beyond any backward move's leading rim).
     """
 
     action_dim = 1
