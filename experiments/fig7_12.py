@@ -121,7 +121,12 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     for row, style in enumerate(config.styles):
         for col, (shape, s) in enumerate(zip(shapes, t[style]["strokes"], strict=True)):
             img = R.stroke_picture(
-                shape, np.array(s["centres"]), np.array(s["radii"]), np.array(s["tips"]), seed=col
+                shape,
+                np.array(s["centres"]),
+                np.array(s["radii"]),
+                np.array(s["tips"]),
+                seed=col,
+                brush_style=style,
             )
             ax = axes[row, col]
             ax.imshow(img)

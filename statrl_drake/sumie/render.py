@@ -37,6 +37,8 @@ __all__ = ["N_BRISTLES", "ink_profile", "drop_polygon", "StrokeInk", "Canvas", "
 N_BRISTLES = 40
 PAPER_RGB = np.array([244, 239, 226], dtype=float) / 255.0
 INK_RGB = np.array([18, 18, 24], dtype=float) / 255.0
+OBLIQUE_SHADE = 0.6
+"""How much thinner the ink is on the tip side of an oblique stroke."""
 
 
 def ink_profile(style: str, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -128,8 +130,16 @@ class Canvas:
         seed: int = 0,
         intensity: float = 1.0,
         interpolate: int = 3,
+        tip_side_shade: float = 0.0,
     ) -> None:
-        """Add one stroke given its footprints (centres ``(F, 2)``, radii ``(F,)``, tips)."""
+        """Add one stroke given its footprints (centres ``(F, 2)``, radii ``(F,)``, tips).
+
+        ``tip_side_shade`` in ``[0, 1)`` thins the ink towards the stroke's left edge (the
+        side of the tip in the oblique style, where the tuft lies on its side and the tip
+        carries less ink than the belly); 0 for the upright style.
+        """
+        if not 0.0 <= tip_side_shade < 1.0:
+            raise ValueError(f"tip_side_shade must be in [0, 1), got {tip_side_shade}")
         c = np.asarray(centres, dtype=float).reshape(-1, 2)
         r = np.asarray(radii, dtype=float).reshape(-1)
         q = np.asarray(tips, dtype=float).reshape(-1, 2)
@@ -149,6 +159,8 @@ class Canvas:
         ss = self.ss
         n = c.shape[0]
         loads = ink.bristles(np.arange(n) / max(n - 1, 1))
+        # Bristle 0 is on the stroke's left (screen-left of the motion).
+        loads *= 1.0 - tip_side_shade * (1.0 - np.linspace(0.0, 1.0, N_BRISTLES)) ** 1.5
         bristle_index = np.arange(N_BRISTLES)
         for f in range(n):
             poly = drop_polygon(c[f] * ss, r[f] * ss, q[f] * ss)
@@ -213,12 +225,17 @@ def stroke_picture(
     seed: int = 0,
     outline: bool = True,
     supersample: int = 3,
+    brush_style: str = "upright",
 ) -> np.ndarray:
-    """One stroke painted on its shape's canvas, with the shape's contour as a faint line."""
+    """One stroke painted on its shape's canvas, with the shape's contour as a faint line.
+
+    ``brush_style="oblique"`` paints with :data:`OBLIQUE_SHADE` (see :meth:`Canvas.paint`).
+    """
     h, w = shape.size
     canvas = Canvas(h, w, supersample, seed)
+    shade = OBLIQUE_SHADE if brush_style == "oblique" else 0.0
     if len(radii):
-        canvas.paint(centres, radii, tips, style=shape.ink_style, seed=seed)
+        canvas.paint(centres, radii, tips, style=shape.ink_style, seed=seed, tip_side_shade=shade)
     img = canvas.image()
     if outline:
         contour = np.round(shape.contour * 16).astype(np.int32).reshape(-1, 1, 2)
