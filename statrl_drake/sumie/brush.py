@@ -32,6 +32,11 @@ Actions (§7.4.2.2). Action 1 ``a`` is the turning angle relative to the axis ta
   stays inside the left one), and the tip touches the left boundary, behind ``C'``, at
   distance ``TIP_RATIO * r'``.
 
+Because Action 2 fits the circle to the boundary, the circle itself never crosses it; the
+book's "over the boundary" test ``|d| > 1`` then marks a centre further from the axis than
+the radius (in a band of half-width ``w``: more than ``w/2`` off the axis in the upright
+style).
+
 Blocked move: if ``C'`` is outside the shape, ``r' < R_MIN``, or the tip cannot be placed
 (no axis/boundary point at that distance behind), the footprint stays as it was.
 
