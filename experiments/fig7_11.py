@@ -14,7 +14,13 @@ generator per snapshot), as in training: the mean action of the initial policy,
 learning changes (the deviation shrinking from 2 rad and the mean's feedback on ``d``).
 
 The book: RL's strokes are smooth with stable poses after the 30th update; DP with 5, 60
-and 100 candidates is poor. The summary lists the return of every stroke.
+and 100 candidates is poor. The summary lists the return of every stroke. These returns sum
+over a whole stroke, so a stroke that takes more (shorter) moves scores more: compare them
+within a column type, and see Figure 7.10 for the fixed-length comparison. Measured (1
+trial): RL after 1, 5, 10, 30, 50 updates 8.2, 23.3, 33.6, 38.3, 40.7 (first shape) and
+8.2, 22.9, 32.6, 43.0, 43.6 (second); DP 33.1 and 36.4 at every candidate count (it takes
+fewer moves: its stages are a fixed w/3 apart), 0.07 s, 3 s, 9 s and 104 s per stroke for 5,
+60, 100 and 180 candidates.
 
 Full run: ``statrl run fig7_11`` (1 trial).
 """
