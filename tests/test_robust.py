@@ -256,3 +256,14 @@ def test_dual_form_equals_the_books_primal(loss, params):
     assert ridge.objective > solve_loss(psi, r, loss, params).objective
     with pytest.raises(ValueError, match="form='dual'"):
         solve_loss(psi, r, "huber", {"kappa": 1.0}, form="dual")
+
+
+def test_rank_deficient_design_gives_an_optimal_theta():
+    psi, r = problem(11, n=40, b=3)
+    psi = np.column_stack([psi, psi[:, 0] + psi[:, 1], np.zeros(40)])  # rank 3 of 5 columns
+    fit = solve_loss(psi, r, "absolute")
+    _, obj_ref = linprog_fit(psi[:, :3], r, "absolute")
+    assert fit.objective == pytest.approx(obj_ref, rel=1e-6)
+    assert fit.theta[4] == 0.0  # the null direction is left at zero (minimum norm)
+    zero = solve_loss(np.zeros((5, 2)), np.arange(5.0), "absolute")
+    assert zero.objective == pytest.approx(np.mean(np.abs(np.arange(5.0))))

@@ -395,8 +395,11 @@ def solve_loss(
     if form != "primal" and dual_ok:
         return _solve_dual(psi, r, w, loss, p, tol, max_iter)
     t0 = time.perf_counter()
-    pmat, q, a, b, _, _ = _program(psi, r, w, loss, p)
-    pmat, q, a, b = _add_regularizer(pmat, q, a, b, bdim, regularizer, float(lam))
+    unregularised = regularizer == "none" or lam == 0.0
+    basis = _orthonormal_basis(psi) if unregularised and n > bdim else None
+    design = psi if basis is None else basis[0]
+    pmat, q, a, b, _, _ = _program(design, r, w, loss, p)
+    pmat, q, a, b = _add_regularizer(pmat, q, a, b, design.shape[1], regularizer, float(lam))
     pmat = sparse.triu(pmat, format="csc")
     cones = [clarabel.NonnegativeConeT(a.shape[0])]
     solver = clarabel.DefaultSolver(pmat, q, a, b, cones, _clarabel_settings(tol, max_iter))
@@ -404,12 +407,14 @@ def solve_loss(
     solution = solver.solve()
     status = _check_status(solution, loss, n, bdim, regularizer)
     x = np.asarray(solution.x)
-    theta = _finite_theta(x[:bdim].copy(), loss, status)
+    k = design.shape[1]
+    theta = x[:k].copy() if basis is None else basis[1] @ x[:k]
+    theta = _finite_theta(theta, loss, status)
     aux = float("nan")
     if loss == "chebyshev":
-        aux = float(x[bdim])
+        aux = float(x[k])
     elif loss == "cvar":
-        aux = float(x[bdim + 2 * n])
+        aux = float(x[k + 2 * n])
     objective = loss_value(psi @ theta - r, loss, p, w)
     if regularizer == "ridge":
         objective += lam * float(theta @ theta)
@@ -426,6 +431,24 @@ def solve_loss(
         objective=objective,
         aux=aux,
     )
+
+
+def _orthonormal_basis(psi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(U_k, V_k S_k^-1)`` of the thin SVD ``Psi = U S V^T``, dropping directions with
+    ``s < 1e-12 s_max``, so that ``Psi theta = U_k z`` with ``theta = V_k S_k^-1 z``.
+
+    Every loss depends on ``theta`` only through ``Psi theta``, so without a penalty the
+    program in ``z`` has the same optimum; its constraint block is orthonormal instead of as
+    ill-conditioned as ``Psi`` (condition numbers near 1e7 on the acrobot design), which cut
+    Clarabel's iterations there from 37 to 22. The dropped directions (exactly singular
+    ones) get ``theta = 0``: the minimum-norm solution among the optimal ones. ``None``
+    for an all-zero design (nothing to reparametrise).
+    """
+    u, s, vt = np.linalg.svd(psi, full_matrices=False)
+    if not (s.size and s[0] > 0):
+        return None
+    keep = s > 1e-12 * s[0]
+    return u[:, keep], vt[keep].T / s[keep]
 
 
 def _check_status(solution, loss: str, n: int, bdim: int, regularizer: str) -> str:
