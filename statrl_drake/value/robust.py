@@ -439,8 +439,10 @@ def _orthonormal_basis(psi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
 
     Every loss depends on ``theta`` only through ``Psi theta``, so without a penalty the
     program in ``z`` has the same optimum; its constraint block is orthonormal instead of as
-    ill-conditioned as ``Psi`` (condition numbers near 1e7 on the acrobot design), which cut
-    Clarabel's iterations there from 37 to 22. The dropped directions (exactly singular
+    ill-conditioned as ``Psi`` (condition numbers near 1e7 on the acrobot design). On one
+    acrobot design (3000 x 405, random policy) this cut Clarabel's iterations from 34 to 22,
+    and the program in ``theta`` stopped at a mean absolute residual 2 % above the optimum
+    (0.0434 against 0.0425) while reporting success. The dropped directions (exactly singular
     ones) get ``theta = 0``: the minimum-norm solution among the optimal ones. ``None``
     for an all-zero design (nothing to reparametrise).
     """
