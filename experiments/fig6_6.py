@@ -23,9 +23,15 @@ Laplacian noise LAPI ends higher than LSPI and improves over its first round.
 
 The acrobot's masses, damping and start state are not in the book (see
 :class:`statrl_drake.drake.tasks.Acrobot`), so the absolute sums differ from the book's
-figure; the comparison is what is reproduced. Cost, measured on this 2-core machine (one
-run = both methods in both environments): about 3.5 minutes of rollouts and 10 LAPI
-solves of 25-30 s each per method and environment (see ``experiments/bench/lapi.py``).
+figure; the comparison is what is reproduced.
+
+Cost of one run (both methods in both environments), measured in parts on this 2-core
+machine: each method and environment simulates 11 x (20 x 150 + 50 x 300) = 198,000 acrobot
+steps (about 110 s on an idle core) and LAPI solves 10 linear programs of 3000 rows and 405
++ 3000 variables (one took 41.5 s idle with QDLDL, 37 iterations; 200 s in 22 iterations at
+load average 27 with faer in the orthonormal basis); LSPI's solves take under a second. So
+about 17 CPU minutes per run, 14 CPU hours for the book's 50
+(``experiments/bench/bench_lapi.py``).
 """
 
 from __future__ import annotations
