@@ -69,7 +69,8 @@ def plan_test(env, planner, model_env, n_episodes: int, horizon: int, gamma: flo
     """Receding-horizon test episodes on the real ``env``: their mean discounted return,
     the planning seconds per decision of one episode (a batched env plans all its episodes
     in one call; the time is divided by the start states planned for) and the model's own
-    mean estimate of the plans' returns."""
+    mean estimate of the plans' returns (over the planning horizon only, so below an
+    episode's return when the horizon is shorter)."""
     from statrl_drake.planning import RecedingHorizonPolicy
 
     policy = RecedingHorizonPolicy(planner, model_env)
