@@ -81,7 +81,7 @@ class GridConfig:
     methods: tuple[str, ...] = GRID_METHODS
 
     def quick(self) -> GridConfig:
-        return dataclasses.replace(self, n_trials=2, n_walks=10, walk_length=300, max_iterations=4)
+        return dataclasses.replace(self, n_trials=2, n_walks=10, walk_length=300, max_iterations=2)
 
 
 def grid_bases(mdp, graph: StateGraph, n_basis: int, sigma: float, rng, config=None) -> dict:
