@@ -18,7 +18,13 @@ The book: DP's best return is 26.27 at 180 candidates, RL's 26.44, and RL is abo
 faster. The summary gives both returns, the DP time at every ``M``, and the DP/RL time
 ratio at every ``M`` (``speedup``) and at DP's best ``M`` (ties: the smallest).
 
-Full run: ``statrl run fig7_10`` (1 trial).
+Full run: ``statrl run fig7_10`` (1 trial). Measured: RL 27.50 and DP 27.50 at every ``M``
+from 5 to 240 (the initial policy's mean action also scores 27.50: with the reward capped
+at 1, any stroke that keeps near the axis without being blocked earns the limit, so the
+book's gap between RL and DP does not appear); DP per stroke 0.04 s (5), 1.6 s (60), 5.4 s
+(100), 35 s (180) against RL's drawing 0.033 s, 47x at 60 and ~1,000x at 180 candidates
+(the book: ~50x at 180; our DP runs over pairs of candidates, ``M^3`` per step). An
+earlier run under heavier load: 196 s at 180, 293 s at 240.
 """
 
 from __future__ import annotations

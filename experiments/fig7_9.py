@@ -12,7 +12,11 @@ upper limit is reward 1 at every move, ``sum_{t<32} 0.99^t = 27.50``. The book: 
 sharply early and approach the limit. The summary checks it: the final mean as a fraction
 of the limit and the first update whose mean passes 90% of it.
 
-Full run: ``statrl run fig7_9 --workers 2`` (10 trials).
+Full run: ``statrl run fig7_9 --workers 2`` (10 trials). Measured so: the mean return rises
+from 7.98 (upright) and 7.00 (oblique) at the first update to 27.50 and 27.48 at the 50th
+(sd 0.00 and 0.01 over the trials), past 90% of the limit at updates 14 and 15; about 160 s
+per trial and style (2 workers, load average ~25). With the reward capped at 1 the learned
+strokes do reach the limit; the book's stay slightly below it.
 """
 
 from __future__ import annotations
