@@ -9,7 +9,9 @@ The book: the strokes are smooth and natural on unlearned shapes. The summary me
 per style the fraction of shapes drawn to the end point, the fraction of moves blocked,
 the mean reward per move, and the mean return of the first 32 moves against the limit.
 
-Full run: ``statrl run fig7_12`` (1 trial).
+Full run: ``statrl run fig7_12`` (1 trial). Measured with the first trial's policies of
+Figure 7.9 (``--set params=...``): in both styles all 8 shapes drawn to the end point, no
+blocked move, reward 1 at every move.
 """
 
 from __future__ import annotations

@@ -11,7 +11,10 @@ The book shows such conversions as examples, without a measure; the summary repo
 many strokes were painted per tone, how many reached their end point, and the fraction of
 the dark tone's pixels the ink covers.
 
-Full run: ``statrl run fig7_13`` (1 trial).
+Full run: ``statrl run fig7_13`` (1 trial). Measured with the first trial's upright policy
+of Figure 7.9: 181 strokes (90, 67, 24 from the darkest to the lightest painted tone), 180
+with a valid start footprint, 134 drawn to their end point (the rest stop after three
+blocked moves or 250 moves, mostly in irregular pieces of the lighter tones).
 """
 
 from __future__ import annotations
