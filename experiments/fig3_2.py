@@ -95,8 +95,8 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     mdp = two_room_grid()
     t = trials[0]
     panels = (
-        ("ggk", f"(a) geodesic Gaussian kernel, sigma^2 = {config.sigma2:g}"),
-        ("ogk", f"(b) ordinary Gaussian kernel, sigma^2 = {config.sigma2:g}"),
+        ("ggk", f"(a) geodesic Gaussian kernel\nsigma^2 = {config.sigma2:g}"),
+        ("ogk", f"(b) ordinary Gaussian kernel\nsigma^2 = {config.sigma2:g}"),
         ("gle", f"(c) graph-Laplacian eigenbasis {config.gle_index + 1}"),
         ("dw", f"(d) diffusion wavelet {config.dw_index + 1} (level {t['dw_level']})"),
     )
