@@ -13,8 +13,8 @@ the dark tone's pixels the ink covers.
 
 Full run: ``statrl run fig7_13`` (1 trial). Measured with the first trial's upright policy
 of Figure 7.9: 181 strokes (90, 67, 24 from the darkest to the lightest painted tone), 180
-with a valid start footprint, 134 drawn to their end point (the rest stop after three
-blocked moves or 250 moves, mostly in irregular pieces of the lighter tones).
+with a valid start footprint, 134 drawn to their end point (70 of 90, 51 of 66, 13 of 24 by
+tone; the others stopped after three blocked moves in a row or at the 250-move cap).
 """
 
 from __future__ import annotations
