@@ -7,6 +7,15 @@ The target angles come from a random policy (the book's Gaussian policy with mea
 through the ``continuous`` interpolation ``a_{t-1} + u adot_t``. The book's reading: the
 desired trajectory is followed reasonably well. :func:`summarize` gives the tracking error
 (RMS and largest, wrist and elbow) under both, relative to the RMS of the desired motion.
+
+Measured (``statrl run fig8_4``, 5 trials of 20 random targets, ``systems/ball_balancing.yaml``
+gains): with the book's formula the wrist's RMS error is 0.078 rad (0.44 of the RMS desired
+angle; largest 0.75 rad) and the elbow's 0.069 rad (0.45; largest 0.57 rad). The printed
+``a_t + u adot_t`` ends each cycle at ``2 a_t - a_{t-1}`` and then jumps to ``a_{t+1}``: the
+arm follows the ramps but lags every jump, so the claim fails our 0.2 threshold. With the
+``continuous`` interpolation the errors are 0.0033 rad (0.04) and 0.0026 rad (0.03), largest
+0.026 rad: what the book's figure shows. Which one the book's simulator used we cannot tell;
+the printed formula is the default.
 """
 
 from __future__ import annotations

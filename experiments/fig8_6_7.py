@@ -7,6 +7,13 @@ angle ``alpha_pitch``, the ball's position on both tray axes, and the reward of 
 The book's reading: under NIW the ball passes the tray's centre and does not stop; RRR brings
 it to the centre along the roll axis, while its pitch axis looks like NIW's. :func:`summarize`
 measures this by the mean ``|x|`` over the last second of each axis and the returns.
+
+Measured (``statrl run fig8_6_7``, 1 trial, the book's interpolation): the final test returns
+(20 episodes) are 1.26 for NIW and 1.33 for RRR (the initial policy: about 1.4; the
+two-axis maximum 36.4); in both examples the ball leaves the tray at step 2 (0.4 s), so the
+book's contrast between the two policies is not reproduced: with ``sigma`` near 0.1 rad the
+target noise alone throws the ball off this tray within a second, and 10 iterations of 10
+episodes do not shrink it (see :mod:`statrl_drake.experiments.fig8_5`).
 """
 
 from __future__ import annotations
