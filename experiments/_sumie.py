@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from statrl_drake.sumie import brush as B
 from statrl_drake.sumie import env as E
 from statrl_drake.sumie import shapes as S
 
@@ -24,8 +25,14 @@ def trained(config, style: str, seed: int, callback=None):
         learning_rate=config.learning_rate,
         rng=np.random.default_rng(seed),
         callback=callback,
+        reward=reward_of(config),
     )
     return E.policy_with(result.final_params), result
+
+
+def reward_of(config) -> str:
+    """The config's reading of the brush reward (the default reading if it has none)."""
+    return getattr(config, "reward", None) or B.DEFAULT_REWARD
 
 
 def save_rgb(path, rgb: np.ndarray) -> None:

@@ -66,6 +66,8 @@ class Config:
     n_episodes: int = 300
     learning_rate: float = 0.1
     n_train_shapes: int = 80
+    reward: str = "graded"
+    """Reading of the brush reward: ``"graded"`` or ``"capped"`` (:mod:`.sumie.brush`)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -95,6 +97,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
         gamma=config.gamma,
         learning_rate=config.learning_rate,
         rng=np.random.default_rng(seed),
+        reward=config.reward,
     )
     train_seconds = time.perf_counter() - t0
     if progress is not None:
@@ -103,9 +106,11 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
     policy = E.policy_with(result.final_params)
     bank = B.ShapeBank.of(shapes)
     t0 = time.perf_counter()
-    strokes = E.draw(bank, policy, config.style, max_steps=config.n_moves)
+    strokes = E.draw(bank, policy, config.style, max_steps=config.n_moves, reward=config.reward)
     rl_seconds = (time.perf_counter() - t0) / len(shapes)
-    initial = E.draw(bank, E.initial_policy(), config.style, max_steps=config.n_moves)
+    initial = E.draw(
+        bank, E.initial_policy(), config.style, max_steps=config.n_moves, reward=config.reward
+    )
     rl = {
         "return": float(np.mean([s.discounted_return(config.gamma) for s in strokes])),
         "initial_policy_return": float(
@@ -118,7 +123,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
     dp = {}
     for n, m in enumerate(config.candidates):
         res = [
-            DP.dp_stroke(bank, k, config.style, m, config.n_moves, config.gamma)
+            DP.dp_stroke(bank, k, config.style, m, config.n_moves, config.gamma, config.reward)
             for k in range(len(shapes))
         ]
         dp[str(m)] = {

@@ -68,6 +68,8 @@ class Config:
     n_train_shapes: int = 80
     params: dict | None = None
     """Optional trained parameters per style (skips training)."""
+    reward: str = "graded"
+    """Reading of the brush reward: ``"graded"`` or ``"capped"`` (:mod:`.sumie.brush`)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -110,12 +112,13 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
             rng=rng,
             max_steps=config.max_moves,
             greedy=config.greedy,
+            reward=config.reward,
         )
         rl[str(k)] = [{**_stroke(s), "return": s.discounted_return(config.gamma)} for s in strokes]
     dp = {}
     for n, m in enumerate(config.candidates):
         runs = [
-            DP.dp_stroke(bank, i, config.style, m, config.max_moves, config.gamma)
+            DP.dp_stroke(bank, i, config.style, m, config.max_moves, config.gamma, config.reward)
             for i in range(len(shapes))
         ]
         dp[str(m)] = [

@@ -50,6 +50,8 @@ class Config:
     n_train_shapes: int = 80
     params: dict | None = None
     """Optional trained parameters per style (skips training)."""
+    reward: str = "graded"
+    """Reading of the brush reward: ``"graded"`` or ``"capped"`` (:mod:`.sumie.brush`)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -68,7 +70,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
     out = {}
     for n, style in enumerate(config.styles):
         policy, _ = _sumie.trained(config, style, seed + n)
-        strokes = E.draw(shapes, policy, style, max_steps=config.max_moves)
+        strokes = E.draw(shapes, policy, style, max_steps=config.max_moves, reward=config.reward)
         out[style] = {
             "params": policy.params.tolist(),
             "strokes": [

@@ -55,6 +55,8 @@ class Config:
     n_train_shapes: int = 80
     params: dict | None = None
     """Optional trained parameters per style (skips training)."""
+    reward: str = "graded"
+    """Reading of the brush reward: ``"graded"`` or ``"capped"`` (:mod:`.sumie.brush`)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -85,6 +87,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
             policy,
             config.style,
             max_steps=config.max_moves,
+            reward=config.reward,
         )
         if usable.any()
         else []

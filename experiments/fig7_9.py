@@ -57,6 +57,8 @@ class Config:
     """Initial standard deviation (the last entry of the book's initial theta)."""
     n_shapes: int = 80
     """Training shapes in the queue (the first n of the library)."""
+    reward: str = "graded"
+    """Reading of the brush reward: ``"graded"`` or ``"capped"`` (:mod:`.sumie.brush`)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -93,6 +95,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
             sigma=config.sigma,
             rng=np.random.default_rng(stream),
             callback=report,
+            reward=config.reward,
         )
         out[style] = {
             "returns": result.returns.tolist(),

@@ -119,7 +119,7 @@ def _axis_policy():
 
 
 def test_upright_keeps_the_tip_on_the_axis_and_the_stroke_inside(band):
-    strokes = E.draw([band], _axis_policy(), "upright")
+    strokes = E.draw([band], _axis_policy(), "upright", reward="capped")
     s = strokes[0]
     assert s.finished and not s.blocked.any()
     assert np.allclose(s.tips[:, 1], 80.0, atol=0.3)
@@ -128,6 +128,44 @@ def test_upright_keeps_the_tip_on_the_axis_and_the_stroke_inside(band):
     for c, r in zip(s.centres, s.radii, strict=True):
         assert S.sample_bilinear(sdf, c) >= r - 1e-6
     assert np.all(s.rewards[:-1] == 1.0)
+    # The same stroke, graded: every move earns something, none the full 1.
+    graded = E.draw([band], _axis_policy(), "upright", reward="graded")[0]
+    assert np.array_equal(graded.centres, s.centres)
+    assert np.all((graded.rewards > 0.5) & (graded.rewards < 1.0))
+
+
+def test_graded_reward_is_the_bounded_quotient():
+    new = np.array([[0.2, 0.1, 0.4, 0.1, -0.05, 1.0]])
+    old = np.array([[0.1, 0.1, 0.2, 0.0, 0.0, 1.0]])
+    # E_location = 0.5 * 0.2 + 0.5 * 0.4; Delta omega = Delta d = 1/9, Delta phi = 0.
+    energy = 0.3 + (1 / 9 + 0 + 1 / 9) / 3
+    q = 2.15 / energy
+    no = np.zeros(1, bool)
+    graded = B.reward_of(new, old, no, "upright", "graded")[0]
+    assert graded == pytest.approx(q / (1 + q), rel=1e-12)
+    assert B.reward_of(new, old, no, "upright", "capped")[0] == 1.0  # q ~ 5.8
+    # the zero cases: blocked, or moving into a covered region
+    assert B.reward_of(new, old, np.ones(1, bool), "upright", "graded")[0] == 0.0
+    covered = new.copy()
+    covered[0, 5] = 0.0
+    assert B.reward_of(covered, old, no, "upright", "graded")[0] == 0.0
+    with pytest.raises(ValueError, match="reward"):
+        B.reward_of(new, old, no, "upright", "clipped")
+
+
+def test_graded_reward_stays_below_one():
+    rng = np.random.default_rng(0)
+    n = 20000
+    pick = rng.integers(0, 3, size=(2, n, 3))  # exact zeros, tiny and ordinary values
+    vals = rng.uniform(-2, 2, size=(2, n, 3)) * np.array([0.0, 1e-6, 1.0])[pick]
+    kappa = rng.uniform(-1, 1, size=(2, n, 2))
+    feats = np.concatenate([vals, kappa, np.ones((2, n, 1))], 2)
+    feats[1, : n // 2] = feats[0, : n // 2]  # half the moves change nothing
+    for style in B.STYLES:
+        r = B.reward_of(feats[0], feats[1], np.zeros(n, bool), style, "graded")
+        assert np.all(np.isfinite(r)) and np.all((r > 0) & (r < 1))
+        capped = B.reward_of(feats[0], feats[1], np.zeros(n, bool), style, "capped")
+        assert np.all(r <= capped)
 
 
 def test_following_the_axis_stays_inside_curved_shapes():
@@ -154,7 +192,7 @@ def test_env_rollout_shapes_and_determinism():
     a, b = episodes
     assert a.states.shape == (7, 6, 6) and a.actions.shape == (7, 5, 1)
     assert np.array_equal(a.states, b.states) and np.array_equal(a.rewards, b.rewards)
-    assert np.all((a.rewards >= 0) & (a.rewards <= 1))
+    assert np.all((a.rewards >= 0) & (a.rewards < 1))
 
 
 def test_bad_inputs_raise(band_bank):
@@ -219,6 +257,11 @@ def test_dp_return_and_cost_grow_sensibly():
     again, _, _ = dp.evaluate_footprints(bank, 0, "upright", big.centres)
     assert np.array_equal(again, big.rewards)
     assert small.n_candidates == 3 and big.n_candidates == 15
+    # the capped reading: the DP scores its stroke with the reward it optimised
+    capped = dp.dp_stroke(bank, 0, "upright", 15, n_moves=10, reward="capped")
+    again, _, _ = dp.evaluate_footprints(bank, 0, "upright", capped.centres, reward="capped")
+    assert np.array_equal(again, capped.rewards) and np.all(capped.rewards <= 1.0)
+    assert np.all(big.rewards < 1.0)
 
 
 def test_reinforce_learns_to_paint_the_queue():

@@ -40,17 +40,38 @@ style).
 Blocked move: if ``C'`` is outside the shape, ``r' < R_MIN``, or the tip cannot be placed
 (no axis/boundary point at that distance behind), the footprint stays as it was.
 
-Reward (§7.4.2.3), for the move ``f_t -> f_{t+1}``: 0 if blocked or ``l_{t+1} = 0``, else
+Reward (§7.4.2.3), for the move ``f_t -> f_{t+1}``: 0 if blocked or ``l_{t+1} = 0``, else a
+bounded reading of the book's quotient
 
-    min(1, (2 + |kappa1| + |kappa2|) / (E_location + E_posture)),
+    q = (2 + |kappa1| + |kappa2|) / (E_location + E_posture),
 
 with the book's ``E_location`` (``tau1 |omega| + tau2 |d|``, plus ``5 tau2`` when
 ``|d| > 1``) and ``E_posture = (Delta omega + Delta phi + Delta d) / 3`` (normalised squared
 changes, 1 when a quantity stays exactly 0). All quantities are those of the footprint the
-move produces, the changes are from the previous footprint. The cap at 1 is ours: the
-printed ratio is unbounded when both energies vanish, while §7.4.3 states that the
-maximum immediate reward is +1 (the upper limit of Figure 7.9). ``tau1 = tau2 = 0.5``
+move produces, the changes are from the previous footprint. ``tau1 = tau2 = 0.5``
 (upright), ``tau1 = 0.1, tau2 = 0.9`` (oblique).
+
+The printed ``q`` is unbounded (it grows without limit as both energies vanish), while
+§7.4.3 states that the maximum immediate reward is +1 (the upper limit of Figure 7.9). Two
+readings (``reward``):
+
+- ``"graded"`` (the default): ``r = q / (1 + q) = gain / (gain + E)``. It is below 1 for
+  every move and tends to 1 only as ``E -> 0``, so +1 is the supremum the book describes
+  (``E`` is never 0: ``E_location = 0`` needs ``omega = d = 0``, and then ``Delta omega =
+  Delta d = 1``); it is increasing in ``q``, so it orders moves exactly as the book's
+  quotient does. ``q / (1 + q)`` is the simplest such map without a new constant.
+- ``"capped"``: ``r = min(1, q)``. Since the gain is at least 2, every move with ``E <= 2``
+  earns exactly 1, i.e. every unblocked move inside the band that does not turn sharply
+  (``E`` exceeds 2 only over the boundary or at large ``|omega|``): following the axis
+  already earns the limit, and nothing between good and merely acceptable moves is
+  rewarded.
+
+Measured on the first three evaluation shapes (upright, 32 moves, upper limit 27.50): the
+initial policy's mean action (follow the axis) scores 27.50 capped and 23.50 graded; DP
+(:mod:`.dp`) scores 27.50 capped at every number of candidates, and 21.9, 24.2, 25.1 graded
+at 5, 20, 60 candidates. Only the graded reading leaves room for the learning curve of
+Figure 7.9 to rise towards the limit and for DP to improve with its candidates (Figure
+7.10), which is why it is the default.
 
 Ends of a stroke: the medial axis is extended by straight segments beyond both ends, so a
 tip behind the start point exists; a stroke is finished once ``s(P')`` is within ``r'/3`` of
@@ -74,6 +95,9 @@ __all__ = [
     "TIP_RATIO",
     "R_MIN",
     "NEW_AREA",
+    "REWARDS",
+    "DEFAULT_REWARD",
+    "bounded",
     "ShapeBank",
     "BrushState",
     "start_state",
@@ -94,6 +118,9 @@ R_MIN = 1.0
 """Smallest footprint radius in px; a move that would need a smaller one is blocked."""
 NEW_AREA = 0.25
 """Fraction of the new circle's leading rim that must be uncovered for ``l = 1``."""
+REWARDS = ("graded", "capped")
+"""Readings of the book's unbounded reward quotient as a reward of at most 1."""
+DEFAULT_REWARD = "graded"
 STATE_DIM = 6
 _EXTENSION = 80
 """Length in px of the straight extensions of the axis beyond both ends."""
@@ -371,9 +398,33 @@ def location_energy(omega, d, style: str) -> np.ndarray:
     return tau1 * np.abs(omega) + tau2 * (np.abs(d) + 5.0 * over)
 
 
-def reward_of(new: np.ndarray, old: np.ndarray, blocked: np.ndarray, style: str) -> np.ndarray:
+def _check_reward(reward: str) -> None:
+    if reward not in REWARDS:
+        raise ValueError(f"reward must be one of {REWARDS}, got {reward!r}")
+
+
+def bounded(gain: np.ndarray, energy: np.ndarray, reward: str = DEFAULT_REWARD) -> np.ndarray:
+    """The book's quotient ``gain / energy`` read as a reward in ``[0, 1]`` (module docstring):
+    ``min(1, gain / energy)`` (``"capped"``) or ``gain / (gain + energy)``, i.e. ``q / (1 +
+    q)`` of the quotient ``q`` (``"graded"``); both are 1 when ``energy = 0``."""
+    _check_reward(reward)
+    if reward == "graded":
+        total = gain + energy
+        return np.where(total > 0, gain / np.where(total > 0, total, 1.0), 1.0)
+    value = np.where(energy > 0, gain / np.where(energy > 0, energy, 1.0), 1.0)
+    return np.minimum(value, 1.0)
+
+
+def reward_of(
+    new: np.ndarray,
+    old: np.ndarray,
+    blocked: np.ndarray,
+    style: str,
+    reward: str = DEFAULT_REWARD,
+) -> np.ndarray:
     """The §7.4.2.3 reward of moves from footprints with features ``old`` to ``new``
-    (rows of ``(omega, phi, d, kappa1, kappa2, l)``), capped at 1 (module docstring)."""
+    (rows of ``(omega, phi, d, kappa1, kappa2, l)``), bounded by 1 as ``reward`` says
+    (:func:`bounded`, module docstring)."""
     e_loc = location_energy(new[:, 0], new[:, 2], style)
     e_post = (
         posture_change(new[:, 0], old[:, 0])
@@ -381,9 +432,7 @@ def reward_of(new: np.ndarray, old: np.ndarray, blocked: np.ndarray, style: str)
         + posture_change(new[:, 2], old[:, 2])
     ) / 3.0
     gain = 2.0 + np.abs(new[:, 3]) + np.abs(new[:, 4])
-    energy = e_loc + e_post
-    value = np.where(energy > 0, gain / np.where(energy > 0, energy, 1.0), 1.0)
-    value = np.minimum(value, 1.0)
+    value = bounded(gain, e_loc + e_post, reward)
     return np.where(blocked | (new[:, 5] == 0), 0.0, value)
 
 
@@ -414,15 +463,21 @@ def _uncovered(state: BrushState, c: np.ndarray, r: np.ndarray, beta: np.ndarray
 
 
 def step(
-    bank: ShapeBank, state: BrushState, action: np.ndarray, style: str
+    bank: ShapeBank,
+    state: BrushState,
+    action: np.ndarray,
+    style: str,
+    reward: str = DEFAULT_REWARD,
 ) -> tuple[BrushState, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One move of every agent with turning angles ``action (n,)`` (Action 1).
 
     Returns ``(new_state, features (n, 6), reward (n,), blocked (n,), finished (n,))``;
     ``features`` are those of the new footprint with its coverage label. A blocked agent
-    keeps its footprint and features. ``state`` is not modified.
+    keeps its footprint and features. ``state`` is not modified. ``reward``: the reading of
+    the reward (:data:`REWARDS`, module docstring).
     """
     _check_style(style)
+    _check_reward(reward)
     a = np.asarray(action, dtype=float).reshape(-1)
     n = state.shape.shape[0]
     if a.shape[0] != n or not np.all(np.isfinite(a)):
@@ -450,11 +505,11 @@ def step(
     new.label[go] = label[go]
     feats = features(bank, new)
     blocked = ~ok
-    reward = reward_of(feats, old, blocked, style)
+    r_move = reward_of(feats, old, blocked, style, reward)
     slot = new.n_circles[go] % new.circles.shape[1]  # a ring: the oldest circle is forgotten
     new.circles[go, slot, :2] = c[go]
     new.circles[go, slot, 2] = r[go]
     new.n_circles[go] += 1
     new.steps += 1
     finished = new.arc >= bank.length[k] - new.radius / 3.0
-    return new, feats, reward, blocked, finished
+    return new, feats, r_move, blocked, finished

@@ -13,8 +13,9 @@ DP discretises the brush's continuous choices: at each step ``t`` there is a fix
 The reward of a move needs the previous move too (``omega`` is the direction of motion and
 ``E_posture`` its change), so the DP runs over pairs of consecutive candidates: a Viterbi
 recursion with ``M^2`` states and ``M^3`` transitions per stage, which is why its time grows
-so fast with ``M``. Ties between paths (frequent, since a move's reward is capped at 1) are
-broken towards candidates near the axis, by a ``1e-9 |d|`` term. One simplification:
+so fast with ``M``. The DP maximises the same reward as the agent, in either reading
+(``reward``, :mod:`.brush`). Ties between paths (frequent when a move's reward is capped at
+1) are broken towards candidates near the axis, by a ``1e-9 |d|`` term. One simplification:
 inside the recursion the coverage label ``l`` of a move looks at the previous footprint only
 (the full label needs the whole path). The best path is then scored with the exact reward
 (:func:`evaluate_footprints`), the number reported.
@@ -124,9 +125,12 @@ def dp_stroke(
     n_candidates: int,
     n_moves: int = 32,
     gamma: float = 0.99,
+    reward: str = _b.DEFAULT_REWARD,
 ) -> DPResult:
-    """The DP's best stroke of at most ``n_moves`` moves on one shape, over pair states."""
+    """The DP's best stroke of at most ``n_moves`` moves on one shape, over pair states,
+    for the reward reading ``reward`` (:mod:`.brush`)."""
     _b._check_style(style)
+    _b._check_reward(reward)
     m = int(n_candidates)
     if m < 1:
         raise ValueError(f"n_candidates must be >= 1, got {n_candidates}")
@@ -145,7 +149,7 @@ def dp_stroke(
     )
     old0 = np.array([0.0, feats[0, first, 0], feats[0, first, 1]])
     new = np.stack([omega01[0], feats[1, :, 0], feats[1, :, 1]], 1)
-    r01 = _reward(new, old0[None, :], feats[1], label01[0], style, tau1, tau2)
+    r01 = _reward(new, old0[None, :], feats[1], label01[0], style, reward)
     value = np.full((m, m), neg)
     value[first] = np.where(ok[1], r01, neg)
     omega_prev = np.zeros((m, m))
@@ -167,11 +171,10 @@ def dp_stroke(
         e_om = _b.posture_change(omega_jk[None, :, :], omega_prev[:, :, None]) / 3.0  # (i, j, k)
         gain = (2.0 + np.abs(feats[t + 1, :, 2]) + np.abs(feats[t + 1, :, 3]))[None, None, :]
         energy = (e_loc + e_pk)[None, :, :] + e_om
-        reward = np.minimum(np.where(energy > 0, gain / np.where(energy > 0, energy, 1), 1), 1)
-        reward = np.where(label_jk[None, :, :], reward, 0.0)
-        # Ties (common: the reward is capped at 1) go to the candidate nearest the axis.
+        r_move = np.where(label_jk[None, :, :], _b.bounded(gain, energy, reward), 0.0)
+        # Ties (common with the capped reward) go to the candidate nearest the axis.
         total = (
-            value[:, :, None] + gamma**t * reward - _TIE * np.abs(feats[t + 1, :, 1])[None, None, :]
+            value[:, :, None] + gamma**t * r_move - _TIE * np.abs(feats[t + 1, :, 1])[None, None, :]
         )
         total = np.where(ok[t + 1][None, None, :], total, neg)
         best_i = np.argmax(total, axis=0)  # (j, k)
@@ -189,18 +192,24 @@ def dp_stroke(
     rows = np.arange(len(path))
     c = centres[rows, path]
     seconds = time.perf_counter() - start
-    rewards, r, q = evaluate_footprints(bank, k, style, c)
+    rewards, r, q = evaluate_footprints(bank, k, style, c, reward)
     return DPResult(c, r, q, rewards, m, seconds)
 
 
-def _reward(new, old, f_next, label, style, tau1, tau2):
+def _reward(new, old, f_next, label, style, reward):
     feats = np.concatenate([new, f_next[:, 2:4], label[:, None].astype(float)], 1)
     oldf = np.concatenate([old.repeat(new.shape[0], 0), np.zeros((new.shape[0], 3))], 1)
-    return _b.reward_of(feats, oldf, np.zeros(new.shape[0], bool), style)
+    return _b.reward_of(feats, oldf, np.zeros(new.shape[0], bool), style, reward)
 
 
-def evaluate_footprints(bank: _b.ShapeBank, shape_index: int, style: str, centres: np.ndarray):
-    """Exact rewards of the moves through a sequence of footprint centres.
+def evaluate_footprints(
+    bank: _b.ShapeBank,
+    shape_index: int,
+    style: str,
+    centres: np.ndarray,
+    reward: str = _b.DEFAULT_REWARD,
+):
+    """Exact rewards (reading ``reward``) of the moves through a sequence of footprint centres.
 
     Radii and tips come from Actions 2 and 3 at each centre; ``omega`` is the direction of
     each move; the coverage label looks at every earlier circle, as in :func:`.brush.step`.
@@ -237,7 +246,7 @@ def evaluate_footprints(bank: _b.ShapeBank, shape_index: int, style: str, centre
         )
         new_state.label[0] = float(label[0] >= _b.NEW_AREA)
         feats = _b.features(bank, new_state)
-        rewards[t] = _b.reward_of(feats, old, np.array([not ok[t + 1]]), style)[0]
+        rewards[t] = _b.reward_of(feats, old, np.array([not ok[t + 1]]), style, reward)[0]
         slot = new_state.n_circles[0] % new_state.circles.shape[1]
         new_state.circles[0, slot] = [c[t + 1, 0], c[t + 1, 1], r[t + 1]]
         new_state.n_circles[0] += 1

@@ -70,15 +70,25 @@ class BrushEnv:
     capacity : int
         Earlier circles of a stroke the coverage label looks at (the most recent ones; 64
         moves of r/3 reach about twenty radii back, beyond any backward move's leading rim).
+    reward : {"graded", "capped"}
+        The reading of the reward (:mod:`.brush`).
     """
 
     action_dim = 1
     state_dim = _b.STATE_DIM
 
-    def __init__(self, shapes, style: str = "upright", capacity: int = 64) -> None:
+    def __init__(
+        self,
+        shapes,
+        style: str = "upright",
+        capacity: int = 64,
+        reward: str = _b.DEFAULT_REWARD,
+    ) -> None:
         self.bank = shapes if isinstance(shapes, _b.ShapeBank) else _b.ShapeBank.of(shapes)
         _b._check_style(style)
+        _b._check_reward(reward)
         self.style = style
+        self.reward = reward
         self.capacity = int(capacity)
         self._state: _b.BrushState | None = None
         self._obs: np.ndarray | None = None
@@ -109,7 +119,9 @@ class BrushEnv:
         for t in range(t_max):
             a = np.asarray(policy.sample(obs, rng), dtype=float).reshape(n, 1)
             actions[:, t] = a
-            state, obs, r, blocked, finished = _b.step(self.bank, state, a[:, 0], self.style)
+            state, obs, r, blocked, finished = _b.step(
+                self.bank, state, a[:, 0], self.style, self.reward
+            )
             rewards[:, t] = r
             any_blocked |= blocked
             if finished.any():
@@ -164,13 +176,15 @@ def draw(
     rng: np.random.Generator | None = None,
     max_steps: int = 200,
     greedy: bool = True,
+    reward: str = _b.DEFAULT_REWARD,
 ) -> list[Stroke]:
     """Draw each shape from its start point with the policy (the test session of §7.4.2.4).
 
     All shapes are drawn at once (one batched step per move). ``greedy`` uses the policy's
     mean action (the learned stroke); otherwise actions are sampled with ``rng``. A brush
     stops at the end point or after ``max_steps`` moves, or once it has been blocked three
-    times in a row (it cannot get out).
+    times in a row (it cannot get out). ``reward``: the reading of the reward the moves
+    are scored with (:mod:`.brush`).
     """
     bank = shapes if isinstance(shapes, _b.ShapeBank) else _b.ShapeBank.of(shapes)
     n = len(bank)
@@ -191,7 +205,7 @@ def draw(
             a = np.asarray(policy.mean(obs), dtype=float).reshape(n)
         else:
             a = np.asarray(policy.sample(obs, rng), dtype=float).reshape(n)
-        state, obs, r, blocked, finished = _b.step(bank, state, a, style)
+        state, obs, r, blocked, finished = _b.step(bank, state, a, style, reward)
         rewards.append(np.where(active, r, 0.0))
         blocked_log.append(blocked & active)
         log.append(snapshot(state))
@@ -230,17 +244,19 @@ def train(
     sigma: float = 2.0,
     rng: np.random.Generator,
     callback=None,
+    reward: str = _b.DEFAULT_REWARD,
 ):
     """Train the brush policy with REINFORCE and the optimal baseline (§7.2.2, §7.4.3).
 
     Starts from :func:`initial_policy` (``theta = (0, ..., 0, sigma)``) on a fresh
     :class:`BrushEnv` of ``shapes``; the step is the search drivers' default normalised one
-    (a move of length ``learning_rate`` along the gradient; the book gives no step size).
-    Returns :class:`~statrl_drake.search.common.SearchResult`.
+    (a move of length ``learning_rate`` along the gradient; the book gives no step size);
+    ``reward`` is the reading of the reward (:mod:`.brush`). Returns
+    :class:`~statrl_drake.search.common.SearchResult`.
     """
     from statrl_drake.search import reinforce
 
-    env = BrushEnv(shapes, style)
+    env = BrushEnv(shapes, style, reward=reward)
     return reinforce(
         env,
         initial_policy(sigma),

@@ -47,11 +47,22 @@ class BrushSystem(LeafSystem):
         Seconds between moves.
     capacity : int
         Earlier circles remembered for the coverage label.
+    reward : {"graded", "capped"}
+        The reading of the reward (:mod:`statrl_drake.sumie.brush`).
     """
 
-    def __init__(self, shape, style: str = "upright", period: float = 1.0, capacity: int = 512):
+    def __init__(
+        self,
+        shape,
+        style: str = "upright",
+        period: float = 1.0,
+        capacity: int = 512,
+        reward: str = _b.DEFAULT_REWARD,
+    ):
         super().__init__()
         _b._check_style(style)
+        _b._check_reward(reward)
+        self.reward = reward
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"period must be positive, got {period}")
         self.bank = _b.ShapeBank.of([shape])
@@ -106,7 +117,9 @@ class BrushSystem(LeafSystem):
             return
         canvas = context.get_abstract_state(self._canvas).get_value()
         a = self._action.Eval(context)
-        new, _, reward, blocked, finished = _b.step(self.bank, canvas["brush"], a, self.style)
+        new, _, reward, blocked, finished = _b.step(
+            self.bank, canvas["brush"], a, self.style, self.reward
+        )
         footprints = [*canvas["footprints"], self._footprint(new)]
         state.get_mutable_abstract_state(self._canvas).set_value(
             {"brush": new, "footprints": footprints}
@@ -121,10 +134,12 @@ class BrushSystem(LeafSystem):
         return list(sub.get_abstract_state(self._canvas).get_value()["footprints"])
 
 
-def build_brush_diagram(shape, policy, style: str = "upright", period: float = 1.0):
+def build_brush_diagram(
+    shape, policy, style: str = "upright", period: float = 1.0, reward: str = _b.DEFAULT_REWARD
+):
     """``(diagram, brush, policy_system)``: a PolicySystem acting on a BrushSystem."""
     builder = DiagramBuilder()
-    brush = builder.AddSystem(BrushSystem(shape, style, period))
+    brush = builder.AddSystem(BrushSystem(shape, style, period, reward=reward))
     pol = builder.AddSystem(
         PolicySystem(policy, observation_size=_b.STATE_DIM, control_period=period, action_dim=1)
     )
@@ -133,10 +148,17 @@ def build_brush_diagram(shape, policy, style: str = "upright", period: float = 1
     return builder.Build(), brush, pol
 
 
-def draw_in_diagram(shape, policy, style: str, rng: np.random.Generator, n_moves: int) -> Stroke:
+def draw_in_diagram(
+    shape,
+    policy,
+    style: str,
+    rng: np.random.Generator,
+    n_moves: int,
+    reward: str = _b.DEFAULT_REWARD,
+) -> Stroke:
     """Simulate ``n_moves`` moves of the policy on ``shape`` in a Drake diagram."""
     period = 1.0
-    diagram, brush, pol = build_brush_diagram(shape, policy, style, period)
+    diagram, brush, pol = build_brush_diagram(shape, policy, style, period, reward)
     pol.rng = rng
     sim = Simulator(diagram)
     rewards, blocked = [], []
