@@ -187,7 +187,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     ax.set_ylabel("return (mean, standard error)")
     ax.set_title(f"Ball balancing, {len(trials)} trials (o: best or comparable, t-test 5 %)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=7, loc="best", framealpha=0.8)
     if "nu_mean" in summary:
         ax_nu.plot(x[1:], summary["nu_mean"], "s-", color="tab:green", label="RRR: mean nu")
         ax_nu.set_ylim(-0.05, 1.05)
