@@ -25,6 +25,39 @@ temperature 0.3 and noise 0.3 of the box's half-width, chosen on the exact model
 bimodal chain with 200 test episodes these beat horizon 5 and MPPI temperatures 0.1 and
 1.0, noise 0.6). Planners are tested on ``plan_test_episodes`` (20) episodes per run, the
 policies on the book's 100.
+
+**Measured** (``statrl run planning_chain --trials 10``, the defaults otherwise; 10 runs,
+65 min on one worker of this 2-core machine at load average ~28 from other jobs; mean
+discounted real return ± s.e., one-sided paired t-tests in ``summary.json``):
+
+=================  ==============  ==============
+method             gaussian        bimodal
+=================  ==============  ==============
+M-PGPE (LSCDE)     8.75 ± 0.21     2.80 ± 0.23
+M-PGPE (GP)        9.19 ± 0.01     2.63 ± 0.15
+IW-PGPE            3.44 ± 0.43     2.13 ± 0.12
+CEM-MPC (LSCDE)    8.79 ± 0.11     **4.77 ± 0.35**
+MPPI-MPC (LSCDE)   9.00 ± 0.12     3.81 ± 0.23
+CEM-MPC (GP)       9.39 ± 0.04     2.45 ± 0.11
+MPPI-MPC (GP)      9.39 ± 0.03     2.25 ± 0.09
+CEM-MPC (exact)    9.42 ± 0.03     6.85 ± 0.16
+MPPI-MPC (exact)   9.39 ± 0.03     6.43 ± 0.20
+=================  ==============  ==============
+
+With bimodal transitions the planners on LSCDE beat those on the GP (CEM by 2.33 ± 0.39,
+p = 1e-4; MPPI by 1.57 ± 0.25, p = 8e-5), as expected; M-PGPE (LSCDE) ends above M-PGPE
+(GP) by only 0.18 ± 0.27 (not significant in these 10 runs). Planning on the learned model
+beats learning a policy on it where the model is right about the noise: on the bimodal
+chain with LSCDE (CEM +1.97 ± 0.38, p = 3e-4; MPPI +1.01 ± 0.27, p = 2e-3) -- the
+six-Gaussian policy must pick one action per position for both signs of the step, a
+planner re-decides at every state -- and, by a little, on the Gaussian chain with the GP
+(+0.20 ± 0.05 and ± 0.03). It does not where the model is wrong (the GP on bimodal
+transitions: -0.18 ± 0.24 and -0.38 ± 0.22) or where the policy class already suffices
+(LSCDE on the Gaussian chain: +0.04 ± 0.20, +0.25 ± 0.17, not significant). The exact-model
+line separates the two errors: on the bimodal chain planning alone reaches 6.85, so LSCDE's
+error costs the planner about 2.1 and the GP's about 4.4. Planning time per decision of
+one episode (20 episodes planned in one batch, at that load): 0.018 s on LSCDE, 0.13-0.15 s
+on the GP, 0.001-0.002 s on the exact law; a learned linear policy acts in microseconds.
 """
 
 from __future__ import annotations

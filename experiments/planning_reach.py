@@ -25,7 +25,29 @@ book's 5 degrees leaves the model blind where M-PGPE's policies go; see
 :mod:`statrl_drake.experiments.fig10_9`). Planner settings are ours: horizon 10 (0.5 s,
 the reach time of the book's learned policies), population 200, 3 iterations, one model
 sample per candidate, CEM elites 10%, MPPI temperature 0.1 and noise 0.3 of the box's
-half-width.
+half-width (not tuned); the oracle's population 30 with 2 iterations.
+
+**Measured** (``statrl run planning_reach --trials 2 --workers 2 --set
+'methods=["m_pgpe_lscde","random","cem_lscde","mppi_lscde","cem_exact"]'``: 2 runs, 33 min
+with 2 workers on this 2-core machine at load average ~28 from other jobs; the GP methods
+were left out for time; mean discounted real return ± s.e. over the 2 runs, 3 test
+episodes per planner and run, 50 for M-PGPE):
+
+- CEM-MPC (LSCDE) **4.64 ± 0.04** (runs 4.60, 4.67); CEM-MPC on the exact plant 4.57 ±
+  0.25 (4.32, 4.82); MPPI-MPC (LSCDE) 1.89 ± 0.01; random targets 0.77 ± 0.10;
+- M-PGPE (LSCDE) on the same budgets -0.23 ± 1.12 (runs -1.35 and +0.89, from -1.24 and
+  -1.04 at the start); over fig10_9's 10 runs with the same window and protocol (README)
+  M-PGPE ends at +0.04 ± 0.20 with LSCDE and +0.08 ± 0.07 with the GP.
+
+Planning on the learned LSCDE model beats learning the linear policy on it by about 4.9
+(2 runs: p = 0.07, one-sided paired t) and matches planning on the exact plant (with its
+smaller population), so LSCDE fitted to the 60-degree budget is good enough for 10-step
+plans even though M-PGPE's policies exploit its errors; MPPI at our untuned temperature
+falls well short of CEM. Planning seconds per decision at that load (wall): 0.24 s for CEM
+and 0.27-0.28 s for MPPI on LSCDE (population 200 x 3 iterations), 1.2 s on the exact
+plant (30 x 2); above the 0.05 s control period here, the planner is not real time on a
+loaded machine (``bench_planning``: 53 ms of CPU per decision at population 500). The
+recording (``planning_reach.html``) shows the hand brought to the target and held there.
 """
 
 from __future__ import annotations
@@ -235,8 +257,8 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    title = (f"CB-i 2 joints, bimodal noise, budget {config.budget} random trajectories "
-             f"(targets ±{config.target_window:g}°), {len(trials)} runs")  # fmt: skip
+    title = (f"CB-i 2 joints, bimodal noise, {len(trials)} runs\nbudget {config.budget} "
+             f"random trajectories, targets ±{config.target_window:g}°")  # fmt: skip
     groups = {"real return": list(config.methods)}
     return _planning.plot(summary, groups, title, pathlib.Path(out_dir) / f"{NAME}.png")
 
