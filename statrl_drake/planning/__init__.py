@@ -12,6 +12,19 @@ practitioner's alternative to learning a policy on the model (M-PGPE, ch. 10).
   LeafSystem with the ports of :class:`~statrl_drake.drake.systems.PolicySystem`.
 - :class:`ModelEnvReturns`, :class:`DrakePlantReturns`, :class:`DrakeStepModel`: what is
   planned on (numpy, the learned Drake plant, a task's own Drake plant).
+
+>>> import numpy as np
+>>> from statrl_drake.envs.continuous_chain import ContinuousChainWalk
+>>> from statrl_drake.model_based import ModelEnv
+>>> from statrl_drake.planning import CEMPlanner, RecedingHorizonPolicy
+>>> task = ContinuousChainWalk("bimodal")
+>>> model = ModelEnv.like(task, task.true_model())  # or a fitted LSCDE
+>>> planner = CEMPlanner(task.action_low, task.action_high, horizon=3, population=50,
+...                      elites=5, n_samples=4, gamma=task.gamma)
+>>> mpc = RecedingHorizonPolicy(planner, model)
+>>> episodes = task.rollout(mpc, 20, 10, np.random.default_rng(0))
+>>> bool(episodes.returns(task.gamma).mean() > 5.0)
+True
 """
 
 from statrl_drake.planning.base import Plan, SequencePlanner
