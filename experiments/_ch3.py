@@ -306,7 +306,10 @@ def arm_data(config: ArmConfig, seed: int):
     arm = arm_task()
     rng = np.random.default_rng(seed)
     data = arm.rollout(UniformPolicy(4), config.n_series, config.series_length, rng)
-    graph = StateGraph.from_episodes(data, transform=arm.coordinates_of)
+    # A series that starts beside a goal and enters it at once leaves a two-node island.
+    graph = StateGraph.from_episodes(
+        data, transform=arm.coordinates_of, require_connected=False
+    ).largest_component()
     return arm, rng, data, graph
 
 

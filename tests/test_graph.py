@@ -160,8 +160,13 @@ def test_disconnected_graph_is_a_clear_error():
     s_next = np.array([[1.0], [0.0], [6.0], [5.0]])
     with pytest.raises(GraphNotConnectedError, match="2 connected components"):
         StateGraph.from_transitions(s, s_next)
-    g = StateGraph.from_transitions(s, s_next, require_connected=False)
+    g = StateGraph.from_transitions(
+        np.vstack([s, [[6.0]]]), np.vstack([s_next, [[7.0]]]), require_connected=False
+    )
     assert g.components()[0] == 2
+    big = g.largest_component()
+    np.testing.assert_array_equal(big.coordinates[:, 0], [5.0, 6.0, 7.0])
+    assert big.n_edges == 2
     with pytest.raises(ValueError, match="symmetric"):
         StateGraph(np.zeros((2, 1)), sp.csr_matrix(np.array([[0.0, 1.0], [0.0, 0.0]])))
 

@@ -233,6 +233,28 @@ class StateGraph:
                 "keep the largest component"
             )
 
+    def largest_component(self) -> StateGraph:
+        """The subgraph of the largest connected component (itself if connected).
+
+        Random walks can leave a few nodes cut off from the rest, e.g. a walk that starts
+        next to an absorbing goal and enters it at once; states of the dropped nodes are then
+        off the graph and reached through their nearest kept node.
+        """
+        k, labels = self.components()
+        if k == 1:
+            return self
+        keep = np.flatnonzero(labels == np.argmax(np.bincount(labels)))
+        counts = None
+        if self.successor_counts is not None:
+            counts = [c[keep][:, keep] for c in self.successor_counts]
+        return StateGraph(
+            self.coordinates[keep],
+            self.adjacency[keep][:, keep],
+            self.transform,
+            counts,
+            require_connected=True,
+        )
+
     def locate(self, states: np.ndarray, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Nearest node of each state, ``(M,)`` indices, and the Euclidean distance to it.
 
