@@ -11,6 +11,28 @@ and CMA-ES (:mod:`statrl_drake.experiments._ch8`).
 
 The book's reading: RRR keeps improving; NIW saturates after the 3rd iteration; PIW improves
 first and drops at the 5th. :func:`summarize` tests each of these on the trials.
+
+Measured (``statrl run fig8_5 --workers 2``, 2 of the 10 trials, the book's interpolation;
+a trial costs 7-10 CPU min, about 70 min of wall time each on the shared machine at a load
+average of ~25): test return (two axes summed, maximum 36.4) at updates 0 / 3 / 5 / 10:
+
+=======  =====  =====  =====  =====
+NIW      1.49   1.62   2.28   2.11
+PIW      1.49   1.19   1.17   0.82
+RRR      1.49   1.58   2.19   2.07
+RWR      1.49   1.63   2.30   2.28
+CMA-ES   2.39   7.70   7.59   4.46
+=======  =====  =====  =====  =====
+
+RRR chose ``nu = 0`` on the roll axis every time and 0 or 0.25 on the pitch axis (mean
+0.12), so it tracks NIW; PIW falls behind from the 2nd update on, its deviation growing from
+0.1 to ~0.3 rad as the per-decision weights concentrate on a few episodes (the book's
+instability of ``nu = 1``, earlier than its 5th iteration). The book's "RRR keeps improving"
+and NIW's saturation are not separable here: both gain about 0.5 from update 3 to 10
+(one-sided paired t-test on 2 runs, p = 0.04 each). All returns stay low because the initial
+policy's target noise (``sigma`` 0.1 rad every 0.2 s) throws the ball off this tray within
+0.4-1 s and ten updates barely shrink it; CMA-ES is scored with its noise-free mean policy,
+which from the same start already returns 2.4 instead of 1.5.
 """
 
 from __future__ import annotations
