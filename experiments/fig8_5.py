@@ -24,15 +24,17 @@ RWR      1.49   1.63   2.30   2.28
 CMA-ES   2.39   7.70   7.59   4.46
 =======  =====  =====  =====  =====
 
-RRR chose ``nu = 0`` on the roll axis every time and 0 or 0.25 on the pitch axis (mean
-0.12), so it tracks NIW; PIW falls behind from the 2nd update on, its deviation growing from
-0.1 to ~0.3 rad as the per-decision weights concentrate on a few episodes (the book's
-instability of ``nu = 1``, earlier than its 5th iteration). The book's "RRR keeps improving"
-and NIW's saturation are not separable here: both gain about 0.5 from update 3 to 10
-(one-sided paired t-test on 2 runs, p = 0.04 each). All returns stay low because the initial
-policy's target noise (``sigma`` 0.1 rad every 0.2 s) throws the ball off this tray within
-0.4-1 s and ten updates barely shrink it; CMA-ES is scored with its noise-free mean policy,
-which from the same start already returns 2.4 instead of 1.5.
+RRR chose ``nu = 0`` on the roll axis in 18 of the 20 updates and 0-0.5 on the pitch axis
+(mean over both 0.12), so it tracks NIW; PIW falls behind from the 2nd update on, its
+deviation growing from 0.1 to 0.14-0.33 rad as the per-decision weights concentrate on a few
+episodes (the book's instability of ``nu = 1``, earlier than its 5th iteration). The book's
+"RRR keeps improving" and NIW's saturation are not separable here: both gain about 0.5 from
+update 3 to 10 (one-sided paired t-test on 2 runs, p = 0.04 each). All returns stay low
+because the initial policy's target noise (``sigma`` 0.1 rad every 0.2 s) throws the ball
+off this tray within 0.4-1 s and ten updates barely shrink it (NIW and RRR keep it at
+0.08-0.10, pooling the old samples; RWR without reuse brings it to 0.06-0.08); CMA-ES is
+scored with its noise-free mean policy, which from the same start already returns 2.4
+instead of 1.5.
 """
 
 from __future__ import annotations
