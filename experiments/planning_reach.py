@@ -38,12 +38,22 @@ episodes per planner and run, 50 for M-PGPE):
 - M-PGPE (LSCDE) on the same budgets -0.23 ± 1.12 (runs -1.35 and +0.89, from -1.24 and
   -1.04 at the start); over fig10_9's 10 runs with the same window and protocol (README)
   M-PGPE ends at +0.04 ± 0.20 with LSCDE and +0.08 ± 0.07 with the GP.
+- the GP planners, run afterwards on the same two seeds (``--set
+  'methods=["random","cem_gp","mppi_gp"]'``; the same budgets and test episodes, random
+  targets reproduced to the last digit): CEM-MPC (GP) **7.12 ± 0.27** (6.85, 7.39),
+  MPPI-MPC (GP) 5.91 ± 0.37, at 0.56 and 0.46 s per decision.
 
-Planning on the learned LSCDE model beats learning the linear policy on it by about 4.9
-(2 runs: p = 0.07, one-sided paired t) and matches planning on the exact plant (with its
-smaller population), so LSCDE fitted to the 60-degree budget is good enough for 10-step
-plans even though M-PGPE's policies exploit its errors; MPPI at our untuned temperature
-falls well short of CEM. Planning seconds per decision at that load (wall): 0.24 s for CEM
+Planning on the learned model beats learning the linear policy on it, by far: CEM on
+LSCDE by about 4.9 (2 runs: p = 0.07, one-sided paired t), CEM on the GP ends about 7 above
+the 10-run M-PGPE (GP) figure. Unlike on the chain, the GP is the better model to plan on
+here (CEM 7.12 vs 4.64 on the same budgets and test episodes): the reach needs the
+arm's mean response to a target, which the GP gives smoothly, while the bimodal actuator
+noise (a 5-degree shift) matters little to it; we have not measured why LSCDE's plans fall
+short (its one-sample scores are noisier, our guess). The "exact" line is not an upper
+bound on this task: the oracle's population of 30 x 2 iterations (one simulated step
+costs ~0.4 ms in Python) plans worse than 200 x 3 on a model, and CEM on the exact plant
+(4.57) is no better than on LSCDE. MPPI at our untuned temperature falls short of CEM on
+both models. Planning seconds per decision at that load (wall): 0.24 s for CEM
 and 0.27-0.28 s for MPPI on LSCDE (population 200 x 3 iterations), 1.2 s on the exact
 plant (30 x 2); above the 0.05 s control period here, the planner is not real time on a
 loaded machine (``bench_planning``: 53 ms of CPU per decision at population 500). The
