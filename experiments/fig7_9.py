@@ -12,11 +12,18 @@ upper limit is reward 1 at every move, ``sum_{t<32} 0.99^t = 27.50``. The book: 
 sharply early and approach the limit. The summary checks it: the final mean as a fraction
 of the limit and the first update whose mean passes 90% of it.
 
-Full run: ``statrl run fig7_9 --workers 2`` (10 trials). Measured so: the mean return rises
-from 7.98 (upright) and 7.00 (oblique) at the first update to 27.50 and 27.48 at the 50th
-(sd 0.00 and 0.01 over the trials), past 90% of the limit at updates 14 and 15; about 160 s
-per trial and style (2 workers, load average ~25). With the reward capped at 1 the learned
-strokes do reach the limit; the book's stay slightly below it.
+Full run: ``statrl run fig7_9 --workers 2`` (10 trials). Measured with the graded reward
+(the default, :mod:`statrl_drake.sumie.brush`): the mean return rises from 5.16 (upright)
+and 5.09 (oblique) at the first update, past half the limit at updates 11 and 12 and past
+80% at updates 21 and 20, then levels off at 23.4-23.9: 23.44 and 23.91 at the 50th update
+(85% and 87% of the limit, sd 0.23 and 0.24 over the trials); 90% of the limit is never
+reached, so the summary's verdict is false. Near the level of following the axis: a move
+with ``omega = 0`` after one with ``omega = 0`` has ``Delta omega = 1`` (the book's rule for
+an unchanged zero), so on a straight stretch it earns at most ``2 / (2 + 1/3) = 0.86``.
+The deviation falls from 2 to 0.05 (REINFORCE's reset value when a step would make it
+non-positive). About 90 s per trial and style (2 workers, load average ~23). With the
+capped reading (``--set reward=capped``) the curves end at 27.50 and 27.48, i.e. at the
+limit, since every move near the axis earns exactly 1 there.
 """
 
 from __future__ import annotations
