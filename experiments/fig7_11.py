@@ -17,10 +17,13 @@ The book: RL's strokes are smooth with stable poses after the 30th update; DP wi
 and 100 candidates is poor. The summary lists the return of every stroke. These returns sum
 over a whole stroke, so a stroke that takes more (shorter) moves scores more: compare them
 within a column type, and see Figure 7.10 for the fixed-length comparison. Measured (1
-trial): RL after 1, 5, 10, 30, 50 updates 8.2, 23.3, 33.6, 38.3, 40.7 (first shape) and
-8.2, 22.9, 32.6, 43.0, 43.6 (second); DP 33.1 and 36.4 at every candidate count (it takes
-fewer moves: its stages are a fixed w/3 apart), 0.07 s, 3 s, 9 s and 104 s per stroke for 5,
-60, 100 and 180 candidates.
+trial, graded reward, the default): RL after 1, 5, 10, 30, 50 updates 5.2, 15.7, 22.7,
+31.9, 30.6 (first shape) and 5.6, 15.5, 22.0, 35.2, 34.4 (second); DP 25.3, 30.3, 30.8,
+31.2 (first) and 28.4, 33.3, 33.8, 34.3 (second) with 5, 60, 100, 180 candidates, 0.09 s,
+4.7 s, 21 s and ~100 s per stroke (load average ~23). DP's 5-candidate stroke on the first
+shape visibly leaves the axis and skips part of the shape; from 60 candidates on its
+strokes look like RL's after 30 updates. With the capped reading an earlier run gave DP
+33.1 and 36.4 at every candidate count.
 
 Full run: ``statrl run fig7_11`` (1 trial).
 """
