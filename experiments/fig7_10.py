@@ -8,8 +8,8 @@ by the same exact reward, the discounted return of their 32 moves (upper limit 2
 Times: DP's search per stroke; RL's drawing per stroke (applying the learned policy, what
 replaces the search once trained); RL's training time is reported beside it. Also
 reported: the return of the initial policy's mean action (``theta = 0``: turn by 0
-relative to the axis, i.e. follow it), a reference for how much the capped reward leaves
-to learn for a deterministic stroke.
+relative to the axis, i.e. follow it), a reference for how much the reward leaves to
+learn for a deterministic stroke.
 
 Evaluation shapes: the first ``n_shapes`` of :func:`statrl_drake.sumie.shapes.new_shapes`
 (long enough for 32 moves, not in the training queue).
@@ -18,13 +18,17 @@ The book: DP's best return is 26.27 at 180 candidates, RL's 26.44, and RL is abo
 faster. The summary gives both returns, the DP time at every ``M``, and the DP/RL time
 ratio at every ``M`` (``speedup``) and at DP's best ``M`` (ties: the smallest).
 
-Full run: ``statrl run fig7_10`` (1 trial). Measured: RL 27.50 and DP 27.50 at every ``M``
-from 5 to 240 (the initial policy's mean action also scores 27.50: with the reward capped
-at 1, any stroke that keeps near the axis without being blocked earns the limit, so the
-book's gap between RL and DP does not appear); DP per stroke 0.04 s (5), 1.6 s (60), 5.4 s
-(100), 35 s (180) against RL's drawing 0.033 s, 47x at 60 and ~1,000x at 180 candidates
-(the book: ~50x at 180; our DP runs over pairs of candidates, ``M^3`` per step). An
-earlier run under heavier load: 196 s at 180, 293 s at 240.
+Full run: ``statrl run fig7_10`` (1 trial). Measured with the graded reward (the default,
+:mod:`statrl_drake.sumie.brush`): RL 24.10 (the initial policy's mean action 23.50); DP
+21.91, 23.91, 24.19, 24.71, 25.13, 25.58, 25.82, 25.96, 26.10 at 5, 10, 20, 40, 60, 100,
+140, 180, 240 candidates, so DP improves steadily with its candidates and passes RL from
+20 on (the book: RL 26.44 above DP's best 26.27 at 180). DP per stroke 0.12 s (5), 5.2 s
+(60), 19 s (100), 139 s (180), 166 s (240) against RL's drawing 0.11 s: 47x at 60 and
+~1,300x at 180 candidates (the book: ~50x at 180; our DP runs over pairs of candidates,
+``M^3`` per step); RL's training took 125 s (load average ~23). With the capped reading
+(``--set reward=capped``) an earlier run gave 27.50 for RL, for the initial policy and
+for DP at every ``M``: any stroke that keeps near the axis without being blocked earns the
+limit there.
 """
 
 from __future__ import annotations
