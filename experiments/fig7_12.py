@@ -10,8 +10,10 @@ per style the fraction of shapes drawn to the end point, the fraction of moves b
 the mean reward per move, and the mean return of the first 32 moves against the limit.
 
 Full run: ``statrl run fig7_12`` (1 trial). Measured with the first trial's policies of
-Figure 7.9 (``--set params=...``): in both styles all 8 shapes drawn to the end point, no
-blocked move, reward 1 at every move.
+Figure 7.9 (``--set params=...``), graded reward: in both styles all 8 shapes drawn to the
+end point, no blocked move; mean reward per move 0.877 (upright) and 0.893 (oblique),
+return of the first 32 moves 23.97 and 24.34 (limit 27.50). With the capped reading an
+earlier run gave reward 1 at every move.
 """
 
 from __future__ import annotations

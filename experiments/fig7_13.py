@@ -12,9 +12,10 @@ many strokes were painted per tone, how many reached their end point, and the fr
 the dark tone's pixels the ink covers.
 
 Full run: ``statrl run fig7_13`` (1 trial). Measured with the first trial's upright policy
-of Figure 7.9: 181 strokes (90, 67, 24 from the darkest to the lightest painted tone), 180
-with a valid start footprint, 134 drawn to their end point (70 of 90, 51 of 66, 13 of 24 by
-tone; the others stopped after three blocked moves in a row or at the 250-move cap).
+of Figure 7.9 (graded reward): 181 strokes (90, 67, 24 from the darkest to the lightest
+painted tone), 180 with a valid start footprint, 131 drawn to their end point (70 of 90, 48
+of 66, 13 of 24 by tone; the others stopped after three blocked moves in a row or at the
+250-move cap). The policy trained with the capped reading drew 134 (70, 51, 13).
 """
 
 from __future__ import annotations
