@@ -10,8 +10,8 @@ brushes, one per episode slot, working through the queue of training shapes:
   start-footprint rule of §7.4.2.4); "moved well" is our reading: no blocked move and the
   last footprint not over the boundary (``|d| <= 1``);
 - a brush that finishes its shape within an episode continues, in the same episode, at the
-  start point of the next shape of the queue (so every step of a T-step episode is drawing,
-  and the upper limit "reward 1 at every step" of Figure 7.9 is reachable).
+  start point of the next shape of the queue (so every step of a T-step episode is drawing
+  and can earn close to the reward 1 of Figure 7.9's upper limit).
 
 The env is therefore stateful between ``rollout`` calls; :meth:`BrushEnv.reset_queue`
 restores the first-episode positions. Its randomness is only the policy's: per step one call
