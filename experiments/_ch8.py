@@ -48,9 +48,13 @@ _NU = {"niw": 0.0, "piw": 1.0, "rrr": "iwcv", "rwr": 0.0}
 
 
 def make_env(config) -> BallBalancing:
-    """The task with the config's target interpolation (``book`` or ``continuous``)."""
+    """The task with the config's target interpolation (``book`` or ``continuous``) and, if
+    the config has one, its ``pitch_axis_sign`` (orientation of ``x_pitch``)."""
     scenario = load_ball_scenario()
-    return BallBalancing(dataclasses.replace(scenario, interpolation=config.interpolation))
+    sign = float(getattr(config, "pitch_axis_sign", scenario.pitch_axis_sign))
+    return BallBalancing(
+        dataclasses.replace(scenario, interpolation=config.interpolation, pitch_axis_sign=sign)
+    )
 
 
 def deterministic_policy() -> IndependentPolicies:

@@ -76,6 +76,9 @@ class Config:
     interpolation: str = "book"
     """Desired joint path between decisions: the book's ``a_t + u adot_t`` as printed, or
     ``continuous`` (``a_{t-1} + u adot_t``); see :mod:`statrl_drake.drake.ball_balancing`."""
+    pitch_axis_sign: float = 1.0
+    """Orientation of ``x_pitch`` (1: tray +x, -1: tray -x, the roll axis' convention);
+    see :attr:`statrl_drake.drake.ball_balancing.BallBalancingScenario.pitch_axis_sign`."""
 
     def quick(self) -> Config:
         return dataclasses.replace(

@@ -46,6 +46,8 @@ class Config:
     test_episodes: int = 20
     """Fresh episodes scoring each final policy."""
     interpolation: str = "book"
+    pitch_axis_sign: float = 1.0
+    """Orientation of ``x_pitch`` (1: tray +x, -1: tray -x, the roll axis' convention)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(self, n_iterations=1, n_episodes=5, horizon=5, test_episodes=2)

@@ -50,6 +50,10 @@ ball_start: [-0.05, 0.05]
 gravity_compensation: true
 # The book's a_t + u adot_t as printed; "continuous" is a_{t-1} + u adot_t.
 interpolation: book
+# Orientation of x_pitch: 1 along the tray's +x axis (a positive elbow angle rolls the
+# ball toward +x_pitch, a positive wrist angle toward -x_roll); -1 gives both axes the
+# roll axis' convention.
+pitch_axis_sign: 1.0
 reward:
   position_weight: 5.0
   velocity_weight: 1.0

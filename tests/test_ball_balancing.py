@@ -80,6 +80,23 @@ def test_a_tilted_tray_accelerates_the_ball_downhill(env, axis):
     assert np.abs(other).max() < 2e-3
 
 
+def test_pitch_axis_sign_flips_the_pitch_observation_only():
+    flipped = BallBalancing(dataclasses.replace(load_ball_scenario(), pitch_axis_sign=-1.0))
+    targets = np.zeros((4, 2))
+    targets[1:] = 0.05
+    x0 = _ball_at(flipped, 0.0, 0.0)
+    plain, _, _ = BallBalancing().simulate_targets(targets, x0=x0)
+    states, _, _ = flipped.simulate_targets(targets, x0=x0)
+    # With -1 a positive angle rolls the ball toward negative x on both axes.
+    assert states[-1, 0] < -0.01 and states[-1, 2] < -0.01
+    np.testing.assert_allclose(states[:, 2:], -plain[:, 2:], atol=1e-12)
+    np.testing.assert_allclose(states[:, :2], plain[:, :2], atol=1e-12)
+    # Starts are drawn in the observed coordinates: the same draws under both signs.
+    a = flipped.rollout(book_policy(), 1, 1, np.random.default_rng(5)).states[0, 0]
+    b = BallBalancing().rollout(book_policy(), 1, 1, np.random.default_rng(5)).states[0, 0]
+    np.testing.assert_allclose(a, b, atol=1e-12)
+
+
 def test_the_ball_falls_off_and_the_episode_records_it(env):
     targets = np.zeros((10, 2))
     targets[1:, 0] = 0.3
@@ -129,6 +146,9 @@ def test_bad_scenarios_raise(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(text.replace("interpolation: book", "interpolation: cubic"))
     with pytest.raises(ScenarioError, match="interpolation"):
+        load_ball_scenario(bad)
+    bad.write_text(text.replace("pitch_axis_sign: 1.0", "pitch_axis_sign: 0.5"))
+    with pytest.raises(ScenarioError, match="pitch_axis_sign"):
         load_ball_scenario(bad)
     bad.write_text(text + "\nunknown_key: 1\n")
     with pytest.raises(ScenarioError):

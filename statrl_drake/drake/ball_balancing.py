@@ -129,6 +129,17 @@ class BallBalancingScenario:
     """``book``: ``a_t + u adot_t`` as printed (continuous for ramps, a jump of the second
     difference at each decision otherwise); ``continuous``: ``a_{t-1} + u adot_t``, the
     piecewise-linear path that reaches ``a_t`` one period later."""
+    pitch_axis_sign: float = 1.0
+    """Orientation of the pitch subsystem's ``x``: ``+1`` along the tray's +x axis, ``-1``
+    along -x. The book does not orient its axes. On the roll axis a positive wrist angle
+    accelerates the ball toward negative ``x_roll``; with ``+1`` a positive elbow angle
+    accelerates it toward positive ``x_pitch``, so the book's single ``mu_1`` (negative
+    actions for a ball on the negative side) pushes the ball back toward the centre on the
+    roll axis and away from it on the pitch axis. ``-1`` gives both subsystems the roll
+    axis' convention. The default stays ``+1``: with the book's ``mu_1`` and ``sigma_1`` the
+    ball leaves the tray within about 1 s under either orientation (10 episodes each, both
+    interpolations: returns 1.2-3.2 of 36.4 for ``-1`` against 1.6-2.5 for ``+1``), and one
+    6-update NIW run is no evidence either way."""
     reward: BallRewardSpec = field(default_factory=BallRewardSpec)
 
     def plant_scenario(self) -> Scenario:
@@ -162,6 +173,8 @@ def load_ball_scenario(path: str | os.PathLike | None = None) -> BallBalancingSc
         raise ScenarioError(f"{p}: control_period is not a multiple of plant.time_step")
     if s.interpolation not in INTERPOLATIONS:
         raise ScenarioError(f"{p}: interpolation must be one of {INTERPOLATIONS}")
+    if s.pitch_axis_sign not in (1.0, -1.0):
+        raise ScenarioError(f"{p}: pitch_axis_sign must be 1 or -1, got {s.pitch_axis_sign}")
     lo, hi = s.ball_start
     if not (-s.tray_radius < lo <= hi < s.tray_radius):
         raise ScenarioError(f"{p}: ball_start must lie on the tray, got {s.ball_start}")
@@ -194,11 +207,16 @@ class BallOnTrayObserver(LeafSystem):
     Input ``plant_state`` (the plant's ``[q; v]``); output ``observation``: the ball centre's
     position in the tray frame (origin at the centre of the top surface) along the tray's
     y axis (roll) and x axis (pitch), and its velocity relative to the tray, expressed in
-    the tray frame. Evaluated only at decisions, in Python, on a private plant context.
+    the tray frame; the pitch components are multiplied by ``pitch_sign``
+    (:attr:`BallBalancingScenario.pitch_axis_sign`). Evaluated only at decisions, in Python,
+    on a private plant context.
     """
 
-    def __init__(self, plant, tray_frame, ball_frame) -> None:
+    def __init__(self, plant, tray_frame, ball_frame, pitch_sign: float = 1.0) -> None:
         super().__init__()
+        if pitch_sign not in (1.0, -1.0):
+            raise ValueError(f"pitch_sign must be 1 or -1, got {pitch_sign}")
+        self.pitch_sign = float(pitch_sign)
         self._plant = plant
         self._tray = tray_frame
         self._ball = ball_frame
@@ -216,7 +234,7 @@ class BallOnTrayObserver(LeafSystem):
 
     def observe(self, x: np.ndarray) -> np.ndarray:
         p, v = self.ball_in_tray(x)
-        return np.array([p[1], v[1], p[0], v[0]])
+        return np.array([p[1], v[1], self.pitch_sign * p[0], self.pitch_sign * v[0]])
 
     def _calc(self, context, output: BasicVector) -> None:
         output.SetFromVector(self.observe(self._input.Eval(context)))
@@ -385,7 +403,8 @@ class BallBalancing:
         tray = plant.GetFrameByName("tray")
         ball_body = plant.GetBodyByName("ball")
         observer = builder.AddNamedSystem(
-            "ball_observer", BallOnTrayObserver(plant, tray, ball_body.body_frame())
+            "ball_observer",
+            BallOnTrayObserver(plant, tray, ball_body.body_frame(), s.pitch_axis_sign),
         )
         builder.Connect(plant.get_state_output_port(), observer.get_input_port())
         interp = builder.AddNamedSystem(
@@ -471,8 +490,9 @@ class BallBalancing:
         lo, hi = self.scenario.ball_start
         x_roll, x_pitch = rng.uniform(lo, hi), rng.uniform(lo, hi)
         X_WT = b["tray"].CalcPoseInWorld(context)
+        x_tray = self.scenario.pitch_axis_sign * x_pitch
         plant.SetFreeBodyPose(
-            context, b["ball"], X_WT @ RigidTransform([x_pitch, x_roll, BALL_RADIUS])
+            context, b["ball"], X_WT @ RigidTransform([x_tray, x_roll, BALL_RADIUS])
         )
         plant.SetFreeBodySpatialVelocity(context, b["ball"], SpatialVelocity(np.zeros(6)))
         return np.array(plant.GetPositionsAndVelocities(context))
