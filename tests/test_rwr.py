@@ -89,6 +89,27 @@ def test_on_policy_update_is_the_return_weighted_least_squares():
     assert fit.sigma == pytest.approx(np.sqrt(var), rel=1e-9)
 
 
+def test_ridge_adds_a_relative_multiple_of_the_mean_diagonal():
+    rng = np.random.default_rng(2)
+    ep = _episodes(rng)
+    policy = _policy()
+    returns = ep.returns(GAMMA)
+    phi = policy.features(ep.states[:, :-1].reshape(-1, 1))
+    a = ep.actions.reshape(-1)
+    weights = np.repeat(returns, ep.horizon)
+    gram = phi.T @ (weights[:, None] * phi)
+    lam = 0.3
+    added = lam * np.trace(gram) / gram.shape[0]
+    mu = np.linalg.solve(gram + added * np.eye(gram.shape[0]), phi.T @ (weights * a))
+    fit = rwr_update(ep, policy, GAMMA, ridge=lam)
+    np.testing.assert_allclose(fit.mu[:, 0], mu, rtol=1e-8)
+    assert fit.ridge == pytest.approx(added)
+    plain = rwr_update(ep, policy, GAMMA, ridge=0.0)
+    assert np.linalg.norm(fit.mu) < np.linalg.norm(plain.mu)
+    with pytest.raises(ValueError, match="ridge"):
+        rwr_update(ep, policy, GAMMA, ridge=-1.0)
+
+
 def test_equal_returns_give_maximum_likelihood():
     rng = np.random.default_rng(2)
     ep = _episodes(rng, n=8, t=5)

@@ -172,6 +172,7 @@ def rwr_update(
     log_weights=None,
     nu: float = 1.0,
     scheme: str = "adaptive",
+    ridge: float = 0.0,
 ) -> RWRUpdate:
     """The (AIW/EIW/NIW) RWR maximiser of the EM bound, §8.1-8.2.3.
 
@@ -184,6 +185,13 @@ def rwr_update(
     gamma, log_weights, nu, scheme
         As :func:`aiw_coefficients`; ``log_weights=None`` is the on-policy RWR update (and,
         on reused data, NIW).
+    ridge : float
+        Relative ridge ``lambda >= 0``: ``lambda * tr(G) / B`` is added to the diagonal of the
+        weighted Gram matrix ``G`` (``B`` features) before the solve. ``0`` (default) is the
+        book's unregularised maximiser. A kernel that the data barely reach has a tiny
+        diagonal entry, and its mean, fitted from a few samples, can come out at tens of
+        radians while the Gram matrix stays within the solver's conditioning limit; a
+        ridge shrinks such means toward 0 (a prior on ``mu``, outside the book).
 
     Returns
     -------
@@ -211,6 +219,11 @@ def rwr_update(
     cw = c.reshape(-1)
     gram = phi.T @ (cw[:, None] * phi)
     rhs = phi.T @ (cw[:, None] * a)
+    if not (np.isfinite(ridge) and ridge >= 0):
+        raise ValueError(f"ridge must be a non-negative number, got {ridge}")
+    added = ridge * float(np.trace(gram)) / max(gram.shape[0], 1)
+    if added > 0:
+        gram = gram + added * np.eye(gram.shape[0])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IllConditionedWarning)
         mu, info = guarded_solve(gram, rhs, "the RWR weighted Gram matrix")
@@ -226,8 +239,8 @@ def rwr_update(
             stacklevel=2,
         )
         sigma = SIGMA_FLOOR
-    ridge = info.jitter * max(float(np.trace(np.abs(gram))) / max(gram.shape[0], 1), 0.0)
-    return RWRUpdate(mu=mu, sigma=sigma, ridge=float(ridge))
+    jitter = info.jitter * max(float(np.trace(np.abs(gram))) / max(gram.shape[0], 1), 0.0)
+    return RWRUpdate(mu=mu, sigma=sigma, ridge=float(jitter + added))
 
 
 def _with_params(policy: GaussianLinearPolicy, params: np.ndarray) -> GaussianLinearPolicy:
@@ -277,12 +290,13 @@ def choose_nu(
     n_folds: int = 5,
     rng: np.random.Generator | None = None,
     normalize: bool = True,
+    ridge: float = 0.0,
 ) -> tuple[float, np.ndarray]:
     """``nu`` by ``K``-fold IWCV (§8.2.4): ``(best nu, scores per nu)``.
 
     ``episodes`` are all batches so far in order (sizes ``batch_sizes``), with
     ``logp_behavior`` of their own behaviour policies; ``policy`` is the current one (the
-    target of the AIW fit). Ties go to the smaller ``nu``.
+    target of the AIW fit); ``ridge`` as :func:`rwr_update`. Ties go to the smaller ``nu``.
     """
     rng = np.random.default_rng(0) if rng is None else rng
     if sum(batch_sizes) != episodes.n_episodes:
@@ -304,7 +318,7 @@ def choose_nu(
             for fold in range(k):
                 train, held = folds != fold, folds == fold
                 try:
-                    fit = rwr_update(episodes[train], policy, gamma, log_w[train], nu)
+                    fit = rwr_update(episodes[train], policy, gamma, log_w[train], nu, ridge=ridge)
                 except ValueError:  # no reward in the training folds: this nu cannot fit
                     scores[i] = -np.inf
                     break
@@ -451,6 +465,7 @@ def rwr(
     nus: Sequence[float] = NU_GRID,
     n_folds: int = 5,
     scheme: str = "adaptive",
+    ridge: float = 0.0,
     test_episodes: int = 0,
     callback: Callable[[int, object, dict], bool | None] | None = None,
 ) -> SearchResult:
@@ -485,6 +500,8 @@ def rwr(
     nu : float or "iwcv"
     reuse : None, "all" or int
         The current batch only, all batches, or the last ``k``.
+    ridge : float
+        Relative ridge of every fit (:func:`rwr_update`); 0 is the book's update.
     test_episodes : int
         Fresh episodes scoring each policy (``SearchResult.test_returns``).
     callback : callable, optional
@@ -554,11 +571,11 @@ def rwr(
                 )
             if nu == "iwcv":
                 nu_j, scores = choose_nu(data, [b.n_episodes for b in batches], part, gamma,
-                                         nus, n_folds, fold_rng)  # fmt: skip
+                                         nus, n_folds, fold_rng, ridge=ridge)  # fmt: skip
                 scores_all.append(scores.tolist())
             else:
                 nu_j = nu
-            fit = rwr_update(data, part, gamma, log_w, nu_j, scheme)
+            fit = rwr_update(data, part, gamma, log_w, nu_j, scheme, ridge)
             part.params = fit.params
             chosen.append(nu_j)
             flat = log_w[:, -1] if scheme == "episodic" else _iw.flatten(log_w[:, -1], nu_j)
