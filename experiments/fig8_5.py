@@ -35,6 +35,33 @@ off this tray within 0.4-1 s and ten updates barely shrink it (NIW and RRR keep 
 0.08-0.10, pooling the old samples; RWR without reuse brings it to 0.06-0.08); CMA-ES is
 scored with its noise-free mean policy, which from the same start already returns 2.4
 instead of 1.5.
+
+Why the ball falls (short diagnostic runs, 10 episodes each unless noted, time on the tray
+out of 4 s; a ball rolls at 5/7 g sin(tilt), 0.7 m/s^2 at 0.1 rad):
+
+- the book's ``mu_1`` alone (``sigma`` 1e-4) drops the ball within 1.1-1.7 s under both
+  interpolations and both orientations of ``x_pitch`` (``pitch_axis_sign``): its kernel
+  at ``(-0.2, 0)`` gives a mean of -0.068 rad at the tray's centre and -0.16 rad at
+  ``x = -0.05``, while a zero mean keeps the resting ball on (return 32.3);
+- the exploration noise alone (zero mean) at ``sigma`` 0.1 drops it in 0.8 s (book
+  interpolation, which ends each period at ``2 a_t - a_{t-1}``) or 1.4 s (continuous); at
+  0.03 in 2.1 s or 3.1 s; reading the action as an increment of the target instead does
+  not help (0.85 s, 0.98 s; 8 episodes);
+- the contact model is not the cause: friction 0.1, 0.6 or 1.0 give the same rolling
+  ball; without friction it slides at g sin(tilt), 7/5 as fast, and falls sooner (0.6 s);
+- the book's basis can hold the ball: means fitted to ``a = 0.2 (x + 0.5 xdot)`` (sign per
+  axis) keep it on in 6 of 6 episodes, return 33.1 (book) and 30.6 (continuous), with
+  actions of about 0.01 rad, a tenth of ``sigma_1``;
+- RWR is not the cause either: its update matches the book's double sums (tests), and
+  a relative ridge of 0.01 (``rwr(..., ridge=)``), which keeps the means of barely visited
+  kernels below 0.5 rad instead of 3.4, changes NIW's test return after 6 updates (one
+  run, continuous interpolation) only from 2.6 to 2.9.
+
+So every training episode ends with the ball off the tray within about a second, its
+return is set by the 4-7 steps before the fall, and the weighted regressions have almost
+nothing to separate: the book's initial policy and noise are about ten times too large for a real
+rolling ball on a 0.24 m tray, unless the book's simulator tilts the tray much less per
+radian of joint angle or keeps the ball on it.
 """
 
 from __future__ import annotations
