@@ -25,8 +25,8 @@ import dataclasses
 import numpy as np
 
 from statrl_drake.drake.ball_balancing import (
-    BOOK_CENTERS,
     BOOK_MU,
+    CENTER_SETS,
     BallBalancing,
     book_policy,
     load_ball_scenario,
@@ -57,9 +57,13 @@ def make_env(config) -> BallBalancing:
     )
 
 
-def deterministic_policy() -> IndependentPolicies:
+def _centers(config) -> str:
+    return str(getattr(config, "kernel_centers", "printed"))
+
+
+def deterministic_policy(centers: str = "printed") -> IndependentPolicies:
     """The book's two subsystems with deterministic means (what CMA-ES searches)."""
-    features = GaussianKernel(BOOK_CENTERS, sigma=0.1)
+    features = GaussianKernel(CENTER_SETS[centers], sigma=0.1)
     parts = [DeterministicLinearPolicy(features, 1, BOOK_MU.copy()) for _ in range(2)]
     return IndependentPolicies(parts, [[0, 1], [2, 3]])
 
@@ -72,7 +76,7 @@ def run_method(method: str, env: BallBalancing, config, seed: int, progress=None
 
         result = cma_es(
             env,
-            deterministic_policy(),
+            deterministic_policy(_centers(config)),
             x0=np.concatenate([BOOK_MU, BOOK_MU]),
             sigma0=config.sigma,
             episode_budget=config.n_iterations * config.n_episodes,
@@ -98,7 +102,7 @@ def run_method(method: str, env: BallBalancing, config, seed: int, progress=None
 
     result = rwr(
         env,
-        book_policy(sigma=config.sigma),
+        book_policy(sigma=config.sigma, centers=_centers(config)),
         n_iterations=config.n_iterations,
         n_episodes=config.n_episodes,
         horizon=config.horizon,
@@ -120,8 +124,11 @@ def run_method(method: str, env: BallBalancing, config, seed: int, progress=None
     }
 
 
-def policy_of(method: str, params) -> IndependentPolicies:
+def policy_of(method: str, params, centers: str = "printed") -> IndependentPolicies:
     """The learned policy of a method's parameter vector (deterministic for CMA-ES)."""
-    policy = deterministic_policy() if method == "cma_es" else book_policy()
+    if method == "cma_es":
+        policy = deterministic_policy(centers)
+    else:
+        policy = book_policy(centers=centers)
     policy.params = np.asarray(params, dtype=float)
     return policy

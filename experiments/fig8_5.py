@@ -106,6 +106,9 @@ class Config:
     pitch_axis_sign: float = 1.0
     """Orientation of ``x_pitch`` (1: tray +x, -1: tray -x, the roll axis' convention);
     see :attr:`statrl_drake.drake.ball_balancing.BallBalancingScenario.pitch_axis_sign`."""
+    kernel_centers: str = "printed"
+    """The 9 kernel centres: ``printed`` (§8.3 as printed) or ``grid`` (the 3 x 3 grid it
+    nearly is); see :data:`statrl_drake.drake.ball_balancing.GRID_CENTERS`."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -262,5 +265,5 @@ def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path
     """Meshcat HTML of ``trial``'s final RRR policy balancing the ball (Fig. 8.8)."""
     method = "rrr" if "rrr" in trial else next(iter(trial))
     env = _ch8.make_env(config)
-    env.record(_ch8.policy_of(method, trial[method]["final"]), path, seed=0)
+    env.record(_ch8.policy_of(method, trial[method]["final"], config.kernel_centers), path, seed=0)
     return [pathlib.Path(path)]

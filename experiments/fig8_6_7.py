@@ -48,6 +48,9 @@ class Config:
     interpolation: str = "book"
     pitch_axis_sign: float = 1.0
     """Orientation of ``x_pitch`` (1: tray +x, -1: tray -x, the roll axis' convention)."""
+    kernel_centers: str = "printed"
+    """The 9 kernel centres: ``printed`` (§8.3 as printed) or ``grid`` (the 3 x 3 grid it
+    nearly is); see :data:`statrl_drake.drake.ball_balancing.GRID_CENTERS`."""
 
     def quick(self) -> Config:
         return dataclasses.replace(self, n_iterations=1, n_episodes=5, horizon=5, test_episodes=2)
@@ -65,7 +68,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
                 progress(i * config.n_iterations + k, len(METHODS) * config.n_iterations)
 
         result = _ch8.run_method(method, env, learn, seed, report)
-        policy = _ch8.policy_of(method, result["final"])
+        policy = _ch8.policy_of(method, result["final"], config.kernel_centers)
         test_rng = np.random.default_rng([seed, 1])
         tests = env.rollout(policy, config.test_episodes, config.horizon, test_rng)
         episodes, infos = env.rollout_with_info(
@@ -175,5 +178,5 @@ def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathli
 def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
     """Meshcat HTML of the trial's RRR policy balancing the ball (Fig. 8.8)."""
     env = _ch8.make_env(config)
-    env.record(_ch8.policy_of("rrr", trial["rrr"]["final"]), path, seed=0)
+    env.record(_ch8.policy_of("rrr", trial["rrr"]["final"], config.kernel_centers), path, seed=0)
     return [pathlib.Path(path)]

@@ -175,3 +175,18 @@ def test_gym_env_steps_like_the_diagram(env):
     assert truncated and not terminated
     with pytest.raises(ValueError, match="action"):
         gym_env.step(np.array([np.nan, 0.0]))
+
+
+def test_grid_centres_differ_from_the_printed_ones_at_two_kernels_only():
+    from statrl_drake.drake.ball_balancing import BOOK_CENTERS, GRID_CENTERS
+
+    differ = np.any(BOOK_CENTERS != GRID_CENTERS, axis=1)
+    assert np.flatnonzero(differ).tolist() == [2, 6]
+    grid = book_policy(centers="grid")
+    printed = book_policy()
+    np.testing.assert_array_equal(grid.params, printed.params)  # the same mu_1, sigma_1
+    s = np.array([[-0.2, 0.4]])
+    assert grid.policies[0].features(s)[0, 2] == pytest.approx(1.0)
+    assert printed.policies[0].features(s)[0, 2] < 0.7
+    with pytest.raises(ValueError, match="centers"):
+        book_policy(centers="hex")

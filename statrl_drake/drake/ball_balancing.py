@@ -75,6 +75,8 @@ __all__ = [
     "BallBalancingScenario",
     "BallOnTrayObserver",
     "BallRewardSpec",
+    "CENTER_SETS",
+    "GRID_CENTERS",
     "TargetInterpolator",
     "ball_reward",
     "book_policy",
@@ -86,7 +88,18 @@ BOOK_CENTERS = np.array(
     [[-0.2, -0.4], [-0.2, 0.0], [-0.1, 0.4], [0.0, -0.4], [0.0, 0.0], [0.0, 0.4],
      [0.1, -0.4], [0.2, 0.0], [0.2, 0.4]]
 )  # fmt: skip
-"""The 9 kernel centres ``(x, xdot)`` of §8.3 (both subsystems)."""
+"""The 9 kernel centres ``(x, xdot)`` of §8.3 as printed (both subsystems)."""
+
+GRID_CENTERS = np.array(
+    [[-0.2, -0.4], [-0.2, 0.0], [-0.2, 0.4], [0.0, -0.4], [0.0, 0.0], [0.0, 0.4],
+     [0.2, -0.4], [0.2, 0.0], [0.2, 0.4]]
+)  # fmt: skip
+"""The 3 x 3 grid ``{-0.2, 0, 0.2} x {-0.4, 0, 0.4}`` in the printed order. The printed list
+is this grid except for its 3rd and 7th centres, ``(-0.1, 0.4)`` and ``(0.1, -0.4)``, which
+break both the grid and its symmetry; both carry ``mu_1 = 0``, so the initial policy is the
+same under either reading, the coverage of the state space is not."""
+
+CENTER_SETS = {"printed": BOOK_CENTERS, "grid": GRID_CENTERS}
 
 BOOK_MU = np.array([-0.5, -0.5, 0.0, -0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
 """The book's initial mean parameters ``mu_1`` (§8.3); ``sigma_1 = 0.1``."""
@@ -191,10 +204,15 @@ def ball_reward(next_obs: np.ndarray, actions: np.ndarray, spec: BallRewardSpec)
     return np.exp(-q / (2.0 * spec.width**2))
 
 
-def book_policy(sigma: float = 0.1, mu: np.ndarray | None = None) -> IndependentPolicies:
+def book_policy(
+    sigma: float = 0.1, mu: np.ndarray | None = None, centers: str = "printed"
+) -> IndependentPolicies:
     """The book's two subsystem policies: 9 Gaussian kernels of width 0.1 on ``(x, xdot)``,
-    ``mu_1`` of §8.3 and ``sigma_1 = 0.1``; roll (state 0-1, action 0), pitch (2-3, 1)."""
-    features = GaussianKernel(BOOK_CENTERS, sigma=0.1)
+    ``mu_1`` of §8.3 and ``sigma_1 = 0.1``; roll (state 0-1, action 0), pitch (2-3, 1).
+    ``centers``: ``"printed"`` (:data:`BOOK_CENTERS`) or ``"grid"`` (:data:`GRID_CENTERS`)."""
+    if centers not in CENTER_SETS:
+        raise ValueError(f"centers must be one of {tuple(CENTER_SETS)}, got {centers!r}")
+    features = GaussianKernel(CENTER_SETS[centers], sigma=0.1)
     mu = BOOK_MU if mu is None else np.asarray(mu, dtype=float)
     parts = [GaussianLinearPolicy(features, mu=mu[:, None], sigma=sigma) for _ in range(2)]
     return IndependentPolicies(parts, [[0, 1], [2, 3]])
