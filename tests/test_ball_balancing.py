@@ -190,3 +190,25 @@ def test_grid_centres_differ_from_the_printed_ones_at_two_kernels_only():
     assert printed.policies[0].features(s)[0, 2] < 0.7
     with pytest.raises(ValueError, match="centers"):
         book_policy(centers="hex")
+
+
+def test_a_ball_flung_off_the_tray_stays_finite(env):
+    # A 4.7 rad swing of the wrist hits the ball off at several hundred rad/s of spin; in
+    # free flight the discrete quaternion update would grow its norm to overflow within 4 s.
+    targets = np.zeros((20, 2))
+    targets[0] = [0.14, -0.05]
+    targets[1, 0] = -4.73
+    x0 = env.sample_initial_state(np.random.default_rng(2))
+    states, _, info = env.simulate_targets(targets, x0=x0)
+    assert 0 <= info.fell_at <= 2
+    assert np.all(np.isfinite(info.plant_states)) and np.all(np.isfinite(states))
+    b = env._built["ball"]
+    q0 = b.floating_positions_start()
+    norms = np.linalg.norm(info.plant_states[:, q0 : q0 + 4], axis=1)
+    # Renormalised at every decision (without it the norm overflows here, to inf): it
+    # grows within a period only.
+    assert norms.max() < 1e20
+    first = np.flatnonzero(np.isclose(info.times, 0.2 * (info.fell_at + 2)))[0]
+    assert abs(norms[first] - 1.0) < 0.05
+    # Off the tray the ball flies free: its height falls as in free fall.
+    assert info.ball[-1, 2] < -0.5 * G * 2.0**2

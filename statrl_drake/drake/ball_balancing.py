@@ -531,8 +531,9 @@ class BallBalancing:
         for log in (b["state_log"], b["desired_log"]):
             log.FindMutableLog(context).Clear()
         sim.Initialize()
-        t_end = horizon * self.control_period
-        sim.AdvanceTo(t_end)
+        for k in range(1, horizon + 1):
+            sim.AdvanceTo(k * self.control_period)
+            self._settle_fallen_ball(plant_context)
         obs, actions, _ = ps.record()
         obs, actions = obs[:horizon], actions[:horizon]
         if obs.shape[0] != horizon:
@@ -540,6 +541,36 @@ class BallBalancing:
         x_end = b["plant"].GetPositionsAndVelocities(plant_context)
         states = np.vstack([obs, b["observer"].observe(np.array(x_end))])
         return states, actions, x_end
+
+    def _settle_fallen_ball(self, plant_context) -> bool:
+        """Stop the spin of a ball that has left the tray; True if it has.
+
+        Off the tray the ball flies free (only the tray collides with it) and its spin no
+        longer affects anything observed: its centre's path, the observation, does not
+        depend on it. A hard hit from the tray can spin it at several hundred rad/s, and the
+        discrete plant's quaternion update then grows the quaternion's norm by a factor of
+        ``sqrt(1 + (|w| h / 2)^2)`` per 2 ms step, to overflow and NaN within the 4 s
+        episode. So at every decision with the ball off the tray (the criterion of
+        ``BallRollout.fell_at``) its angular velocity is set to 0 and its quaternion
+        renormalised; its position and translational velocity are kept.
+        """
+        b = self._built
+        plant, ball = b["plant"], b["ball"]
+        x = np.asarray(plant.GetPositionsAndVelocities(plant_context))
+        p, _ = b["observer"].ball_in_tray(x)
+        if np.hypot(p[0], p[1]) <= self.scenario.tray_radius:
+            return False
+        q0, v0 = ball.floating_positions_start(), ball.floating_velocities_start_in_v()
+        quat = x[q0 : q0 + 4]
+        norm = float(np.linalg.norm(quat))
+        if np.isfinite(norm) and norm > 0:
+            x[q0 : q0 + 4] = quat / norm
+        else:
+            x[q0 : q0 + 4] = [1.0, 0.0, 0.0, 0.0]
+        nq = plant.num_positions()
+        x[nq + v0 : nq + v0 + 3] = 0.0  # angular velocity first, then translational
+        plant.SetPositionsAndVelocities(plant_context, x)
+        return True
 
     def rollout(self, policy, n_episodes: int, horizon: int | None, rng, param_sampler=None):
         """``n_episodes`` episodes of ``policy`` (e.g. :func:`book_policy`) -> Episodes."""
