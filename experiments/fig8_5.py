@@ -55,7 +55,9 @@ out of 4 s; a ball rolls at 5/7 g sin(tilt), 0.7 m/s^2 at 0.1 rad):
 - RWR is not the cause either: its update matches the book's double sums (tests), and
   a relative ridge of 0.01 (``rwr(..., ridge=)``), which keeps the means of barely visited
   kernels below 0.5 rad instead of 3.4, changes NIW's test return after 6 updates (one
-  run, continuous interpolation) only from 2.6 to 2.9.
+  run, continuous interpolation) only from 2.6 to 2.9;
+- nor is the basis: the 3 x 3 grid that the printed centres nearly are
+  (``kernel_centers=grid``) ends the same NIW run at 3.0 instead of 2.6.
 
 So every training episode ends with the ball off the tray within about a second, its
 return is set by the 4-7 steps before the fall, and the weighted regressions have almost

@@ -362,7 +362,8 @@ class BallBalancing:
     **Episode end.** After ``T = 20`` steps (4 s). A ball that rolls off the tray falls past
     the arm (only tray and ball collide); the episode still runs to ``T`` so every episode has
     the same length, with rewards 0 from the fall on and ``BallRollout.fell_at`` recording
-    the step.
+    the step. A ball off the tray has its spin stopped at every decision (see
+    :meth:`_settle_fallen_ball`; its flight, and so the observation, is unchanged).
 
     **Source.** Sugiyama (2015), *Statistical Reinforcement Learning*, §8.3.
 
