@@ -363,7 +363,7 @@ class BallBalancing:
     the arm (only tray and ball collide); the episode still runs to ``T`` so every episode has
     the same length, with rewards 0 from the fall on and ``BallRollout.fell_at`` recording
     the step. A ball off the tray has its spin stopped at every decision (see
-    :meth:`_settle_fallen_ball`; its flight, and so the observation, is unchanged).
+    :meth:`_settle_fallen_ball`; its flight clear of the rim is unchanged).
 
     **Source.** Sugiyama (2015), *Statistical Reinforcement Learning*, §8.3.
 
@@ -546,10 +546,11 @@ class BallBalancing:
     def _settle_fallen_ball(self, plant_context) -> bool:
         """Stop the spin of a ball that has left the tray; True if it has.
 
-        Off the tray the ball flies free (only the tray collides with it) and its spin no
-        longer affects anything observed: its centre's path, the observation, does not
-        depend on it. A hard hit from the tray can spin it at several hundred rad/s, and the
-        discrete plant's quaternion update then grows the quaternion's norm by a factor of
+        Off the tray the ball flies free (only the tray collides with it) and, once clear of
+        the rim, its spin no longer affects anything observed: its centre's path, the
+        observation, does not depend on it (the rewards are 0 from the fall on anyway). A
+        hard hit from the tray can spin it at several hundred rad/s, and the discrete
+        plant's quaternion update then grows the quaternion's norm by a factor of
         ``sqrt(1 + (|w| h / 2)^2)`` per 2 ms step, to overflow and NaN within the 4 s
         episode. So at every decision with the ball off the tray (the criterion of
         ``BallRollout.fell_at``) its angular velocity is set to 0 and its quaternion
