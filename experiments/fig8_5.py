@@ -63,7 +63,10 @@ So every training episode ends with the ball off the tray within about a second,
 return is set by the 4-7 steps before the fall, and the weighted regressions have almost
 nothing to separate: the book's initial policy and noise are about ten times too large for a real
 rolling ball on a 0.24 m tray, unless the book's simulator tilts the tray much less per
-radian of joint angle or keeps the ball on it.
+radian of joint angle or keeps the ball on it. Scaled down tenfold (``mu_1 / 10``,
+``sigma`` 0.01; one run of 6 updates, continuous interpolation, not the book's protocol)
+the same methods do learn: NIW from 13.8 to 18.7, PIW from 13.8 to 19.9, and RRR, choosing
+``nu = 1`` from its 2nd update on, as PIW.
 """
 
 from __future__ import annotations
