@@ -16,6 +16,10 @@ gymnasium = pytest.importorskip("gymnasium")
 from statrl_drake.drake.gym import make_gym_env  # noqa: E402
 
 SCENARIOS = sorted(path.stem for path in systems_dir().glob("*.yaml"))
+NOT_CONTROL_TASKS = {
+    "two_joint_arm": "a kinematic grid task (5-degree moves decided by collision queries), "
+    "not a simulated control task with a Gymnasium env",
+}
 
 
 @pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value")
@@ -24,6 +28,15 @@ SCENARIOS = sorted(path.stem for path in systems_dir().glob("*.yaml"))
 def test_every_scenario_passes_check_env(name):
     from gymnasium.utils.env_checker import check_env
 
+    if name in NOT_CONTROL_TASKS:
+        pytest.skip(NOT_CONTROL_TASKS[name])
+    if name == "ball_balancing":
+        # its own bridge (the diagram has one policy per tray axis); stepping it is tested
+        # against the diagram in test_ball_balancing.py
+        from statrl_drake.drake.ball_balancing import make_ball_gym_env
+
+        check_env(make_ball_gym_env(max_episode_steps=None), skip_render_check=True)
+        return
     env = make_gym_env(name, max_episode_steps=None)
     check_env(env, skip_render_check=True)
     env.reset(seed=0)
