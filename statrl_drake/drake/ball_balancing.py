@@ -31,8 +31,10 @@ tray's centre included (``gravity_compensation``), so that the action ``a = 0`` 
 tray level; without it the elbow would sag by ``tau_g / kp`` ~ 8 mrad and the ball would
 start rolling at once. A ball off the centre still tilts the tray by its moment over the
 PD stiffness (~1e-4 rad at 0.05 m), as on a real arm. Actions are joint angles
-relative to that nominal pose (the tray level), which is what the book's ``a^2`` cost and its
-initial mean near 0 suggest.
+relative to that nominal pose (the tray level), which is what the book's ``a^2`` cost
+suggests. The book's initial mean is not level, though: its -0.5 on the kernel at (-0.2, 0)
+commands -0.068 rad with the ball at rest at the centre and -0.16 rad at x = -0.05 m, enough
+to roll the ball off within about a second (see :mod:`statrl_drake.experiments.fig8_5`).
 """
 
 # No "from __future__ import annotations": pydrake's yaml_load_typed reads the dataclass
