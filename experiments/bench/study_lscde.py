@@ -28,8 +28,9 @@ every training sample, the book's ``B = M``), ``centres_all_squared``,
 ``centres_all_separate``; ``grid_wide`` (widths ``median x logspace(-2, 0.5, 11)``, ridge
 ``logspace(-4, 1, 11)``); ``grid_absolute`` (widths ``logspace(-1.5, 1.5, 9)`` in
 standardised units, not relative to the median distance); ``raw_units``
-(``standardize=False``); and outside references: eps-KDE (default: squared-loss CV with
-the ties floor; ``eps_kde_kl``: log-likelihood CV; ``eps_kde_bare``: no floor), statsmodels'
+(``standardize=False``); and outside references: eps-KDE (default: ``cv_loss="auto"`` with
+the ties floor; ``eps_kde_squared``: squared-loss CV with the floor; ``eps_kde_kl``:
+log-likelihood CV; ``eps_kde_bare``: squared-loss CV, no floor), statsmodels'
 ``KDEMultivariateConditional`` with ``bw="cv_ml"`` (when installed) and ``lscde_ard``.
 
 Prints one markdown table per measure (mean over splits, with the standard error) and the
@@ -61,7 +62,7 @@ VARIANTS = {
     "grid_absolute": {"sigmas": np.logspace(-1.5, 1.5, 9)},
     "raw_units": {"standardize": False},
 }
-PEERS = ("eps_kde", "eps_kde_kl", "eps_kde_bare", "statsmodels", "lscde_ard")
+PEERS = ("eps_kde", "eps_kde_squared", "eps_kde_kl", "eps_kde_bare", "statsmodels", "lscde_ard")
 """Outside references; ``lscde_ard``: LSCDE (no standardisation of its own) on the inputs
 divided by statsmodels' per-coordinate ``cv_ml`` bandwidths, i.e. LSCDE with the peer's
 relevance weighting of the inputs (a diagnostic, not a method)."""
@@ -103,10 +104,12 @@ def oracle(name: str) -> tuple[float, float]:
 def make(variant: str, seed: int, Xtr, Ytr):
     if variant == "eps_kde":
         return EpsNeighbourKDE(random_state=seed)
+    if variant == "eps_kde_squared":
+        return EpsNeighbourKDE(random_state=seed, cv_loss="squared")
     if variant == "eps_kde_kl":
         return EpsNeighbourKDE(random_state=seed, cv_loss="kl")
     if variant == "eps_kde_bare":
-        return EpsNeighbourKDE(random_state=seed, h_floor=None)
+        return EpsNeighbourKDE(random_state=seed, h_floor=None, cv_loss="squared")
     if variant in ("statsmodels", "lscde_ard"):
         from statrl_drake.density.peers import StatsmodelsConditionalKDE
 
