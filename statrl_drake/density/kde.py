@@ -68,7 +68,10 @@ class EpsNeighbourKDE(Saveable):
         log-likelihood on all six rows (Housing -0.10 -> 0.45, Auto MPG 0.31 -> 0.82) and
         worsened the squared-loss error on all six (Housing -1.46 -> -1.38, Auto MPG -1.69
         -> -1.56, 9 joints -1773 -> -980): each criterion wins by its own measure, which is
-        why ``"auto"`` switches only where the squared loss has diverged.
+        why ``"auto"`` switches only where the squared loss has diverged. On the same three
+        UCI rows (10 splits) ``"auto"`` against ``"squared"``: Housing and Concrete
+        unchanged (no split triggers the switch); Auto MPG, where some splits collapse,
+        error -1.69 -> -1.71 and log-likelihood 0.31 +- 0.37 -> 0.78 +- 0.03.
     h_floor : {"ties"} or float or None
         Lower bound on the cross-validated ``h`` (standardised units). Candidates below it
         are dropped (if none is left, the bound itself is the only candidate); an explicit
