@@ -40,6 +40,14 @@ likelihood cross-validation costs, measured on one busy core, 15 s per fit at n 
 
     statrl run table11_1 --workers 2 --set \\
         methods=sce_lscde,sce_kde,smi_lscde,smi_kde,none_lscde,none_kde,sir_lscde,none_smkde
+
+Measured with it (10 runs, unit-range error / log-likelihood; book in brackets): SCE-LSCDE
+Housing -1.81 / 0.72 [-1.73], Auto MPG -1.75 / 0.77 [-1.80], Concrete -1.37 / 0.75 [-1.36];
+plain LSCDE -1.41 / 0.62 [-1.41], -1.78 / 0.93 [-1.75], -1.16 / 0.58 [-1.11]; statsmodels
+-1.69 / 0.55, +0.23 / 0.85 (median error -1.95), -0.79 / 0.74 (median -1.57). The peer's
+mean error is ruined by a few runs in which its likelihood-CV output bandwidth is narrow on
+outputs with ties (whole miles per gallon, repeated strengths): the squared criterion then
+explodes while the log-likelihood stays fine.
 """
 
 from __future__ import annotations
