@@ -124,7 +124,8 @@ def test_help_exits_0(capsys):
 
 
 def test_registry_resolves_names_and_dotted_paths(toy):
-    assert experiments.module_path(experiments.EXPERIMENTS[0]).startswith("statrl_drake.experiments.")
+    first = experiments.module_path(experiments.EXPERIMENTS[0])
+    assert first.startswith("statrl_drake.experiments.")
     assert experiments.module_path("toy") == "_toy_experiment"
     assert experiments.module_path("a.b") == "a.b"
     with pytest.raises(experiments.UnknownExperimentError, match="unknown experiment 'zz'"):
