@@ -31,6 +31,13 @@ def split(method: str) -> tuple[str, str] | None:
     return (head, tail) if head in PLANNERS and tail in MODELS else None
 
 
+def check_config(config, known) -> None:
+    """A planning experiment's ``plan_path`` and ``methods`` (``known``: its non-planner ones)."""
+    if config.plan_path not in ("numpy", "drake"):
+        raise ValueError(f"plan_path must be 'numpy' or 'drake', got {config.plan_path!r}")
+    check_methods(config.methods, known)
+
+
 def check_methods(methods, known) -> None:
     bad = [m for m in methods if m not in known and split(m) is None]
     if bad:

@@ -129,9 +129,7 @@ class Config:
     seed gives the same plans on both."""
 
     def __post_init__(self) -> None:
-        if self.plan_path not in ("numpy", "drake"):
-            raise ValueError(f"plan_path must be 'numpy' or 'drake', got {self.plan_path!r}")
-        _planning.check_methods(self.methods, POLICY_METHODS)
+        _planning.check_config(self, POLICY_METHODS)
         bad = [v for v in self.variants if v not in VARIANTS]
         if bad:
             raise ValueError(f"unknown variants {bad}; known: {VARIANTS}")

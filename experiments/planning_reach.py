@@ -139,9 +139,7 @@ class Config:
     seed gives the same plans on both."""
 
     def __post_init__(self) -> None:
-        if self.plan_path not in ("numpy", "drake"):
-            raise ValueError(f"plan_path must be 'numpy' or 'drake', got {self.plan_path!r}")
-        _planning.check_methods(self.methods, OTHER_METHODS)
+        _planning.check_config(self, OTHER_METHODS)
 
     # fields _humanoid10.make_model reads
     model_units = "standardized"
