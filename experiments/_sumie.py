@@ -2,11 +2,35 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from statrl_drake.sumie import brush as B
 from statrl_drake.sumie import env as E
 from statrl_drake.sumie import shapes as S
+
+
+@dataclass
+class TrainedBrush:
+    """The training settings of :func:`trained`, shared by those experiments' configs
+    (Figure 7.9's protocol; the book gives no number of updates or step length)."""
+
+    n_iterations: int = 50
+    """REINFORCE updates."""
+    n_episodes: int = 300
+    """Episodes per update N."""
+    horizon: int = 32
+    """Moves per episode T."""
+    gamma: float = 0.99
+    learning_rate: float = 0.1
+    """Length of the normalised REINFORCE step."""
+    n_train_shapes: int = 80
+    """Training shapes in the queue (the first n of the library)."""
+    params: dict | None = None
+    """Optional trained parameters per style (skips training)."""
+    reward: str = "graded"
+    """Reading of the brush reward: ``"graded"`` or ``"capped"`` (:mod:`.sumie.brush`)."""
 
 
 def trained(config, style: str, seed: int, callback=None):

@@ -48,7 +48,7 @@ REPRODUCES = "Figure 7.11: strokes by RL after several updates and by DP with se
 
 
 @dataclass
-class Config:
+class Config(_sumie.TrainedBrush):
     """Settings of Figure 7.11 (defaults: the full run)."""
 
     n_trials: int = 1
@@ -63,16 +63,6 @@ class Config:
     """Moves at most per stroke (RL and DP; enough to reach the end of these shapes)."""
     greedy: bool = False
     """RL strokes with the mean action instead of sampled ones."""
-    n_iterations: int = 50
-    n_episodes: int = 300
-    horizon: int = 32
-    gamma: float = 0.99
-    learning_rate: float = 0.1
-    n_train_shapes: int = 80
-    params: dict | None = None
-    """Optional trained parameters per style (skips training)."""
-    reward: str = "graded"
-    """Reading of the brush reward: ``"graded"`` or ``"capped"`` (:mod:`.sumie.brush`)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(

@@ -34,7 +34,7 @@ REPRODUCES = "Figure 7.12: strokes drawn by the learned brush on new shapes"
 
 
 @dataclass
-class Config:
+class Config(_sumie.TrainedBrush):
     """Settings of Figure 7.12 (defaults: the full run)."""
 
     n_trials: int = 1
@@ -44,16 +44,6 @@ class Config:
     shape_seed: int = 12345
     """Seed of the new shapes' parameters."""
     max_moves: int = 300
-    n_iterations: int = 50
-    n_episodes: int = 300
-    horizon: int = 32
-    gamma: float = 0.99
-    learning_rate: float = 0.1
-    n_train_shapes: int = 80
-    params: dict | None = None
-    """Optional trained parameters per style (skips training)."""
-    reward: str = "graded"
-    """Reading of the brush reward: ``"graded"`` or ``"capped"`` (:mod:`.sumie.brush`)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(

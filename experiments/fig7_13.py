@@ -36,7 +36,7 @@ REPRODUCES = "Figure 7.13: photo conversion into the sumi-e style with the learn
 
 
 @dataclass
-class Config:
+class Config(_sumie.TrainedBrush):
     """Settings of Figure 7.13 (defaults: the full run)."""
 
     n_trials: int = 1
@@ -48,16 +48,6 @@ class Config:
     max_half_width: float = 6.0
     """Half-width in px of the darkest tone's strokes (lighter ones are broader)."""
     max_moves: int = 250
-    n_iterations: int = 50
-    n_episodes: int = 300
-    horizon: int = 32
-    gamma: float = 0.99
-    learning_rate: float = 0.1
-    n_train_shapes: int = 80
-    params: dict | None = None
-    """Optional trained parameters per style (skips training)."""
-    reward: str = "graded"
-    """Reading of the brush reward: ``"graded"`` or ``"capped"`` (:mod:`.sumie.brush`)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
