@@ -176,25 +176,15 @@ class EpsNeighbourKDE(Saveable):
                 hs = np.array([self.h_floor_])
         if len(epss) > 1 or len(hs) > 1:
             folds = make_folds(len(xs), self.n_folds, rng)
-            squared = np.zeros((len(epss), len(hs)))
-            kl = np.zeros((len(epss), len(hs)))
-            for f in folds:
-                tr = np.setdiff1d(np.arange(len(xs)), f)
-                d2_f = d2[np.ix_(f, tr)]
-                for i, e in enumerate(epss):
-                    log_w = _neighbour_log_weights(d2_f, e)
-                    for j, hh in enumerate(hs):
-                        if self.cv_loss != "kl":
-                            squared[i, j] += mixture_criterion(log_w, ys[tr], ys[f], hh)
-                        if self.cv_loss != "squared":
-                            kl[i, j] -= log_mixture_density(log_w, ys[tr], ys[f], hh).mean()
-            loss = self.cv_loss
-            if loss == "auto":
-                j = np.unravel_index(np.argmin(squared), squared.shape)[1]
-                diverged = len(hs) > 1 and j == 0 and tie_resolution(ys) > 0
-                loss = "kl" if diverged else "squared"
+            loss = "squared" if self.cv_loss == "auto" else self.cv_loss
+            scores = _cv_scores(d2, ys, folds, epss, hs, loss)
+            if self.cv_loss == "auto":
+                j = np.unravel_index(np.argmin(scores), scores.shape)[1]
+                if len(hs) > 1 and j == 0 and tie_resolution(ys) > 0:
+                    loss = "kl"
+                    scores = _cv_scores(d2, ys, folds, epss, hs, loss)
             self.cv_loss_ = loss
-            self.cv_scores_ = (squared if loss == "squared" else kl) / len(folds)
+            self.cv_scores_ = scores
             i, j = np.unravel_index(np.argmin(self.cv_scores_), self.cv_scores_.shape)
             self.eps_, self.h_ = float(epss[i]), float(hs[j])
         else:
@@ -285,6 +275,22 @@ class EpsNeighbourKDE(Saveable):
         y = self.y_train_[sample_categorical(log_w, rng)]
         ys = y + self.h_ * rng.standard_normal(y.shape)
         return self.y_mean_ + self.y_scale_ * ys
+
+
+def _cv_scores(d2, ys, folds, epss, hs, loss: str) -> np.ndarray:
+    """Mean held-out ``loss`` ("squared" or "kl") of every ``(eps, h)`` over ``folds``."""
+    scores = np.zeros((len(epss), len(hs)))
+    for f in folds:
+        tr = np.setdiff1d(np.arange(len(ys)), f)
+        d2_f = d2[np.ix_(f, tr)]
+        for i, e in enumerate(epss):
+            log_w = _neighbour_log_weights(d2_f, e)
+            for j, hh in enumerate(hs):
+                if loss == "squared":
+                    scores[i, j] += mixture_criterion(log_w, ys[tr], ys[f], hh)
+                else:
+                    scores[i, j] -= log_mixture_density(log_w, ys[tr], ys[f], hh).mean()
+    return scores / len(folds)
 
 
 def tie_resolution(Y: np.ndarray) -> float:
