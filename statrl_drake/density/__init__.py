@@ -7,8 +7,9 @@ better) and ``sample(X, rng)`` draws ``y ~ p-hat(y|x)``. A transition model is a
 with ``X = (s, a)`` and ``Y = s'``.
 """
 
+from statrl_drake.density.base import ParamsMixin, clone
 from statrl_drake.density.gp import GaussianProcessModel
 from statrl_drake.density.kde import EpsNeighbourKDE
 from statrl_drake.density.lscde import LSCDE
 
-__all__ = ["LSCDE", "EpsNeighbourKDE", "GaussianProcessModel"]
+__all__ = ["LSCDE", "EpsNeighbourKDE", "GaussianProcessModel", "ParamsMixin", "clone"]

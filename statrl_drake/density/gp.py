@@ -15,6 +15,7 @@ import numpy as np
 from scipy.linalg import cho_solve, cholesky, solve_triangular
 from scipy.optimize import minimize
 
+from statrl_drake.density.base import ParamsMixin
 from statrl_drake.density.lscde import (
     _check_fitted,
     _set_standardisation,
@@ -33,7 +34,7 @@ _LOG_2PI = np.log(2.0 * np.pi)
 _BOUNDS = [(np.log(1e-2), np.log(1e3)), (np.log(1e-4), np.log(1e3)), (np.log(1e-6), 1.0)]
 
 
-class GaussianProcessModel(Saveable):
+class GaussianProcessModel(ParamsMixin, Saveable):
     """GP-regression transition model with evidence-maximised hyper-parameters (§10.1.1).
 
     Inputs and outputs are standardised per coordinate. For output ``j`` the kernel is

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from statrl_drake.density.base import ParamsMixin
 from statrl_drake.density.lscde import (
     _check_fitted,
     _positive_grid,
@@ -29,7 +30,7 @@ from statrl_drake.io import (
 __all__ = ["EpsNeighbourKDE"]
 
 
-class EpsNeighbourKDE(Saveable):
+class EpsNeighbourKDE(ParamsMixin, Saveable):
     """eps-neighbour KDE of §10.1.2.
 
     ``p-hat(y|x) = 1/|I(x)| sum_{i in I(x)} N(y; y_i, h^2 I)`` where ``I(x)`` holds the

@@ -26,6 +26,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve, eigh
 from scipy.special import logsumexp
 
+from statrl_drake.density.base import ParamsMixin
 from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 
 __all__ = ["LSCDE"]
@@ -33,7 +34,7 @@ __all__ = ["LSCDE"]
 _LOG_2PI = np.log(2.0 * np.pi)
 
 
-class LSCDE(Saveable):
+class LSCDE(ParamsMixin, Saveable):
     """Least-squares conditional density estimator (book §10.1.3, Sugiyama et al. 2010).
 
     Parameters

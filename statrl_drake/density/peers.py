@@ -26,6 +26,7 @@ import warnings
 
 import numpy as np
 
+from statrl_drake.density.base import ParamsMixin
 from statrl_drake.density.lscde import (
     _check_fitted,
     check_x,
@@ -40,7 +41,7 @@ from statrl_drake.density.lscde import (
 __all__ = ["StatsmodelsConditionalKDE"]
 
 
-class StatsmodelsConditionalKDE:
+class StatsmodelsConditionalKDE(ParamsMixin):
     """statsmodels' conditional KDE with per-coordinate bandwidths (outside reference).
 
     Parameters

@@ -14,13 +14,14 @@ import copy
 
 import numpy as np
 
+from statrl_drake.density.base import ParamsMixin
 from statrl_drake.density.lscde import _as_2d, check_x, check_xy
 from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 
 __all__ = ["FixedProjection", "ReducedDensity"]
 
 
-class FixedProjection(Saveable):
+class FixedProjection(ParamsMixin, Saveable):
     """A reducer with a given projection (the book's "True" subspace, or none at all).
 
     Parameters
@@ -79,7 +80,7 @@ class FixedProjection(Saveable):
         return est
 
 
-class ReducedDensity(Saveable):
+class ReducedDensity(ParamsMixin, Saveable):
     """Dimension reduction followed by conditional density estimation (e.g. SCE-LSCDE).
 
     Parameters

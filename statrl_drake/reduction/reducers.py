@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from statrl_drake.density.base import ParamsMixin
 from statrl_drake.density.lscde import _as_2d, check_x, check_xy, make_folds, standardiser
 from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 from statrl_drake.reduction.criteria import SubspaceCriterion
@@ -77,7 +78,7 @@ def component_candidates(n_components, candidate_components, d_x: int) -> list[i
     return dims
 
 
-class _SufficientReducer(Saveable):
+class _SufficientReducer(ParamsMixin, Saveable):
     """Shared fitting machinery; subclasses set ``_kind`` (``"sce"`` or ``"smi"``)."""
 
     _kind = "sce"

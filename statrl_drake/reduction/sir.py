@@ -21,13 +21,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.cluster.vq import kmeans2
 
+from statrl_drake.density.base import ParamsMixin
 from statrl_drake.density.lscde import _as_2d, check_x, check_xy, standardiser, symmetric_eigh
 from statrl_drake.reduction.reducers import component_candidates
 
 __all__ = ["SIRReducer"]
 
 
-class SIRReducer:
+class SIRReducer(ParamsMixin):
     """Sliced inverse regression.
 
     Parameters
