@@ -1,7 +1,7 @@
 """Shared by the ch. 8 experiments: the methods on the ball-balancing task (§8.3).
 
 Methods (all start from the book's policy, ``mu_1`` of §8.3 and ``sigma_1 = 0.1``, one
-Gaussian policy per tray axis):
+Gaussian policy per tray axis; a config's ``mean_scale`` and ``sigma`` scale that start):
 
 ========  ================================================================================
 ``niw``   sample reuse with ``nu = 0`` (the plain RWR formulas on every batch so far)
@@ -61,6 +61,12 @@ def _centers(config) -> str:
     return str(getattr(config, "kernel_centers", "printed"))
 
 
+def initial_mean(config) -> np.ndarray:
+    """The initial kernel weights of each axis: the book's ``mu_1`` times the config's
+    ``mean_scale`` (1 unless the config has one)."""
+    return BOOK_MU * float(getattr(config, "mean_scale", 1.0))
+
+
 def deterministic_policy(centers: str = "printed") -> IndependentPolicies:
     """The book's two subsystems with deterministic means (what CMA-ES searches)."""
     features = GaussianKernel(CENTER_SETS[centers], sigma=0.1)
@@ -71,13 +77,14 @@ def deterministic_policy(centers: str = "printed") -> IndependentPolicies:
 def run_method(method: str, env: BallBalancing, config, seed: int, progress=None) -> dict:
     """Learn with ``method``; test returns after every update (index 0: the initial policy)."""
     rng = np.random.default_rng(seed)
+    mu = initial_mean(config)
     if method == "cma_es":
         from statrl_drake.search.cmaes import cma_es
 
         result = cma_es(
             env,
             deterministic_policy(_centers(config)),
-            x0=np.concatenate([BOOK_MU, BOOK_MU]),
+            x0=np.concatenate([mu, mu]),
             sigma0=config.sigma,
             episode_budget=config.n_iterations * config.n_episodes,
             horizon=config.horizon,
@@ -102,7 +109,7 @@ def run_method(method: str, env: BallBalancing, config, seed: int, progress=None
 
     result = rwr(
         env,
-        book_policy(sigma=config.sigma, centers=_centers(config)),
+        book_policy(sigma=config.sigma, mu=mu, centers=_centers(config)),
         n_iterations=config.n_iterations,
         n_episodes=config.n_episodes,
         horizon=config.horizon,

@@ -99,6 +99,10 @@ class Config:
     """Discount factor."""
     sigma: float = 0.1
     """Initial policy deviation (the book's sigma_1); CMA-ES's initial step size."""
+    mean_scale: float = 1.0
+    """Multiplies the book's initial mean ``mu_1`` (and CMA-ES's start). The scaled protocol
+    ``mean_scale=0.1, sigma=0.01`` starts from the book's policy shrunk tenfold, small
+    enough to keep the ball on this tray (see the module docstring)."""
     n_folds: int = 5
     """Folds of the IWCV choice of nu (K = 5)."""
     test_episodes: int = 20

@@ -42,6 +42,9 @@ class Config:
     horizon: int = 20
     gamma: float = 0.99
     sigma: float = 0.1
+    mean_scale: float = 1.0
+    """Multiplies the book's initial mean ``mu_1`` (as in :mod:`~statrl_drake.experiments.
+    fig8_5`: ``mean_scale=0.1, sigma=0.01`` is its scaled protocol)."""
     n_folds: int = 5
     test_episodes: int = 20
     """Fresh episodes scoring each final policy."""
