@@ -528,7 +528,7 @@ def evaluate_split(
             t0 = time.perf_counter()
             try:
                 model = fit_method(fitted, estimator, xs[train], ys[train], seed, settings)
-                error = float(model.score(xs[test], ys[test]))
+                error = float(model.cde_error(xs[test], ys[test]))
                 loglik = float(np.mean(model.log_density(xs[test], ys[test])))
                 if not (math.isfinite(error) and math.isfinite(loglik)):
                     raise FloatingPointError(

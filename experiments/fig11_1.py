@@ -151,7 +151,7 @@ def run_trial(config: Config, seed: int) -> dict:
         xq = np.zeros((X1.size, 5))
         xq[:, 0] = X1.ravel()
         entry = {
-            "cde_error": {m: models[m].score(x_te, y_te) for m in methods},
+            "cde_error": {m: models[m].cde_error(x_te, y_te) for m in methods},
             "test_loglik": {m: float(np.mean(models[m].log_density(x_te, y_te))) for m in methods},
             "dr_error": subspace_error(models["sce_lscde"].reducer_.subspace_, np.eye(5)[:1]),
             "sir_dr_error": (

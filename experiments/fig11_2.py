@@ -140,7 +140,7 @@ def run_trial(config: Config, seed: int) -> dict:
             for r, red in reducers.items():
                 for e in ESTIMATORS:
                     model = ReducedDensity(red, _estimator(e, fit_seed), prefit=True).fit(x, y)
-                    cde[f"{r}_{e}"].append(model.score(x_te, y_te))
+                    cde[f"{r}_{e}"].append(model.cde_error(x_te, y_te))
             y_hist = y[:, 0]
         out[dataset] = {"dr_error": dr, "cde_error": cde, "y": y_hist.tolist()}
     return out

@@ -58,8 +58,8 @@ def test_unit_range_error_is_the_error_in_unit_range_coordinates():
     y_std = (y - y[train].mean(axis=0)) / sd
     y_unit = (y - y.min(axis=0)) / rng_y
     fit = {"sigma": 0.6, "lam": 0.1, "n_centers": 30, "random_state": 0}
-    e_std = LSCDE(**fit).fit(x[train], y_std[train]).score(x[test], y_std[test])
-    e_unit = LSCDE(**fit).fit(x[train], y_unit[train]).score(x[test], y_unit[test])
+    e_std = LSCDE(**fit).fit(x[train], y_std[train]).cde_error(x[test], y_std[test])
+    e_unit = LSCDE(**fit).fit(x[train], y_unit[train]).cde_error(x[test], y_unit[test])
     assert e_unit == pytest.approx(e_std * np.prod(rng_y / sd), rel=1e-9)
 
 

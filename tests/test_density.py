@@ -167,7 +167,7 @@ def test_lscde_cv_picks_sensible_sigma(bimodal_fit):
     assert grid.min(axis=1)[-1] > grid.min() + 0.05
 
 
-def test_lscde_score_matches_numerical_integration(bimodal_fit):
+def test_lscde_cde_error_matches_numerical_integration(bimodal_fit):
     est, rng = bimodal_fit
     xt, yt = _bimodal(rng, 6)
     sq = [
@@ -180,9 +180,9 @@ def test_lscde_score_matches_numerical_integration(bimodal_fit):
         for x0 in xt[:, 0]
     ]
     expected = 0.5 * np.mean(sq) - np.exp(est.log_density(xt, yt)).mean()
-    assert est.score(xt, yt) == pytest.approx(expected, rel=1e-6)
+    assert est.cde_error(xt, yt) == pytest.approx(expected, rel=1e-6)
     # lower is better: the truth is scored better than a shifted copy
-    assert est.score(xt, yt) < est.score(xt, yt + 1.5)
+    assert est.cde_error(xt, yt) < est.cde_error(xt, yt + 1.5)
 
 
 def test_lscde_samples_match_density_ks(bimodal_fit):
@@ -282,6 +282,8 @@ def test_lscde_bad_input_errors():
     with pytest.raises(ValueError, match=r"expected \(n, 1\)"):
         est.log_density(np.c_[x, x], y)
     with pytest.raises(ValueError, match="match X"):
+        est.cde_error(x, y[:-2])
+    with pytest.raises(ValueError, match="match X"):
         est.score(x, y[:-2])
 
 
@@ -356,6 +358,9 @@ def test_compliance_integrates_to_one_and_shapes(name):
     assert est.log_density(xt, yt).shape == (13,)
     np.testing.assert_array_equal(est.score_samples(xt, yt), est.log_density(xt, yt))
     assert isinstance(est.score(xt, yt), float)
+    # scikit-learn's convention: the mean log-likelihood, higher is better
+    assert est.score(xt, yt) == pytest.approx(est.log_density(xt, yt).mean(), rel=1e-12)
+    assert est.score(xt, yt) > est.score(xt, yt + 1.5)
     assert est.sample(xt, np.random.default_rng(0)).shape == (13, 1)
     x2, y2 = _linear_2d(rng, 100)
     est2 = _make(name).fit(x2, y2)
@@ -381,7 +386,7 @@ def test_compliance_random_state_reproducible(name):
 
 
 @pytest.mark.parametrize("name", ESTIMATORS)
-def test_compliance_score_matches_quadrature(name):
+def test_compliance_cde_error_matches_quadrature(name):
     rng = np.random.default_rng(13)
     x, y = _bimodal(rng, 150)
     est = _make(name).fit(x, y)
@@ -396,7 +401,7 @@ def test_compliance_score_matches_quadrature(name):
         for x0 in xt[:, 0]
     ]
     expected = 0.5 * np.mean(sq) - np.exp(est.log_density(xt, yt)).mean()
-    assert est.score(xt, yt) == pytest.approx(expected, rel=1e-6, abs=1e-9)
+    assert est.cde_error(xt, yt) == pytest.approx(expected, rel=1e-6, abs=1e-9)
 
 
 @pytest.mark.parametrize("name", ESTIMATORS)

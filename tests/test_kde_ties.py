@@ -41,7 +41,7 @@ def _zero_inflated(rep: int, n: int = 400):
 def _fit_and_test(data, **options):
     x, y = data
     model = EpsNeighbourKDE(random_state=0, **options).fit(x[:150], y[:150])
-    return model, model.score(x[150:], y[150:]), model.log_density(x[150:], y[150:]).mean()
+    return model, model.cde_error(x[150:], y[150:]), model.log_density(x[150:], y[150:]).mean()
 
 
 def test_squared_loss_cv_collapses_on_counts_and_the_floor_prevents_it():

@@ -51,5 +51,5 @@ def test_cv_ml_bandwidths_are_statsmodels_and_score_matches_quadrature():
         for xi in qx
     ]  # fmt: skip
     expected = 0.5 * np.mean(sq) - np.mean(np.exp(model.log_density(qx, qy)))
-    assert model.score(qx, qy) == pytest.approx(expected, rel=1e-6)
+    assert model.cde_error(qx, qy) == pytest.approx(expected, rel=1e-6)
     assert model.sample(qx, rng=0).shape == (4, 1)

@@ -179,8 +179,9 @@ def test_sce_lscde_is_not_worse_than_plain_lscde_held_out():
     lscde = LSCDE(n_centers=60, random_state=0)
     plain = ReducedDensity(None, lscde).fit(x, y)
     sce = ReducedDensity(SCEReducer(n_components=1, random_state=0, **FAST), lscde).fit(x, y)
-    assert sce.score(x_te, y_te) < plain.score(x_te, y_te)
+    assert sce.cde_error(x_te, y_te) < plain.cde_error(x_te, y_te)
     assert np.mean(sce.log_density(x_te, y_te)) > np.mean(plain.log_density(x_te, y_te))
+    assert sce.score(x_te, y_te) > plain.score(x_te, y_te)
 
 
 def test_dimension_chosen_by_cross_validation():
@@ -240,6 +241,7 @@ def test_identity_projection_is_plain_lscde():
     composed = ReducedDensity(FixedProjection(), est).fit(x, y)
     direct = LSCDE(n_centers=30, random_state=0).fit(x, y)
     np.testing.assert_allclose(composed.log_density(x, y), direct.log_density(x, y))
+    assert composed.cde_error(x, y) == pytest.approx(direct.cde_error(x, y))
     assert composed.score(x, y) == pytest.approx(direct.score(x, y))
     assert not hasattr(est, "alpha_")  # the given estimator is copied, not fitted in place
 

@@ -142,8 +142,8 @@ class _ArdLSCDE:
     def _x(self, X):
         return (X - self.peer.x_mean_) / self.scale_
 
-    def score(self, X, Y):
-        return self.lscde_.score(self._x(X), Y)
+    def cde_error(self, X, Y):
+        return self.lscde_.cde_error(self._x(X), Y)
 
     def log_density(self, X, Y):
         return self.lscde_.log_density(self._x(X), Y)
@@ -191,7 +191,7 @@ def run_row(row: str, n_splits: int, variants, root_seed: int = 0, n_synthetic: 
             t0 = time.perf_counter()
             try:
                 model = make(v, split, Xtr, Ytr).fit(Xtr, Ytr)
-                err = float(model.score(Xte_, Yte_)) * unit
+                err = float(model.cde_error(Xte_, Yte_)) * unit
                 ll = float(np.mean(model.log_density(Xte_, Yte_))) + log_unit
                 widths = (getattr(model, "sigma_", np.nan), getattr(model, "sigma_y_", np.nan))
             except Exception as exc:  # noqa: BLE001 - a study records what failed

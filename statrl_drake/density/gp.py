@@ -233,9 +233,19 @@ class GaussianProcessModel(ParamsMixin, Saveable):
         return self.log_density(X, Y)
 
     def score(self, X, Y) -> float:
+        """Mean log-likelihood ``mean_i log p-hat(y_i|x_i)`` of held-out pairs (higher is better).
+
+        The mean of :meth:`score_samples`, as ``score`` of scikit-learn's density estimators.
+        ``score`` used to return the squared-loss error of Table 11.1 (lower is better);
+        that number is now :meth:`cde_error`.
+        """
+        return float(np.mean(self.log_density(X, Y)))
+
+    def cde_error(self, X, Y) -> float:
         """Table 11.1's held-out error ``1/2 mean ∫p-hat^2 dy - mean p-hat(y_i|x_i)``.
 
-        For a Gaussian, ``∫ p-hat(y|x)^2 dy = prod_j (4 pi v_j(x))^(-1/2)``. Lower is better.
+        For a Gaussian, ``∫ p-hat(y|x)^2 dy = prod_j (4 pi v_j(x))^(-1/2)``. Lower is better
+        (what :meth:`score` used to return).
         """
         mean, var, Y = self._mean_var_y(X, Y)
         sq_int = np.exp(-0.5 * np.log(4.0 * np.pi * var).sum(axis=1))

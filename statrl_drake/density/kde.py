@@ -54,7 +54,7 @@ class EpsNeighbourKDE(ParamsMixin, Saveable):
         Folds for cross-validation.
     cv_loss : {"auto", "squared", "kl"}
         Held-out criterion minimised by cross-validation: ``"squared"``, the criterion of
-        :meth:`score` (the book's least-squares cross-validation, §11.3.1), ``"kl"``, the
+        :meth:`cde_error` (the book's least-squares cross-validation, §11.3.1), ``"kl"``, the
         held-out negative mean log-density, or ``"auto"`` (default): ``"squared"`` unless
         the outputs have ties and least-squares CV picks the narrowest ``h`` candidate, in
         which case ``"kl"``. Why: with an atom in the outputs (a value held by several
@@ -260,9 +260,19 @@ class EpsNeighbourKDE(ParamsMixin, Saveable):
         return self.log_density(X, Y)
 
     def score(self, X, Y) -> float:
+        """Mean log-likelihood ``mean_i log p-hat(y_i|x_i)`` of held-out pairs (higher is better).
+
+        The mean of :meth:`score_samples`, as ``score`` of scikit-learn's density estimators.
+        ``score`` used to return the squared-loss error of Table 11.1 (lower is better);
+        that number is now :meth:`cde_error`.
+        """
+        return float(np.mean(self.log_density(X, Y)))
+
+    def cde_error(self, X, Y) -> float:
         """Table 11.1's held-out error ``1/2 mean ∫p-hat^2 dy - mean p-hat(y_i|x_i)``.
 
-        Closed form, original units, lower is better (see :meth:`LSCDE.score`).
+        Closed form, original units, lower is better (see :meth:`LSCDE.cde_error`; what
+        :meth:`score` used to return).
         """
         log_w = self._log_weights(X)
         ys = self._standardise_y(Y, log_w.shape[0])

@@ -76,9 +76,9 @@ class LSCDE(ParamsMixin, Saveable):
         Number of cross-validation folds.
     cv_loss : {"kl", "squared"}
         Held-out criterion minimised by cross-validation: ``"kl"``, the negative mean
-        log-density of the normalised estimate (the default of the authors' MATLAB
+        log-density of the normalised estimate, ``-score`` (the default of the authors' MATLAB
         LSCDE code, ``loss_type='KL'``); ``"squared"``, the squared loss of
-        :meth:`score`. The squared loss is unbounded below when the outputs have point
+        :meth:`cde_error`. The squared loss is unbounded below when the outputs have point
         masses (e.g. next states clipped onto a box boundary, as in the §10.3.1 chain walk,
         ~30% of them): a held-out point on an atom earns ``-p-hat ~ -1/sigma`` while a
         point the narrow estimate misses costs at most 0, so it pulls ``sigma`` towards the
@@ -94,8 +94,8 @@ class LSCDE(ParamsMixin, Saveable):
         Centres ``u_l``, ``v_l`` in standardised units (all ``B``, pruned or not).
     active_ : ndarray of int (B_active,)
         Indices of the centres with ``alpha_ > 0``. Prediction (``log_density``, ``score``,
-        ``sample``) uses only these: a centre with ``alpha = 0`` adds nothing to the mixture,
-        so the pruned model is the same density, computed on fewer centres.
+        ``cde_error``, ``sample``) uses only these: a centre with ``alpha = 0`` adds nothing
+        to the mixture, so the pruned model is the same density, computed on fewer centres.
     active_centers_x_, active_centers_y_, active_log_alpha_ : ndarray
         The pruned centres and ``log alpha`` (contiguous copies), float64.
     sample_coef_ : ndarray float32 (dx + 2, B_active padded to a multiple of 64)
@@ -396,12 +396,21 @@ class LSCDE(ParamsMixin, Saveable):
         return self.log_density(X, Y)
 
     def score(self, X, Y) -> float:
+        """Mean log-likelihood ``mean_i log p-hat(y_i|x_i)`` of held-out pairs (higher is better).
+
+        The mean of :meth:`score_samples`, as ``score`` of scikit-learn's density estimators.
+        ``score`` used to return the squared-loss error of Table 11.1 (lower is better);
+        that number is now :meth:`cde_error`.
+        """
+        return float(np.mean(self.log_density(X, Y)))
+
+    def cde_error(self, X, Y) -> float:
         """Held-out squared-loss error of Table 11.1 / §11.3.1 (lower is better).
 
         ``1/2 mean_i ∫ p-hat(y|x_i)^2 dy - mean_i p-hat(y_i|x_i)`` in the original units of
         ``Y``, in closed form: for the mixture ``sum_l w_l N(y; v_l, sigma^2 I)`` the
-        integral is ``w^T G w`` with ``G_ll' = N(v_l; v_l', 2 sigma^2 I)``. Note the sign:
-        unlike scikit-learn's ``score``, smaller is better.
+        integral is ``w^T G w`` with ``G_ll' = N(v_l; v_l', 2 sigma^2 I)``. What
+        :meth:`score` used to return.
         """
         log_w = self._log_weights(X)
         ys = self._standardise_y(Y, log_w.shape[0])

@@ -131,9 +131,19 @@ class StatsmodelsConditionalKDE(ParamsMixin):
         return self.log_density(X, Y)
 
     def score(self, X, Y) -> float:
+        """Mean log-likelihood ``mean_i log p-hat(y_i|x_i)`` of held-out pairs (higher is better).
+
+        The mean of :meth:`score_samples`, as ``score`` of scikit-learn's density estimators.
+        ``score`` used to return the squared-loss error of Table 11.1 (lower is better);
+        that number is now :meth:`cde_error`.
+        """
+        return float(np.mean(self.log_density(X, Y)))
+
+    def cde_error(self, X, Y) -> float:
         """Table 11.1's held-out error ``1/2 mean ∫p-hat^2 dy - mean p-hat(y_i|x_i)``.
 
-        Closed form, original units, lower is better (see :meth:`LSCDE.score`).
+        Closed form, original units, lower is better (see :meth:`LSCDE.cde_error`; what
+        :meth:`score` used to return).
         """
         log_w = self._log_weights(X)
         v = self._scaled_y(Y, log_w.shape[0])

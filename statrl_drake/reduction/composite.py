@@ -3,9 +3,10 @@
 :class:`ReducedDensity` chains a reducer (:class:`SCEReducer`, :class:`SMIReducer`,
 :class:`FixedProjection` or ``None``) and an estimator of :mod:`statrl_drake.density`
 (LSCDE, eps-KDE, ...) and has the estimator interface itself (``fit``, ``log_density``,
-``score_samples``, ``score``, ``sample``), so it can serve as a transition model anywhere a
-model is expected, e.g. :class:`statrl_drake.model_based.ModelEnv`. Under sufficiency
-(Eq. 11.1) ``p(y|x) = p(y|z)``; ``y`` is not transformed, so densities need no Jacobian.
+``score_samples``, ``score``, ``cde_error``, ``sample``), so it can serve as a transition
+model anywhere a model is expected, e.g. :class:`statrl_drake.model_based.ModelEnv`. Under
+sufficiency (Eq. 11.1) ``p(y|x) = p(y|z)``; ``y`` is not transformed, so densities need no
+Jacobian.
 """
 
 from __future__ import annotations
@@ -89,8 +90,8 @@ class ReducedDensity(ParamsMixin, Saveable):
         Unfitted reducer with ``fit(X, Y)`` and ``transform(X)`` (copied, never mutated).
         ``None``: no reduction.
     estimator : object
-        Unfitted conditional density estimator with ``fit``, ``log_density``, ``score`` and
-        ``sample`` (copied, never mutated).
+        Unfitted conditional density estimator with ``fit``, ``log_density``, ``sample``
+        and, for :meth:`cde_error`, ``cde_error`` (copied, never mutated).
     prefit : bool
         ``True``: ``reducer`` is already fitted and is used as it is (a copy); ``fit`` then
         fits only the estimator. Lets one reducer fit serve several estimators.
@@ -222,8 +223,16 @@ class ReducedDensity(ParamsMixin, Saveable):
         return self.log_density(X, Y)
 
     def score(self, X, Y) -> float:
-        """The estimator's held-out criterion on ``(W x, y)`` (lower is better)."""
-        return float(self.estimator_.score(self._z(X), Y))
+        """Mean log-likelihood ``mean_i log p-hat(y_i | W x_i)`` (higher is better).
+
+        As the estimators' :meth:`~statrl_drake.density.LSCDE.score`; this used to return the
+        estimator's squared-loss error, now :meth:`cde_error`.
+        """
+        return float(np.mean(self.log_density(X, Y)))
+
+    def cde_error(self, X, Y) -> float:
+        """The estimator's Table 11.1 error on ``(W x, y)`` (lower is better)."""
+        return float(self.estimator_.cde_error(self._z(X), Y))
 
     def sample(self, X, rng=None) -> np.ndarray:
         """Draw ``y ~ p-hat(y | W x_i)`` for each row of ``X``, shape ``(n, d_y)``."""
