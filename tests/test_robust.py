@@ -28,9 +28,10 @@ def problem(seed: int, n: int = 40, b: int = 4, outliers: bool = True):
     return psi, r
 
 
-def linprog_fit(psi, r, loss, p=None, lasso=0.0):
+def linprog_fit(psi, r, loss, p=None, lasso=0.0, weights=None):
     """The same LP as a dense scipy.optimize.linprog (HiGHS) with its own variables."""
     n, b = psi.shape
+    w = np.ones(n) if weights is None else weights
     eye = np.eye(n)
     if loss == "chebyshev":
         # x = (theta, t): min t, |e| <= t.
@@ -48,7 +49,7 @@ def linprog_fit(psi, r, loss, p=None, lasso=0.0):
     else:  # deadzone: e = u - v + z, |z| <= eps
         cu, cv = np.ones(n), np.ones(n)
         eps = p["epsilon"]
-    c = np.r_[np.full(2 * b, lasso), cu / n, cv / n, np.zeros(n)]
+    c = np.r_[np.full(2 * b, lasso), w * cu / n, w * cv / n, np.zeros(n)]
     a_eq = np.hstack([psi, -psi, -eye, eye, -eye])
     bounds = [(0, None)] * (2 * b + 2 * n) + [(-eps, eps)] * n
     res = optimize.linprog(c, A_eq=a_eq, b_eq=r, bounds=bounds)
@@ -68,9 +69,10 @@ def linprog_fit(psi, r, loss, p=None, lasso=0.0):
     ],
 )
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_lp_losses_match_linprog(loss, params, seed):
+@pytest.mark.parametrize("solver", ["auto", "clarabel"])
+def test_lp_losses_match_linprog(loss, params, seed, solver):
     psi, r = problem(seed)
-    fit = solve_loss(psi, r, loss, params)
+    fit = solve_loss(psi, r, loss, params, solver=solver)
     theta_ref, obj_ref = linprog_fit(psi, r, loss, params)
     assert fit.objective == pytest.approx(obj_ref, rel=1e-6, abs=1e-8)
     assert loss_value(psi @ theta_ref - r, loss, params) == pytest.approx(obj_ref, rel=1e-6)
@@ -78,12 +80,60 @@ def test_lp_losses_match_linprog(loss, params, seed):
         np.testing.assert_allclose(fit.theta, theta_ref, atol=1e-5)
 
 
-def test_lasso_absolute_matches_linprog():
+@pytest.mark.parametrize("solver", ["frisch_newton", "clarabel"])
+def test_lasso_absolute_matches_linprog(solver):
     psi, r = problem(3)
-    fit = solve_loss(psi, r, "absolute", regularizer="lasso", lam=0.05)
+    fit = solve_loss(psi, r, "absolute", regularizer="lasso", lam=0.05, solver=solver)
     theta_ref, obj_ref = linprog_fit(psi, r, "absolute", lasso=0.05)
     assert fit.objective == pytest.approx(obj_ref, rel=1e-6)
     np.testing.assert_allclose(fit.theta, theta_ref, atol=1e-5)
+
+
+@pytest.mark.parametrize(("loss", "params"), [("absolute", None), ("pinball", {"tau": 0.3}),
+                                              ("pinball", {"tau": 0.9})])  # fmt: skip
+@pytest.mark.parametrize("regularizer", ["none", "ridge", "lasso"])
+@pytest.mark.parametrize("seed", [12, 13])
+def test_frisch_newton_matches_clarabel_and_linprog(loss, params, regularizer, seed):
+    """The default solver of these two losses against Clarabel (every regularisation) and
+    HiGHS (without ridge, which makes the program a QP), with row weights and rows of 0."""
+    psi, r = problem(seed, n=60, b=6)
+    w = np.random.default_rng(seed).uniform(0.1, 3.0, 60)
+    w[:4] = 0.0
+    lam = {"none": 0.0, "ridge": 0.05, "lasso": 0.02}[regularizer]
+    kw = dict(weights=w, regularizer=regularizer, lam=lam)
+    fn = solve_loss(psi, r, loss, params, solver="frisch_newton", **kw)
+    ref = solve_loss(psi, r, loss, params, solver="clarabel", **kw)
+    assert fn.status == "Solved" and 0 < fn.iterations < 60
+    assert fn.objective == pytest.approx(ref.objective, rel=1e-7)
+    np.testing.assert_allclose(fn.theta, ref.theta, atol=1e-5)
+    if regularizer != "ridge":
+        theta_lp, obj_lp = linprog_fit(psi, r, loss, params, lasso=lam, weights=w)
+        assert fn.objective == pytest.approx(obj_lp, rel=1e-7)
+        np.testing.assert_allclose(fn.theta, theta_lp, atol=1e-5)
+
+
+def test_frisch_newton_on_an_ill_conditioned_kernel_design():
+    """Nearly collinear Gaussian kernels (condition number ~1e9): the same optimum as
+    Clarabel's program in the orthonormal basis, in fewer iterations."""
+    rng = np.random.default_rng(14)
+    s = rng.uniform(0, 1, 400)
+    psi = np.exp(-((s[:, None] - np.linspace(0, 1, 15)[None]) ** 2) / (2 * 0.3**2))
+    r = np.sin(6 * s) + rng.laplace(scale=0.3, size=400)
+    fn = solve_loss(psi, r, "absolute", solver="frisch_newton")
+    ref = solve_loss(psi, r, "absolute", solver="clarabel")
+    assert np.linalg.cond(psi) > 1e8
+    assert fn.objective == pytest.approx(ref.objective, rel=1e-7)
+    np.testing.assert_allclose(psi @ fn.theta, psi @ ref.theta, atol=1e-5)
+
+
+def test_solver_option_is_checked():
+    psi, r = problem(0, n=10)
+    with pytest.raises(ValueError, match="solver must be"):
+        solve_loss(psi, r, "absolute", solver="highs")
+    with pytest.raises(ValueError, match="absolute and pinball"):
+        solve_loss(psi, r, "huber", {"kappa": 1.0}, solver="frisch_newton")
+    with pytest.raises(ValueError, match="Clarabel program"):
+        solve_loss(psi, r, "absolute", form="dual", solver="frisch_newton")
 
 
 @pytest.mark.parametrize("kappa", [0.3, 1.0, 5.0])
@@ -188,9 +238,10 @@ def test_bad_inputs_and_solver_failure():
         solve_loss(psi, bad, "absolute")
     with pytest.raises(ValueError, match="regularizer"):
         solve_loss(psi, r, "absolute", regularizer="elastic")
-    with pytest.raises(LossProgramError, match="MaxIterations") as info:
-        solve_loss(psi, r, "absolute", max_iter=1)
-    assert info.value.status == "MaxIterations"
+    for solver in ("frisch_newton", "clarabel"):
+        with pytest.raises(LossProgramError, match="MaxIterations") as info:
+            solve_loss(psi, r, "absolute", max_iter=1, solver=solver)
+        assert info.value.status == "MaxIterations"
 
 
 # ------------------------------------------------------------ inside LSPI / LAPI
@@ -248,7 +299,7 @@ def la_policy(features):
 def test_dual_form_equals_the_books_primal(loss, params):
     psi, r = problem(10, n=50)
     w = np.random.default_rng(10).uniform(0.2, 2.0, 50)
-    primal = solve_loss(psi, r, loss, params, weights=w, form="primal")
+    primal = solve_loss(psi, r, loss, params, weights=w, form="primal", solver="clarabel")
     dual = solve_loss(psi, r, loss, params, weights=w, form="dual")
     np.testing.assert_allclose(dual.theta, primal.theta, atol=1e-6)
     assert dual.objective == pytest.approx(primal.objective, rel=1e-8)
@@ -261,9 +312,10 @@ def test_dual_form_equals_the_books_primal(loss, params):
 def test_rank_deficient_design_gives_an_optimal_theta():
     psi, r = problem(11, n=40, b=3)
     psi = np.column_stack([psi, psi[:, 0] + psi[:, 1], np.zeros(40)])  # rank 3 of 5 columns
-    fit = solve_loss(psi, r, "absolute")
     _, obj_ref = linprog_fit(psi[:, :3], r, "absolute")
-    assert fit.objective == pytest.approx(obj_ref, rel=1e-6)
-    assert fit.theta[4] == 0.0  # the null direction is left at zero (minimum norm)
-    zero = solve_loss(np.zeros((5, 2)), np.arange(5.0), "absolute")
-    assert zero.objective == pytest.approx(np.mean(np.abs(np.arange(5.0))))
+    for solver in ("frisch_newton", "clarabel"):
+        fit = solve_loss(psi, r, "absolute", solver=solver)
+        assert fit.objective == pytest.approx(obj_ref, rel=1e-6)
+        assert fit.theta[4] == 0.0  # the null direction is left at zero (minimum norm)
+        zero = solve_loss(np.zeros((5, 2)), np.arange(5.0), "absolute", solver=solver)
+        assert zero.objective == pytest.approx(np.mean(np.abs(np.arange(5.0))))

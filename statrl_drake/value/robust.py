@@ -7,6 +7,11 @@ solver) on sparse constraint matrices: the residual ``e_t = theta^T psi-hat_t - 
 each program through the block ``[Psi, -I]``, whose identity parts are stored sparse, so a
 program with ``T`` rows holds ``T (B + k)`` numbers, never a dense ``T x T`` matrix.
 
+The absolute and pinball losses (LAPI's and the quantile fits) are by default solved instead
+by the interior point of quantile regression (:mod:`statrl_drake.value.frisch_newton`), whose
+iteration is one dense ``B x B`` Cholesky: the same optimum, 50 times faster at the acrobot's
+size; ``solver="clarabel"`` keeps the book's program (see :func:`solve_loss`).
+
 ==============  =================================  ===========================================
 ``loss``        objective (sum over rows)          program (book)
 ==============  =================================  ===========================================
@@ -317,8 +322,9 @@ def solve_loss(
     tol: float = 1e-8,
     max_iter: int = 200,
     form: str = "primal",
+    solver: str = "auto",
 ) -> RobustFit:
-    """Minimise a ch. 6 loss of ``Psi theta - r`` (plus a penalty) with Clarabel.
+    """Minimise a ch. 6 loss of ``Psi theta - r`` (plus a penalty).
 
     Parameters
     ----------
@@ -337,24 +343,38 @@ def solve_loss(
     regularizer, lam:
         ``"none"``, ``"ridge"`` or ``"lasso"`` with strength ``lam >= 0`` (§2.2.3).
     tol, max_iter:
-        Clarabel's gap and feasibility tolerances and its iteration cap.
+        The solver's relative gap and feasibility tolerances and its iteration cap.
+    solver:
+        ``"frisch_newton"``: the primal-dual interior point of quantile regression
+        (:mod:`statrl_drake.value.frisch_newton`), for the absolute and pinball losses with
+        any regularisation; ``"clarabel"``: the book's program (or its dual, ``form``) in
+        Clarabel, for every loss; ``"auto"`` (default): Frisch-Newton where it applies,
+        unless ``form="dual"`` asks for Clarabel's dual program. Both reach the same optimum
+        to ``tol``; Frisch-Newton is the default for these two losses because its iteration
+        is one dense ``k x k`` Cholesky of ``Psi^T D Psi`` while Clarabel factorises the
+        sparse KKT matrix of all ``B + T`` variables, where the dense ``T x B`` block of the
+        design is the whole cost: on the acrobot's design (3000 x 405, one thread, this
+        2-core machine) 0.6 s against Clarabel's 28-40 s, for the same objective to 1e-8
+        (``experiments/bench/bench_lapi.py``).
     form:
-        ``"primal"``: the book's program; ``"dual"`` (absolute and pinball loss without
-        regularisation only): its LP dual ``min r^T y`` s.t. ``Psi^T y = 0``, ``y_t`` in
-        ``[2 (tau - 1), 2 tau] w_t / T`` (``[-1, 1] w_t / T`` for the absolute loss), whose
-        equality multipliers are ``-theta``. The same optimum with ``T`` variables instead
-        of ``B + T``, and 2.5 times faster per interior-point iteration, but its equality
-        rows are as ill-conditioned as ``Psi``: on the acrobot's design (condition number
-        1e15) Clarabel needed 200 iterations against the primal's 37, so the primal is the
-        default. ``"auto"`` takes the dual where it applies.
+        Clarabel's program. ``"primal"``: the book's program; ``"dual"`` (absolute and
+        pinball loss without regularisation only): its LP dual ``min r^T y`` s.t.
+        ``Psi^T y = 0``, ``y_t`` in ``[2 (tau - 1), 2 tau] w_t / T`` (``[-1, 1] w_t / T``
+        for the absolute loss), whose equality multipliers are ``-theta``. The same optimum
+        with ``T`` variables instead of ``B + T``, and 2.5 times faster per interior-point
+        iteration, but its equality rows are as ill-conditioned as ``Psi``: on the
+        acrobot's design (condition number 1e15) Clarabel needed 200 iterations against
+        the primal's 37, so the primal is the default. ``"auto"`` takes the dual where it
+        applies.
 
     Raises
     ------
     ValueError
         For bad shapes, non-finite data or bad loss parameters.
     LossProgramError
-        When Clarabel reports anything but solved (its status is in the message and in
-        ``.status``), or returns a non-finite ``theta``.
+        When the solver reports anything but solved (its status is in the message and in
+        ``.status``; Frisch-Newton's are ``"MaxIterations"`` and ``"NumericalError"``), or
+        returns a non-finite ``theta``.
     """
     import clarabel
 
@@ -392,6 +412,17 @@ def solve_loss(
         raise ValueError(
             "form='dual' is for the absolute and pinball losses without regularisation"
         )
+    if solver not in ("auto", "frisch_newton", "clarabel"):
+        raise ValueError(f"solver must be 'auto', 'frisch_newton' or 'clarabel', got {solver!r}")
+    fn_ok = loss in ("absolute", "pinball")
+    if solver == "frisch_newton" and not fn_ok:
+        raise ValueError(
+            f"solver='frisch_newton' is for the absolute and pinball losses, not {loss!r}"
+        )
+    if solver == "frisch_newton" and form == "dual":
+        raise ValueError("form='dual' is a Clarabel program; use solver='clarabel'")
+    if solver == "frisch_newton" or (solver == "auto" and fn_ok and form != "dual"):
+        return _solve_frisch_newton(psi, r, w, loss, p, regularizer, float(lam), tol, max_iter)
     if form != "primal" and dual_ok:
         return _solve_dual(psi, r, w, loss, p, tol, max_iter)
     t0 = time.perf_counter()
@@ -433,7 +464,73 @@ def solve_loss(
     )
 
 
-def _orthonormal_basis(psi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+def _solve_frisch_newton(psi, r, w, loss, p, regularizer, lam, tol, max_iter) -> RobustFit:
+    """Absolute or pinball loss with :func:`~statrl_drake.value.frisch_newton.frisch_newton`.
+
+    The objective is multiplied by ``T`` (costs ``O(w)``, dual variables ``O(1)``); rows of
+    weight 0 are dropped. Without LASSO the program is solved in the orthonormal basis of
+    :func:`_orthonormal_basis` (ridge becomes the diagonal ``T lam S^-2``); LASSO adds the rows
+    ``theta_j = 0`` at cost ``T lam`` each in the original coordinates.
+    """
+    from statrl_drake.value.frisch_newton import frisch_newton
+
+    n_all, bdim = psi.shape
+    tau = p.get("tau", 0.5)
+    keep = w > 0
+    psi_k, r_k, w_k = psi[keep], r[keep], w[keep]
+    lam_t = lam * n_all
+    t0 = time.perf_counter()
+    a, b = 2.0 * tau * w_k, 2.0 * (1.0 - tau) * w_k
+    status = "Solved"
+    if regularizer == "lasso" and lam > 0:
+        x = np.vstack([psi_k, np.eye(bdim)])
+        target = np.concatenate([r_k, np.zeros(bdim)])
+        a = np.concatenate([a, np.full(bdim, lam_t)])
+        b = np.concatenate([b, np.full(bdim, lam_t)])
+        basis, p_diag = None, None
+    else:
+        basis = _orthonormal_basis(psi_k, keep_values=True)
+        if basis is None:  # an all-zero design: every theta fits equally, take 0
+            return _fn_fit(np.zeros(bdim), psi, r, w, loss, p, regularizer, lam, status, 0, 0, 0)
+        x, target = basis[0], r_k
+        ridge = regularizer == "ridge" and lam > 0
+        p_diag = lam_t / basis[2] ** 2 if ridge else None
+    setup = time.perf_counter() - t0
+    res = frisch_newton(x, target, a, b, p_diag, tol=tol, max_iter=max_iter)
+    if not res.converged:
+        status = "MaxIterations" if res.iterations >= max_iter else "NumericalError"
+        raise LossProgramError(
+            f"the Frisch-Newton interior point did not solve the {loss} program (T={n_all}, "
+            f"B={bdim}, regularizer={regularizer!r}): status {status} after {res.iterations} "
+            f"iterations (relative gap {res.gap:.2e})",
+            status,
+        )
+    theta = res.z if basis is None else basis[1] @ res.z
+    theta = _finite_theta(theta, loss, status)
+    return _fn_fit(
+        theta, psi, r, w, loss, p, regularizer, lam, status, res.iterations, res.solve_time, setup
+    )
+
+
+def _fn_fit(theta, psi, r, w, loss, p, regularizer, lam, status, iterations, solve, setup):
+    objective = loss_value(psi @ theta - r, loss, p, w)
+    if regularizer == "ridge":
+        objective += lam * float(theta @ theta)
+    elif regularizer == "lasso":
+        objective += lam * float(np.abs(theta).sum())
+    return RobustFit(
+        theta=theta,
+        loss=loss,
+        params=p,
+        status=status,
+        iterations=int(iterations),
+        solve_time=float(solve),
+        setup_time=float(setup),
+        objective=objective,
+    )
+
+
+def _orthonormal_basis(psi: np.ndarray, keep_values: bool = False) -> tuple | None:
     """``(U_k, V_k S_k^-1)`` of the thin SVD ``Psi = U S V^T``, dropping directions with
     ``s < 1e-12 s_max``, so that ``Psi theta = U_k z`` with ``theta = V_k S_k^-1 z``.
 
@@ -444,13 +541,15 @@ def _orthonormal_basis(psi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     and the program in ``theta`` stopped at a mean absolute residual 2 % above the optimum
     (0.0434 against 0.0425) while reporting success. The dropped directions (exactly singular
     ones) get ``theta = 0``: the minimum-norm solution among the optimal ones. ``None``
-    for an all-zero design (nothing to reparametrise).
+    for an all-zero design (nothing to reparametrise). ``keep_values`` appends the kept
+    singular values ``S_k`` (a ridge penalty is ``||theta||^2 = ||S_k^-1 z||^2``).
     """
     u, s, vt = np.linalg.svd(psi, full_matrices=False)
     if not (s.size and s[0] > 0):
         return None
     keep = s > 1e-12 * s[0]
-    return u[:, keep], vt[keep].T / s[keep]
+    out = (u[:, keep], vt[keep].T / s[keep])
+    return (*out, s[keep]) if keep_values else out
 
 
 def _check_status(solution, loss: str, n: int, bdim: int, regularizer: str) -> str:
