@@ -29,8 +29,8 @@ An experiment is a module (``experiments/<name>.py``, registered in :mod:`experi
     A ``run_trial`` that takes a ``progress`` keyword gets a callable
     ``progress(done: int, total: int) -> None`` to report how far the trial is (e.g. after
     each policy update: ``progress(k + 1, n_updates)``); the runner shows the reports of the
-    running trials beside its bar (``trial 3: 420/1000``), serially and from pool workers.
-    The runner always passes a callable (a no-op when nothing is shown); it is cheap (at
+    running trials beside its bar (``trial 3: 420/1000``), on every backend (serial, process
+    pool, Ray). The runner always passes a callable (a no-op when nothing is shown); it is cheap (at
     most one report per :data:`PROGRESS_INTERVAL` seconds leaves the trial, plus the first
     and the last, ``done >= total``), so call it as often as is natural. It must not change
     the result. Whether ``run_trial`` takes it is read from its signature (a ``progress``
@@ -97,20 +97,27 @@ The config is checked (every field a JSON value, no NaN or infinity: :class:`Con
 before ``out_dir`` is created; an ``out_dir`` that is a file or cannot be created or written
 raises :class:`OutputDirError` before any trial runs.
 
-Parallel runs
--------------
-``workers > 1`` runs trials in a :class:`concurrent.futures.ProcessPoolExecutor` with the
-``"spawn"`` start method (Drake and ``fork`` do not mix). The workers import ``run_trial``'s
-module by name, so the experiment must be an importable module, not a ``__main__`` script.
-Results are sorted by trial index before ``summarize``, so serial, parallel and resumed runs
-with the same root seed give the same summary (``meta`` aside).
+Backends
+--------
+Where the trials run is a backend (:mod:`statrl_drake.backends`): ``"serial"`` (this
+process), ``"process"`` (a ``"spawn"`` process pool of ``workers`` processes; Drake and
+``fork`` do not mix) or ``"ray"`` (one Ray task per trial, on an existing cluster or a local
+one). By default one worker runs serially and more use the process pool. The backends only
+carry trials, their progress reports and their outcomes: streaming into ``trials.jsonl``,
+resuming, the progress bar and failures are handled here, in one place, so a run gives the
+same ``trials.jsonl`` lines (``seconds`` aside) and the same summary (``meta`` aside) on
+every backend, and a run killed on one resumes on any other. The process and Ray workers
+import ``run_trial``'s module by name, so the experiment must be an importable module (on a
+cluster: installed on every node), not a ``__main__`` script. Results are sorted by trial
+index before ``summarize``.
 
-Workers die with the main process, however it ends: on Linux the kernel kills them when it
-exits (``PR_SET_PDEATHSIG``, so even after SIGKILL), elsewhere a thread in each worker
+Pool workers die with the main process, however it ends: on Linux the kernel kills them when
+it exits (``PR_SET_PDEATHSIG``, so even after SIGKILL), elsewhere a thread in each worker
 watches the parent's pid. Workers ignore SIGINT; on Ctrl-C (or SIGTERM under ``statrl``,
-which turns it into the same ``KeyboardInterrupt``) the main process terminates them at once
-and the interrupt propagates: finished trials are kept, the run resumes. Trial progress
-reports travel from the workers over a ``SimpleQueue`` drained by the main process.
+which turns it into the same ``KeyboardInterrupt``) the main process terminates them (on Ray:
+cancels the trials' tasks) at once and the interrupt propagates: finished trials are kept,
+the run resumes. Trial progress reports travel from pool workers over a ``SimpleQueue``,
+from Ray workers through a small actor, both drained by the main process.
 
 A trial that raises records nothing; the other trials still run and are kept, then
 :class:`TrialError` names every failed trial's index and seed. Rerunning retries only those.
@@ -119,21 +126,18 @@ A trial that raises records nothing; the other trials still run and are kept, th
 from __future__ import annotations
 
 import ast
-import concurrent.futures
 import contextlib
 import dataclasses
+import functools
 import hashlib
 import inspect
 import json
 import math
-import multiprocessing
 import os
 import pathlib
 import shutil
-import signal
 import sys
 import tempfile
-import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -145,12 +149,23 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
+from statrl_drake.backends import (
+    BACKENDS,
+    Backend,
+    ProcessBackend,
+    RemoteTraceback,
+    SerialBackend,
+    die_with_parent,
+    make_backend,
+)
+
 try:  # POSIX only; elsewhere runs are simply not locked.
     import fcntl
 except ImportError:  # pragma: no cover
     fcntl = None
 
 __all__ = [
+    "BACKENDS",
     "CONFIG_FILE",
     "PROGRESS_INTERVAL",
     "SUMMARY_FILE",
@@ -167,6 +182,7 @@ __all__ = [
     "complete_config_fields",
     "config_hash",
     "config_to_dict",
+    "die_with_parent",
     "experiment_name",
     "format_report",
     "load_experiment",
@@ -604,90 +620,10 @@ class _Progress:
             self.send(self.index, int(done), int(total))
 
 
-_PROGRESS_QUEUE: Any = None  # in a pool worker: where its trials' reports go
-
-
-def _send_to_parent(index: int, done: int, total: int) -> None:
-    # SimpleQueue.put writes the message to the pipe before returning (a message this small
-    # is one atomic write), so it arrives before the trial's result does.
-    _PROGRESS_QUEUE.put((index, done, total))
-
-
 def _postfix(running: Mapping[int, tuple[int, int]], shown: int = 3) -> str:
     items = sorted(running.items())
     text = ", ".join(f"trial {i}: {done}/{total}" for i, (done, total) in items[:shown])
     return text + (f" (+{len(items) - shown} more)" if len(items) > shown else "")
-
-
-# --------------------------------------------------------------------------- pool workers
-
-PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-
-
-def _pool_worker_init(parent_pid: int, progress_queue: Any) -> None:
-    """Set up a pool worker: it dies with the main process and leaves Ctrl-C to it.
-
-    On Linux the kernel kills the worker when its parent dies (``PR_SET_PDEATHSIG``), even
-    by SIGKILL; elsewhere a thread polls the parent's pid. Without this, workers of a
-    killed run live on, holding the caller's stdout and stderr (``statrl run | tee`` never
-    ends). SIGINT is ignored: the main process turns Ctrl-C (and SIGTERM) into stopping
-    the workers itself, so no worker reports a trial as failed by KeyboardInterrupt.
-    """
-    global _PROGRESS_QUEUE
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _PROGRESS_QUEUE = progress_queue
-    die_with_parent(parent_pid)
-
-
-def die_with_parent(parent_pid: int) -> None:
-    """Make this process (a pool worker) exit when its parent ``parent_pid`` does.
-
-    On Linux the kernel kills it when the parent dies (``PR_SET_PDEATHSIG``), even by
-    SIGKILL; elsewhere a thread polls the parent's pid. Call it first thing in a worker's
-    initializer, with the parent's ``os.getpid()`` passed from the parent: a parent that
-    died before the call is noticed too. Used by the runner's trial pool and by
-    :class:`statrl_drake.drake.env.RolloutPool`.
-    """
-    if _set_parent_death_signal(signal.SIGKILL):
-        if os.getppid() != parent_pid:  # the parent died before the call
-            os._exit(1)
-    else:
-        _watch_parent(parent_pid)
-
-
-def _set_parent_death_signal(sig: int) -> bool:
-    """Ask Linux to send ``sig`` to this process when its parent exits; False elsewhere."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        import ctypes
-        import ctypes.util
-
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        return libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        return False
-
-
-def _watch_parent(parent_pid: int, interval: float = 0.5) -> None:
-    """Exit this process (status 1) once its parent is no longer ``parent_pid``."""
-
-    def watch() -> None:
-        while True:
-            time.sleep(interval)
-            if os.getppid() != parent_pid:
-                os._exit(1)
-
-    threading.Thread(target=watch, name="statrl-parent-watch", daemon=True).start()
-
-
-def _stop_workers(executor: concurrent.futures.ProcessPoolExecutor) -> None:
-    """Terminate the pool's processes now, rather than wait for their trials to finish."""
-    processes = getattr(executor, "_processes", None) or {}
-    for process in list(processes.values()):
-        with contextlib.suppress(Exception):
-            process.terminate()
-    executor.shutdown(wait=False, cancel_futures=True)
 
 
 # --------------------------------------------------------------------------- executing trials
@@ -698,22 +634,21 @@ def _timed_trial(
     config: Any,
     seed: int,
     index: int = 0,
-    progress: Callable[[int, int, int], None] | bool | None = None,
+    send: Callable[[int, int, int], None] | None = None,
 ) -> tuple[dict, float]:
-    """Run one trial and convert its result (runs in the worker process).
+    """Run one trial and convert its result (in whichever process the backend runs it).
 
-    ``progress`` is how its reports travel (a callable in this process, ``True`` for the
-    worker's queue to the main process, ``None`` for nowhere); a ``run_trial`` that does
-    not take ``progress`` is called as ``fn(config, seed)``.
+    ``send(index, done, total)`` is where its progress reports go (throttled by
+    :class:`_Progress`; None: nowhere); a ``run_trial`` that does not take ``progress`` is
+    called as ``fn(config, seed)``.
 
-    BLAS is limited to one thread inside a trial: trials run in parallel across processes,
-    and the small matrices of most experiments run up to ten times slower when OpenBLAS
-    spreads each product over threads (measured: 1000 x 40 Gram matrices).
+    BLAS is limited to one thread inside a trial, on every backend: trials run in parallel
+    across processes, and the small matrices of most experiments run up to ten times slower
+    when OpenBLAS spreads each product over threads (measured: 1000 x 40 Gram matrices).
     """
     kwargs = {}
     if _accepts_progress(fn):
-        send = _send_to_parent if progress is True and _PROGRESS_QUEUE is not None else None
-        kwargs["progress"] = _Progress(index, progress if callable(progress) else send)
+        kwargs["progress"] = _Progress(index, send)
     start = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"):
         result = fn(config, seed, **kwargs)
@@ -725,8 +660,10 @@ def _timed_trial(
 def _failure(index: int, seed: int, error: BaseException) -> TrialFailure:
     text = "".join(traceback.format_exception(type(error), error, error.__traceback__))
     cause = error.__cause__
-    if cause is not None and type(cause).__name__ == "_RemoteTraceback":
-        text = str(cause) + text  # the worker's traceback, carried by concurrent.futures
+    if cause is not None and (
+        isinstance(cause, RemoteTraceback) or type(cause).__name__ == "_RemoteTraceback"
+    ):
+        text = str(cause) + text  # the worker's traceback (concurrent.futures, Ray)
     return TrialFailure(index, seed, f"{type(error).__name__}: {error}", text, error)
 
 
@@ -742,16 +679,18 @@ def run_trials(
     desc: str | None = None,
     initial: int = 0,
     on_progress: Callable[[int, int, int], None] | None = None,
+    backend: str | Backend | None = None,
+    address: str | None = None,
 ) -> dict[int, dict]:
-    """Run ``fn(config, seed)`` for each seed, serially or in a process pool.
+    """Run ``fn(config, seed)`` for each seed, serially, in a process pool or on Ray.
 
     Parameters
     ----------
     fn : callable
         ``fn(config, seed) -> dict``, e.g. an experiment's ``run_trial``; if it takes a
         ``progress`` keyword it is called as ``fn(config, seed, progress=progress)`` (see
-        the module docstring). With ``workers > 1`` it must be a module-level function of
-        an importable module.
+        the module docstring). On the process and Ray backends it must be a module-level
+        function of a module the workers can import.
     config : object
         Passed to every call (pickled to the workers).
     seeds : sequence of int
@@ -759,7 +698,8 @@ def run_trials(
     indices : sequence of int, optional
         The trial index of each seed; defaults to ``0 .. len(seeds) - 1``.
     workers : int
-        1 runs in this process; more uses a "spawn" process pool of that many workers.
+        The process pool's size: 1 runs in this process (unless ``backend`` says
+        otherwise), more uses a "spawn" process pool of that many workers.
     on_result : callable, optional
         ``on_result(index, seed, result, seconds)``, called in this process as each trial
         finishes (in completion order), with the result already converted to JSON values.
@@ -774,6 +714,12 @@ def run_trials(
         ``on_progress(index, done, total)``, called in this process with each progress
         report that reaches it (throttled, the last one always), before the trial's
         ``on_result``.
+    backend : {"serial", "process", "ray"} or statrl_drake.backends.Backend, optional
+        Where the trials run (:mod:`statrl_drake.backends`); None: ``"serial"`` for
+        ``workers == 1`` or a single trial, else ``"process"``.
+    address : str, optional
+        The Ray cluster to run on (``backend="ray"`` only; None: ``RAY_ADDRESS`` if set,
+        else a local cluster started for the call).
 
     Returns
     -------
@@ -790,6 +736,15 @@ def run_trials(
         raise ValueError(f"indices has {len(indices)} entries, expected {len(seeds)} like seeds")
     _check_int("workers", workers, minimum=1)
     jobs = list(zip(indices, (int(seed) for seed in seeds), strict=True))
+    if backend is None and len(jobs) <= 1:
+        backend = "serial"
+        workers = 1
+    executor = make_backend(backend, workers, address)
+    if isinstance(executor, ProcessBackend) and getattr(fn, "__module__", None) == "__main__":
+        raise ValueError(
+            "fn is defined in __main__, which spawned workers cannot import; "
+            "put it in an importable module or use workers=1"
+        )
     bar = tqdm(
         total=initial + len(jobs),
         initial=initial,
@@ -827,76 +782,14 @@ def run_trials(
                 on_result(index, seed, *outcome)
         bar.update(1)
 
-    wants = progress or on_progress is not None
+    wants = (progress or on_progress is not None) and _accepts_progress(fn)
+    task = functools.partial(_timed_trial, fn, config)
     with bar:
-        if workers == 1 or len(jobs) <= 1:
-            _run_serial(fn, config, jobs, finish, report if wants else None)
-        else:
-            _run_pool(fn, config, jobs, min(workers, len(jobs)), finish, report if wants else None)
+        executor.run(task, jobs, finish, report if wants else None)
     if failures:
         error = TrialError(failures)
         raise error from error.failures[0].exception
     return dict(sorted(results.items()))
-
-
-def _run_serial(
-    fn: Callable, config: Any, jobs: list[tuple[int, int]], finish: Callable, report: Any
-) -> None:
-    for index, seed in jobs:
-        try:
-            outcome: Any = _timed_trial(fn, config, seed, index, report)
-        except Exception as error:  # noqa: BLE001 - recorded, re-raised as TrialError
-            outcome = error
-        finish(index, seed, outcome)
-
-
-def _run_pool(
-    fn: Callable,
-    config: Any,
-    jobs: list[tuple[int, int]],
-    workers: int,
-    finish: Callable,
-    report: Callable[[int, int, int], None] | None,
-) -> None:
-    if getattr(fn, "__module__", None) == "__main__":
-        raise ValueError(
-            "fn is defined in __main__, which spawned workers cannot import; "
-            "put it in an importable module or use workers=1"
-        )
-    context = multiprocessing.get_context("spawn")
-    queue = context.SimpleQueue() if report is not None and _accepts_progress(fn) else None
-
-    def drain() -> None:
-        while queue is not None and not queue.empty():
-            report(*queue.get())
-
-    executor = concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=context,
-        initializer=_pool_worker_init,
-        initargs=(os.getpid(), queue),
-    )
-    try:
-        futures = {
-            executor.submit(_timed_trial, fn, config, seed, index, queue is not None): (index, seed)
-            for index, seed in jobs
-        }
-        pending = set(futures)
-        while pending:
-            done, pending = concurrent.futures.wait(
-                pending, timeout=0.1, return_when=concurrent.futures.FIRST_COMPLETED
-            )
-            drain()
-            for future in done:
-                index, seed = futures[future]
-                error = future.exception()
-                finish(index, seed, error if error is not None else future.result())
-    except BaseException:
-        _stop_workers(executor)  # Ctrl-C, SIGTERM (see cli) or an error in a callback
-        raise
-    executor.shutdown(wait=True)
-    if queue is not None:
-        queue.close()
 
 
 # --------------------------------------------------------------------------- experiments
@@ -1123,6 +1016,8 @@ def run_experiment(
     progress: bool = True,
     fresh: bool = False,
     overrides: dict[str, Any] | None = None,
+    backend: str | Backend | None = None,
+    address: str | None = None,
 ) -> RunResult:
     """Run an experiment's trials into ``out_dir``, resuming, then summarise and plot.
 
@@ -1141,6 +1036,13 @@ def run_experiment(
         The run's root seed; trial seeds are derived from it (see :func:`trial_seeds`).
     workers : int
         1 runs serially; more runs trials in a spawn process pool.
+    backend : {"serial", "process", "ray"} or statrl_drake.backends.Backend, optional
+        Where the trials run (:mod:`statrl_drake.backends`); None: serial for one worker,
+        else the process pool. The results are the same on every backend.
+    address : str, optional
+        The Ray cluster for ``backend="ray"`` (``"auto"``, ``"HOST:PORT"``,
+        ``"ray://HOST:10001"``); None: ``RAY_ADDRESS`` if set, else a local cluster started
+        for the run (bound to 127.0.0.1, every core of this machine).
     quick : bool
         Apply ``config.quick()`` first (then ``overrides`` and ``n_trials``, if given).
     overrides : dict, optional
@@ -1169,6 +1071,10 @@ def run_experiment(
         If ``out_dir`` holds trials of another config or root seed (and ``fresh`` is False).
     TrialError
         If a trial raised; the finished trials stay in ``trials.jsonl``.
+    ImportError
+        For ``backend="ray"`` without Ray installed, before ``out_dir`` is created.
+    ConnectionError
+        If the Ray cluster cannot be reached, before ``out_dir`` is created.
     """
     start = time.perf_counter()
     module = load_experiment(module_or_name)
@@ -1176,15 +1082,52 @@ def run_experiment(
     config = _make_config(module, config, quick, n_trials, overrides)
     _check_int("root_seed", root_seed, minimum=0)
     _check_int("workers", workers, minimum=1)
+    executor = make_backend(backend, workers, address)
     root_seed = int(root_seed)
     out_dir = pathlib.Path(out_dir)
-    trials_path, summary_path, config_path = _paths(out_dir)
     seeds = trial_seeds(root_seed, config.n_trials)
     try:  # everything about the config is checked before anything is created
         digest = config_hash(name, config)
         fields = config_to_dict(config)
     except (ValueError, TypeError) as err:
         raise ConfigError(str(err)) from err
+    with executor.session():  # a Ray cluster is reached before anything is written
+        return _run_into(
+            module,
+            config,
+            name,
+            out_dir,
+            seeds,
+            digest,
+            fields,
+            root_seed,
+            quick,
+            fresh,
+            executor if backend is not None else None,
+            executor,
+            progress,
+            start,
+        )
+
+
+def _run_into(
+    module: ModuleType,
+    config: Any,
+    name: str,
+    out_dir: pathlib.Path,
+    seeds: list[int],
+    digest: str,
+    fields: dict,
+    root_seed: int,
+    quick: bool,
+    fresh: bool,
+    chosen: Backend | None,
+    executor: Backend,
+    progress: bool,
+    start: float,
+) -> RunResult:
+    """:func:`run_experiment` once its arguments are checked."""
+    trials_path, summary_path, config_path = _paths(out_dir)
     _make_out_dir(out_dir)
     with _exclusive_lock(out_dir):  # held until the last output is in place
         try:
@@ -1219,7 +1162,11 @@ def run_experiment(
             handle = open(trials_path, "ab")  # noqa: SIM115 - closed by _run_missing
         except OSError as err:
             raise _output_dir_error(out_dir, err) from err
-        _run_missing(module, config, seeds, done, digest, handle, trials_path, workers, progress)
+        # Like run_trials: a backend picked from ``workers`` runs a single trial in here.
+        todo = [index for index in range(len(seeds)) if index not in done]
+        if chosen is None and len(todo) <= 1:
+            executor = SerialBackend()
+        _run_missing(module, config, seeds, done, digest, handle, trials_path, executor, progress)
         trials = [done[i]["result"] for i in range(config.n_trials)]
         meta = {
             "experiment": name,
@@ -1254,7 +1201,7 @@ def _run_missing(
     digest: str,
     handle: Any,
     trials_path: pathlib.Path,
-    workers: int,
+    executor: Backend,
     progress: bool,
 ) -> None:
     """Run the trials not in ``done``, appending each to ``handle`` (``trials.jsonl``, open
@@ -1280,7 +1227,7 @@ def _run_missing(
                 config,
                 [seeds[i] for i in todo],
                 indices=todo,
-                workers=workers,
+                backend=executor,
                 on_result=record,
                 progress=progress,
                 desc=experiment_name(module),

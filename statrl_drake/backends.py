@@ -1,0 +1,455 @@
+"""Where trials run: in this process, in a local process pool, or as tasks on a Ray cluster.
+
+A backend is a small executor: :meth:`Backend.run` is handed a picklable ``task`` (one trial:
+``task(seed, index, send) -> (result, seconds)``, see :func:`statrl_drake.runner.run_trials`),
+the ``(index, seed)`` jobs, and two callbacks that it calls in the calling thread:
+``finish(index, seed, outcome)`` as each trial ends (``outcome`` is the ``(result, seconds)``
+pair or the exception the trial raised), and ``report(index, done, total)`` with the progress
+reports the trials send (``None`` when nobody listens; the task then gets ``send=None``).
+Streaming into ``trials.jsonl``, resuming, the progress bar and the handling of failed trials
+are the runner's, the same for every backend; a backend only moves trials, their progress
+reports and their outcomes between processes. A backend guarantees that a trial's progress
+reports reach ``report`` before its outcome reaches ``finish``, and that ``finish`` is called
+exactly once per job, whatever happens to the others.
+
+``SerialBackend``
+    Every trial in this process, one after the other.
+``ProcessBackend(workers)``
+    A :class:`concurrent.futures.ProcessPoolExecutor` with the ``"spawn"`` start method (Drake
+    and ``fork`` do not mix). Workers die with the main process, however it ends (on Linux
+    ``PR_SET_PDEATHSIG``, elsewhere a thread watching the parent's pid) and ignore SIGINT: on
+    Ctrl-C the main process terminates them at once. Progress reports travel over a
+    ``SimpleQueue``.
+``RayBackend(address=None)``
+    Each trial a Ray task asking for one CPU, on the cluster at ``address`` (``"HOST:PORT"``
+    of its head node, ``"auto"`` for the one started with ``ray start`` on this machine,
+    ``"ray://HOST:10001"`` through Ray Client). Without an address: the cluster in the
+    environment variable ``RAY_ADDRESS`` if it is set, else a new local cluster started for
+    the run and shut down after it. That local cluster uses every core of this machine and listens
+    on 127.0.0.1 only, unless the environment already says otherwise
+    (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER``) or Ray was imported earlier. If this process is
+    already connected to Ray (``ray.init`` was called), that connection is used as it is and
+    left open. Progress reports go to a small actor (no CPU of its own) that the main process
+    drains; a trial waits for its last report to be delivered before it returns. A trial
+    that raises is reported with the worker's traceback; a worker or node that dies is retried
+    by Ray (its default ``max_retries``, trials being pure functions of their seed), then
+    reported as failed. On Ctrl-C the main process cancels the trials still queued or
+    running. The workers need this package installed in the same version (the robot models
+    and scenarios ship inside it) and whatever the experiment's module imports; the trial
+    function and config are pickled, by reference to their modules.
+
+Every backend runs the same ``task``, which limits BLAS to one thread inside a trial (see
+:func:`statrl_drake.runner.run_trials`), so one seed gives byte-identical results on all three.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+__all__ = [
+    "BACKENDS",
+    "Backend",
+    "ProcessBackend",
+    "RayBackend",
+    "RemoteTraceback",
+    "SerialBackend",
+    "die_with_parent",
+    "make_backend",
+]
+
+BACKENDS = ("serial", "process", "ray")
+"""The names :func:`make_backend` takes."""
+
+Job = tuple[int, int]  # (trial index, seed)
+Finish = Callable[[int, int, Any], None]
+Report = Callable[[int, int, int], None]
+
+
+class RemoteTraceback(Exception):
+    """The formatted traceback of a trial that raised in another process or on another node,
+    chained as the ``__cause__`` of the exception :meth:`Backend.run` hands to ``finish``."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+        self.text = text
+
+    def __str__(self) -> str:
+        return self.text
+
+
+class Backend:
+    """Runs trials somewhere (see the module docstring); subclasses override :meth:`run`."""
+
+    name = "backend"
+
+    def run(
+        self, task: Callable, jobs: Sequence[Job], finish: Finish, report: Report | None
+    ) -> None:
+        """Run ``task(seed, index, send)`` for every ``(index, seed)`` of ``jobs``; call
+        ``finish(index, seed, outcome)`` once per job as it ends and ``report(index, done,
+        total)`` with the reports the trials send, both in the calling thread."""
+        raise NotImplementedError
+
+    @contextlib.contextmanager
+    def session(self) -> Iterator[Backend]:
+        """Hold whatever the backend needs across several :meth:`run` calls (a Ray
+        connection); the runner enters it before the output directory is touched, so an
+        unreachable cluster is reported before anything is written."""
+        yield self
+
+
+class SerialBackend(Backend):
+    """Every trial in this process, in job order."""
+
+    name = "serial"
+
+    def run(
+        self, task: Callable, jobs: Sequence[Job], finish: Finish, report: Report | None
+    ) -> None:
+        for index, seed in jobs:
+            try:
+                outcome: Any = task(seed, index, report)
+            except Exception as error:  # noqa: BLE001 - handed to finish
+                outcome = error
+            finish(index, seed, outcome)
+
+
+# --------------------------------------------------------------------------- process pool
+
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+_PROGRESS_QUEUE: Any = None  # in a pool worker: where its trials' reports go
+
+
+def _send_to_parent(index: int, done: int, total: int) -> None:
+    # SimpleQueue.put writes the message to the pipe before returning (a message this small
+    # is one atomic write), so it arrives before the trial's result does.
+    _PROGRESS_QUEUE.put((index, done, total))
+
+
+def _pool_worker_init(parent_pid: int, progress_queue: Any) -> None:
+    """Set up a pool worker: it dies with the main process and leaves Ctrl-C to it.
+
+    Without this, workers of a killed run live on, holding the caller's stdout and stderr
+    (``statrl run | tee`` never ends). SIGINT is ignored: the main process turns Ctrl-C (and
+    SIGTERM) into stopping the workers itself, so no worker reports a trial as failed by
+    KeyboardInterrupt.
+    """
+    global _PROGRESS_QUEUE
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _PROGRESS_QUEUE = progress_queue
+    die_with_parent(parent_pid)
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Make this process (a pool worker) exit when its parent ``parent_pid`` does.
+
+    On Linux the kernel kills it when the parent dies (``PR_SET_PDEATHSIG``), even by
+    SIGKILL; elsewhere a thread polls the parent's pid. Call it first thing in a worker's
+    initializer, with the parent's ``os.getpid()`` passed from the parent: a parent that
+    died before the call is noticed too. Used by the trial pool and by
+    :class:`statrl_drake.drake.env.RolloutPool`.
+    """
+    if _set_parent_death_signal(signal.SIGKILL):
+        if os.getppid() != parent_pid:  # the parent died before the call
+            os._exit(1)
+    else:
+        _watch_parent(parent_pid)
+
+
+def _set_parent_death_signal(sig: int) -> bool:
+    """Ask Linux to send ``sig`` to this process when its parent exits; False elsewhere."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+        import ctypes.util
+
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent_pid: int, interval: float = 0.5) -> None:
+    """Exit this process (status 1) once its parent is no longer ``parent_pid``."""
+
+    def watch() -> None:
+        while True:
+            time.sleep(interval)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="statrl-parent-watch", daemon=True).start()
+
+
+def _stop_workers(executor: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Terminate the pool's processes now, rather than wait for their trials to finish."""
+    processes = getattr(executor, "_processes", None) or {}
+    for process in list(processes.values()):
+        with contextlib.suppress(Exception):
+            process.terminate()
+    executor.shutdown(wait=False, cancel_futures=True)
+
+
+class ProcessBackend(Backend):
+    """A spawn process pool of ``workers`` processes (fewer if there are fewer jobs)."""
+
+    name = "process"
+
+    def __init__(self, workers: int = 2) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"workers must be an int >= 1, got {workers!r}")
+        self.workers = workers
+
+    def run(
+        self, task: Callable, jobs: Sequence[Job], finish: Finish, report: Report | None
+    ) -> None:
+        context = multiprocessing.get_context("spawn")
+        queue = context.SimpleQueue() if report is not None else None
+
+        def drain() -> None:
+            while queue is not None and not queue.empty():
+                report(*queue.get())
+
+        executor = concurrent.futures.ProcessPoolExecutor(
+            max_workers=max(1, min(self.workers, len(jobs))),
+            mp_context=context,
+            initializer=_pool_worker_init,
+            initargs=(os.getpid(), queue),
+        )
+        send = _send_to_parent if queue is not None else None
+        try:
+            futures = {
+                executor.submit(task, seed, index, send): (index, seed) for index, seed in jobs
+            }
+            pending = set(futures)
+            while pending:
+                done, pending = concurrent.futures.wait(
+                    pending, timeout=0.1, return_when=concurrent.futures.FIRST_COMPLETED
+                )
+                drain()
+                for future in done:
+                    index, seed = futures[future]
+                    error = future.exception()
+                    finish(index, seed, error if error is not None else future.result())
+        except BaseException:
+            _stop_workers(executor)  # Ctrl-C, SIGTERM (see cli) or an error in a callback
+            raise
+        executor.shutdown(wait=True)
+        if queue is not None:
+            queue.close()
+
+
+# --------------------------------------------------------------------------- Ray
+
+RAY_MISSING = (
+    "the ray backend needs Ray: pip install 'statrl_drake[ray]' (or pip install ray), here and "
+    "on every node of the cluster"
+)
+_LOCAL_ONLY = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"  # "0": a local Ray binds 127.0.0.1 only
+
+
+def _import_ray(local: bool) -> Any:
+    if local and "ray" not in sys.modules:
+        os.environ.setdefault(_LOCAL_ONLY, "0")  # read by Ray when it is imported
+    try:
+        import ray
+    except ImportError as err:
+        raise ImportError(RAY_MISSING) from err
+    return ray
+
+
+class _ProgressSink:
+    """A Ray actor collecting the trials' progress reports until the main process drains
+    them."""
+
+    def __init__(self) -> None:
+        self.reports: list[tuple[int, int, int]] = []
+
+    def report(self, index: int, done: int, total: int) -> None:
+        self.reports.append((index, done, total))
+
+    def drain(self) -> list[tuple[int, int, int]]:
+        reports, self.reports = self.reports, []
+        return reports
+
+
+def _ray_trial(task: Callable, seed: int, index: int, sink: Any) -> tuple[dict, float]:
+    """One trial in a Ray worker; its reports go to ``sink`` (an actor), the last one
+    delivered before the result is returned, so the main process sees it first."""
+    if sink is None:
+        return task(seed, index, None)
+    import ray
+
+    last: list[Any] = []
+
+    def send(index: int, done: int, total: int) -> None:
+        last[:] = [sink.report.remote(index, done, total)]
+
+    try:
+        return task(seed, index, send)
+    finally:
+        if last:  # actor calls from one caller run in order: all reports are in
+            ray.get(last[0])
+
+
+class RayBackend(Backend):
+    """Each trial a one-CPU Ray task on the cluster at ``address`` (None: a local cluster
+    started for the run, bound to 127.0.0.1); see the module docstring.
+
+    Parameters
+    ----------
+    address : str, optional
+        What ``ray.init(address=...)`` takes: ``"auto"``, ``"HOST:PORT"`` of a running
+        cluster's head, or ``"ray://HOST:10001"`` (Ray Client). None: ``RAY_ADDRESS`` if
+        set, else a new local cluster. Ignored if this process is already connected to Ray.
+    init_options : dict, optional
+        More keyword arguments for ``ray.init`` (e.g. ``{"num_cpus": 2}`` for the local
+        cluster, or a ``runtime_env``).
+    """
+
+    name = "ray"
+
+    def __init__(self, address: str | None = None, init_options: dict | None = None) -> None:
+        if address is not None and (not isinstance(address, str) or not address.strip()):
+            raise ValueError(f"address must be a non-empty str or None, got {address!r}")
+        self.address = address
+        self.init_options = dict(init_options or {})
+        self._depth = 0
+        self._owned = False
+
+    @contextlib.contextmanager
+    def session(self) -> Iterator[RayBackend]:
+        """Connect to Ray (start the local cluster) unless connected; the outermost session
+        disconnects (and stops the local cluster) on exit if it connected."""
+        address = self.address or os.environ.get("RAY_ADDRESS") or "local"
+        ray = _import_ray(local=address == "local")
+        if self._depth == 0 and not ray.is_initialized():
+            options = {"include_dashboard": False, **self.init_options}
+            if address == "local":
+                options.setdefault("_node_ip_address", "127.0.0.1")
+            try:
+                ray.init(address=address, **options)
+            except (ConnectionError, ValueError, RuntimeError) as err:
+                where = "a new local cluster" if address == "local" else address
+                raise ConnectionError(f"cannot connect to Ray at {where}: {err}") from err
+            self._owned = True
+        self._depth += 1
+        try:
+            yield self
+        finally:
+            self._depth -= 1
+            if self._depth == 0 and self._owned:
+                self._owned = False
+                ray.shutdown()
+
+    def run(
+        self, task: Callable, jobs: Sequence[Job], finish: Finish, report: Report | None
+    ) -> None:
+        with self.session():
+            self._run(task, list(jobs), finish, report)
+
+    def _run(self, task: Callable, jobs: list[Job], finish: Finish, report: Report | None) -> None:
+        import ray
+
+        sink = None
+        if report is not None:
+            sink = ray.remote(num_cpus=0)(_ProgressSink).remote()
+        remote = ray.remote(num_cpus=1)(_ray_trial)
+        task_ref = ray.put(task)
+        refs = {remote.remote(task_ref, seed, index, sink): (index, seed) for index, seed in jobs}
+        pending = list(refs)
+
+        def drain() -> None:
+            if sink is not None:
+                for item in ray.get(sink.drain.remote()):
+                    report(*item)
+
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1, timeout=0.1)
+                if ready and pending:  # collect whatever else has finished meanwhile
+                    more, pending = ray.wait(pending, num_returns=len(pending), timeout=0)
+                    ready += more
+                drain()
+                for ref in ready:
+                    index, seed = refs[ref]
+                    finish(index, seed, _ray_outcome(ray, ref))
+        except BaseException:
+            for ref in pending:  # Ctrl-C, SIGTERM (see cli) or an error in a callback
+                with contextlib.suppress(Exception):
+                    ray.cancel(ref, force=True)
+            raise
+        finally:
+            if sink is not None:
+                with contextlib.suppress(Exception):
+                    ray.kill(sink)
+
+
+def _ray_outcome(ray: Any, ref: Any) -> Any:
+    """A finished task's ``(result, seconds)``, or the exception it raised, with the
+    worker's traceback chained as a :class:`RemoteTraceback`."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayTaskError as err:
+        cause = err.cause if isinstance(err.cause, BaseException) else err
+        error = cause if isinstance(cause, Exception) else RuntimeError(str(cause))
+        error.__cause__ = RemoteTraceback(str(err))
+        return error
+    except ray.exceptions.RayError as err:  # a worker or node died, an object was lost
+        return err
+
+
+def make_backend(
+    backend: str | Backend | None = None, workers: int = 1, address: str | None = None
+) -> Backend:
+    """The backend for a run.
+
+    Parameters
+    ----------
+    backend : {"serial", "process", "ray"}, Backend or None
+        None picks ``"serial"`` for ``workers == 1`` and ``"process"`` otherwise.
+    workers : int
+        The process pool's size. The Ray backend takes none: the cluster's CPUs decide how
+        many trials run at once (start a local one with ``ray start --head --num-cpus W`` and
+        pass ``address="auto"`` to limit it).
+    address : str, optional
+        The Ray cluster (:class:`RayBackend`); only with ``backend="ray"``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, an address without the Ray backend, or workers with it.
+    """
+    if isinstance(backend, Backend):
+        if address is not None:
+            raise ValueError("address is for backend='ray'; give it to the RayBackend instead")
+        return backend
+    if backend is None:
+        backend = "serial" if workers == 1 else "process"
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if address is not None and backend != "ray":
+        raise ValueError(f"address is for the ray backend, not {backend!r}")
+    if backend == "ray":
+        if workers != 1:
+            raise ValueError(
+                "workers sets the process pool's size; with the ray backend the cluster's "
+                "CPUs decide how many trials run at once"
+            )
+        return RayBackend(address)
+    if backend == "process":
+        return ProcessBackend(workers)
+    if workers != 1:
+        raise ValueError(f"the serial backend runs one trial at a time, got workers={workers}")
+    return SerialBackend()
