@@ -140,7 +140,7 @@ def test_a_worker_whose_parent_is_gone_exits(tmp_path):
     code = textwrap.dedent(
         """
         import os, time
-        from statrl_drake.runner import _watch_parent
+        from statrl_drake.backends import _watch_parent
         _watch_parent(os.getppid() + 10**6, interval=0.05)  # a parent that is not ours
         print("watching", flush=True)
         time.sleep(30)
