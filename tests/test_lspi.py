@@ -243,3 +243,15 @@ def test_pooled_next_state_term_matches_a_direct_group_mean():
     np.testing.assert_allclose(_group_mean(keys, values), expected[inverse], atol=1e-14)
     distinct, first = rng.normal(size=(50, 2)), values[:50]
     assert _group_mean(distinct, first) is first
+
+
+def test_policy_iteration_is_importable_from_its_old_modules():
+    """The loop lives in value.iteration (no lspi <-> model_selection cycle, see
+    test_import_cycles); the names users import from value.lspi / value.robust are the same."""
+    from statrl_drake.value import iteration, lspi, robust
+
+    assert lspi.policy_iteration is iteration.policy_iteration
+    assert lspi.PolicyIterationResult is iteration.PolicyIterationResult
+    assert robust.lapi is iteration.lapi
+    with pytest.raises(AttributeError):
+        lspi.no_such_name  # noqa: B018

@@ -6,18 +6,17 @@ from statrl_drake.value.active import (
     active_policy_iteration,
     estimate_j,
 )
+from statrl_drake.value.iteration import PolicyIterationResult, lapi, policy_iteration
 from statrl_drake.value.lspi import (
     BellmanDesign,
     LSPIFit,
-    PolicyIterationResult,
     bellman_design,
     fit_q,
     improve,
-    policy_iteration,
     solve_q,
 )
 from statrl_drake.value.model_selection import CrossValidation, CVResult, cross_validate
-from statrl_drake.value.robust import LOSSES, LossProgramError, RobustFit, lapi, solve_loss
+from statrl_drake.value.robust import LOSSES, LossProgramError, RobustFit, solve_loss
 from statrl_drake.value.sample_reuse import (
     NU_GRID,
     IWCVResult,

@@ -26,14 +26,14 @@ span of ``Phi`` (the L1-PBR estimator of Geist & Scherrer 2011), whose unpenalis
 is the LSTD-Q solution.
 
 Policy improvement (§2.1.2) is greedy, epsilon-greedy or Gibbs; the loop driver
-:func:`policy_iteration` either reuses a fixed batch of episodes (offline LSPI) or collects
+:func:`~statrl_drake.value.iteration.policy_iteration` (in its own module, importable from
+here too) either reuses a fixed batch of episodes (offline LSPI) or collects
 new episodes with the current policy each round (on-policy, as in the book's experiments).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -51,7 +51,6 @@ from statrl_drake.policies import (
 from statrl_drake.value import solvers
 
 if TYPE_CHECKING:
-    from statrl_drake.value.model_selection import CrossValidation
     from statrl_drake.value.robust import RobustFit
 
 __all__ = [
@@ -59,12 +58,10 @@ __all__ = [
     "REGULARIZERS",
     "BellmanDesign",
     "LSPIFit",
-    "PolicyIterationResult",
     "bellman_design",
     "fit_q",
     "solve_q",
     "improve",
-    "policy_iteration",
 ]
 
 ESTIMATORS = ("bellman_residual", "fixed_point")
@@ -409,152 +406,14 @@ def improve(
     raise ValueError(f"rule must be 'greedy', 'epsilon' or 'gibbs', got {rule!r}")
 
 
-@dataclass
-class PolicyIterationResult:
-    """What :func:`policy_iteration` learned, with one history entry per iteration."""
-
-    theta: np.ndarray
-    policy: DiscretePolicy
-    converged: bool
-    n_iterations: int
-    thetas: list[np.ndarray] = field(default_factory=list)
-    fits: list[LSPIFit] = field(default_factory=list)
-    returns: list[float] = field(default_factory=list)
-    selected: list[tuple[float, float]] = field(default_factory=list)
-    evaluated: list[DiscretePolicy] = field(default_factory=list)
-    """The policy each entry of ``fits`` evaluated (``fits[l]`` estimates its Q)."""
-    episodes: Episodes | None = None
+_MOVED = {"policy_iteration", "PolicyIterationResult", "_same_on_data"}
 
 
-def _same_on_data(old: DiscretePolicy, new: DiscretePolicy, data: Episodes) -> bool:
-    next_states = data.states[:, 1:].reshape(-1, data.state_dim)
-    return bool(np.array_equal(old.probabilities(next_states), new.probabilities(next_states)))
+def __getattr__(name: str):
+    # The loop driver lives in statrl_drake.value.iteration (it uses model selection, which
+    # uses this module); its names stay importable from here.
+    if name in _MOVED:
+        from statrl_drake.value import iteration
 
-
-def _param_value(value: float | Callable[[int], float], iteration: int) -> float:
-    return float(value(iteration) if callable(value) else value)
-
-
-def policy_iteration(
-    features: StateActionCopy,
-    gamma: float,
-    *,
-    episodes: Episodes | None = None,
-    collect: Callable[[DiscretePolicy, int], Episodes] | None = None,
-    initial_policy: DiscretePolicy | None = None,
-    rule: str = "greedy",
-    epsilon: float | Callable[[int], float] = 0.1,
-    tau: float | Callable[[int], float] = 1.0,
-    estimator: str = "bellman_residual",
-    regularizer: str = "none",
-    lam: float = 0.0,
-    max_iterations: int = 20,
-    tol: float = 1e-6,
-    reuse_samples: bool = False,
-    pool_same_state_action: bool = True,
-    cv: CrossValidation | None = None,
-    loss: str = "squared",
-    loss_params: dict | None = None,
-) -> PolicyIterationResult:
-    """LSPI: alternate least-squares evaluation and improvement (Fig. 1.13, §2.2).
-
-    Give either ``episodes`` (offline LSPI: the same samples evaluate every policy, as in
-    Lagoudakis & Parr) or ``collect(policy, iteration) -> Episodes`` (on-policy: new samples
-    from the current policy each round, as in the book's experiments; ``reuse_samples``
-    keeps all rounds' samples — without importance weights, see ch. 4 for the correction).
-
-    Iteration ``l = 1, 2, ...`` evaluates the current policy and improves it with ``rule``;
-    ``epsilon`` and ``tau`` may be callables of ``l`` (the book uses ``tau = l`` in §4.5).
-    Stops after ``max_iterations`` or when ``||theta_l - theta_{l-1}|| <= tol (1 +
-    ||theta_{l-1}||)``. ``initial_policy`` defaults to uniformly random actions
-    (a Gibbs policy with theta = 0).
-
-    With ``cv`` (a :class:`~statrl_drake.value.model_selection.CrossValidation`), every
-    evaluation first chooses the kernel width and ``lam`` by K-fold CV (§2.2.4) on that
-    round's samples (the same folds every round); the choices are in ``result.selected``.
-
-    ``loss`` and ``loss_params`` choose the evaluation's loss (ch. 6): ``loss="absolute"`` is
-    LAPI (§6.2); see :mod:`statrl_drake.value.robust`.
-
-    Offline, iteration also stops when the improved policy assigns the same action
-    probabilities as the evaluated one at every sampled next state (then the next
-    evaluation would reproduce the last one exactly).
-    """
-    from statrl_drake.value.model_selection import cross_validate
-
-    if (episodes is None) == (collect is None):
-        raise ValueError("give exactly one of episodes (offline) or collect (on-policy)")
-    if max_iterations < 1:
-        raise ValueError(f"max_iterations must be >= 1, got {max_iterations}")
-    if loss != "squared":
-        from statrl_drake.value.robust import check_loss
-
-        check_loss(loss, loss_params)
-        if cv is not None:
-            raise ValueError("cv selects lam for the squared loss only; give cv=None")
-    policy = initial_policy or GibbsPolicy(features, np.zeros(features.n_features), tau=1.0)
-    result = PolicyIterationResult(np.zeros(features.n_features), policy, False, 0)
-    pool: list[Episodes] = []
-    previous = None
-    for iteration in range(1, max_iterations + 1):
-        if collect is not None:
-            batch = collect(policy, iteration)
-            pool = [*pool, batch] if reuse_samples else [batch]
-            data = Episodes.concatenate(pool) if len(pool) > 1 else batch
-            result.returns.append(float(np.mean(batch.returns(gamma))))
-        else:
-            data = episodes
-        lam_used = lam
-        if cv is not None:
-            choice = cross_validate(
-                data,
-                cv.feature_factory,
-                policy,
-                gamma,
-                cv.sigmas,
-                cv.lams,
-                estimator,
-                regularizer,
-                cv.n_folds,
-                rng=np.random.default_rng(cv.seed),
-            )
-            features, lam_used = cv.feature_factory(choice.best_sigma), choice.best_lam
-            result.selected.append((choice.best_sigma, choice.best_lam))
-        fit = fit_q(
-            data,
-            features,
-            policy,
-            gamma,
-            estimator,
-            regularizer,
-            lam_used,
-            pool_same_state_action,
-            loss=loss,
-            loss_params=loss_params,
-        )
-        result.evaluated.append(policy)
-        policy = improve(
-            features,
-            fit.theta,
-            rule,
-            epsilon=_param_value(epsilon, iteration),
-            tau=_param_value(tau, iteration),
-        )
-        result.thetas.append(fit.theta)
-        result.fits.append(fit)
-        result.theta, result.policy, result.n_iterations = fit.theta, policy, iteration
-        result.episodes = data
-        if (
-            previous is not None
-            and previous.shape == fit.theta.shape
-            and np.linalg.norm(fit.theta - previous) <= tol * (1.0 + np.linalg.norm(previous))
-        ):
-            result.converged = True
-            break
-        previous = fit.theta
-        if collect is None and _same_on_data(result.evaluated[-1], policy, data):
-            # Offline, the evaluation sees the policy only through pi(.|s') at the sampled
-            # next states: if that is unchanged, the next fit would repeat this one exactly.
-            result.converged = True
-            break
-    return result
+        return getattr(iteration, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

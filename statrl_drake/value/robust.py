@@ -54,7 +54,7 @@ not the expected return.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,7 +68,6 @@ __all__ = [
     "check_loss",
     "loss_value",
     "solve_loss",
-    "lapi",
 ]
 
 ROBUST_LOSSES = ("absolute", "huber", "pinball", "deadzone", "chebyshev", "cvar")
@@ -605,30 +604,11 @@ def _solve_dual(psi, r, w, loss, p, tol, max_iter) -> RobustFit:
     )
 
 
-def lapi(
-    features,
-    gamma: float,
-    *,
-    collect: Callable | None = None,
-    episodes=None,
-    loss: str = "absolute",
-    loss_params: Mapping[str, float] | None = None,
-    **kwargs,
-):
-    """Least-absolute policy iteration (§6.2): :func:`~statrl_drake.value.policy_iteration`
-    with the absolute-loss evaluation (or another loss of this module).
+def __getattr__(name: str):
+    # lapi is the policy-iteration loop with this module's losses; it lives beside
+    # policy_iteration in statrl_drake.value.iteration and stays importable from here.
+    if name == "lapi":
+        from statrl_drake.value.iteration import lapi
 
-    Everything else — data collection, improvement rules, stopping — is LSPI's; keyword
-    arguments pass through (e.g. ``rule="gibbs", tau=lambda l: 10 - l + 1`` for the acrobot).
-    """
-    from statrl_drake.value.lspi import policy_iteration
-
-    return policy_iteration(
-        features,
-        gamma,
-        collect=collect,
-        episodes=episodes,
-        loss=loss,
-        loss_params=loss_params,
-        **kwargs,
-    )
+        return lapi
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
