@@ -229,6 +229,7 @@ def run_m_pgpe(method: str, env, prior, real, config, rng, progress=None) -> dic
         progress=None if progress is None else (lambda update, score: progress(update)),
     )
     seconds = time.perf_counter() - start
+    model = result.model  # the fitted clone
     model_returns = np.concatenate([[np.nan], result.search.returns])  # row 0: no update yet
     out = {
         "iterations": result.test_iterations.tolist(),

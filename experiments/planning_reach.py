@@ -158,8 +158,9 @@ class Config:
 def budget_and_models(config: Config, seed: int, names=("lscde", "gp")):
     """The run's real budget, initial prior and fitted models (rebuilt from its seed by
     :func:`record`). Returns ``(env, prior, real, models, rng)``; ``rng`` continues the
-    run's stream. Models without an M-PGPE method are fitted here, the others by
-    :func:`run_trial` through M-PGPE (``models[name]`` is then the unfitted model)."""
+    run's stream. Models without an M-PGPE method are fitted by :func:`run_trial` (or
+    :func:`record`), the others through M-PGPE, which fits a clone (``models[name]`` is
+    then the unfitted model, replaced by ``result.model``)."""
     from statrl_drake.experiments import _humanoid10
 
     rng = np.random.default_rng(seed)
@@ -220,6 +221,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
             test_episodes=config.test_episodes, real_episodes=real, model_env=env.model_env,
             test_every=config.n_iterations,
         )  # fmt: skip
+        models[name] = result.model  # the fitted clone, for the planners below
         out[method] = {
             "return": float(result.test_returns[-1]),
             "start": float(result.test_returns[0]),

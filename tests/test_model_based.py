@@ -340,6 +340,16 @@ def test_m_pgpe_with_a_fitted_model_improves_and_is_reproducible():
     assert real.actions.min() >= -5 and real.actions.max() <= 5
 
 
+def test_m_pgpe_fits_a_clone_and_leaves_the_callers_model_alone():
+    model = LinearGaussianModel()
+    result = _m_pgpe(model, n_iterations=2, n_artificial=50, n_baseline=50, test_episodes=0)
+    assert model.weights_ is None and np.array_equal(model.sigma_, [1.0])  # never fitted
+    assert result.model is not model and result.model.weights_ is not None
+    # The clone is fitted to the returned budget exactly as the caller's model would be.
+    expected = LinearGaussianModel().fit(*collect_transitions(result.real_episodes))
+    np.testing.assert_array_equal(result.model.weights_, expected.weights_)
+
+
 def test_m_pgpe_policy_collection_uses_the_initial_prior():
     result = _m_pgpe(LinearGaussianModel(), collection="policy", n_iterations=2, test_episodes=0)
     assert result.real_episodes.policy_params.shape == (20, 6)

@@ -11,7 +11,7 @@ Prints
    (continuous RK3 with error control vs discrete MultibodyPlant steps);
 4. PD controller implementations on one joint: MatrixGain (used), Drake's PidController,
    and a Python LeafSystem;
-5. throughput of a 2-process :class:`~statrl_drake.drake.env.RolloutPool` against 1
+5. throughput of a 2-process :class:`~statrl_drake.drake.pool.RolloutPool` against 1
    process (target: above 1.7x on 2 cores).
 """
 
@@ -29,7 +29,8 @@ from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
-from statrl_drake.drake.env import DrakeEnv, RolloutPool, add_plant
+from statrl_drake.drake.env import DrakeEnv, add_plant
+from statrl_drake.drake.pool import RolloutPool
 from statrl_drake.drake.scenario import Scenario, load_scenario
 from statrl_drake.drake.systems import add_actuation
 from statrl_drake.envs.classic import BookMountainCar, BookPendulum
@@ -268,10 +269,10 @@ def bench_pd(cfg: BenchConfig) -> None:
 # ----------------------------------------------------------------- 5. pool
 def _timed_chunk(policy, seeds, horizon):
     """Run in a pool worker: its share of the episodes, with its own CPU time."""
-    from statrl_drake.drake import env as env_module
+    from statrl_drake.drake import pool as pool_module
 
     start = time.process_time()
-    episodes = env_module._worker_rollout(policy, seeds, horizon, None)
+    episodes = pool_module._worker_rollout(policy, seeds, horizon, None)
     return episodes, time.process_time() - start
 
 

@@ -9,7 +9,12 @@ Build a task's env from its scenario and roll a policy out::
 
 - :mod:`~statrl_drake.drake.scenario`: ``systems/*.yaml`` loaded into typed dataclasses.
 - :mod:`~statrl_drake.drake.systems`: PolicySystem, observation map, mountain car, PD.
-- :mod:`~statrl_drake.drake.env`: DrakeEnv (the rollout engine) and RolloutPool.
+- :mod:`~statrl_drake.drake.plant`: a scenario's plant, observation map, limits, reward.
+- :mod:`~statrl_drake.drake.diagram`: ``add_task``, the one wiring of plant, command source
+  (a policy, an action input, a constant) and actuation; ``DrakeEnv.build_diagram(policy)``
+  puts a task's robot with a policy into a diagram of your own.
+- :mod:`~statrl_drake.drake.env`: DrakeEnv, the rollout engine.
+- :mod:`~statrl_drake.drake.pool`: RolloutPool, episodes over worker processes.
 - :mod:`~statrl_drake.drake.tasks`: the three book tasks, ``make_env``.
 - :mod:`~statrl_drake.drake.model_plant`, :mod:`~statrl_drake.drake.model_rollout`: a learned
   transition model as a stochastic plant, and ModelDiagram, M-PGPE's artificial rollouts.
@@ -17,15 +22,16 @@ Build a task's env from its scenario and roll a policy out::
 - :mod:`~statrl_drake.drake.gym`: ``make_gym_env(name)`` (needs the optional gymnasium).
 """
 
+from statrl_drake.drake.diagram import TaskParts
 from statrl_drake.drake.env import (
     DrakeEnv,
     RolloutError,
     RolloutInfo,
-    RolloutPool,
     SimulationDiverged,
 )
 from statrl_drake.drake.model_plant import ModelPlant
 from statrl_drake.drake.model_rollout import BatchedPolicySystem, ModelDiagram
+from statrl_drake.drake.pool import RolloutPool
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.drake.tasks import TASKS, Acrobot, CartPoleSwingUp, MountainCar, make_env
@@ -44,6 +50,7 @@ __all__ = [
     "PolicySystem",
     "SimulationDiverged",
     "TASKS",
+    "TaskParts",
     "Acrobot",
     "CartPoleSwingUp",
     "MountainCar",

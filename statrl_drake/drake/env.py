@@ -1,5 +1,9 @@
 """The rollout engine: a scenario's diagram, built once, run episode after episode.
 
+The plant comes from :mod:`statrl_drake.drake.plant`, the wiring of plant, policy and
+actuation from :func:`statrl_drake.drake.diagram.add_task` (public as
+:meth:`DrakeEnv.build_diagram`), the process pool from :mod:`statrl_drake.drake.pool`.
+
 ``DrakeEnv(scenario).rollout(policy, n_episodes, horizon, rng) -> Episodes`` is the same
 entry point the numpy tasks offer. The diagram is
 
@@ -16,7 +20,7 @@ computed vectorised from the logged states.
 Randomness: the caller's Generator draws one seed per episode; episode ``k`` uses only its
 own child generator (initial state, then policy parameters, then actions and action
 noise). The same seed gives the same episodes, and a process pool that ships the seeds
-(:class:`RolloutPool`) gives exactly the serial result.
+(:class:`~statrl_drake.drake.pool.RolloutPool`) gives exactly the serial result.
 
 Failures: an episode ends the rollout with a :class:`RolloutError` that carries the episodes
 finished before it. Every episode is bounded: its start state and its logged states must lie
@@ -28,37 +32,30 @@ period (counted by a simulator monitor), so an extreme state ends in
 
 from __future__ import annotations
 
-import concurrent.futures
-import inspect
 import math
-import multiprocessing
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.parsing import ModelDirectives, Parser, ProcessModelDirectives
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
-from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus, OutputPort
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import VectorLogSink
 
 from statrl_drake.data import Episodes
-from statrl_drake.drake.rewards import REWARDS, StepData, get_reward
-from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario, package_map
-from statrl_drake.drake.systems import (
-    ActuationLayout,
-    MountainCarSystem,
-    Observer,
-    PolicySystem,
-    add_actuation,
+from statrl_drake.drake.diagram import TaskParts, add_task
+from statrl_drake.drake.plant import (
+    PlantHandle,
+    StateBounds,
+    add_plant,
+    make_observer,
+    scenario_reward,
 )
+from statrl_drake.drake.rewards import StepData
+from statrl_drake.drake.scenario import Scenario, load_scenario
+from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.drake.systems import SimulationDiverged as _StateDiverged
-from statrl_drake.envs.classic import MountainCarParams
 
 __all__ = [
     "DrakeEnv",
@@ -66,8 +63,10 @@ __all__ = [
     "PlantHandle",
     "RolloutError",
     "RolloutInfo",
-    "RolloutPool",
     "SimulationDiverged",
+    "add_plant",
+    "fresh_integrator",
+    "make_observer",
 ]
 
 ParamSampler = Callable[[np.random.Generator], np.ndarray]
@@ -167,310 +166,6 @@ class RolloutInfo:
     frames: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
 
 
-# ------------------------------------------------------------------- plants
-@dataclass
-class PlantHandle:
-    """The simulated system of a scenario and how to read and set its state.
-
-    ``x = [q; v]``; ``position_index[j]`` and ``velocity_index[j]`` index the state vector for
-    the 1-dof joint ``j``.
-    """
-
-    system: object
-    state_port: OutputPort
-    actuation_port: object
-    n_positions: int
-    n_velocities: int
-    position_index: dict[str, int]
-    velocity_index: dict[str, int]
-    default_state: np.ndarray
-    plant: MultibodyPlant | None = None
-    scene_graph: object = None
-    layout: ActuationLayout | None = None
-
-    @property
-    def n_state(self) -> int:
-        return self.n_positions + self.n_velocities
-
-    @property
-    def state_names(self) -> tuple[str, ...]:
-        names = [""] * self.n_state
-        for joint, i in self.position_index.items():
-            names[i] = f"{joint}_q"
-        for joint, i in self.velocity_index.items():
-            names[i] = f"{joint}_v"
-        return tuple(n or f"x{i}" for i, n in enumerate(names))
-
-    def set_state(self, root_context, x: np.ndarray) -> None:
-        if self.plant is not None:
-            self.plant.SetPositionsAndVelocities(
-                self.plant.GetMyMutableContextFromRoot(root_context), x
-            )
-        else:
-            self.system.set_state(root_context, float(x[0]), float(x[1]))
-
-    def get_state(self, root_context) -> np.ndarray:
-        return np.array(self.state_port.Eval(self.system.GetMyContextFromRoot(root_context)))
-
-
-def _add_multibody(builder: DiagramBuilder, s: Scenario) -> PlantHandle:
-    config = MultibodyPlantConfig(
-        time_step=s.plant.time_step, use_sampled_output_ports=s.plant.use_sampled_output_ports
-    )
-    plant, scene_graph = AddMultibodyPlant(config, builder)
-    parser = Parser(plant)
-    parser.package_map().AddMap(package_map())
-    try:
-        ProcessModelDirectives(ModelDirectives(directives=s.plant.directives), parser)
-    except RuntimeError as err:
-        raise ScenarioError(f"{s.origin}: plant.directives: {err}") from err
-    plant.mutable_gravity_field().set_gravity_vector(np.asarray(s.plant.gravity, dtype=float))
-    joints = {}
-    for index in plant.GetJointIndices():
-        joint = plant.get_joint(index)
-        joints[joint.name()] = joint
-    one_dof = sorted(
-        n for n, j in joints.items() if j.num_positions() == 1 and j.num_velocities() == 1
-    )
-    for name, position in s.plant.fixed_joints.items():
-        if name not in one_dof:
-            raise ScenarioError(
-                f"{s.origin}: plant.fixed_joints.{name}: not a 1-dof joint of the model "
-                f"(1-dof joints: {one_dof})"
-            )
-        _weld_joint(plant, joints.pop(name), float(position), f"{s.origin}: plant.fixed_joints")
-        one_dof.remove(name)
-
-    def lookup(name: str, where: str):
-        if name in s.plant.fixed_joints:
-            raise ScenarioError(f"{s.origin}: {where}: joint {name!r} is in plant.fixed_joints")
-        if name not in joints:
-            raise ScenarioError(
-                f"{s.origin}: {where}: unknown joint {name!r} (1-dof joints: {one_dof})"
-            )
-        if name not in one_dof:
-            raise ScenarioError(f"{s.origin}: {where}: joint {name!r} is not a 1-dof joint")
-        return joints[name]
-
-    for name, damping in s.plant.joint_damping.items():
-        lookup(name, f"plant.joint_damping.{name}").set_default_damping(float(damping))
-    actuator_of = {}
-    for index in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(index)
-        actuator_of[actuator.joint().name()] = actuator
-    for i, act in enumerate(s.actuators):
-        joint = lookup(act.joint, f"actuators[{i}].joint")
-        if act.joint not in actuator_of:
-            actuator_of[act.joint] = plant.AddJointActuator(f"{act.joint}_actuator", joint)
-    for i, held in enumerate(s.held_joints):
-        joint = lookup(held.joint, f"held_joints[{i}].joint")
-        if held.joint not in actuator_of:
-            actuator_of[held.joint] = plant.AddJointActuator(f"{held.joint}_actuator", joint)
-    damping_in_joint = s.plant.pd_damping == "joint"
-    if damping_in_joint:
-        pd_joints = [(a.joint, a.pd.kd) for a in s.actuators if a.pd is not None]
-        for name, kd in pd_joints + [(h.joint, h.pd.kd) for h in s.held_joints]:
-            joint = joints[name]
-            joint.set_default_damping(joint.default_damping() + float(kd))
-    plant.Finalize()
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    pos = {n: joints[n].position_start() for n in one_dof}
-    vel = {n: nq + joints[n].velocity_start() for n in one_dof}
-    context = plant.CreateDefaultContext()
-    handle = PlantHandle(
-        system=plant,
-        state_port=plant.get_state_output_port(),
-        actuation_port=plant.get_actuation_input_port(),
-        n_positions=nq,
-        n_velocities=nv,
-        position_index=pos,
-        velocity_index=vel,
-        default_state=np.array(plant.GetPositionsAndVelocities(context)),
-        plant=plant,
-        scene_graph=scene_graph,
-    )
-    layout = ActuationLayout(
-        actuation_index=np.array(
-            [actuator_of[a.joint].input_start() for a in s.actuators], dtype=np.int64
-        ),
-        position_index=np.array([pos[a.joint] for a in s.actuators], dtype=np.int64),
-        velocity_index=np.array([vel[a.joint] for a in s.actuators], dtype=np.int64),
-        kp=np.array([np.nan if a.pd is None else a.pd.kp for a in s.actuators]),
-        # With pd_damping: joint the -kd v term is the joint's damping, not the command path's.
-        kd=np.array(
-            [np.nan if a.pd is None else 0.0 if damping_in_joint else a.pd.kd for a in s.actuators]
-        ),
-        n_actuation=plant.num_actuated_dofs(),
-        held_actuation_index=np.array(
-            [actuator_of[h.joint].input_start() for h in s.held_joints], dtype=np.int64
-        ),
-        held_position_index=np.array([pos[h.joint] for h in s.held_joints], dtype=np.int64),
-        held_velocity_index=np.array([vel[h.joint] for h in s.held_joints], dtype=np.int64),
-        held_kp=np.array([h.pd.kp for h in s.held_joints], dtype=float),
-        held_kd=np.array(
-            [0.0 if damping_in_joint else h.pd.kd for h in s.held_joints], dtype=float
-        ),
-        held_target=np.array([h.target for h in s.held_joints], dtype=float),
-    )
-    handle.layout = layout
-    return handle
-
-
-def _weld_joint(plant: MultibodyPlant, joint, position: float, where: str) -> None:
-    """Replace a revolute or prismatic ``joint`` by a weld of its frames at ``position``."""
-    if isinstance(joint, RevoluteJoint):
-        X_FM = RigidTransform(RotationMatrix(AngleAxis(position, joint.revolute_axis())))
-    elif isinstance(joint, PrismaticJoint):
-        X_FM = RigidTransform(position * joint.translation_axis())
-    else:
-        raise ScenarioError(
-            f"{where}: {joint.name()!r} is a {type(joint).__name__}; only "
-            f"revolute and prismatic joints can be fixed"
-        )
-    for index in plant.GetJointActuatorIndices():
-        if plant.get_joint_actuator(index).joint().index() == joint.index():
-            plant.RemoveJointActuator(plant.get_joint_actuator(index))
-    parent, child = joint.frame_on_parent(), joint.frame_on_child()
-    plant.RemoveJoint(joint)
-    plant.WeldFrames(parent, child, X_FM)
-
-
-def _add_mountain_car(builder: DiagramBuilder, s: Scenario) -> PlantHandle:
-    fields = set(MountainCarParams.__dataclass_fields__) - {"dt", "forces"}
-    unknown = set(s.plant.params) - fields
-    if unknown:
-        raise ScenarioError(
-            f"{s.origin}: plant.params: unknown {sorted(unknown)}; known {sorted(fields)}"
-        )
-    try:
-        params = MountainCarParams(dt=s.control_period, **s.plant.params)
-    except (TypeError, ValueError) as err:
-        raise ScenarioError(f"{s.origin}: plant.params: {err}") from err
-    car = builder.AddNamedSystem("mountain_car", MountainCarSystem(params, s.control_period))
-    name = MountainCarSystem.coordinate
-    for i, act in enumerate(s.actuators):
-        if act.joint != name:
-            raise ScenarioError(
-                f"{s.origin}: actuators[{i}].joint: unknown joint {act.joint!r} (the mountain car "
-                f"has one coordinate, {name!r})"
-            )
-        if act.pd is not None:
-            raise ScenarioError(f"{s.origin}: actuators[{i}].pd: the mountain car takes a force")
-    handle = PlantHandle(
-        system=car,
-        state_port=car.GetOutputPort("state"),
-        actuation_port=car.GetInputPort("force"),
-        n_positions=1,
-        n_velocities=1,
-        position_index={name: 0},
-        velocity_index={name: 1},
-        default_state=np.zeros(2),
-    )
-    handle.layout = ActuationLayout(
-        actuation_index=np.array([0]),
-        position_index=np.array([0]),
-        velocity_index=np.array([1]),
-        kp=np.array([np.nan]),
-        kd=np.array([np.nan]),
-        n_actuation=1,
-    )
-    return handle
-
-
-def add_plant(builder: DiagramBuilder, scenario: Scenario) -> PlantHandle:
-    """Add the scenario's plant to ``builder``; joint names are checked here."""
-    if scenario.plant.kind == "multibody":
-        handle = _add_multibody(builder, scenario)
-    else:
-        handle = _add_mountain_car(builder, scenario)
-    _check_joint_references(scenario, handle)
-    return handle
-
-
-def _check_joint_references(s: Scenario, handle: PlantHandle) -> None:
-    known = sorted(handle.position_index)
-    sections = {
-        "observation": s.observation,
-        "initial_state": s.initial_state,
-        "limits.state_bounds": s.limits.state_bounds,
-    }
-    for section, entries in sections.items():
-        for i, entry in enumerate(entries):
-            if entry.joint not in handle.position_index:
-                raise ScenarioError(
-                    f"{s.origin}: {section}[{i}].joint: unknown joint {entry.joint!r} "
-                    f"(1-dof joints: {known})"
-                )
-
-
-def _scenario_reward(s: Scenario) -> Callable:
-    """The scenario's reward function, its name and parameters checked against the registry."""
-    spec = s.reward
-    if spec.name not in REWARDS:
-        raise ScenarioError(
-            f"{s.origin}: reward.name: unknown reward {spec.name!r}; registered: {sorted(REWARDS)}"
-        )
-    try:
-        inspect.signature(REWARDS[spec.name]).bind(None, **spec.params)
-    except TypeError as err:
-        raise ScenarioError(
-            f"{s.origin}: reward.params do not fit reward.name {spec.name!r}: {err}"
-        ) from err
-    return get_reward(spec.name, spec.params)
-
-
-def make_observer(s: Scenario, handle: PlantHandle) -> Observer:
-    """The scenario's observation map over the plant state of ``handle``."""
-    index, scale, wrap, limits = [], [], [], []
-    for entry in s.observation:
-        limits.append(entry.bounds if entry.bounds else [-np.inf, np.inf])
-        lookup = handle.position_index if entry.quantity == "position" else handle.velocity_index
-        index.append(lookup[entry.joint])
-        scale.append(180.0 / math.pi if entry.units == "deg" else 1.0)
-        wrap.append(entry.wrap)
-    return Observer(
-        np.array(index, dtype=np.int64), np.array(scale), tuple(wrap), np.array(limits, dtype=float)
-    )
-
-
-@dataclass(frozen=True)
-class _StateBounds:
-    """The scenario's ``limits.state_bounds`` as index and range arrays over ``[q; v]``."""
-
-    index: np.ndarray
-    low: np.ndarray
-    high: np.ndarray
-    names: tuple[str, ...]
-
-    @classmethod
-    def of(cls, s: Scenario, handle: PlantHandle) -> _StateBounds:
-        entries = s.limits.state_bounds
-        index = [
-            (handle.position_index if b.quantity == "position" else handle.velocity_index)[b.joint]
-            for b in entries
-        ]
-        return cls(
-            np.array(index, dtype=np.int64),
-            np.array([b.bounds[0] for b in entries], dtype=float),
-            np.array([b.bounds[1] for b in entries], dtype=float),
-            tuple(f"{b.joint} {b.quantity}" for b in entries),
-        )
-
-    def first_violation(self, x: np.ndarray) -> tuple[int, str] | None:
-        """``(row, description)`` of the first row of states ``(K, nx)`` outside the bounds."""
-        if not self.names:
-            return None
-        values = x[:, self.index]
-        outside = (values < self.low) | (values > self.high)
-        if not outside.any():
-            return None
-        row, k = (int(i) for i in np.argwhere(outside)[0])
-        return row, (
-            f"{self.names[k]} = {values[row, k]:.6g} is outside limits.state_bounds "
-            f"[{self.low[k]:g}, {self.high[k]:g}]"
-        )
-
-
 # ---------------------------------------------------------------- the engine
 @dataclass
 class _Built:
@@ -532,9 +227,9 @@ class DrakeEnv:
         # Build the plant once up front: it checks the joint names and gives the sizes.
         builder = DiagramBuilder()
         self._probe = add_plant(builder, self.scenario)
-        self._bounds = _StateBounds.of(self.scenario, self._probe)
+        self._bounds = StateBounds.of(self.scenario, self._probe)
         self.observer = make_observer(self.scenario, self._probe)
-        self.reward_fn = _scenario_reward(self.scenario)
+        self.reward_fn = scenario_reward(self.scenario)
         self._built: dict[int, _Built] = {}
 
     @classmethod
@@ -608,6 +303,11 @@ class DrakeEnv:
         )
 
     @property
+    def plant_state_dim(self) -> int:
+        """Size ``nx`` of the plant state ``[q; v]``."""
+        return self._probe.n_state
+
+    @property
     def plant_state_names(self) -> tuple[str, ...]:
         return self._probe.state_names
 
@@ -637,6 +337,53 @@ class DrakeEnv:
         return x
 
     # ----------------------------------------------------------------- build
+    def build_diagram(self, policy, builder: DiagramBuilder | None = None) -> TaskParts:
+        """The task's robot driven by ``policy``, for a diagram of your own.
+
+        Adds the plant, a :class:`~statrl_drake.drake.systems.PolicySystem` of ``policy``
+        (acting at the control period on the plant state, with the scenario's action set,
+        exploration and actuator noise) and the actuation map with its PD control, wired as
+        the rollout engine wires them (:func:`~statrl_drake.drake.diagram.add_task`).
+
+        Parameters
+        ----------
+        policy:
+            A policy matching the task's action space (copied into the system).
+        builder:
+            Add the parts to this builder and return them unbuilt (connect more systems,
+            e.g. a ``MeshcatVisualizer`` on ``parts.handle.scene_graph``, then ``Build``).
+            Without it the parts are built into a diagram of their own, ``parts.diagram``,
+            with output ports ``state`` (the plant's ``[q; v]``) and ``command``.
+
+        Returns
+        -------
+        TaskParts
+            ``handle`` (plant, scene graph, state port), ``driver`` (the PolicySystem:
+            ``set_params(context, theta)`` sets the parameters, ``rng`` is its numpy
+            Generator, which Drake does not reseed), ``command``, and ``diagram``.
+        """
+        own = builder is None
+        builder = DiagramBuilder() if own else builder
+        parts = add_task(builder, self, policy)
+        parts.driver.command_of(self._probe_action(policy), 0.0)
+        if own:
+            builder.ExportOutput(parts.handle.state_port, "state")
+            builder.ExportOutput(parts.command, "command")
+            parts.diagram = builder.Build()
+        return parts
+
+    def _probe_action(self, policy) -> np.ndarray:
+        """The policy's action on a probe observation; a ``ValueError`` for a policy that
+        cannot act on this task's observations."""
+        probe = self.observer(self._probe.default_state)[None, :]
+        try:
+            return np.asarray(policy.sample(probe, np.random.default_rng(0)))
+        except (ValueError, IndexError) as err:
+            raise ValueError(
+                f"the policy cannot act on this task's observations of dimension "
+                f"{self.observation_dim} ({', '.join(self.observed_names())}): {err}"
+            ) from err
+
     def _build(self, policy) -> _Built:
         n_params = int(policy.n_params)
         built = self._built.get(n_params)
@@ -644,31 +391,9 @@ class DrakeEnv:
             return built
         s = self.scenario
         builder = DiagramBuilder()
-        handle = add_plant(builder, s)
+        parts = add_task(builder, self, policy)
+        handle, policy_system = parts.handle, parts.driver
         nx = handle.n_state
-        a = s.actions
-        box = a.kind == "box"
-        policy_system = builder.AddNamedSystem(
-            "policy",
-            PolicySystem(
-                policy,
-                observation_size=self.observer.size,
-                control_period=s.control_period,
-                action_values=None if box else np.asarray(a.values, dtype=float),
-                box_low=np.asarray(a.low, dtype=float) if box else None,
-                box_high=np.asarray(a.high, dtype=float) if box else None,
-                noise_std=np.asarray(a.noise_std, dtype=float) if a.noise_std else None,
-                actuator_noise=self.actuator_noise,
-                action_dim=s.action_dim,
-                observer=self.observer,
-                state_size=nx,
-            ),
-        )
-        builder.Connect(handle.state_port, policy_system.get_input_port())
-        actuation = add_actuation(
-            builder, handle.layout, policy_system.GetOutputPort("command"), handle.state_port, nx
-        )
-        builder.Connect(actuation, handle.actuation_port)
         logger = builder.AddNamedSystem("state_log", VectorLogSink(nx, s.control_period))
         builder.Connect(handle.state_port, logger.get_input_port())
         frame_logger = None
@@ -705,15 +430,7 @@ class DrakeEnv:
 
     def _check_policy(self, policy, built: _Built) -> None:
         built.policy_system.set_policy(policy)
-        probe = self.observer(self._probe.default_state)[None, :]
-        try:
-            raw = np.asarray(policy.sample(probe, np.random.default_rng(0)))
-        except (ValueError, IndexError) as err:
-            raise ValueError(
-                f"the policy cannot act on this task's observations of dimension "
-                f"{self.observation_dim} ({', '.join(self.observed_names())}): {err}"
-            ) from err
-        built.policy_system.command_of(raw, 0.0)
+        built.policy_system.command_of(self._probe_action(policy), 0.0)
 
     def observed_names(self) -> list[str]:
         """``joint.quantity`` of each observation entry."""
@@ -885,7 +602,7 @@ class DrakeEnv:
         log.Clear()
         if built.frame_logger is not None:
             built.frame_logger.FindMutableLog(context).Clear()
-        _fresh_integrator(built.simulator, self.scenario)
+        fresh_integrator(built.simulator, self.scenario)
         if built.budget is not None:
             built.budget.start(t_max * self.max_steps_per_period)
         built.simulator.Initialize()
@@ -1011,25 +728,21 @@ class DrakeEnv:
         ``duration`` is the end time, or a list of times to advance to in turn. Returns the
         final plant state.
         """
-        from pydrake.systems.primitives import ConstantVectorSource
-
         key = -1
         built = self._built.get(key)
         if built is None:
             builder = DiagramBuilder()
-            handle = add_plant(builder, self.scenario)
-            source = builder.AddNamedSystem(
-                "command", ConstantVectorSource(np.zeros(self.action_dim))
-            )
-            actuation = add_actuation(
-                builder, handle.layout, source.get_output_port(), handle.state_port, handle.n_state
-            )
-            builder.Connect(actuation, handle.actuation_port)
+            parts = add_task(builder, self, np.zeros(self.action_dim))
             diagram = builder.Build()
             simulator = Simulator(diagram)
             ApplySimulatorConfig(self.scenario.simulator, simulator)
             built = _Built(
-                diagram, simulator, simulator.get_mutable_context(), handle, source, None
+                diagram,
+                simulator,
+                simulator.get_mutable_context(),
+                parts.handle,
+                parts.driver,
+                None,
             )
             self._built[key] = built
         context = built.context
@@ -1039,7 +752,7 @@ class DrakeEnv:
             built.policy_system.GetMyMutableContextFromRoot(context)
         ).SetFromVector(np.asarray(command, dtype=float))
         built.handle.set_state(context, np.asarray(x0, dtype=float))
-        _fresh_integrator(built.simulator, self.scenario)
+        fresh_integrator(built.simulator, self.scenario)
         built.simulator.Initialize()
         for t in np.atleast_1d(duration):
             built.simulator.AdvanceTo(float(t))
@@ -1053,7 +766,7 @@ class DrakeEnv:
         )
 
 
-def _fresh_integrator(simulator: Simulator, s: Scenario) -> None:
+def fresh_integrator(simulator: Simulator, s: Scenario) -> None:
     """Forget the step-size history, so that an episode does not depend on the one before.
 
     ``Reset`` keeps the target accuracy but not the maximum step, so that is set again;
@@ -1080,80 +793,11 @@ def _positive_int(name: str, value) -> int:
     return int(value)
 
 
-# ------------------------------------------------------------- process pool
-_WORKER_ENV: DrakeEnv | None = None
+def __getattr__(name: str):
+    # RolloutPool lives in statrl_drake.drake.pool (it imports the tasks, which import this
+    # module); the old import path keeps working.
+    if name == "RolloutPool":
+        from statrl_drake.drake.pool import RolloutPool
 
-
-def _worker_init(source: str, parent_pid: int) -> None:
-    global _WORKER_ENV
-    from statrl_drake.drake.tasks import TASKS  # a task's class may compute its own rewards
-    from statrl_drake.runner import die_with_parent
-
-    die_with_parent(parent_pid)  # a killed parent leaves no worker behind
-
-    _WORKER_ENV = TASKS[source]() if source in TASKS else DrakeEnv(source)
-
-
-def _worker_rollout(policy, seeds, horizon, param_sampler):
-    assert _WORKER_ENV is not None
-    episodes, _ = _WORKER_ENV.rollout_seeded(policy, seeds, horizon, param_sampler=param_sampler)
-    return episodes
-
-
-class RolloutPool:
-    """Episodes simulated by worker processes, each holding its own built diagram.
-
-    ``pool.rollout(policy, n, T, rng)`` returns exactly what ``DrakeEnv(source).rollout``
-    returns for the same generator state (the seeds are drawn here and split across the
-    workers). Use as a context manager, or call :meth:`close`. The workers die with the
-    process that made the pool, however it ends (:func:`statrl_drake.runner.die_with_parent`).
-
-    Parameters
-    ----------
-    source:
-        Scenario file path or task name (each worker loads it; a name of
-        :data:`statrl_drake.drake.tasks.TASKS` builds that task's class).
-    n_workers:
-        Number of processes.
-    start_method:
-        multiprocessing start method; ``spawn`` (the default) never forks a process that
-        holds Drake or Meshcat threads.
-    """
-
-    def __init__(self, source: str | os.PathLike, n_workers: int = 2, start_method: str = "spawn"):
-        self.source = str(source)
-        self.n_workers = _positive_int("n_workers", n_workers)
-        context = multiprocessing.get_context(start_method)
-        self._executor = concurrent.futures.ProcessPoolExecutor(
-            self.n_workers,
-            mp_context=context,
-            initializer=_worker_init,
-            initargs=(self.source, os.getpid()),
-        )
-
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int | None,
-        rng: np.random.Generator,
-        *,
-        param_sampler: ParamSampler | None = None,
-    ) -> Episodes:
-        n = _positive_int("n_episodes", n_episodes)
-        seeds = rng.integers(0, 2**63 - 1, size=n)
-        chunks = [c for c in np.array_split(seeds, self.n_workers) if c.size]
-        futures = [
-            self._executor.submit(_worker_rollout, policy, c, horizon, param_sampler)
-            for c in chunks
-        ]
-        return Episodes.concatenate([f.result() for f in futures])
-
-    def close(self) -> None:
-        self._executor.shutdown(wait=True, cancel_futures=True)
-
-    def __enter__(self) -> RolloutPool:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+        return RolloutPool
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,9 +1,10 @@
 """Every Drake task as a Gymnasium environment, through ``pydrake.gym.DrakeGymEnv``.
 
 ``make_gym_env("cartpole")`` builds the task's plant with an action input (an index for a
-discrete action set, a vector for a box), its observation output and its reward, and hands
-them to :class:`pydrake.gym.DrakeGymEnv` with ``time_step`` = the control period. The
-episode horizon is applied by Gymnasium's ``TimeLimit`` wrapper (truncation, as the
+discrete action set, a vector for a box) and its observation output, wired by
+:func:`~statrl_drake.drake.diagram.add_task` as in the rollout engine, and hands them with
+the task's reward to :class:`pydrake.gym.DrakeGymEnv` with ``time_step`` = the control
+period. The episode horizon is applied by Gymnasium's ``TimeLimit`` wrapper (truncation, as the
 horizon is not part of the task).
 
 A step is the rollout engine's step: the reward is the task's own
@@ -42,9 +43,9 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
 
-from statrl_drake.drake.env import DrakeEnv, _fresh_integrator, add_plant
+from statrl_drake.drake.diagram import ACTION_INPUT, add_task
+from statrl_drake.drake.env import DrakeEnv, fresh_integrator
 from statrl_drake.drake.scenario import Scenario, load_scenario
-from statrl_drake.drake.systems import ActionToCommand, ObservationSystem, add_actuation
 
 __all__ = ["make_gym_env"]
 
@@ -99,27 +100,16 @@ def make_gym_env(
     env = _task_env(task)
     scenario = env.scenario
     builder = DiagramBuilder()
-    handle = add_plant(builder, scenario)
-    nx = handle.n_state
-    observation = builder.AddNamedSystem("observation", ObservationSystem(env.observer, nx))
-    builder.Connect(handle.state_port, observation.get_input_port())
+    parts = add_task(builder, env, ACTION_INPUT, observation=True)
+    handle = parts.handle
     if env.discrete:
-        to_command = ActionToCommand(action_values=env.action_values)
         action_space = gym.spaces.Discrete(env.n_actions)
     else:
-        low = np.asarray(scenario.actions.low, dtype=float)
-        high = np.asarray(scenario.actions.high, dtype=float)
-        to_command = ActionToCommand(box_low=low, box_high=high)
-        action_space = gym.spaces.Box(low, high, dtype=np.float64)
-    to_command = builder.AddNamedSystem("action_to_command", to_command)
-    actuation = add_actuation(
-        builder, handle.layout, to_command.get_output_port(), handle.state_port, nx
-    )
-    builder.Connect(actuation, handle.actuation_port)
-    builder.ExportInput(to_command.get_input_port(), "action")
-    builder.ExportOutput(observation.get_output_port(), "observation")
+        action_space = gym.spaces.Box(env.action_low, env.action_high, dtype=np.float64)
+    builder.ExportInput(parts.driver.get_input_port(), "action")
+    builder.ExportOutput(parts.observation, "observation")
     builder.ExportOutput(handle.state_port, "state")
-    builder.ExportOutput(to_command.get_output_port(), "command")
+    builder.ExportOutput(parts.command, "command")
     diagram = builder.Build()
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
@@ -146,7 +136,7 @@ def make_gym_env(
             stream["rng"] = np.random.default_rng(seed)
         handle.set_state(context, env.sample_initial_state(stream["rng"]))
         context.SetTime(0.0)
-        _fresh_integrator(sim, scenario)
+        fresh_integrator(sim, scenario)
         sim.Initialize()
 
     period = scenario.control_period

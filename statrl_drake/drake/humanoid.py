@@ -36,6 +36,7 @@ import numpy as np
 from statrl_drake.drake.env import DrakeEnv
 from statrl_drake.drake.rewards import StepData, register_reward
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
+from statrl_drake.envs.model import ModelEnv
 from statrl_drake.features import ConstantFeature, FeatureConcat, LinearStateFeatures
 from statrl_drake.policies import DeterministicLinearPolicy
 
@@ -588,11 +589,9 @@ class HumanoidReach(DrakeEnv):
         return x
 
     def model_env(self, model):
-        """A :class:`~statrl_drake.model_based.ModelEnv` of ``model`` for this task: its
+        """A :class:`~statrl_drake.envs.model.ModelEnv` of ``model`` for this task: its
         :meth:`observation_reward`, start states, action box and :attr:`state_low`/
         :attr:`state_high` box."""
-        from statrl_drake.model_based import ModelEnv
-
         return ModelEnv(
             model,
             self.observation_reward,

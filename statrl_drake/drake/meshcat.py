@@ -35,7 +35,8 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
-from statrl_drake.drake.env import DrakeEnv, add_plant
+from statrl_drake.drake.diagram import add_task
+from statrl_drake.drake.env import DrakeEnv
 
 __all__ = ["record", "external_script_urls", "embedded_commands"]
 
@@ -134,7 +135,7 @@ def _record_multibody(env, policy, meshcat, seed, horizon, sampler, frame_period
     )
     times, states = info.frames[0]
     builder = DiagramBuilder()
-    handle = add_plant(builder, env.scenario)
+    handle = add_task(builder, env).handle
     params = MeshcatVisualizerParams(publish_period=frame_period)
     visualizer = MeshcatVisualizer.AddToBuilder(builder, handle.scene_graph, meshcat, params)
     diagram = builder.Build()

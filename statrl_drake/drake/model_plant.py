@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import LeafSystem
 
-from statrl_drake.model_based import ModelEnv
+from statrl_drake.envs.model import ModelEnv
 
 __all__ = ["ModelPlant", "simulate_open_loop"]
 

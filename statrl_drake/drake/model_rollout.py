@@ -31,7 +31,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from statrl_drake.data import Episodes
 from statrl_drake.drake.model_plant import ModelPlant
-from statrl_drake.model_based import ModelEnv
+from statrl_drake.envs.model import ModelEnv
 from statrl_drake.rollout import check_count, check_rng, draw_params
 
 __all__ = ["BatchedPolicySystem", "ModelDiagram", "ModelLoop"]

@@ -23,7 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
-from statrl_drake.model_based import ModelEnv
+from statrl_drake.envs.model import ModelEnv
 
 __all__ = [
     "DrakePlantReturns",

@@ -5,7 +5,10 @@
 - :func:`ascent_step`: the step rules ``theta <- theta + eps d`` (the book's) and the
   normalised one (ours, the drivers' default; see the function);
 - :func:`reset_nonpositive`: the §9.2.4.3 rule for deviations an update drives below zero;
-- :class:`ReuseWindow`: which past batches a sample-reuse update sees (§8.2, §9.3).
+- :class:`ReuseWindow`: which past batches a sample-reuse update sees (§8.2, §9.3);
+- :func:`step_scores`, :func:`optimal_baseline`, :func:`scaled_estimate`: the
+  likelihood-ratio estimate REINFORCE (§7.2) and the natural gradient (§7.3) share, with its
+  importance weights kept in a common scale (:func:`scaled_weights`, :func:`unscale`).
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from statrl_drake import importance as _iw
+from statrl_drake.data import Episodes
 from statrl_drake.io import Saveable, state_array
 
 __all__ = [
@@ -26,7 +31,12 @@ __all__ = [
     "ReuseWindow",
     "ascent_step",
     "check_reuse",
+    "optimal_baseline",
     "reset_nonpositive",
+    "scaled_estimate",
+    "scaled_weights",
+    "step_scores",
+    "unscale",
 ]
 
 DEVIATION_RESET = 0.05
@@ -300,3 +310,104 @@ def check_driver_args(
     if isinstance(test_episodes, bool) or int(test_episodes) != test_episodes or test_episodes < 0:
         raise ValueError(f"test_episodes must be a non-negative integer, got {test_episodes!r}")
     return k_max, n, horizon
+
+
+# ------------------------------------------------- likelihood-ratio estimates
+def step_scores(episodes: Episodes, policy) -> np.ndarray:
+    """``grad_theta log pi(a_{t,n} | s_{t,n}, theta)`` of every step, shape ``(N, T, P)``.
+
+    One batched ``policy.grad_log_prob`` call over all ``N*T`` steps.
+    """
+    if not isinstance(episodes, Episodes):
+        raise TypeError(f"episodes must be an Episodes batch, got {type(episodes).__name__}")
+    grad_log_prob = getattr(policy, "grad_log_prob", None)
+    if grad_log_prob is None:
+        raise TypeError(f"{type(policy).__name__} has no grad_log_prob: REINFORCE needs one")
+    n, t = episodes.n_episodes, episodes.horizon
+    states = episodes.states[:, :-1].reshape(n * t, episodes.state_dim)
+    actions = episodes.actions.reshape(n * t, episodes.action_dim)
+    if episodes.discrete:
+        actions = actions[:, 0]
+    scores = np.asarray(grad_log_prob(states, actions), dtype=float)
+    if scores.ndim != 2 or scores.shape[0] != n * t:
+        raise ValueError(f"grad_log_prob returned shape {scores.shape}, expected ({n * t}, P)")
+    if not np.all(np.isfinite(scores)):
+        raise FloatingPointError("grad_log_prob returned NaN or inf (is sigma ~ 0?)")
+    return scores.reshape(n, t, -1)
+
+
+def optimal_baseline(returns, scores, weights=None) -> float:
+    """The variance-minimising constant baseline (§7.2.2; the IW form of §9.3.2).
+
+    ``xi* = sum_n w_n^2 R_n ||g_n||^2 / sum_n w_n^2 ||g_n||^2`` (``w = 1`` on-policy); 0 if
+    every ``w_n ||g_n||`` is zero.
+
+    Parameters
+    ----------
+    returns : array_like, shape (N,)
+    scores : array_like, shape (N, P)
+        ``g_n``, the per-episode sums of the step scores.
+    weights : array_like, shape (N,), optional
+        Importance weights, in any common scale (the ratio does not depend on it).
+    """
+    r = np.asarray(returns, dtype=float)
+    g = np.asarray(scores, dtype=float)
+    c = np.einsum("np,np->n", g, g)
+    if weights is not None:
+        w = np.asarray(weights, dtype=float)
+        c = w * w * c
+    total = float(np.sum(c))
+    return float(c @ r / total) if total > 0 else 0.0
+
+
+def scaled_weights(log_weights, n: int):
+    """Weights divided by ``exp(m)``, ``m`` the largest log-weight, so all lie in [0, 1].
+
+    Returns ``(w_scaled, m, ess)``; ``(ones, 0, N)`` without weights.
+    """
+    if log_weights is None:
+        return np.ones(n), 0.0, float(n)
+    lw = np.asarray(log_weights, dtype=float)
+    if lw.shape != (n,):
+        raise ValueError(f"log_weights has shape {lw.shape}, expected ({n},), one per episode")
+    m = float(np.max(_iw._check_log_weights(lw, "log_weights")))
+    if m == -np.inf:
+        return np.zeros(n), m, 0.0
+    return np.exp(lw - m), m, _iw.effective_sample_size(lw)
+
+
+def scaled_estimate(episodes, policy, gamma, baseline, log_weights):
+    """The estimate with weights scaled by ``exp(-m)``: ``(terms, xi, per_step, w, m, ess)``.
+
+    ``terms.mean(0) * exp(m)`` is the gradient; ``per_step`` are the ``(N, T, P)`` step
+    scores and ``w`` the scaled weights. The optimal baseline is a ratio of weighted sums,
+    unchanged by the common scale.
+    """
+    check_baseline(baseline)
+    if not isinstance(episodes, Episodes):
+        raise TypeError(f"episodes must be an Episodes batch, got {type(episodes).__name__}")
+    returns = episodes.returns(gamma)
+    per_step = step_scores(episodes, policy)
+    scores = per_step.sum(axis=1)
+    w, m, ess = scaled_weights(log_weights, episodes.n_episodes)
+    if baseline == "none":
+        xi = 0.0
+    elif baseline == "optimal":
+        xi = optimal_baseline(returns, scores, w)
+    else:
+        xi = float(baseline)
+    terms = (w * (returns - xi))[:, None] * scores
+    return terms, xi, per_step, w, m, ess
+
+
+def unscale(array: np.ndarray, m: float, what: str) -> np.ndarray:
+    if m == 0.0 or m == -np.inf:
+        return array if m == 0.0 else np.zeros_like(array)
+    with np.errstate(over="ignore"):
+        out = array * math.exp(min(m, 1000.0)) if m < 709.0 else np.full_like(array, np.inf)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(
+            f"the importance-weighted {what} overflows (largest log-weight {m:.4g}); truncate "
+            "the weights (importance.truncate) or use a smaller reuse window"
+        )
+    return out

@@ -38,8 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from statrl_drake.search.common import GradientEstimate
-from statrl_drake.search.reinforce import _scaled_estimate, _unscale
+from statrl_drake.search.common import GradientEstimate, scaled_estimate, unscale
 from statrl_drake.value.solvers import guarded_solve
 
 __all__ = [
@@ -76,7 +75,7 @@ class NaturalGradientEstimate(GradientEstimate):
     jitter: float = 0.0
 
 
-def _check_estimator(estimator: str) -> None:
+def check_estimator(estimator: str) -> None:
     if estimator not in FISHER_ESTIMATORS:
         raise ValueError(f"fisher estimator must be one of {FISHER_ESTIMATORS}, got {estimator!r}")
 
@@ -84,7 +83,7 @@ def _check_estimator(estimator: str) -> None:
 def scaled_fisher(scores: np.ndarray, per_step: np.ndarray, weights, estimator: str) -> np.ndarray:
     """``F`` from precomputed scores: ``scores (N, P)`` (sums over t), ``per_step (N, T, P)``,
     and per-episode ``weights (N,)`` in any common scale (``None``: all 1)."""
-    _check_estimator(estimator)
+    check_estimator(estimator)
     n = scores.shape[0]
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
     if estimator == "trajectory":
@@ -111,12 +110,12 @@ def fisher_information(
     -------
     numpy.ndarray, shape (P, P)
     """
-    _check_estimator(estimator)
-    _, _, per_step, w, m, _ = _scaled_estimate(episodes, policy, 1.0, "none", log_weights)
+    check_estimator(estimator)
+    _, _, per_step, w, m, _ = scaled_estimate(episodes, policy, 1.0, "none", log_weights)
     f = scaled_fisher(
         per_step.sum(axis=1), per_step, w if log_weights is not None else None, estimator
     )
-    return _unscale(f, m, "Fisher matrix")
+    return unscale(f, m, "Fisher matrix")
 
 
 def natural_direction(grad, fisher, lam: float = 0.0) -> np.ndarray:
@@ -161,13 +160,11 @@ def natural_gradient(
     -------
     NaturalGradientEstimate
     """
-    terms, xi, per_step, w, m, ess = _scaled_estimate(
-        episodes, policy, gamma, baseline, log_weights
-    )
+    terms, xi, per_step, w, m, ess = scaled_estimate(episodes, policy, gamma, baseline, log_weights)
     weights = w if log_weights is not None else None
     f_scaled = scaled_fisher(per_step.sum(axis=1), per_step, weights, fisher)
-    vanilla = _unscale(terms.mean(axis=0), m, "gradient")
-    f = _unscale(f_scaled, m, "Fisher matrix")
+    vanilla = unscale(terms.mean(axis=0), m, "gradient")
+    f = unscale(f_scaled, m, "Fisher matrix")
     direction, info = _solve(vanilla, f, lam)
     return NaturalGradientEstimate(
         grad=direction,
@@ -175,7 +172,7 @@ def natural_gradient(
         n_samples=episodes.n_episodes,
         effective_sample_size=ess,
         max_log_weight=0.0 if log_weights is None else m,
-        per_episode=_unscale(terms, m, "gradient"),
+        per_episode=unscale(terms, m, "gradient"),
         vanilla=vanilla,
         fisher=f,
         condition=info.condition,

@@ -47,11 +47,15 @@ from statrl_drake.search.common import (
     ReuseWindow,
     SearchResult,
     ascent_step,
-    check_baseline,
     check_driver_args,
+    optimal_baseline,
     positive_int,
     reset_nonpositive,
+    scaled_estimate,
+    step_scores,
+    unscale,
 )
+from statrl_drake.search.natural import check_estimator, natural_direction, scaled_fisher
 
 __all__ = [
     "optimal_baseline",
@@ -59,109 +63,6 @@ __all__ = [
     "reinforce_gradient",
     "step_scores",
 ]
-
-
-def step_scores(episodes: Episodes, policy) -> np.ndarray:
-    """``grad_theta log pi(a_{t,n} | s_{t,n}, theta)`` of every step, shape ``(N, T, P)``.
-
-    One batched ``policy.grad_log_prob`` call over all ``N*T`` steps.
-    """
-    if not isinstance(episodes, Episodes):
-        raise TypeError(f"episodes must be an Episodes batch, got {type(episodes).__name__}")
-    grad_log_prob = getattr(policy, "grad_log_prob", None)
-    if grad_log_prob is None:
-        raise TypeError(f"{type(policy).__name__} has no grad_log_prob: REINFORCE needs one")
-    n, t = episodes.n_episodes, episodes.horizon
-    states = episodes.states[:, :-1].reshape(n * t, episodes.state_dim)
-    actions = episodes.actions.reshape(n * t, episodes.action_dim)
-    if episodes.discrete:
-        actions = actions[:, 0]
-    scores = np.asarray(grad_log_prob(states, actions), dtype=float)
-    if scores.ndim != 2 or scores.shape[0] != n * t:
-        raise ValueError(f"grad_log_prob returned shape {scores.shape}, expected ({n * t}, P)")
-    if not np.all(np.isfinite(scores)):
-        raise FloatingPointError("grad_log_prob returned NaN or inf (is sigma ~ 0?)")
-    return scores.reshape(n, t, -1)
-
-
-def optimal_baseline(returns, scores, weights=None) -> float:
-    """The variance-minimising constant baseline (§7.2.2; the IW form of §9.3.2).
-
-    ``xi* = sum_n w_n^2 R_n ||g_n||^2 / sum_n w_n^2 ||g_n||^2`` (``w = 1`` on-policy); 0 if
-    every ``w_n ||g_n||`` is zero.
-
-    Parameters
-    ----------
-    returns : array_like, shape (N,)
-    scores : array_like, shape (N, P)
-        ``g_n``, the per-episode sums of the step scores.
-    weights : array_like, shape (N,), optional
-        Importance weights, in any common scale (the ratio does not depend on it).
-    """
-    r = np.asarray(returns, dtype=float)
-    g = np.asarray(scores, dtype=float)
-    c = np.einsum("np,np->n", g, g)
-    if weights is not None:
-        w = np.asarray(weights, dtype=float)
-        c = w * w * c
-    total = float(np.sum(c))
-    return float(c @ r / total) if total > 0 else 0.0
-
-
-_check_baseline = check_baseline
-
-
-def _scaled_weights(log_weights, n: int):
-    """Weights divided by ``exp(m)``, ``m`` the largest log-weight, so all lie in [0, 1].
-
-    Returns ``(w_scaled, m, ess)``; ``(ones, 0, N)`` without weights.
-    """
-    if log_weights is None:
-        return np.ones(n), 0.0, float(n)
-    lw = np.asarray(log_weights, dtype=float)
-    if lw.shape != (n,):
-        raise ValueError(f"log_weights has shape {lw.shape}, expected ({n},), one per episode")
-    m = float(np.max(_iw._check_log_weights(lw, "log_weights")))
-    if m == -np.inf:
-        return np.zeros(n), m, 0.0
-    return np.exp(lw - m), m, _iw.effective_sample_size(lw)
-
-
-def _scaled_estimate(episodes, policy, gamma, baseline, log_weights):
-    """The estimate with weights scaled by ``exp(-m)``: ``(terms, xi, per_step, w, m, ess)``.
-
-    ``terms.mean(0) * exp(m)`` is the gradient; ``per_step`` are the ``(N, T, P)`` step
-    scores and ``w`` the scaled weights. The optimal baseline is a ratio of weighted sums,
-    unchanged by the common scale.
-    """
-    _check_baseline(baseline)
-    if not isinstance(episodes, Episodes):
-        raise TypeError(f"episodes must be an Episodes batch, got {type(episodes).__name__}")
-    returns = episodes.returns(gamma)
-    per_step = step_scores(episodes, policy)
-    scores = per_step.sum(axis=1)
-    w, m, ess = _scaled_weights(log_weights, episodes.n_episodes)
-    if baseline == "none":
-        xi = 0.0
-    elif baseline == "optimal":
-        xi = optimal_baseline(returns, scores, w)
-    else:
-        xi = float(baseline)
-    terms = (w * (returns - xi))[:, None] * scores
-    return terms, xi, per_step, w, m, ess
-
-
-def _unscale(array: np.ndarray, m: float, what: str) -> np.ndarray:
-    if m == 0.0 or m == -np.inf:
-        return array if m == 0.0 else np.zeros_like(array)
-    with np.errstate(over="ignore"):
-        out = array * math.exp(min(m, 1000.0)) if m < 709.0 else np.full_like(array, np.inf)
-    if not np.all(np.isfinite(out)):
-        raise ValueError(
-            f"the importance-weighted {what} overflows (largest log-weight {m:.4g}); truncate "
-            "the weights (importance.truncate) or use a smaller reuse window"
-        )
-    return out
 
 
 def reinforce_gradient(
@@ -202,8 +103,8 @@ def reinforce_gradient(
     ValueError
         For a bad ``baseline``/``log_weights``, or weights so large the gradient overflows.
     """
-    terms, xi, _, _, m, ess = _scaled_estimate(episodes, policy, gamma, baseline, log_weights)
-    terms = _unscale(terms, m, "gradient")
+    terms, xi, _, _, m, ess = scaled_estimate(episodes, policy, gamma, baseline, log_weights)
+    terms = unscale(terms, m, "gradient")
     return GradientEstimate(
         grad=terms.mean(axis=0),
         baseline=xi,
@@ -346,9 +247,7 @@ def reinforce(
     window = ReuseWindow(reuse)
     if natural:
         # Imported here: natural.py builds on this module's estimator.
-        from statrl_drake.search.natural import _check_estimator, natural_direction, scaled_fisher
-
-        _check_estimator(fisher)
+        check_estimator(fisher)
         if not (np.isfinite(fisher_lam) and fisher_lam >= 0):
             raise ValueError(f"fisher_lam must be a finite number >= 0, got {fisher_lam}")
 
@@ -370,9 +269,7 @@ def reinforce(
             raise ValueError("importance-weighted reuse needs env.rollout to fill logp_behavior")
         window.add(batch)
         episodes, log_w = _window_log_weights(window, policy, truncate, importance)
-        terms, xi, per_step, w, m, n_eff = _scaled_estimate(
-            episodes, policy, gamma, baseline, log_w
-        )
+        terms, xi, per_step, w, m, n_eff = scaled_estimate(episodes, policy, gamma, baseline, log_w)
         grad = terms.mean(axis=0)  # divided by exp(m); m = 0 on-policy
         if natural:
             weights = w if log_w is not None else None
@@ -382,7 +279,7 @@ def reinforce(
         else:
             direction = grad
         if step == "plain":
-            d = direction if natural else _unscale(grad, m, "gradient")
+            d = direction if natural else unscale(grad, m, "gradient")
             delta = ascent_step(d, grad, learning_rate, "plain")
         elif natural:
             # The length sqrt(g^T F^-1 g) needs the unscaled g = exp(m) grad.

@@ -1,0 +1,163 @@
+"""The package's modules import one another without cycles.
+
+The import graph is read from the source (every ``import`` of a ``statrl_drake`` module,
+at module level or inside a function, since a function-level import is a dependency too);
+the only edges left out are those inside a module-level ``__getattr__``, the hook that keeps
+a moved name importable from its old module. A cycle is a strongly connected component of
+more than one module. Then every module is imported first in a fresh interpreter of its
+own group, so a cycle that only shows at run time (a name used before its module finished)
+fails too.
+"""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = {"statrl_drake": ROOT / "statrl_drake", "statrl_drake.experiments": ROOT / "experiments"}
+
+
+def _modules() -> dict[str, Path]:
+    found = {}
+    for prefix, folder in PACKAGES.items():
+        for path in sorted(folder.rglob("*.py")):
+            rel = path.relative_to(folder).with_suffix("")
+            if "experiments" in rel.parts and prefix == "statrl_drake":
+                continue  # a link to experiments/ in some trees
+            parts = [p for p in rel.parts if p != "__init__"]
+            found[".".join([prefix, *parts])] = path
+    return found
+
+
+def _resolve(name: str, modules: dict[str, Path]) -> str | None:
+    while name and name not in modules:
+        name = name.rpartition(".")[0]
+    return name or None
+
+
+def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    skipped = set()
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
+            skipped |= {id(n) for n in ast.walk(node)}
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    deps = set()
+    for node in ast.walk(tree):
+        if id(node) in skipped:
+            continue
+        targets = []
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([base] if base else []))
+            # ``from pkg import module`` depends on the module, ``from module import name``
+            # on the module.
+            targets = [f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in modules]
+            targets = targets or [base]
+        elif isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        for target in targets:
+            if target.startswith("statrl_drake"):
+                resolved = _resolve(target, modules)
+                if resolved is not None and resolved != name:
+                    deps.add(resolved)
+    return deps
+
+
+def import_graph() -> dict[str, set[str]]:
+    modules = _modules()
+    return {name: _imports(name, path, modules) for name, path in modules.items()}
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one node (Tarjan, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found = []
+    counter = 0
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            for child in children:
+                if child not in graph:
+                    continue
+                if child not in index:
+                    index[child] = low[child] = counter
+                    counter += 1
+                    stack.append(child)
+                    on_stack.add(child)
+                    work.append((child, iter(sorted(graph[child]))))
+                    break
+                if child in on_stack:
+                    low[node] = min(low[node], index[child])
+            else:
+                work.pop()
+                if work:
+                    parent = work[-1][0]
+                    low[parent] = min(low[parent], low[node])
+                if low[node] == index[node]:
+                    component = []
+                    while True:
+                        member = stack.pop()
+                        on_stack.discard(member)
+                        component.append(member)
+                        if member == node:
+                            break
+                    if len(component) > 1:
+                        found.append(sorted(component))
+    return found
+
+
+def test_cycle_finder_finds_a_planted_cycle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
+    assert cycles(graph) == [["a", "b", "c"]]
+    assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_the_graph_sees_function_level_imports(tmp_path):
+    modules = {"statrl_drake.x": tmp_path / "x.py", "statrl_drake.y": tmp_path / "y.py"}
+    modules["statrl_drake.x"].write_text(
+        "def f():\n    from statrl_drake.y import g\n\n"
+        "def __getattr__(name):\n    from statrl_drake.z import h\n"
+    )
+    assert _imports("statrl_drake.x", modules["statrl_drake.x"], modules) == {"statrl_drake.y"}
+
+
+def test_the_package_has_no_import_cycle():
+    graph = import_graph()
+    assert "statrl_drake.drake.env" in graph and graph["statrl_drake.drake.env"]
+    assert cycles(graph) == []
+
+
+@pytest.mark.parametrize("half", [0, 1])
+def test_every_module_imports_first_in_a_fresh_interpreter(half):
+    # Each module first, in a fresh interpreter per half of the list (the modules imported
+    # before a module are only the ones it imports itself).
+    names = sorted(n for n in import_graph() if ".experiments" not in n)[half::2]
+    script = (
+        "import importlib, sys\n"
+        f"for name in {names!r}:\n"
+        "    for loaded in [m for m in sys.modules if m.startswith('statrl_drake')]:\n"
+        "        del sys.modules[loaded]\n"
+        "    importlib.import_module(name)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
