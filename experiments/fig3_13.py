@@ -1,0 +1,100 @@
+"""Figure 3.13: average amount of exploration vs the number of kernels, GGK vs OGK (§3.3.2).
+
+The Khepera protocol of :mod:`statrl_drake.experiments._khepera` (the robot:
+:class:`statrl_drake.drake.khepera.KheperaNavigation`): per run, 200 series of 100 random
+moves in the training arena, a 24 x 29 SOM graph, ``k`` kernels of width 1000 at random
+nodes, LSPI, and 5 tests of 150 greedy moves from the test arena's fixed start, each
+stopped at the first collision. ``summary["exploration"]`` maps each method to the mean
+over runs of the per-run test average, per kernel count in ``n_kernels``; ``claims`` tests
+the book's "GGK significantly above OGK" per kernel count and on the per-run mean over all
+counts (one-sided paired t-tests, :mod:`statrl_drake.experiments._claims`).
+
+Full scale (30 runs): ``statrl run fig3_13 --workers 1`` (about 2-3 min a run on one core
+of a loaded 2-core machine).
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+from statrl_drake.experiments import _khepera
+
+NAME = "fig3_13"
+REPRODUCES = "Figure 3.13: Khepera exploration vs number of kernels, GGK vs OGK (Drake)"
+
+Config = _khepera.KheperaConfig
+
+
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    return _khepera.khepera_trial(config, seed, progress)
+
+
+def _per_run(trials: list[dict], key: str, methods) -> dict:
+    return {m: np.array([t[key][m] for t in trials], dtype=float) for m in methods}
+
+
+def _se(x: np.ndarray):
+    return (x.std(axis=0, ddof=1) / np.sqrt(len(x))).tolist() if len(x) > 1 else None
+
+
+def summarize(config: Config, trials: list[dict]) -> dict:
+    from statrl_drake.experiments import _claims
+
+    methods = list(config.methods)
+    expl = _per_run(trials, "exploration", methods)
+    secs = _per_run(trials, "seconds", methods)
+    out = {
+        "n_kernels": list(config.n_kernels),
+        "methods": methods,
+        "n_runs": len(trials),
+        "exploration": {m: v.mean(axis=0).tolist() for m, v in expl.items()},
+        "exploration_se": {m: _se(v) for m, v in expl.items()},
+        "forward_moves": {
+            m: v.mean(axis=0).tolist()
+            for m, v in _per_run(trials, "forward_moves", methods).items()
+        },
+        "collision_rate": {
+            m: v.mean(axis=0).tolist()
+            for m, v in _per_run(trials, "collision_rate", methods).items()
+        },
+        "seconds": {m: v.mean(axis=0).tolist() for m, v in secs.items()},
+        "n_nodes_mean": float(np.mean([t["n_nodes"] for t in trials])),
+        "n_edges_mean": float(np.mean([t["n_edges"] for t in trials])),
+        "dead_units_mean": float(np.mean([t["dead_units"] for t in trials])),
+        "test_steps": config.test_steps,
+        "book": {"claim": "GGK significantly above OGK", **_khepera.BOOK},
+    }
+    if "ggk" in expl and "ogk" in expl:
+        g, o = expl["ggk"], expl["ogk"]
+        claims = [
+            _claims.paired(g[:, i], o[:, i], f"GGK explores more than OGK with {k} kernels",
+                           "ggk", "ogk")
+            for i, k in enumerate(config.n_kernels)
+        ]  # fmt: skip
+        claims.append(
+            _claims.paired(g.mean(axis=1), o.mean(axis=1),
+                           "GGK explores more than OGK (mean over the kernel counts)", "ggk", "ogk")
+        )  # fmt: skip
+        out["claims"] = claims
+    return out
+
+
+def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    plt = _khepera.pyplot()
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    k = summary["n_kernels"]
+    for method, style in (("ggk", "o-"), ("ogk", "s--")):
+        if method not in summary["exploration"]:
+            continue
+        mean = np.asarray(summary["exploration"][method])
+        ax.plot(k, mean, style, label=_khepera.METHOD_LABELS[method])
+        se = summary["exploration_se"][method]
+        if se is not None:
+            ax.fill_between(k, mean - np.asarray(se), mean + np.asarray(se), alpha=0.2)
+    ax.set_xlabel("number of kernels")
+    ax.set_ylabel(f"average amount of exploration ({summary['test_steps']} steps)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(f"Khepera, test arena, {len(trials)} runs (mean +- s.e.)", fontsize=10)
+    return _khepera.save(fig, pathlib.Path(out_dir) / f"{NAME}.png")

@@ -1,0 +1,63 @@
+"""Figure 3.14: computation time vs the number of kernels, GGK vs OGK (§3.3.2).
+
+The runs of :mod:`statrl_drake.experiments.fig3_13` (same protocol and seeds); the time of a
+method is the wall-clock time of building its basis (for GGK: the nearest-node search and
+Dijkstra from the centres on the SOM graph) plus LSPI on the 20,000 samples, per run and
+kernel count, on whatever machine ran it (``summary["meta"]`` says when). The book: both
+grow with the number of kernels and are comparable.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+from statrl_drake.experiments import _khepera, fig3_13
+
+NAME = "fig3_14"
+REPRODUCES = "Figure 3.14: Khepera computation time vs number of kernels, GGK vs OGK"
+
+Config = fig3_13.Config
+
+
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    return fig3_13.run_trial(config, seed, progress)
+
+
+def summarize(config: Config, trials: list[dict]) -> dict:
+    methods = list(config.methods)
+    secs = {m: np.array([t["seconds"][m] for t in trials], dtype=float) for m in methods}
+    out = {
+        "n_kernels": list(config.n_kernels),
+        "methods": methods,
+        "n_runs": len(trials),
+        "seconds": {m: v.mean(axis=0).tolist() for m, v in secs.items()},
+        "seconds_se": {
+            m: (v.std(axis=0, ddof=1) / np.sqrt(len(v))).tolist() if len(v) > 1 else None
+            for m, v in secs.items()
+        },
+        "n_iterations": {
+            m: np.mean([t["n_iterations"][m] for t in trials], axis=0).tolist() for m in methods
+        },
+        "book": "time grows with the number of kernels; GGK and OGK comparable",
+    }
+    if "ggk" in secs and "ogk" in secs:
+        ratio = secs["ggk"].mean(axis=0) / np.maximum(secs["ogk"].mean(axis=0), 1e-12)
+        out["ggk_over_ogk"] = ratio.tolist()
+        out["monotone"] = {m: bool(np.all(np.diff(v.mean(axis=0)) >= 0)) for m, v in secs.items()}
+    return out
+
+
+def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
+    plt = _khepera.pyplot()
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    k = summary["n_kernels"]
+    for method, style in (("ggk", "o-"), ("ogk", "s--")):
+        if method in summary["seconds"]:
+            ax.plot(k, summary["seconds"][method], style, label=_khepera.METHOD_LABELS[method])
+    ax.set_xlabel("number of kernels")
+    ax.set_ylabel("computation time [s] (basis + LSPI)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(f"Khepera, {len(trials)} runs", fontsize=10)
+    return _khepera.save(fig, pathlib.Path(out_dir) / f"{NAME}.png")
