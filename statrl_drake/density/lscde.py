@@ -319,9 +319,13 @@ class LSCDE(ParamsMixin, Saveable):
 
     def _u_matrix(self, gram: np.ndarray, sigma: float) -> np.ndarray:
         """``U-hat`` from the x-kernel Gram average: the analytic y-integral of §10.1.3."""
-        dy = self.centers_y_.shape[1]
         vv = sq_dist(self.centers_y_, self.centers_y_)
-        return (np.sqrt(np.pi) * sigma) ** dy * np.exp(-vv / (4.0 * sigma**2)) * gram
+        return self._u_factor(vv, sigma) * gram
+
+    def _u_factor(self, vv: np.ndarray, sigma: float) -> np.ndarray:
+        """``U-hat / gram``: ``(sqrt(pi) sigma)^dy exp(-||v_l - v_l'||^2 / (4 sigma^2))``."""
+        dy = self.centers_y_.shape[1]
+        return (np.sqrt(np.pi) * sigma) ** dy * np.exp(-vv / (4.0 * sigma**2))
 
     def _cv_path(self, Xs, Ys, sigma, sigmas_y, lams, folds) -> np.ndarray:
         """Mean held-out criterion ``(len(sigmas_y), len(lams))`` of every output width and
@@ -338,27 +342,22 @@ class LSCDE(ParamsMixin, Saveable):
             grams.append(k.T @ k)
         total_gram = sum(grams)
         n = Xs.shape[0]
+        heldout = heldout_lscde_nll if self.cv_loss == "kl" else heldout_lscde
+        vv = sq_dist(self.centers_y_, self.centers_y_)
         scores = np.zeros((len(sigmas_y), len(lams)))
         for i, sy in enumerate(sigmas_y):
-            phi = kx * np.exp(self._log_ky(Ys, sy))
+            ly = np.exp(self._log_ky(Ys, sy))
+            phi = kx * ly
             total_h = phi.sum(axis=0)
+            y_factor = self._u_factor(vv, sy)
             for f, g in zip(folds, grams, strict=True):
                 n_tr = n - len(f)
-                u = self._u_matrix((total_gram - g) / n_tr, sy)
+                u = y_factor * ((total_gram - g) / n_tr)
                 alphas = _alpha_path(u, (total_h - phi[f].sum(axis=0)) / n_tr, lams)
-                for j in range(len(lams)):
-                    crit = self._criterion(log_kx[f], Ys[f], alphas[:, j], sy)
-                    scores[i, j] += crit / len(folds)
+                # every lam of the fold scored at once, by two matrix products
+                crit = heldout(log_kx[f], ly[f], alphas, self.centers_y_, Ys[f], sy)
+                scores[i] += crit / len(folds)
         return scores
-
-    def _criterion(self, log_kx, Ys, alpha, sigma_y) -> float:
-        act = alpha > 0
-        if not np.any(act):
-            return np.inf
-        log_w = log_mixture_weights(log_kx[:, act], np.log(alpha[act]))
-        if self.cv_loss == "kl":
-            return -float(np.mean(log_mixture_density(log_w, self.centers_y_[act], Ys, sigma_y)))
-        return mixture_criterion(log_w, self.centers_y_[act], Ys, sigma_y)
 
     # ---------------------------------------------------------------- inference
     def _log_weights(self, X) -> np.ndarray:
@@ -739,6 +738,61 @@ def mixture_criterion(log_w, centres, Y, width: float) -> float:
     sq_int = np.einsum("il,il->i", w @ g, w)
     dens = np.exp(log_mixture_density(log_w, centres, Y, width))
     return float(0.5 * sq_int.mean() - dens.mean())
+
+
+def heldout_lscde(log_kx, ly, alphas, Yc, Y, sigma: float) -> np.ndarray:
+    """The LSCDE criterion of every column of ``alphas`` (B, L) on held-out pairs; (L,).
+
+    For ``p-hat(y|z) = sum_b a_b K_b(z) L_b(y) / ((sqrt(2 pi) s)^dy sum_b a_b K_b(z))`` the
+    integral ``∫ p-hat^2 dy`` is ``(K a)^T E (K a) / norm^2`` with the ``E`` of U-hat, so all
+    ``lam`` are scored with a few matrix products. Both ratios are invariant to rescaling a
+    row of ``K``, so each row is divided by its largest entry first (no underflow for far
+    queries); a pair whose active centres still underflow is scored in log space.
+    """
+    dy = Y.shape[1]
+    kx = np.exp(log_kx - log_kx.max(axis=1, keepdims=True))
+    E = (np.sqrt(np.pi) * sigma) ** dy * np.exp(-sq_dist(Yc, Yc) / (4.0 * sigma**2))
+    den = (np.sqrt(2.0 * np.pi) * sigma) ** dy * (kx @ alphas)
+    num = (kx * ly) @ alphas
+    out = np.empty(alphas.shape[1])
+    for j in range(alphas.shape[1]):
+        act = alphas[:, j] > 0
+        if not np.any(act):
+            out[j] = np.inf
+        elif np.all(den[:, j] > 1e-250):
+            w = kx * (alphas[:, j] / den[:, j, None])  # normalised before squaring
+            out[j] = np.mean(0.5 * np.sum((w @ E) * w, axis=1) - num[:, j] / den[:, j])
+        else:
+            log_w = log_mixture_weights(log_kx[:, act], np.log(alphas[act, j]))
+            out[j] = mixture_criterion(log_w, Yc[act], Y, sigma)
+    return out
+
+
+def heldout_lscde_nll(log_kx, ly, alphas, Yc, Y, sigma: float) -> np.ndarray:
+    """Held-out ``-mean log p-hat(y_i|z_i)`` of every column of ``alphas`` (B, L); (L,).
+
+    Fast path in linear space with each row of ``K`` divided by its largest entry (the
+    ratio ``p-hat`` is invariant to it); a column with an underflowing numerator or
+    denominator is redone in log space (``logsumexp`` over the centres).
+    """
+    dy = Y.shape[1]
+    const = dy * np.log(np.sqrt(2.0 * np.pi) * sigma)
+    kx = np.exp(log_kx - log_kx.max(axis=1, keepdims=True))
+    num, den = (kx * ly) @ alphas, kx @ alphas
+    out = np.empty(alphas.shape[1])
+    for j in range(alphas.shape[1]):
+        act = alphas[:, j] > 0
+        if not np.any(act):
+            out[j] = np.inf
+        elif np.all(num[:, j] > 1e-290) and np.all(den[:, j] > 1e-290):
+            out[j] = -np.mean(np.log(num[:, j]) - np.log(den[:, j])) + const
+        else:
+            log_a = np.log(alphas[act, j])
+            log_ly = -sq_dist(Y, Yc[act]) / (2.0 * sigma**2)
+            log_num = logsumexp(log_kx[:, act] + log_ly + log_a, axis=1)
+            log_den = logsumexp(log_kx[:, act] + log_a, axis=1)
+            out[j] = -np.mean(log_num - log_den) + const
+    return out
 
 
 def sample_categorical(log_w: np.ndarray, rng: np.random.Generator) -> np.ndarray:

@@ -22,16 +22,15 @@ of a module this package does not own) without its clipping.
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import logsumexp
 
 from statrl_drake.density.lscde import (
-    log_mixture_weights,
-    mixture_criterion,
+    heldout_lscde,
+    heldout_lscde_nll,
     sq_dist,
     symmetric_eigh,
 )
 
-__all__ = ["lscde_cv", "lsmi_cv", "ridge_path", "sigma_grid"]
+__all__ = ["heldout_lscde", "heldout_lscde_nll", "lscde_cv", "lsmi_cv", "ridge_path", "sigma_grid"]
 
 
 def ridge_path(u: np.ndarray, h: np.ndarray, lams) -> np.ndarray:
@@ -93,61 +92,6 @@ def lscde_cv(Z, Y, centers, sigmas, lams, folds, loss: str = "squared") -> np.nd
                 0.0, ridge_path((total_g - g) / n_tr * E, (total_h - hf) / n_tr, lams)
             )
             out[i] += score(log_kx[f], ly[f], alphas, Yc, Y[f], s) / len(folds)
-    return out
-
-
-def heldout_lscde(log_kx, ly, alphas, Yc, Y, sigma: float) -> np.ndarray:
-    """The LSCDE criterion of every column of ``alphas`` (B, L) on held-out pairs; (L,).
-
-    For ``p-hat(y|z) = sum_b a_b K_b(z) L_b(y) / ((sqrt(2 pi) s)^dy sum_b a_b K_b(z))`` the
-    integral ``∫ p-hat^2 dy`` is ``(K a)^T E (K a) / norm^2`` with the ``E`` of U-hat, so all
-    ``lam`` are scored with a few matrix products. Both ratios are invariant to rescaling a
-    row of ``K``, so each row is divided by its largest entry first (no underflow for far
-    queries); a pair whose active centres still underflow is scored in log space.
-    """
-    dy = Y.shape[1]
-    kx = np.exp(log_kx - log_kx.max(axis=1, keepdims=True))
-    E = (np.sqrt(np.pi) * sigma) ** dy * np.exp(-sq_dist(Yc, Yc) / (4.0 * sigma**2))
-    den = (np.sqrt(2.0 * np.pi) * sigma) ** dy * (kx @ alphas)
-    num = (kx * ly) @ alphas
-    out = np.empty(alphas.shape[1])
-    for j in range(alphas.shape[1]):
-        act = alphas[:, j] > 0
-        if not np.any(act):
-            out[j] = np.inf
-        elif np.all(den[:, j] > 1e-250):
-            w = kx * (alphas[:, j] / den[:, j, None])  # normalised before squaring
-            out[j] = np.mean(0.5 * np.sum((w @ E) * w, axis=1) - num[:, j] / den[:, j])
-        else:
-            log_w = log_mixture_weights(log_kx[:, act], np.log(alphas[act, j]))
-            out[j] = mixture_criterion(log_w, Yc[act], Y, sigma)
-    return out
-
-
-def heldout_lscde_nll(log_kx, ly, alphas, Yc, Y, sigma: float) -> np.ndarray:
-    """Held-out ``-mean log p-hat(y_i|z_i)`` of every column of ``alphas`` (B, L); (L,).
-
-    Fast path in linear space with each row of ``K`` divided by its largest entry (the
-    ratio ``p-hat`` is invariant to it); a column with an underflowing numerator or
-    denominator is redone in log space (``logsumexp`` over the centres).
-    """
-    dy = Y.shape[1]
-    const = dy * np.log(np.sqrt(2.0 * np.pi) * sigma)
-    kx = np.exp(log_kx - log_kx.max(axis=1, keepdims=True))
-    num, den = (kx * ly) @ alphas, kx @ alphas
-    out = np.empty(alphas.shape[1])
-    for j in range(alphas.shape[1]):
-        act = alphas[:, j] > 0
-        if not np.any(act):
-            out[j] = np.inf
-        elif np.all(num[:, j] > 1e-290) and np.all(den[:, j] > 1e-290):
-            out[j] = -np.mean(np.log(num[:, j]) - np.log(den[:, j])) + const
-        else:
-            log_a = np.log(alphas[act, j])
-            log_ly = -sq_dist(Y, Yc[act]) / (2.0 * sigma**2)
-            log_num = logsumexp(log_kx[:, act] + log_ly + log_a, axis=1)
-            log_den = logsumexp(log_kx[:, act] + log_a, axis=1)
-            out[j] = -np.mean(log_num - log_den) + const
     return out
 
 
