@@ -562,7 +562,8 @@ class KheperaNavigation:
             vis.StopRecording()
             vis.PublishRecording()
             lx, ly = self.scenario.arena.size
-            meshcat.SetProperty("/Cameras/default/rotated/<object>", "zoom", 1.0)
+            meshcat.SetProperty("/Grid", "visible", False)
+            meshcat.SetProperty("/Axes", "visible", False)
             meshcat.SetCameraPose([0.0, -0.35 * ly, 1.1 * max(lx, ly)], [0.0, 0.0, 0.0])
             out.write_text(meshcat.StaticHtml())
         finally:
