@@ -58,6 +58,7 @@ from typing import Any
 __all__ = [
     "BACKENDS",
     "Backend",
+    "BackendError",
     "ProcessBackend",
     "RayBackend",
     "RemoteTraceback",
@@ -72,6 +73,10 @@ BACKENDS = ("serial", "process", "ray")
 Job = tuple[int, int]  # (trial index, seed)
 Finish = Callable[[int, int, Any], None]
 Report = Callable[[int, int, int], None]
+
+
+class BackendError(RuntimeError):
+    """A backend cannot run trials: Ray is not installed, or its cluster cannot be reached."""
 
 
 class RemoteTraceback(Exception):
@@ -265,7 +270,7 @@ def _import_ray(local: bool) -> Any:
     try:
         import ray
     except ImportError as err:
-        raise ImportError(RAY_MISSING) from err
+        raise BackendError(RAY_MISSING) from err
     return ray
 
 
@@ -342,7 +347,7 @@ class RayBackend(Backend):
                 ray.init(address=address, **options)
             except (ConnectionError, ValueError, RuntimeError) as err:
                 where = "a new local cluster" if address == "local" else address
-                raise ConnectionError(f"cannot connect to Ray at {where}: {err}") from err
+                raise BackendError(f"cannot connect to Ray at {where}: {err}") from err
             self._owned = True
         self._depth += 1
         try:

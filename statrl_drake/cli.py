@@ -4,6 +4,7 @@
 
     statrl list
     statrl run NAME [--quick] [--trials K] [--seed S] [--out DIR] [--workers W] [--fresh]
+                    [--backend {serial,process,ray}] [--address ADDR]
                     [--set FIELD=VALUE ...] [--no-progress]
     statrl record RUN_DIR [--trial I] [--out FILE.html]
     statrl show RUN_DIR
@@ -13,11 +14,19 @@ robot, from the stored trial, without rerunning anything (experiments with a ``r
 hook, see :mod:`statrl_drake.runs`); ``show`` prints the run's summary as a table (final
 means ± standard errors per method, the book's claims and their verdicts).
 
+``--backend`` says where the trials run (:mod:`statrl_drake.backends`): ``serial`` (the
+default for one worker), ``process`` (a pool of ``--workers`` processes, the default for more)
+or ``ray`` (one Ray task per trial on the cluster at ``--address``, e.g. ``auto`` for the one
+``ray start`` started here or ``HOST:PORT`` of a head node; without it ``RAY_ADDRESS``, else a
+local cluster of this machine's cores, started for the run and bound to 127.0.0.1). The
+results are the same on every backend, and a run resumes on any of them.
+
 ``NAME`` is a name from ``statrl list`` or a full dotted module path of an experiment that follows
 the protocol of :mod:`statrl_drake.runner`. The outputs go to ``runs/NAME`` (``runs/NAME-quick``
 with ``--quick``) under the current directory unless ``--out`` says otherwise; rerunning into the
 same directory resumes. Exit codes: 0 success, 1 a trial failed, 2 bad usage or input (unknown
-name, bad argument or ``--set`` value, a directory holding another config's trials, a damaged
+name, bad argument or ``--set`` value, Ray not installed or its cluster unreachable, a
+directory holding another config's trials, a damaged
 ``trials.jsonl``, an output directory that is a file or cannot be written, a directory in
 use), each reported as one line on stderr before anything is created or changed; 130
 interrupted (Ctrl-C), 143 terminated (SIGTERM). Both stop the worker processes, keep the
@@ -35,6 +44,8 @@ import signal
 import sys
 import threading
 from collections.abc import Iterator, Sequence
+
+from statrl_drake.backends import BACKENDS
 
 __all__ = ["build_parser", "main"]
 
@@ -115,6 +126,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="worker processes (default: 1)",
     )
     run.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        help="where trials run: serial, process (pool of --workers) or ray (default: serial "
+        "for one worker, else process)",
+    )
+    run.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="the Ray cluster for --backend ray: auto, HOST:PORT or ray://HOST:10001 "
+        "(default: $RAY_ADDRESS, else a local cluster)",
+    )
+    run.add_argument(
         "--set",
         action="append",
         default=[],
@@ -166,7 +189,13 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from statrl_drake import experiments, runner
+    from statrl_drake import backends, experiments, runner
+
+    try:  # checked here, made by run_experiment (one trial with --workers W runs serially)
+        backends.make_backend(args.backend, args.workers, args.address)
+    except ValueError as error:
+        text = str(error).replace("workers sets", "--workers sets")
+        return _error(text.replace("address is", "--address is"))
 
     try:
         module = runner.load_experiment(args.name)
@@ -190,6 +219,8 @@ def _run(args: argparse.Namespace) -> int:
                 n_trials=args.trials,
                 root_seed=args.seed,
                 workers=args.workers,
+                backend=args.backend,
+                address=args.address,
                 quick=args.quick,
                 progress=not args.no_progress,
                 fresh=args.fresh,
@@ -201,6 +232,7 @@ def _run(args: argparse.Namespace) -> int:
         runner.TrialsFileError,
         runner.OutputDirError,
         runner.ConfigError,
+        backends.BackendError,
     ) as error:
         text = str(error).replace("fresh=True (--fresh)", "--fresh")
         return _error(text.replace("out_dir (--out)", "--out"))

@@ -1071,10 +1071,9 @@ def run_experiment(
         If ``out_dir`` holds trials of another config or root seed (and ``fresh`` is False).
     TrialError
         If a trial raised; the finished trials stay in ``trials.jsonl``.
-    ImportError
-        For ``backend="ray"`` without Ray installed, before ``out_dir`` is created.
-    ConnectionError
-        If the Ray cluster cannot be reached, before ``out_dir`` is created.
+    statrl_drake.backends.BackendError
+        For ``backend="ray"`` without Ray installed, or a Ray cluster that cannot be
+        reached, before ``out_dir`` is created.
     """
     start = time.perf_counter()
     module = load_experiment(module_or_name)
