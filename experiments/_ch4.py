@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import pathlib
 import warnings
 from dataclasses import dataclass
@@ -219,11 +220,35 @@ def run_learners(
     nus,
     n_folds,
     seed,
+    progress=None,
 ) -> dict:
     """The three learners from one initial policy; ``make_collect()`` gives each a collector
-    with the same random stream, ``evaluate(policy)`` the performance of a policy."""
+    with the same random stream, ``evaluate(policy)`` the performance of a policy.
+
+    ``progress(done, total)`` (optional) is told of every collection round and every
+    evaluation: ``total = len(methods) * (2 * n_iterations + 1)``."""
     from statrl_drake.policies import GibbsPolicy
     from statrl_drake.value import srpi
+
+    total = len(methods) * (2 * n_iterations + 1)
+    steps = itertools.count(1)
+
+    def tick() -> None:
+        if progress is not None:
+            progress(next(steps), total)
+
+    def counted(collect):
+        def collect_and_tick(policy, iteration):
+            batch = collect(policy, iteration)
+            tick()
+            return batch
+
+        return collect_and_tick
+
+    def score(policy) -> float:
+        value = evaluate(policy)
+        tick()
+        return value
 
     out = {}
     for method in methods:
@@ -233,7 +258,7 @@ def run_learners(
             result = srpi(
                 features,
                 gamma,
-                make_collect(),
+                counted(make_collect()),
                 n_iterations,
                 nu=METHOD_NU[method],
                 nus=nus,
@@ -244,7 +269,7 @@ def run_learners(
                 rng=np.random.default_rng([seed, 1]),
             )
         out[method] = {
-            "returns": [evaluate(initial)] + [evaluate(p) for p in result.policies],
+            "returns": [score(initial)] + [score(p) for p in result.policies],
             "nus": result.nus,
             "theta": result.theta.tolist(),
             "tau": result.policy.tau,
@@ -476,7 +501,9 @@ def temperature(config: DrakeSRPIConfig):
     raise ValueError(f"temperature must be 'book' or 'inverse', got {config.temperature!r}")
 
 
-def drake_srpi_trial(config: DrakeSRPIConfig, seed: int) -> dict:
+def drake_srpi_trial(config: DrakeSRPIConfig, seed: int, progress=None) -> dict:
+    """One trial of the three learners on the Drake task; ``progress`` as in
+    :func:`run_learners`."""
     env = drake_env(config.task)
     features = book_features(config.task)
     rng = np.random.default_rng(seed)
@@ -508,6 +535,7 @@ def drake_srpi_trial(config: DrakeSRPIConfig, seed: int) -> dict:
         config.nus,
         config.n_folds,
         seed,
+        progress,
     )
 
 

@@ -30,8 +30,8 @@ class Config(_ch4.DrakeSRPIConfig):
     """The Drake mountain car."""
 
 
-def run_trial(config: Config, seed: int) -> dict:
-    return _ch4.drake_srpi_trial(config, seed)
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    return _ch4.drake_srpi_trial(config, seed, progress)
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:

@@ -25,8 +25,8 @@ REPRODUCES = "Figure 4.7: SRPI vs nu=0 and nu=1 on the Drake swing-up pendulum; 
 Config = _ch4.DrakeSRPIConfig
 
 
-def run_trial(config: Config, seed: int) -> dict:
-    return _ch4.drake_srpi_trial(config, seed)
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    return _ch4.drake_srpi_trial(config, seed, progress)
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
