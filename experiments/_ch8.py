@@ -102,10 +102,10 @@ def run_method(method: str, env: BallBalancing, config, seed: int, progress=None
         }
     nus: list[list[float]] = []
 
-    def callback(k, policy, info):
-        nus.append([float(v) for v in info["nu"]])
+    def callback(step):
+        nus.append([float(v) for v in step.info["nu"]])
         if progress is not None:
-            progress(k + 1)
+            progress(step.iteration + 1)
 
     result = rwr(
         env,

@@ -78,8 +78,8 @@ def iw_pgpe_schedule(env, prior: GaussianPrior, k: int, config, rng, progress=No
     extra = {}
     if progress is not None:
 
-        def report(row, prior, estimate) -> None:  # a true return would stop pgpe
-            progress(row + 1)  # pgpe's callback counts its updates from 0
+        def report(step) -> None:  # a true return would stop pgpe
+            progress(step.iteration + 1)  # the callback counts its updates from 0
 
         extra["callback"] = report
     test_rng = np.random.default_rng(rng.integers(2**63))
@@ -114,6 +114,7 @@ def iw_pgpe_schedule(env, prior: GaussianPrior, k: int, config, rng, progress=No
 def collect_random(env, config, rng):
     """The random budget of §10.3.2.2 (see the module docstring)."""
     from statrl_drake.drake.humanoid import RandomTargetPolicy
+    from statrl_drake.rollout import FunctionSampler
 
     speed = getattr(config, "start_speed", 0.0)
     window = np.radians(getattr(config, "target_window", 5.0))
@@ -122,7 +123,9 @@ def collect_random(env, config, rng):
         config.budget,
         config.horizon,
         rng,
-        initial_state_sampler=functools.partial(env.sample_uniform_state, speed=speed),
+        initial_state_sampler=FunctionSampler(
+            functools.partial(env.sample_uniform_state, speed=speed)
+        ),
     )
 
 
@@ -226,7 +229,7 @@ def run_m_pgpe(method: str, env, prior, real, config, rng, progress=None) -> dic
         model_env=env.model_env,
         test_every=config.test_every,
         rollout=getattr(config, "rollout", "numpy"),
-        progress=None if progress is None else (lambda update, score: progress(update)),
+        callback=None if progress is None else _updates_done(progress),
     )
     seconds = time.perf_counter() - start
     model = result.model  # the fitted clone
@@ -246,6 +249,15 @@ def run_m_pgpe(method: str, env, prior, real, config, rng, progress=None) -> dic
         out["sigma_y"] = float(model.sigma_y_)
         out["active_centres"] = int(np.count_nonzero(model.alpha_))
     return out
+
+
+def _updates_done(progress):
+    """A search callback reporting the updates done so far to ``progress`` (never stops)."""
+
+    def report(step) -> None:
+        progress(step.iteration + 1)
+
+    return report
 
 
 class _Updates:

@@ -64,6 +64,7 @@ def run_trial(config: Config, seed: int) -> dict:
     from statrl_drake.drake.rewards import acrobot_height_reward
     from statrl_drake.envs.reward_noise import laplacian_outliers
     from statrl_drake.policies import GibbsPolicy
+    from statrl_drake.rollout import FunctionSampler
 
     if config.start not in ("uniform", "hanging"):
         raise ValueError(f"start must be 'uniform' or 'hanging', got {config.start!r}")
@@ -71,7 +72,7 @@ def run_trial(config: Config, seed: int) -> dict:
     env = make_env("acrobot")
     features = features_for("acrobot")
     policy = GibbsPolicy(features, np.zeros(features.n_features), tau=1.0)
-    sampler = _uniform_start if config.start == "uniform" else None
+    sampler = FunctionSampler(_uniform_start) if config.start == "uniform" else None
     episodes, info = env.rollout_with_info(
         policy, config.n_episodes, config.horizon, rng, initial_state_sampler=sampler
     )

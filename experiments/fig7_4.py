@@ -160,9 +160,10 @@ def _sampled_run(config: Config, method: str, rng: np.random.Generator) -> dict:
     policy = GaussianLinearPolicy(LinearStateFeatures(), mu=np.array([[mu]]), sigma=sigma)
     path = [[mu, sigma]]
 
-    def record(k, pol, estimate):
-        path.append([float(v) for v in pol.params])
-        return abs(1.0 + pol.params[0]) > 2.0  # left the stable region: stop
+    def record(step):
+        params = step.current.params
+        path.append([float(v) for v in params])
+        return abs(1.0 + params[0]) > 2.0  # left the stable region: stop
 
     diverged = False
     try:

@@ -86,9 +86,9 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
     total = config.n_iterations * len(config.styles)
     for n, (style, stream) in enumerate(zip(config.styles, streams, strict=True)):
 
-        def report(k, policy, estimate, n=n):
+        def report(step, n=n):
             if progress is not None:
-                progress(n * config.n_iterations + k + 1, total)
+                progress(n * config.n_iterations + step.iteration + 1, total)
 
         start = time.perf_counter()
         result = E.train(

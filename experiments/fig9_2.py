@@ -121,8 +121,8 @@ def run_trial(config: Config, seed: int) -> dict:
         start = np.array([mu0, config.initial_deviation])
         variances = [_probe(config, env, family, baseline, start, probe_rng)]
 
-        def probe(_, learner, __, family=family, baseline=baseline, rng=probe_rng, out=variances):
-            out.append(_probe(config, env, family, baseline, learner.params, rng))
+        def probe(step, family=family, baseline=baseline, rng=probe_rng, out=variances):
+            out.append(_probe(config, env, family, baseline, step.current.params, rng))
 
         if family == "reinforce":
             policy = GaussianLinearPolicy(features, 1, [[mu0]], config.initial_deviation)

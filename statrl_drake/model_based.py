@@ -24,20 +24,23 @@ A model is anything with ``fit(X, Y) -> self``, ``sample(X, rng) -> (n, ds)`` (o
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from statrl_drake.data import Episodes
-from statrl_drake.density.base import clone
 from statrl_drake.envs.model import ModelEnv, check_box
 from statrl_drake.io import Saveable, state_array
 from statrl_drake.policies import GaussianPrior
 from statrl_drake.rollout import check_count, check_rng
 from statrl_drake.search.common import (
     DEVIATION_RESET,
+    GradientEstimate,
+    SearchCallback,
     SearchResult,
+    SearchStep,
     ascent_step,
     reset_nonpositive,
 )
@@ -190,7 +193,7 @@ def m_pgpe(
     real_episodes: Episodes | None = None,
     model_env: Callable[[object], ModelEnv] | None = None,
     test_every: int = 1,
-    progress: Callable[[int, float | None], None] | None = None,
+    callback: SearchCallback | None = None,
     rollout: str = "numpy",
 ) -> ModelBasedResult:
     """Model-based PGPE, M-PGPE (§10.2, §10.3).
@@ -220,10 +223,9 @@ def m_pgpe(
         (:meth:`ModelEnv.like`).
     model
         A transition model (``fit``/``sample``). A clone of it is fitted and returned as
-        ``result.model`` (:func:`statrl_drake.density.base.clone`: a new unfitted estimator
-        with the same hyper-parameters, a seed included, so the fit is the one the caller's
-        model would give; an object without ``get_params`` is deep-copied); the caller's
-        object is never modified.
+        ``result.model``: a deep copy, so any model or wrapper of one is cloned with its
+        hyper-parameters and seed and the fit is the one the caller's object would give;
+        the caller's object is never modified.
     policy
         The deterministic policy with ``sample_with_params`` (``n_params == prior.n_dim``).
     prior : GaussianPrior
@@ -243,8 +245,12 @@ def m_pgpe(
         Evaluate the start prior, every ``test_every``-th update and the last one;
         ``test_returns`` then holds those evaluations only, in order (``test_iterations``
         of the result says which).
-    progress : callable, optional
-        ``progress(update, test_return_or_None)`` after every update.
+    callback : callable, optional
+        ``callback(step)`` after every update, ``step`` a
+        :class:`~statrl_drake.search.common.SearchStep` (the one callback signature of the
+        search drivers): ``iteration`` from 0, ``current`` the updated prior (do not modify
+        it), ``estimate`` the PGPE-OB gradient, ``test_return`` the real-system return if
+        this update was evaluated. Returning True stops the run after this update.
     rollout : {"numpy", "drake"}
         Where the artificial batches run: ``"numpy"``, :meth:`ModelEnv.rollout`;
         ``"drake"``, the model as a stochastic Drake plant in a loop with a batched policy
@@ -295,7 +301,7 @@ def m_pgpe(
         real = _collect(real_env, policy, prior, collection, budget, horizon, rng, random_policy)
     else:
         real = real_episodes
-    model = clone(model, safe=False)
+    model = copy.deepcopy(model)  # a wrapper may forward get_params to what it wraps
     model.fit(*collect_transitions(real))
     sim = ModelEnv.like(real_env, model) if model_env is None else model_env(model)
     artificial = sim
@@ -337,16 +343,19 @@ def m_pgpe(
             score = evaluate()
             test.append(score)
             test_iterations.append(k)
-        if progress is not None:
-            progress(k, score)
+        if callback is not None:
+            estimate = GradientEstimate(grad, xi, n_grad, float(n_grad), 0.0)
+            if callback(SearchStep(k - 1, prior, estimate, score)):
+                break
+    k_done = len(history["returns"])
     search = SearchResult(
         params=np.array(params),
         returns=np.array(history["returns"]),
         gradient_norms=np.array(history["norms"]),
-        max_log_weights=np.zeros(k_max),
+        max_log_weights=np.zeros(k_done),
         baselines=np.array(history["baselines"]),
-        effective_sample_sizes=np.full(k_max, float(n_grad)),
-        n_samples=np.full(k_max, n_grad, dtype=np.int64),
+        effective_sample_sizes=np.full(k_done, float(n_grad)),
+        n_samples=np.full(k_done, n_grad, dtype=np.int64),
         resets=np.array(history["resets"], dtype=np.int64),
         test_returns=None if test is None else np.array(test),
     )

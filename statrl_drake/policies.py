@@ -634,24 +634,16 @@ class GaussianPrior(Saveable):
         return t
 
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        """``n`` parameter vectors ``theta ~ p(theta | eta, tau)``, shape ``(n, B)``."""
+        """``n`` parameter vectors ``theta ~ p(theta | eta, tau)``, shape ``(n, B)``.
+
+        The sampler protocol of every rollout (:class:`statrl_drake.rollout.Sampler`): pass
+        the prior as ``param_sampler``; a Drake env draws ``sample(1, episode_rng)[0]`` per
+        episode, a batched numpy env ``sample(N, rng)`` once.
+        """
         rng = _as_generator(rng)
         if int(n) != n or n < 0:
             raise ValueError(f"n must be a non-negative integer, got {n}")
         return self._eta + self._tau * rng.standard_normal((int(n), self.n_dim))
-
-    def __call__(self, *args) -> np.ndarray:
-        """Draw parameters: ``prior(rng) -> (B,)`` or ``prior(n, rng) -> (n, B)``.
-
-        The first form makes the prior itself the per-episode ``param_sampler(rng)`` of the
-        Drake envs; the second is :meth:`sample`, the batched form some numpy envs call.
-        Batched envs that look for a ``sample`` method use that directly.
-        """
-        if len(args) == 1:
-            return self.sample(1, args[0])[0]
-        if len(args) == 2:
-            return self.sample(*args)
-        raise TypeError(f"GaussianPrior takes (rng) or (n, rng), got {len(args)} arguments")
 
     def log_prob(self, thetas: np.ndarray) -> np.ndarray:
         """``log p(theta_n | eta, tau)`` for each row of ``thetas (n, B)``, shape ``(n,)``."""

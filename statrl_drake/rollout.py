@@ -1,27 +1,106 @@
-"""The batched numpy rollout loop shared by the continuous numpy tasks and ``ModelEnv``.
+"""The batched numpy rollout loop shared by the continuous numpy tasks and ``ModelEnv``, and the
+one sampler protocol every rollout takes.
 
 Every such task advances all ``N`` episodes together with a Python loop over time only: one
 policy call and one dynamics call per step for the whole batch. What differs between tasks
 (dynamics, reward, action clipping) is passed in; the loop, the per-episode parameters of
 PGPE (§9.1) and the behaviour log-densities are handled here once.
 
-Parameter samplers come in two conventions: per episode, ``sampler(rng) -> (B,)`` (the Drake
-envs' convention), or batched, ``sampler(n, rng) -> (n, B)``. :func:`draw_params` accepts
-both: an object with a ``sample(n, rng)`` method (e.g.
-:class:`~statrl_drake.policies.GaussianPrior`) or a callable taking two positional arguments
-is asked for all ``N`` at once, any other callable once per episode.
+**Samplers.** Per-episode policy parameters (``param_sampler``) and, in the Drake envs,
+start states (``initial_state_sampler``) come from an object with one method,
+``sample(n, rng) -> (n, B)`` (:class:`Sampler`), e.g.
+:class:`~statrl_drake.policies.GaussianPrior`. A batched numpy env asks for all ``N`` rows
+at once with its generator; a Drake env asks for one row per episode,
+``sample(1, episode_rng)[0]``, with that episode's own generator (so a process pool gives
+the serial result). A function drawing one vector, ``fn(rng) -> (B,)``, becomes a sampler
+with :class:`FunctionSampler`; a fixed list of vectors (one per episode, in order) with
+:class:`FixedSamples`. Start states given outright are an ``initial_states`` array of one
+row per episode in every env.
 """
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Callable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from statrl_drake.data import Episodes
 
-__all__ = ["check_count", "check_rng", "draw_params", "rollout_batched", "start_states_1d"]
+__all__ = [
+    "FixedSamples",
+    "FunctionSampler",
+    "Sampler",
+    "check_count",
+    "check_rng",
+    "check_sampler",
+    "draw_one",
+    "draw_params",
+    "rollout_batched",
+    "start_states_1d",
+]
+
+
+@runtime_checkable
+class Sampler(Protocol):
+    """The one sampler protocol: ``sample(n, rng) -> (n, B)``, ``n`` rows drawn with ``rng``."""
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
+
+
+class FunctionSampler:
+    """A :class:`Sampler` from a function drawing one vector, ``fn(rng) -> (B,)``.
+
+    ``sample(n, rng)`` stacks ``n`` calls of ``fn(rng)``, in order, so a Drake env's
+    ``sample(1, episode_rng)`` is exactly one call of ``fn`` with the episode's generator.
+    """
+
+    def __init__(self, fn: Callable[[np.random.Generator], np.ndarray]) -> None:
+        if not callable(fn):
+            raise TypeError(f"FunctionSampler needs a function fn(rng), got {fn!r}")
+        self.fn = fn
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return np.array([np.asarray(self.fn(rng), dtype=float).reshape(-1) for _ in range(n)])
+
+    def __repr__(self) -> str:
+        return f"FunctionSampler({self.fn!r})"
+
+
+class FixedSamples:
+    """A :class:`Sampler` handing out the rows of ``rows (M, B)`` in order, ignoring ``rng``.
+
+    Each ``sample(n, rng)`` returns the next ``n`` rows, so a rollout of ``M`` episodes gets
+    row ``k`` for episode ``k`` whether the env asks for all rows at once (numpy) or one per
+    episode (Drake). Asking for more rows than are left raises ``RuntimeError``.
+    """
+
+    def __init__(self, rows) -> None:
+        rows = np.asarray(rows, dtype=float)
+        if rows.ndim != 2 or rows.shape[0] == 0:
+            raise ValueError(f"rows must be a non-empty (M, B) array, got shape {rows.shape}")
+        self.rows = rows
+        self.position = 0
+
+    def sample(self, n: int, rng: np.random.Generator | None = None) -> np.ndarray:
+        out = self.rows[self.position : self.position + int(n)]
+        if out.shape[0] != n:
+            raise RuntimeError(
+                f"asked for {n} rows with {self.rows.shape[0] - self.position} of "
+                f"{self.rows.shape[0]} left"
+            )
+        self.position += int(n)
+        return out.copy()
+
+
+def check_sampler(name: str, sampler) -> None:
+    """``TypeError`` unless ``sampler`` follows the :class:`Sampler` protocol."""
+    if not callable(getattr(sampler, "sample", None)):
+        hint = "; wrap a function fn(rng) as FunctionSampler(fn)" if callable(sampler) else ""
+        raise TypeError(
+            f"{name} must have a sample(n, rng) -> (n, B) method (statrl_drake.rollout."
+            f"Sampler), got {type(sampler).__name__}{hint}"
+        )
 
 
 def check_rng(rng) -> np.random.Generator:
@@ -55,36 +134,22 @@ def start_states_1d(initial_states, n: int, sample) -> np.ndarray:
     return s0
 
 
-def _is_batched(sampler) -> bool:
-    try:
-        params = inspect.signature(sampler).parameters.values()
-    except (TypeError, ValueError):
-        return False
-    positional = [
-        p
-        for p in params
-        if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) and p.default is p.empty
-    ]
-    return len(positional) == 2
-
-
-def draw_params(param_sampler, n: int, rng: np.random.Generator) -> np.ndarray:
-    """``(n, B)`` finite parameter vectors, one per episode, from either convention."""
-    batched = getattr(param_sampler, "sample", None)
-    if callable(batched):
-        thetas = batched(n, rng)
-    elif _is_batched(param_sampler):
-        thetas = param_sampler(n, rng)
-    else:
-        thetas = [np.asarray(param_sampler(rng), dtype=float).reshape(-1) for _ in range(n)]
-    thetas = np.asarray(thetas, dtype=float)
+def draw_params(param_sampler, n: int, rng: np.random.Generator, name: str = "param_sampler"):
+    """``(n, B)`` finite rows ``param_sampler.sample(n, rng)``, checked."""
+    check_sampler(name, param_sampler)
+    thetas = np.asarray(param_sampler.sample(n, rng), dtype=float)
+    if thetas.ndim == 1 and n == 1:
+        thetas = thetas[None, :]
     if thetas.ndim != 2 or thetas.shape[0] != n:
-        raise ValueError(
-            f"param_sampler gave parameters of shape {thetas.shape}, expected ({n}, B)"
-        )
+        raise ValueError(f"{name} gave rows of shape {thetas.shape}, expected ({n}, B)")
     if not np.all(np.isfinite(thetas)):
-        raise ValueError("param_sampler gave NaN or inf parameters")
+        raise ValueError(f"{name} gave NaN or inf values")
     return thetas
+
+
+def draw_one(sampler, rng: np.random.Generator, name: str = "param_sampler") -> np.ndarray:
+    """One row ``sampler.sample(1, rng)[0]``: what a Drake env draws per episode."""
+    return draw_params(sampler, 1, rng, name)[0]
 
 
 def rollout_batched(

@@ -19,6 +19,7 @@ from statrl_drake.policies import (
     GibbsPolicy,
     UniformPolicy,
 )
+from statrl_drake.rollout import FunctionSampler
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +152,11 @@ def test_param_sampler_sets_parameters_per_episode_without_rebuilding(mountain_c
     policy = IndexFromParams(3, index=2)
     draws = iter([0.0, 1.0, 2.0, 1.0])
     episodes = mountain_car.rollout(
-        policy, 4, 10, np.random.default_rng(0), param_sampler=lambda rng: [next(draws)]
+        policy,
+        4,
+        10,
+        np.random.default_rng(0),
+        param_sampler=FunctionSampler(lambda rng: [next(draws)]),
     )
     np.testing.assert_array_equal(episodes.policy_params[:, 0], [0, 1, 2, 1])
     np.testing.assert_array_equal(episodes.actions[..., 0], np.repeat([[0], [1], [2], [1]], 10, 1))
@@ -213,7 +218,7 @@ def test_failed_simulation_names_episode_and_time_and_keeps_finished_episodes(tm
             3,
             20,
             np.random.default_rng(0),
-            param_sampler=lambda rng: [next(draws)],
+            param_sampler=FunctionSampler(lambda rng: [next(draws)]),
         )
     err = info.value
     assert err.episode == 2

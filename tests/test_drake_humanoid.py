@@ -26,6 +26,7 @@ from statrl_drake.drake.scenario import (
 from statrl_drake.drake.tasks import TASKS, make_env
 from statrl_drake.features import LinearStateFeatures
 from statrl_drake.policies import DeterministicLinearPolicy
+from statrl_drake.rollout import FunctionSampler
 
 DEG = 180.0 / math.pi
 
@@ -184,7 +185,7 @@ def test_joint_limits_hold_under_extreme_targets(env9):
     low = np.array([handle.plant.GetJointByName(j).position_lower_limits()[0] for j in JOINTS])
     high = np.array([handle.plant.GetJointByName(j).position_upper_limits()[0] for j in JOINTS])
     policy = env9.linear_policy()
-    sampler = lambda rng: 1000.0 * rng.normal(size=policy.n_params)  # noqa: E731
+    sampler = FunctionSampler(lambda rng: 1000.0 * rng.normal(size=policy.n_params))
     episodes, info = env9.rollout_with_info(
         policy, 3, 60, np.random.default_rng(0), param_sampler=sampler
     )
@@ -208,7 +209,11 @@ def test_two_joint_variant_keeps_the_rest_of_the_body_still(env2):
     )
     policy = env2.linear_policy()
     episodes, info = env2.rollout_with_info(
-        policy, 2, 30, np.random.default_rng(0), param_sampler=lambda r: r.normal(size=8)
+        policy,
+        2,
+        30,
+        np.random.default_rng(0),
+        param_sampler=FunctionSampler(lambda r: r.normal(size=8)),
     )
     assert np.ptp(info.states[..., 0]) > 0.5  # the arm moved
     handle, context = drake_plant(env2.scenario)
@@ -316,7 +321,11 @@ def test_reward_equals_the_formula_at_known_configurations(env9):
 def test_rollout_rewards_are_distance_and_cost_of_the_logs(env2):
     policy = env2.linear_policy()
     episodes, info = env2.rollout_with_info(
-        policy, 2, 30, np.random.default_rng(4), param_sampler=lambda r: r.normal(size=8)
+        policy,
+        2,
+        30,
+        np.random.default_rng(4),
+        param_sampler=FunctionSampler(lambda r: r.normal(size=8)),
     )
     d = env2.hand_distance(info.states[:, 1:])
     q = info.states[:, :-1, :2]
@@ -345,8 +354,7 @@ def test_pgpe_parameters_per_episode_and_determinism(env9):
     policy = env9.linear_policy()
     eta, tau = np.random.default_rng(0).normal(size=162), np.ones(162)
 
-    def sampler(rng):
-        return eta + tau * rng.normal(size=162)
+    sampler = FunctionSampler(lambda rng: eta + tau * rng.normal(size=162))
 
     a = env9.rollout(policy, 3, 20, np.random.default_rng(7), param_sampler=sampler)
     b = env9.rollout(policy, 3, 20, np.random.default_rng(7), param_sampler=sampler)
@@ -368,7 +376,7 @@ def test_process_pool_builds_the_task_class():
 
     env = make_env("humanoid_2dof")
     policy = env.linear_policy()
-    sampler = _normal_8
+    sampler = FunctionSampler(_normal_8)
     serial = env.rollout(policy, 4, 15, np.random.default_rng(9), param_sampler=sampler)
     with RolloutPool("humanoid_2dof", n_workers=2) as pool:
         pooled = pool.rollout(policy, 4, 15, np.random.default_rng(9), param_sampler=sampler)
@@ -391,7 +399,11 @@ def test_wrong_action_or_state_dimension_is_a_clear_error(env2):
         )
     with pytest.raises(ValueError, match="params has 7 entries, expected 8"):
         env2.rollout(
-            env2.linear_policy(), 1, 5, np.random.default_rng(0), param_sampler=lambda r: np.ones(7)
+            env2.linear_policy(),
+            1,
+            5,
+            np.random.default_rng(0),
+            param_sampler=FunctionSampler(lambda r: np.ones(7)),
         )
 
 

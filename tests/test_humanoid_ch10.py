@@ -12,6 +12,7 @@ from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.drake.tasks import make_env
 from statrl_drake.model_based import collect_transitions, m_pgpe
 from statrl_drake.policies import GaussianPrior
+from statrl_drake.rollout import FunctionSampler
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +82,11 @@ def test_actuator_noise_is_validated():
 def test_recorded_actions_are_the_policys_and_commands_carry_the_noise(env2):
     policy = RandomTargetPolicy(env2)
     ep, info = env2.rollout_with_info(
-        policy, 6, 40, np.random.default_rng(3), initial_state_sampler=env2.sample_uniform_state
+        policy,
+        6,
+        40,
+        np.random.default_rng(3),
+        initial_state_sampler=FunctionSampler(env2.sample_uniform_state),
     )
     a = ep.actions
     low, high = env2.action_low, env2.action_high
@@ -100,7 +105,7 @@ def test_recorded_actions_are_the_policys_and_commands_carry_the_noise(env2):
 
 def test_observation_reward_equals_the_engines_reward(env2):
     for sampler, policy in (
-        (env2.sample_uniform_state, RandomTargetPolicy(env2)),
+        (FunctionSampler(env2.sample_uniform_state), RandomTargetPolicy(env2)),
         (None, env2.linear_policy(np.random.default_rng(0).standard_normal(8))),
     ):
         ep = env2.rollout(policy, 3, 30, np.random.default_rng(1), initial_state_sampler=sampler)
@@ -115,7 +120,7 @@ def test_observation_reward_nine_joints_equals_the_engines_reward():
         2,
         20,
         np.random.default_rng(2),
-        initial_state_sampler=env9.sample_uniform_state,
+        initial_state_sampler=FunctionSampler(env9.sample_uniform_state),
     )
     r = env9.observation_reward(*_transitions(ep)).reshape(ep.rewards.shape)
     np.testing.assert_allclose(r, ep.rewards, rtol=0, atol=1e-12)
@@ -131,21 +136,29 @@ def test_uniform_start_states_and_same_seed_same_rollouts(env2):
     assert (
         obs[:, 0].min() < env2.action_low[0] + 0.2 and obs[:, 0].max() > env2.action_high[0] - 0.2
     )
-    kw = dict(initial_state_sampler=env2.sample_uniform_state)
+    kw = dict(initial_state_sampler=FunctionSampler(env2.sample_uniform_state))
     a = env2.rollout(RandomTargetPolicy(env2), 3, 20, np.random.default_rng(5), **kw)
     b = env2.rollout(RandomTargetPolicy(env2), 3, 20, np.random.default_rng(5), **kw)
     np.testing.assert_array_equal(a.states, b.states)
     np.testing.assert_array_equal(a.actions, b.actions)
-    with pytest.raises(ValueError, match="plant state of 4"):
+    with pytest.raises(ValueError, match="plant states of 4"):
         env2.rollout(
-            RandomTargetPolicy(env2), 1, 5, rng, initial_state_sampler=lambda r: np.zeros(3)
+            RandomTargetPolicy(env2),
+            1,
+            5,
+            rng,
+            initial_state_sampler=FunctionSampler(lambda r: np.zeros(3)),
         )
 
 
 def test_model_env_of_the_task_and_m_pgpe_on_a_collected_budget(env2):
     rng = np.random.default_rng(0)
     real = env2.rollout(
-        RandomTargetPolicy(env2), 4, 25, rng, initial_state_sampler=env2.sample_uniform_state
+        RandomTargetPolicy(env2),
+        4,
+        25,
+        rng,
+        initial_state_sampler=FunctionSampler(env2.sample_uniform_state),
     )
     X, Y = collect_transitions(real)
     model = GaussianProcessModel(max_train_samples=60, max_iter=20, random_state=0)
@@ -169,12 +182,12 @@ def test_model_env_of_the_task_and_m_pgpe_on_a_collected_budget(env2):
         real_episodes=real,
         model_env=env2.model_env,
         test_every=2,
-        progress=lambda k, score: seen.append((k, score is not None)),
+        callback=lambda step: seen.append((step.iteration, step.test_return is not None)),
     )
     assert result.model.x_train_.shape == (60, 6)
     np.testing.assert_array_equal(result.test_iterations, [0, 2, 3])
     assert result.test_returns.shape == (3,) and np.all(np.isfinite(result.test_returns))
-    assert seen == [(1, False), (2, True), (3, True)]
+    assert seen == [(0, False), (1, True), (2, True)]
     assert result.real_episodes is real
     # The task's model env starts where the task starts and keeps angles at the stops.
     sim = env2.model_env(result.model)

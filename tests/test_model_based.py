@@ -350,6 +350,21 @@ def test_m_pgpe_fits_a_clone_and_leaves_the_callers_model_alone():
     np.testing.assert_array_equal(result.model.weights_, expected.weights_)
 
 
+def test_m_pgpe_callback_sees_each_update_and_can_stop():
+    seen = []
+
+    def stop_after_three(step):
+        seen.append((step.iteration, step.test_return, step.current.params.copy()))
+        return step.iteration == 2
+
+    result = _m_pgpe(LinearGaussianModel(), n_iterations=10, n_artificial=50, n_baseline=50,
+                     test_episodes=5, test_every=2, callback=stop_after_three)  # fmt: skip
+    assert [k for k, _, _ in seen] == [0, 1, 2] and result.search.n_iterations == 3
+    assert seen[0][1] is None and seen[1][1] == result.test_returns[1]  # update 2 was tested
+    np.testing.assert_array_equal(seen[2][2], result.search.final_params)
+    np.testing.assert_array_equal(result.test_iterations, [0, 2])
+
+
 def test_m_pgpe_policy_collection_uses_the_initial_prior():
     result = _m_pgpe(LinearGaussianModel(), collection="policy", n_iterations=2, test_episodes=0)
     assert result.real_episodes.policy_params.shape == (20, 6)

@@ -6,6 +6,7 @@ import pytest
 from statrl_drake import importance
 from statrl_drake.envs.toy import LinearStateFeatures, LinearToyTask
 from statrl_drake.policies import DeterministicLinearPolicy, GaussianPrior
+from statrl_drake.rollout import Sampler
 from statrl_drake.search.common import DEVIATION_RESET, reset_nonpositive
 from statrl_drake.search.pgpe import pgpe, pgpe_gradient
 
@@ -218,7 +219,7 @@ def test_callback_stops_and_inputs_are_not_modified():
         gamma=GAMMA,
         learning_rate=0.1,
         rng=np.random.default_rng(3),
-        callback=lambda k, p, est: seen.append(k) or k == 4,
+        callback=lambda step: seen.append(step.iteration) or step.iteration == 4,
     )
     assert res.n_iterations == 5 and seen == [0, 1, 2, 3, 4]
     np.testing.assert_array_equal(prior.params, [-1.0, 1.0])
@@ -333,8 +334,10 @@ def test_gaussian_prior_density_score_and_sampling():
     big = prior.sample(200000, rng)
     np.testing.assert_allclose(big.mean(axis=0), prior.eta, atol=0.02)
     np.testing.assert_allclose(big.std(axis=0), prior.tau, rtol=0.01)
-    assert prior(np.random.default_rng(1)).shape == (3,)
-    assert prior(4, np.random.default_rng(1)).shape == (4, 3)
+    assert isinstance(prior, Sampler)  # the one sampler protocol, sample(n, rng)
+    np.testing.assert_array_equal(
+        prior.sample(1, np.random.default_rng(1))[0], prior.sample(4, np.random.default_rng(1))[0]
+    )
     with pytest.raises(ValueError, match="tau has 2 entries"):
         GaussianPrior([0.0, 0.0, 0.0], [1.0, 1.0])
     with pytest.raises(ValueError, match=r"thetas has shape \(2, 2\)"):
@@ -419,16 +422,20 @@ def test_schedule_callback_rows_test_episodes_and_stop():
                   reuse="all", updates_per_batch=5)  # fmt: skip
     seen = []
 
-    def record(j, prior, estimate):
-        seen.append((j, estimate.n_samples))
+    tested = []
+
+    def record(step):
+        seen.append((step.iteration, step.estimate.n_samples))
+        tested.append(step.test_return)
 
     res = pgpe(ENV, POLICY, TARGET, rng=np.random.default_rng(2), test_episodes=3,
                callback=record, **kwargs)  # fmt: skip
     assert seen == [(j, 4 * (j // 5 + 1)) for j in range(15)]
     assert res.test_returns.shape == (16,)
+    np.testing.assert_array_equal(tested, res.test_returns[1:])  # the update's own test
     env = CountingEnv()
     stopped = pgpe(env, POLICY, TARGET, rng=np.random.default_rng(2),
-                   callback=lambda j, p, est: j == 6, **kwargs)  # fmt: skip
+                   callback=lambda step: step.iteration == 6, **kwargs)  # fmt: skip
     # Stopping in the second batch's updates draws no third batch; learning is unchanged.
     assert stopped.n_iterations == 7 and env.episodes == 8
     np.testing.assert_array_equal(stopped.params, res.params[:8])

@@ -81,7 +81,7 @@ def test_exact_prior_return_matches_monte_carlo():
     peer = peer_benchmark_lq()
     prior = GaussianPrior(np.array([-0.7]), 0.1)
     policy = DeterministicLinearPolicy(LinearStateFeatures())
-    ep = peer.rollout(policy, 20_000, 20, np.random.default_rng(1), param_sampler=prior.sample)
+    ep = peer.rollout(policy, 20_000, 20, np.random.default_rng(1), param_sampler=prior)
     r = ep.returns(0.9)
     _within(r.mean(), r.std() / np.sqrt(r.size), peer.expected_return_prior(-0.7, 0.1, 20))
     np.testing.assert_allclose(ep.states[:, 0, 0], 10.0)
@@ -339,9 +339,9 @@ def test_driver_is_deterministic_and_test_episodes_do_not_change_learning(task):
 def test_driver_resets_a_negative_sigma_and_stops_on_callback(task):
     seen = []
 
-    def stop_after_two(k, policy, estimate):
-        seen.append((k, policy.sigma, estimate.baseline))
-        return k == 1
+    def stop_after_two(step):
+        seen.append((step.iteration, step.current.sigma, step.estimate.baseline))
+        return step.iteration == 1
 
     result = _run(task, step="plain", learning_rate=5.0, callback=stop_after_two)
     assert result.n_iterations == 2 and len(seen) == 2

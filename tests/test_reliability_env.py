@@ -24,6 +24,7 @@ from statrl_drake.drake.scenario import (
 )
 from statrl_drake.drake.tasks import make_env
 from statrl_drake.policies import UniformPolicy
+from statrl_drake.rollout import FunctionSampler
 
 
 @pytest.fixture(autouse=True)
@@ -49,7 +50,7 @@ def _spinning_start(env: DrakeEnv, speed: float = 1e5, from_episode: int = 1):
         calls["n"] += 1
         return x
 
-    return sample
+    return FunctionSampler(sample)
 
 
 def _cartpole(limits: Limits | None = None, **kwargs) -> DrakeEnv:

@@ -14,6 +14,7 @@ from statrl_drake.drake.tasks import make_env
 gymnasium = pytest.importorskip("gymnasium")
 
 from statrl_drake.drake.gym import make_gym_env  # noqa: E402
+from statrl_drake.rollout import FunctionSampler  # noqa: E402
 
 SCENARIOS = sorted(path.stem for path in systems_dir().glob("*.yaml"))
 NOT_CONTROL_TASKS = {
@@ -65,7 +66,11 @@ def test_a_humanoid_step_earns_the_engines_reward(name):
             return np.tile(target, (len(states), 1))
 
     episodes = env.rollout(
-        Constant(), 1, 6, np.random.default_rng(0), initial_state_sampler=lambda rng: x0
+        Constant(),
+        1,
+        6,
+        np.random.default_rng(0),
+        initial_state_sampler=FunctionSampler(lambda rng: x0),
     )
     np.testing.assert_allclose(rewards, episodes.rewards[0], rtol=1e-9, atol=1e-12)
 

@@ -224,7 +224,7 @@ def test_driver_on_policy_rwr_and_callback_nu():
     seen = []
     rwr(_ReachZero(), _policy(sigma=1.0), n_iterations=3, n_episodes=10, horizon=5,
         gamma=GAMMA, rng=np.random.default_rng(1), nu="iwcv",
-        callback=lambda k, p, info: seen.append(info["nu"]))  # fmt: skip
+        callback=lambda step: seen.append(step.info["nu"]))  # fmt: skip
     assert len(seen) == 3 and all(len(v) == 1 and v[0] in (0, 0.25, 0.5, 0.75, 1) for v in seen)
     result = rwr(_ReachZero(), _policy(sigma=1.0), n_iterations=3, n_episodes=5, horizon=5,
                  gamma=GAMMA, rng=np.random.default_rng(1), reuse=None)  # fmt: skip

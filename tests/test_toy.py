@@ -5,6 +5,7 @@ import pytest
 
 from statrl_drake.envs.toy import LinearStateFeatures, LinearToyTask
 from statrl_drake.policies import DeterministicLinearPolicy, GaussianLinearPolicy, GaussianPrior
+from statrl_drake.rollout import FunctionSampler
 
 ENV = LinearToyTask()
 FEATURES = LinearStateFeatures()
@@ -95,11 +96,12 @@ def test_optimal_gain_is_a_maximum():
     assert best >= ENV.expected_return_linear(grid, 10).max() - 1e-9
 
 
-def test_per_episode_parameters_both_sampler_conventions():
+def test_per_episode_parameters_one_draw_function_or_the_prior():
     prior = GaussianPrior([-0.5], 0.3)
     batched = ENV.rollout(deterministic(), 6, 3, np.random.default_rng(5), param_sampler=prior)
+    one_at_a_time = FunctionSampler(lambda rng: prior.sample(1, rng)[0])
     per_episode = ENV.rollout(
-        deterministic(), 6, 3, np.random.default_rng(5), param_sampler=lambda rng: prior(rng)
+        deterministic(), 6, 3, np.random.default_rng(5), param_sampler=one_at_a_time
     )
     assert batched.policy_params.shape == (6, 1) and batched.logp_behavior is None
     np.testing.assert_array_equal(batched.policy_params, per_episode.policy_params)
@@ -146,7 +148,11 @@ def test_bad_inputs_raise_clear_errors():
     with pytest.raises(ValueError, match=r"expected \(2, B\)"):
         ENV.rollout(deterministic(), 2, 5, rng, param_sampler=WrongCount())
     with pytest.raises(ValueError, match="params has shape"):
-        ENV.rollout(deterministic(), 2, 5, rng, param_sampler=lambda r: np.zeros(3))
+        ENV.rollout(
+            deterministic(), 2, 5, rng, param_sampler=FunctionSampler(lambda r: np.zeros(3))
+        )
+    with pytest.raises(TypeError, match=r"sample\(n, rng\).*FunctionSampler"):
+        ENV.rollout(deterministic(), 2, 5, rng, param_sampler=lambda r: np.zeros(1))
     with pytest.raises(ValueError, match="noise_std"):
         LinearToyTask(noise_std=-1.0)
     with pytest.raises(ValueError, match="state_dim"):

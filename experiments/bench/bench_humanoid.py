@@ -38,6 +38,7 @@ from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 from statrl_drake.drake.humanoid import JOINTS, HumanoidReach
 from statrl_drake.drake.scenario import Scenario, load_scenario
 from statrl_drake.drake.tasks import make_env
+from statrl_drake.rollout import FunctionSampler
 
 
 @dataclass
@@ -68,7 +69,7 @@ def initial_prior_sampler(n_params: int, seed: int = 0, scale: float = 1.0):
     def sample(rng: np.random.Generator) -> np.ndarray:
         return scale * (eta + rng.normal(size=n_params))
 
-    return sample
+    return FunctionSampler(sample)
 
 
 def policies(env: HumanoidReach):

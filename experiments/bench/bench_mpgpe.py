@@ -59,6 +59,7 @@ def main() -> None:
     from statrl_drake.drake.model_rollout import ModelDiagram
     from statrl_drake.model_based import collect_transitions
     from statrl_drake.policies import GaussianPrior
+    from statrl_drake.rollout import FunctionSampler
     from statrl_drake.search.pgpe import pgpe_gradient
 
     print(f"uptime: {os.getloadavg()}  BLAS threads: {args.threads}")
@@ -70,7 +71,7 @@ def main() -> None:
         args.trajectories,
         100,
         rng,
-        initial_state_sampler=env.sample_uniform_state,
+        initial_state_sampler=FunctionSampler(env.sample_uniform_state),
     )
     print(f"real random trajectories: {args.trajectories} in {time.perf_counter() - t:.1f} s")
     X, Y = collect_transitions(real)

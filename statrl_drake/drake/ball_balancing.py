@@ -56,7 +56,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, VectorLogSink
 
 from statrl_drake.data import Episodes
-from statrl_drake.drake.env import add_plant
+from statrl_drake.drake.plant import add_plant
 from statrl_drake.drake.scenario import (
     Actuator,
     PlantSpec,
@@ -68,6 +68,7 @@ from statrl_drake.drake.scenario import (
 from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.features import GaussianKernel
 from statrl_drake.policies import GaussianLinearPolicy
+from statrl_drake.rollout import FunctionSampler, draw_one
 from statrl_drake.search.rwr import IndependentPolicies
 
 __all__ = [
@@ -592,8 +593,10 @@ class BallBalancing:
         """Episodes and a :class:`BallRollout` each.
 
         Episode ``k`` draws from its own child generator (``rng.spawn``): the start state,
-        then the optional ``param_sampler(rng) -> params`` (a parameter vector of ``policy``
-        for this episode, as for CMA-ES), then the policy's actions.
+        then the optional ``param_sampler``'s parameter vector of ``policy`` for this
+        episode (``param_sampler.sample(1, rng)[0]``, the
+        :class:`~statrl_drake.rollout.Sampler` protocol of every env), then the policy's
+        actions.
         """
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
@@ -607,7 +610,7 @@ class BallBalancing:
         for child in rng.spawn(int(n_episodes)):
             x0 = self.sample_initial_state(child)
             if param_sampler is not None:
-                policy.params = np.asarray(param_sampler(child), dtype=float)
+                policy.params = draw_one(param_sampler, child)
             s, a, _ = self._run(policy, child, horizon, x0)
             states.append(s)
             actions.append(a)
@@ -671,7 +674,7 @@ class BallBalancing:
             MeshcatVisualizerParams,
         )
 
-        sampler = None if params is None else (lambda rng: np.asarray(params, dtype=float))
+        sampler = None if params is None else FunctionSampler(lambda rng: np.asarray(params))
         rng = np.random.default_rng(seed)
         _, infos = self.rollout_with_info(policy, 1, None, rng, sampler, trace=True)
         info = infos[0]

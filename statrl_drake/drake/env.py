@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,6 +55,7 @@ from statrl_drake.drake.rewards import StepData
 from statrl_drake.drake.scenario import Scenario, load_scenario
 from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.drake.systems import SimulationDiverged as _StateDiverged
+from statrl_drake.rollout import Sampler, check_sampler, draw_one
 
 __all__ = [
     "DrakeEnv",
@@ -69,7 +69,8 @@ __all__ = [
     "make_observer",
 ]
 
-ParamSampler = Callable[[np.random.Generator], np.ndarray]
+ParamSampler = Sampler
+"""The sampler protocol of :mod:`statrl_drake.rollout`: ``sample(n, rng) -> (n, B)``."""
 
 
 class RolloutError(RuntimeError):
@@ -326,15 +327,31 @@ class DrakeEnv:
             x[vi] = _uniform(rng, entry.velocity)
         return x
 
-    def _checked_initial_state(self, x0) -> np.ndarray:
+    def _checked_initial_state(self, x0, where: str = "initial_state_sampler") -> np.ndarray:
         x = np.asarray(x0, dtype=float).reshape(-1)
         n = self._probe.n_state
         if x.shape != (n,) or not np.all(np.isfinite(x)):
             raise ValueError(
-                f"initial_state_sampler must return a finite plant state of {n} entries "
+                f"{where} must give finite plant states of {n} entries "
                 f"({', '.join(self._probe.state_names)}), got {np.asarray(x0)!r}"
             )
         return x
+
+    def _start_states(self, initial_states, sampler, n: int) -> np.ndarray | None:
+        """The checked ``(n, nx)`` ``initial_states``, or ``None`` to draw them per episode."""
+        if sampler is not None:
+            check_sampler("initial_state_sampler", sampler)
+        if initial_states is None:
+            return None
+        if sampler is not None:
+            raise ValueError("give initial_states or initial_state_sampler, not both")
+        x = np.asarray(initial_states, dtype=float)
+        if x.ndim != 2 or x.shape[0] != n:
+            raise ValueError(
+                f"initial_states has shape {x.shape}, expected ({n}, {self._probe.n_state}): "
+                "one plant state per episode"
+            )
+        return np.array([self._checked_initial_state(row, "initial_states") for row in x])
 
     # ----------------------------------------------------------------- build
     def build_diagram(self, policy, builder: DiagramBuilder | None = None) -> TaskParts:
@@ -444,8 +461,9 @@ class DrakeEnv:
         horizon: int | None,
         rng: np.random.Generator,
         *,
-        param_sampler: ParamSampler | None = None,
-        initial_state_sampler: Callable[[np.random.Generator], np.ndarray] | None = None,
+        param_sampler: Sampler | None = None,
+        initial_state_sampler: Sampler | None = None,
+        initial_states: np.ndarray | None = None,
     ) -> Episodes:
         """Simulate ``n_episodes`` episodes of ``horizon`` control steps.
 
@@ -460,14 +478,19 @@ class DrakeEnv:
         rng:
             numpy Generator; it draws one seed per episode.
         param_sampler:
-            Optional ``param_sampler(rng) -> params``, called once per episode with the
-            episode's generator (PGPE draws the policy parameters per episode); the draws
-            go into ``Episodes.policy_params``. Without it every episode uses
-            ``policy.params``.
+            Optional sampler of policy parameters, ``sample(n, rng) -> (n, B)``
+            (:class:`~statrl_drake.rollout.Sampler`, e.g. a
+            :class:`~statrl_drake.policies.GaussianPrior`). Each episode draws its own,
+            ``param_sampler.sample(1, episode_rng)[0]``, with its generator, after its start
+            state (PGPE draws the policy parameters per episode); the draws go into
+            ``Episodes.policy_params``. Without it every episode uses ``policy.params``.
         initial_state_sampler:
-            Optional ``initial_state_sampler(rng) -> x0``, a plant state ``[q; v]`` drawn
-            with the episode's generator before anything else; the scenario's
+            Optional sampler of plant states ``[q; v]`` (the same protocol), asked for one
+            per episode with the episode's generator before anything else; the scenario's
             ``initial_state`` box otherwise (:meth:`sample_initial_state`).
+        initial_states:
+            Optional ``(N, nx)`` plant states, one per episode (then nothing is drawn for
+            them): the start states given outright, as the numpy envs take them.
 
         Returns
         -------
@@ -499,6 +522,7 @@ class DrakeEnv:
             rng,
             param_sampler=param_sampler,
             initial_state_sampler=initial_state_sampler,
+            initial_states=initial_states,
         )
         return episodes
 
@@ -509,8 +533,9 @@ class DrakeEnv:
         horizon: int | None,
         rng: np.random.Generator,
         *,
-        param_sampler: ParamSampler | None = None,
-        initial_state_sampler: Callable[[np.random.Generator], np.ndarray] | None = None,
+        param_sampler: Sampler | None = None,
+        initial_state_sampler: Sampler | None = None,
+        initial_states: np.ndarray | None = None,
     ) -> tuple[Episodes, RolloutInfo]:
         """:meth:`rollout`, also returning the logged plant states and commands."""
         if not isinstance(rng, np.random.Generator):
@@ -523,6 +548,7 @@ class DrakeEnv:
             horizon,
             param_sampler=param_sampler,
             initial_state_sampler=initial_state_sampler,
+            initial_states=initial_states,
         )
 
     def rollout_seeded(
@@ -531,25 +557,33 @@ class DrakeEnv:
         seeds: np.ndarray,
         horizon: int | None,
         *,
-        param_sampler: ParamSampler | None = None,
-        initial_state_sampler: Callable[[np.random.Generator], np.ndarray] | None = None,
+        param_sampler: Sampler | None = None,
+        initial_state_sampler: Sampler | None = None,
+        initial_states: np.ndarray | None = None,
     ) -> tuple[Episodes, RolloutInfo]:
         """One episode per seed (episode ``k`` uses ``np.random.default_rng(seeds[k])``)."""
         t_max = self.horizon if horizon is None else _positive_int("horizon", horizon)
+        seeds = np.asarray(seeds, dtype=np.int64)
+        starts = self._start_states(initial_states, initial_state_sampler, seeds.size)
+        if param_sampler is not None:
+            check_sampler("param_sampler", param_sampler)
         built = self._build(policy)
         self._check_policy(policy, built)
         pol_sys = built.policy_system
         states, obs_seen, raw_actions, commands, logps, params = [], [], [], [], [], []
         frames: list[tuple[np.ndarray, np.ndarray]] = []
         decision_times: list[np.ndarray] = []
-        for k, seed in enumerate(np.asarray(seeds, dtype=np.int64)):
+        for k, seed in enumerate(seeds):
             episode_rng = np.random.default_rng(int(seed))
-            if initial_state_sampler is None:
+            if starts is not None:
+                x0 = starts[k]
+            elif initial_state_sampler is None:
                 x0 = self.sample_initial_state(episode_rng)
             else:
-                x0 = self._checked_initial_state(initial_state_sampler(episode_rng))
+                x0 = draw_one(initial_state_sampler, episode_rng, "initial_state_sampler")
+                x0 = self._checked_initial_state(x0)
             if param_sampler is not None:
-                theta = np.asarray(param_sampler(episode_rng), dtype=float).reshape(-1)
+                theta = draw_one(param_sampler, episode_rng)
             else:
                 theta = np.asarray(pol_sys.policy.params, dtype=float)
             try:

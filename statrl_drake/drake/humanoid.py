@@ -570,8 +570,9 @@ class HumanoidReach(DrakeEnv):
         §10.3.2.2 collects M-PGPE's data from start states "uniform over S"; the book bounds
         neither S nor the velocities. We take the targets' box for the angles; ``speed = 0``
         (the default) starts at rest. ``speed`` is a number or one half-width per commanded
-        joint. Pass as ``rollout(..., initial_state_sampler=...)`` (with
-        :func:`functools.partial` for a non-zero ``speed``). Random numbers, in order: the
+        joint. Pass as ``rollout(..., initial_state_sampler=FunctionSampler(...))``
+        (:class:`statrl_drake.rollout.FunctionSampler`, with :func:`functools.partial` for
+        a non-zero ``speed``). Random numbers, in order: the
         angles, then the velocities (only when some ``speed > 0``).
         """
         half = np.broadcast_to(np.asarray(speed, dtype=float), (len(self._command_joints),))

@@ -37,6 +37,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from statrl_drake.drake.diagram import add_task
 from statrl_drake.drake.env import DrakeEnv
+from statrl_drake.rollout import FunctionSampler
 
 __all__ = ["record", "external_script_urls", "embedded_commands"]
 
@@ -107,7 +108,7 @@ def record(
     """
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    sampler = None if params is None else (lambda rng: np.asarray(params, dtype=float))
+    sampler = None if params is None else FunctionSampler(lambda rng: np.asarray(params))
     meshcat = Meshcat(MeshcatParams(host="localhost"))
     try:
         if env.scenario.plant.kind == "multibody":

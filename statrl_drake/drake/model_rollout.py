@@ -282,7 +282,7 @@ class ModelDiagram:
         """Roll ``n_episodes`` artificial episodes of ``horizon`` steps through the diagram.
 
         Arguments, random draws and result are those of :meth:`ModelEnv.rollout
-        <statrl_drake.model_based.ModelEnv.rollout>` (same seed, same Episodes). The policy
+        <statrl_drake.envs.model.ModelEnv.rollout>` (same seed, same Episodes). The policy
         must have ``action_dim``. ``logp_behavior`` (stochastic policies without
         ``param_sampler``) is computed from the logs, per step on the same arrays as the
         numpy loop.

@@ -15,9 +15,9 @@ import os
 import numpy as np
 
 from statrl_drake.data import Episodes
-from statrl_drake.drake.env import DrakeEnv, ParamSampler
+from statrl_drake.drake.env import DrakeEnv
 from statrl_drake.drake.tasks import TASKS
-from statrl_drake.rollout import check_count
+from statrl_drake.rollout import FixedSamples, Sampler, check_count
 
 __all__ = ["RolloutPool"]
 
@@ -33,10 +33,27 @@ def _worker_init(source: str, parent_pid: int) -> None:
     _WORKER_ENV = TASKS[source]() if source in TASKS else DrakeEnv(source)
 
 
-def _worker_rollout(policy, seeds, horizon, param_sampler):
+def _worker_rollout(policy, seeds, horizon, param_sampler, state_sampler=None, states=None):
     assert _WORKER_ENV is not None
-    episodes, _ = _WORKER_ENV.rollout_seeded(policy, seeds, horizon, param_sampler=param_sampler)
+    episodes, _ = _WORKER_ENV.rollout_seeded(
+        policy,
+        seeds,
+        horizon,
+        param_sampler=param_sampler,
+        initial_state_sampler=state_sampler,
+        initial_states=states,
+    )
     return episodes
+
+
+def _share(sampler, size: int):
+    """The part of ``sampler`` one worker's ``size`` episodes use: a
+    :class:`~statrl_drake.rollout.FixedSamples` hands its next ``size`` rows to that worker
+    (a copy of the whole list in every worker would restart at its first row); any other
+    sampler draws from each episode's own generator and is shipped as it is."""
+    if isinstance(sampler, FixedSamples):
+        return FixedSamples(sampler.sample(size, None))
+    return sampler
 
 
 class RolloutPool:
@@ -77,13 +94,31 @@ class RolloutPool:
         horizon: int | None,
         rng: np.random.Generator,
         *,
-        param_sampler: ParamSampler | None = None,
+        param_sampler: Sampler | None = None,
+        initial_state_sampler: Sampler | None = None,
+        initial_states: np.ndarray | None = None,
     ) -> Episodes:
+        """:meth:`DrakeEnv.rollout <statrl_drake.drake.env.DrakeEnv.rollout>` over the
+        workers, with the same arguments and the same result."""
         n = check_count("n_episodes", n_episodes)
         seeds = rng.integers(0, 2**63 - 1, size=n)
-        chunks = [c for c in np.array_split(seeds, self.n_workers) if c.size]
+        if initial_states is not None:
+            initial_states = np.asarray(initial_states, dtype=float)
+            if initial_states.ndim != 2 or initial_states.shape[0] != n:
+                raise ValueError(
+                    f"initial_states has shape {initial_states.shape}, expected ({n}, nx)"
+                )
+        chunks = [c for c in np.array_split(np.arange(n), self.n_workers) if c.size]
         futures = [
-            self._executor.submit(_worker_rollout, policy, c, horizon, param_sampler)
+            self._executor.submit(
+                _worker_rollout,
+                policy,
+                seeds[c],
+                horizon,
+                _share(param_sampler, c.size),
+                _share(initial_state_sampler, c.size),
+                None if initial_states is None else initial_states[c],
+            )
             for c in chunks
         ]
         return Episodes.concatenate([f.result() for f in futures])

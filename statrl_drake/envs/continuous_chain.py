@@ -153,8 +153,9 @@ class ContinuousChainWalk:
         ``param_sampler`` the policy's ``sample(states, rng)`` acts (with ``logp_behavior``
         from its ``log_prob`` if it is stochastic; the log-density is of the policy's
         unclipped action); with it, each episode's parameter vector is drawn once at its
-        start (``param_sampler.sample(n, rng)`` if it has one, else ``param_sampler(rng)``
-        per episode), stored in ``policy_params``, and acts through
+        start (one ``param_sampler.sample(n, rng)`` call, the
+        :class:`~statrl_drake.rollout.Sampler` protocol), stored in ``policy_params``, and
+        acts through
         ``policy.sample_with_params``. ``horizon=None`` uses :attr:`horizon`.
 
         ``rng`` draws, in this order: the start states (unless ``initial_states`` is given,

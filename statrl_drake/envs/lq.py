@@ -135,7 +135,8 @@ class LinearQuadraticTask:
         initial_states
             Optional ``(N,)`` or ``(N, 1)`` start states instead of the task's distribution.
         param_sampler
-            ``(n, rng) -> (n, B)`` (e.g. ``GaussianPrior.sample``): each episode runs its own
+            A :class:`~statrl_drake.rollout.Sampler`, ``sample(n, rng) -> (n, B)`` (e.g. a
+            ``GaussianPrior``): each episode runs its own
             parameter vector, drawn once at its start (§9.1), stored in
             ``Episodes.policy_params``; ``logp_behavior`` is then ``None`` (the density that
             matters is the prior's).

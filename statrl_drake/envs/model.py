@@ -183,9 +183,8 @@ class ModelEnv:
         initial_states
             Optional ``(N, ds)`` (or ``(N,)`` for ``ds = 1``) start states.
         param_sampler
-            ``(rng) -> (B,)``, or an object with ``sample(n, rng) -> (n, B)`` (used in
-            preference): one parameter vector per episode (PGPE, §9.1), stored in
-            ``policy_params``.
+            A :class:`~statrl_drake.rollout.Sampler`, ``sample(n, rng) -> (n, B)``: one
+            parameter vector per episode (PGPE, §9.1), stored in ``policy_params``.
 
         Returns
         -------

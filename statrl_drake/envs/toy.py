@@ -18,21 +18,20 @@ gradients that the book can only approximate with ``N = 1000`` samples are avail
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from statrl_drake.data import Episodes
 from statrl_drake.features.base import LinearStateFeatures
-from statrl_drake.rollout import check_count, check_rng, rollout_batched, start_states_1d
+from statrl_drake.rollout import Sampler, check_count, check_rng, rollout_batched, start_states_1d
 
 __all__ = ["LinearStateFeatures", "LinearToyTask", "ParamSampler"]
 
-ParamSampler = Callable[[np.random.Generator], np.ndarray]
-"""``(rng) -> (B,)``: one policy-parameter vector for one episode (PGPE, §9.1), the
-convention of the Drake envs. An object that also has ``sample(n, rng) -> (n, B)`` (such as
-:class:`~statrl_drake.policies.GaussianPrior`) is asked for all ``N`` at once instead."""
+ParamSampler = Sampler
+"""The one sampler protocol of :mod:`statrl_drake.rollout`: ``sample(n, rng) -> (n, B)``,
+one policy-parameter vector per episode (PGPE, §9.1), e.g.
+:class:`~statrl_drake.policies.GaussianPrior`."""
 
 
 @dataclass(frozen=True)
@@ -117,9 +116,10 @@ class LinearToyTask:
         initial_states
             Optional ``(N,)`` or ``(N, 1)`` start states instead of ``N(0, initial_std^2)``.
         param_sampler
-            ``(rng) -> (B,)``, or an object with ``sample(n, rng) -> (n, B)`` (used in
-            preference, one call for all episodes): each episode runs its own parameter
-            vector, drawn once at its start (§9.1) and stored in ``Episodes.policy_params``.
+            A :class:`~statrl_drake.rollout.Sampler`, ``sample(n, rng) -> (n, B)``, asked
+            once for all episodes (e.g. a :class:`~statrl_drake.policies.GaussianPrior`):
+            each episode runs its own parameter vector, drawn at its start (§9.1) and
+            stored in ``Episodes.policy_params``.
             For a deterministic
             policy ``logp_behavior`` is then ``None``: the density that importance weighting
             needs is the prior's, not the policy's.

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from statrl_drake.rollout import FixedSamples
+
 __all__ = ["CMAESResult", "cma_es"]
 
 
@@ -59,31 +61,10 @@ def _import_cma():
     return cma
 
 
-def _fixed_sampler(candidates: np.ndarray):
-    """A ``param_sampler`` handing out the rows of ``candidates`` in order.
-
-    Drake envs call it per episode as ``sample(rng) -> (B,)``; batched numpy envs once as
-    ``sample(n, rng) -> (n, B)``; both are served.
-    """
-    position = 0
-
-    def sample(*args) -> np.ndarray:
-        nonlocal position
-        n = int(args[0]) if len(args) == 2 else None
-        take = 1 if n is None else n
-        rows = candidates[position : position + take]
-        if rows.shape[0] != take:
-            raise RuntimeError("the env asked for more parameter vectors than candidates")
-        position += take
-        return rows[0] if n is None else rows
-
-    return sample
-
-
 def _evaluate(env, policy, params: np.ndarray, horizon: int, gamma: float, rng) -> np.ndarray:
-    episodes = env.rollout(
-        policy, params.shape[0], horizon, rng, param_sampler=_fixed_sampler(params)
-    )
+    # One candidate per episode, in order, through the one sampler protocol.
+    sampler = FixedSamples(params)
+    episodes = env.rollout(policy, params.shape[0], horizon, rng, param_sampler=sampler)
     return episodes.returns(gamma)
 
 

@@ -2,6 +2,8 @@
 
 - :class:`GradientEstimate`: one gradient estimate and the statistics it came with;
 - :class:`SearchResult`: the per-iteration history a learning driver returns;
+- :class:`SearchStep`: what every driver (REINFORCE, PGPE, RWR, M-PGPE) hands its
+  ``callback`` after each update, the one callback signature ``callback(step) -> bool``;
 - :func:`ascent_step`: the step rules ``theta <- theta + eps d`` (the book's) and the
   normalised one (ours, the drivers' default; see the function);
 - :func:`reset_nonpositive`: the §9.2.4.3 rule for deviations an update drives below zero;
@@ -16,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +30,9 @@ from statrl_drake.io import Saveable, state_array
 __all__ = [
     "DEVIATION_RESET",
     "GradientEstimate",
+    "SearchCallback",
     "SearchResult",
+    "SearchStep",
     "ReuseWindow",
     "ascent_step",
     "check_reuse",
@@ -75,6 +80,44 @@ class GradientEstimate:
     @property
     def norm(self) -> float:
         return float(np.linalg.norm(self.grad))
+
+
+@dataclass(frozen=True)
+class SearchStep:
+    """One update of a search driver, as its ``callback`` sees it.
+
+    Every driver of the package (:func:`~statrl_drake.search.reinforce.reinforce`,
+    :func:`~statrl_drake.search.pgpe.pgpe` and its schedules,
+    :func:`~statrl_drake.search.rwr.rwr`, :func:`~statrl_drake.model_based.m_pgpe`) calls
+    ``callback(step)`` after each update; a true return stops the run after it (the
+    result then holds the updates made so far).
+
+    Attributes
+    ----------
+    iteration : int
+        Index of the update just made, from 0: row ``iteration + 1`` of
+        ``SearchResult.params`` holds its result.
+    current : object
+        The learner's working object after the update: the policy (REINFORCE, RWR) or the
+        prior over policy parameters (PGPE, M-PGPE). Read it; do not modify it.
+    estimate : GradientEstimate or None
+        The gradient estimate of the update (``None`` for RWR, which fits instead). PGPE's
+        ``grad`` is divided by ``exp(max_log_weight)``, like ``SearchResult.gradient_norms``.
+    test_return : float or None
+        The return of this update's test episodes, if the driver ran any after it.
+    info : dict
+        Driver-specific extras (RWR: ``nu`` per subsystem and ``iwcv_scores``).
+    """
+
+    iteration: int
+    current: object
+    estimate: GradientEstimate | None = None
+    test_return: float | None = None
+    info: dict = dataclasses.field(default_factory=dict)
+
+
+SearchCallback = Callable[[SearchStep], "bool | None"]
+"""The one callback signature of the search drivers: ``callback(step: SearchStep)``."""
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,6 @@ vectorised over samples, and the driver's update (:func:`_window_gradient`) neve
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 
@@ -36,7 +35,9 @@ from statrl_drake.policies import GaussianPrior
 from statrl_drake.search.common import (
     DEVIATION_RESET,
     GradientEstimate,
+    SearchCallback,
     SearchResult,
+    SearchStep,
     ascent_step,
     check_baseline,
     check_driver_args,
@@ -289,7 +290,7 @@ def pgpe(
     step: str = "normalized",
     tau_reset: float = DEVIATION_RESET,
     test_episodes: int = 0,
-    callback: Callable[[int, GaussianPrior, GradientEstimate], bool | None] | None = None,
+    callback: SearchCallback | None = None,
     updates_per_batch: int = 1,
 ) -> SearchResult:
     """Run PGPE and its sample-reuse variants (§9.2, §9.3).
@@ -342,8 +343,8 @@ def pgpe(
     env
         Anything with ``rollout(policy, n_episodes, horizon, rng, param_sampler=...)``
         returning :class:`~statrl_drake.data.Episodes` with ``policy_params``; the sampler
-        passed is a copy of the current prior (callable as ``prior(rng)`` per episode, with
-        ``prior.sample(n, rng)`` for batched envs).
+        passed is a copy of the current prior (the :class:`~statrl_drake.rollout.Sampler`
+        protocol, ``sample(n, rng) -> (n, B)``).
     policy
         The deterministic policy the drawn parameters are plugged into (``n_params == B``).
     prior : GaussianPrior
@@ -375,11 +376,13 @@ def pgpe(
         none. With ``U`` in the hundreds that is many evaluations: to test only after each
         batch, leave this 0 and evaluate the rows ``params[U * (k + 1)]`` yourself.
     callback : callable, optional
-        ``callback(update, prior, estimate)`` after each update, ``update`` counting all
-        updates from 0 (batch ``update // U``; ``update % U == 0`` right after a new batch).
-        ``prior`` is the updated working copy (do not modify it); ``estimate.grad`` is
-        divided by ``exp(estimate.max_log_weight)``, like ``SearchResult.gradient_norms``.
-        Returning True stops the run (the remaining updates and batches are skipped).
+        ``callback(step)`` after each update, ``step`` a
+        :class:`~statrl_drake.search.common.SearchStep`: ``step.iteration`` counts all
+        updates from 0 (batch ``iteration // U``; ``iteration % U == 0`` right after a new
+        batch), ``step.current`` is the updated working copy of the prior (do not modify
+        it); ``step.estimate.grad`` is divided by ``exp(estimate.max_log_weight)``, like
+        ``SearchResult.gradient_norms``. Returning True stops the run (the remaining
+        updates and batches are skipped).
     updates_per_batch : int
         ``U >= 1``: updates after each new batch (the book's schedules: 100).
 
@@ -478,7 +481,9 @@ def pgpe(
                 )
             if callback is not None:
                 row = k * n_updates + u
-                if callback(row, prior, GradientEstimate(grad, xi, used, n_eff, m)):
+                estimate = GradientEstimate(grad, xi, used, n_eff, m)
+                tested = None if test is None else test[-1]
+                if callback(SearchStep(row, prior, estimate, tested)):
                     stop = True
                     break
         if stop:

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Callable
 
 import numpy as np
 
@@ -45,7 +44,9 @@ from statrl_drake.search.common import (
     DEVIATION_RESET,
     GradientEstimate,
     ReuseWindow,
+    SearchCallback,
     SearchResult,
+    SearchStep,
     ascent_step,
     check_driver_args,
     optimal_baseline,
@@ -159,7 +160,7 @@ def reinforce(
     step: str = "normalized",
     sigma_reset: float = DEVIATION_RESET,
     test_episodes: int = 0,
-    callback: Callable[[int, object, GradientEstimate], bool | None] | None = None,
+    callback: SearchCallback | None = None,
 ) -> SearchResult:
     """Policy-gradient ascent with REINFORCE estimates (§7.2) or natural gradients (§7.3).
 
@@ -224,8 +225,9 @@ def reinforce(
     test_episodes : int
         Fresh episodes per evaluation (0: none).
     callback : callable, optional
-        ``callback(iteration, policy, estimate)`` after each update (``policy`` is the
-        updated working copy; do not modify it). Returning True stops the run.
+        ``callback(step)`` after each update, ``step`` a
+        :class:`~statrl_drake.search.common.SearchStep` (``step.current`` is the updated
+        working copy of the policy; do not modify it). Returning True stops the run.
 
     Returns
     -------
@@ -301,7 +303,8 @@ def reinforce(
             test.append(_evaluate(env, policy, test_episodes, horizon, gamma, test_rng))
         if callback is not None:
             estimate = GradientEstimate(direction, xi, episodes.n_episodes, n_eff, m)
-            if callback(k, policy, estimate):
+            step_info = SearchStep(k, policy, estimate, None if test is None else test[-1])
+            if callback(step_info):
                 break
 
     return SearchResult(

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import copy
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,7 +52,13 @@ import numpy as np
 from statrl_drake import importance as _iw
 from statrl_drake.data import Episodes
 from statrl_drake.policies import GaussianLinearPolicy
-from statrl_drake.search.common import SearchResult, check_reuse, positive_int
+from statrl_drake.search.common import (
+    SearchCallback,
+    SearchResult,
+    SearchStep,
+    check_reuse,
+    positive_int,
+)
 from statrl_drake.value.model_selection import episode_folds
 from statrl_drake.value.solvers import IllConditionedWarning, guarded_solve
 
@@ -467,7 +473,7 @@ def rwr(
     scheme: str = "adaptive",
     ridge: float = 0.0,
     test_episodes: int = 0,
-    callback: Callable[[int, object, dict], bool | None] | None = None,
+    callback: SearchCallback | None = None,
 ) -> SearchResult:
     """RWR (§8.1) and its sample-reuse variants NIW, PIW, AIW and RRR (§8.2).
 
@@ -505,8 +511,10 @@ def rwr(
     test_episodes : int
         Fresh episodes scoring each policy (``SearchResult.test_returns``).
     callback : callable, optional
-        ``callback(iteration, policy, info)`` after each update, ``info`` holding ``nu``
-        (one per subsystem) and ``iwcv_scores``; returning True stops the run.
+        ``callback(step)`` after each update, ``step`` a
+        :class:`~statrl_drake.search.common.SearchStep` whose ``current`` is the updated
+        policy, ``estimate`` ``None`` (RWR fits, it has no gradient) and ``info`` holds
+        ``nu`` (one per subsystem) and ``iwcv_scores``; returning True stops the run.
 
     Returns
     -------
@@ -590,7 +598,8 @@ def rwr(
         if test is not None:
             test.append(_test_return(env, policy, test_episodes, horizon, gamma, test_rng))
         if callback is not None:
-            if callback(k, policy, {"nu": chosen, "iwcv_scores": scores_all}):
+            info = {"nu": chosen, "iwcv_scores": scores_all}
+            if callback(SearchStep(k, policy, None, None if test is None else test[-1], info)):
                 break
 
     return SearchResult(
