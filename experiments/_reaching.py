@@ -61,15 +61,31 @@ def test_return_gaussian(env, params: np.ndarray, n: int, horizon: int, gamma: f
     return float(np.mean(env.rollout(policy, n, horizon, rng).returns(gamma)))
 
 
-def run_method(method: str, env, config, rng: np.random.Generator, eta0: np.ndarray) -> dict:
-    """Learn with one method; return its test curve (every ``test_every`` iterations)."""
+def test_iterations(config) -> list[int]:
+    """The iterations whose policies are tested: every ``test_every``, and the last."""
+    iterations = list(range(0, config.n_iterations + 1, config.test_every))
+    if iterations[-1] != config.n_iterations:
+        iterations.append(config.n_iterations)
+    return iterations
+
+
+def run_method(
+    method: str, env, config, rng: np.random.Generator, eta0: np.ndarray, tick=None
+) -> dict:
+    """Learn with one method; return its test curve (every ``test_every`` iterations).
+
+    ``tick()`` (optional) is called when the learner has finished and after each test."""
     from statrl_drake.search import pgpe, reinforce
 
     horizon, gamma = config.horizon, config.gamma
     test_rng = np.random.default_rng(rng.integers(2**63))
-    iterations = list(range(0, config.n_iterations + 1, config.test_every))
-    if iterations[-1] != config.n_iterations:
-        iterations.append(config.n_iterations)
+    iterations = test_iterations(config)
+
+    def scored(value: float) -> float:
+        if tick is not None:
+            tick()
+        return value
+
     if method == "cma_es":
         from statrl_drake.search.cmaes import cma_es
 
@@ -84,6 +100,7 @@ def run_method(method: str, env, config, rng: np.random.Generator, eta0: np.ndar
             rng=rng,
             popsize=config.cma_popsize,
         )
+        scored(0.0)
         # Score the means at the same episode counts as the other methods' test points.
         spent = np.concatenate([[0], result.episodes])
         curve = []
@@ -92,7 +109,7 @@ def run_method(method: str, env, config, rng: np.random.Generator, eta0: np.ndar
             policy = deterministic_policy(env)
             policy.params = result.means[row]
             episodes = env.rollout(policy, 1, horizon, test_rng)  # deterministic task
-            curve.append(float(episodes.returns(gamma)[0]))
+            curve.append(scored(float(episodes.returns(gamma)[0])))
         return {"iterations": iterations, "test_return": curve, "final": result.means[-1].tolist()}
     if method == "iw_reinforce_ob":
         policy = GaussianLinearPolicy(features(env), env.action_dim)
@@ -110,9 +127,12 @@ def run_method(method: str, env, config, rng: np.random.Generator, eta0: np.ndar
             reuse="all",
             importance=True,
         )
+        scored(0.0)
         curve = [
-            test_return_gaussian(
-                env, result.params[it], config.test_episodes, horizon, gamma, test_rng
+            scored(
+                test_return_gaussian(
+                    env, result.params[it], config.test_episodes, horizon, gamma, test_rng
+                )
             )
             for it in iterations
         ]
@@ -137,20 +157,37 @@ def run_method(method: str, env, config, rng: np.random.Generator, eta0: np.ndar
         baseline="optimal",
         **settings,
     )
+    scored(0.0)
     curve = [
-        test_return_prior(env, result.params[it], config.test_episodes, horizon, gamma, test_rng)
+        scored(
+            test_return_prior(
+                env, result.params[it], config.test_episodes, horizon, gamma, test_rng
+            )
+        )
         for it in iterations
     ]
     return {"iterations": iterations, "test_return": curve, "final": result.params[-1].tolist()}
 
 
-def run_trial(task: str, config, seed: int) -> dict:
+def run_trial(task: str, config, seed: int, progress=None) -> dict:
+    """Every method from one random initial prior mean; ``progress(done, total)`` counts
+    each method's learning and each of its tests (``total = len(methods) * (1 +
+    len(test_iterations(config)))``)."""
     rng = np.random.default_rng(seed)
     env = task_env(task)
     n_params = deterministic_policy(env).n_params
     eta0 = rng.standard_normal(n_params)  # the book's random initial prior mean
+    total = len(config.methods) * (1 + len(test_iterations(config)))
+    done = 0
+
+    def tick() -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
     return {
-        m: run_method(m, env, config, np.random.default_rng(rng.integers(2**63)), eta0)
+        m: run_method(m, env, config, np.random.default_rng(rng.integers(2**63)), eta0, tick)
         for m in config.methods
     }
 

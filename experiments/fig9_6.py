@@ -54,8 +54,8 @@ class Config:
         )
 
 
-def run_trial(config: Config, seed: int) -> dict:
-    return _reaching.run_trial(TASK, config, seed)
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    return _reaching.run_trial(TASK, config, seed, progress)
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
