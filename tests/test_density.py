@@ -138,6 +138,34 @@ def test_lscde_lambda_path_equals_direct_solves():
         assert np.all(np.isfinite(_alpha_path(bad, h, [1e-15], warn=True)))
 
 
+@pytest.mark.parametrize("spread", ["clustered", "spread"])
+def test_lscde_lambda_path_by_preconditioned_cg_equals_direct_solves(spread, monkeypatch):
+    from statrl_drake.density import lscde
+
+    rng = np.random.default_rng(6)
+    b = lscde._CG_MIN_CENTRES
+    q = np.linalg.qr(rng.standard_normal((b, b)))[0]
+    # a kernel-like spectrum far from every lam (CG converges), or spread across them
+    e = (
+        np.logspace(3, -8, b)
+        if spread == "spread"
+        else np.r_[np.logspace(4, 2, 30), 1e-7 * np.ones(b - 30)]
+    )
+    u, h = (q * e) @ q.T, rng.random(b)
+    u = (u + u.T) / 2
+    lams = np.logspace(-3, 1, 9)
+    calls = []
+    real = lscde.cho_factor
+    monkeypatch.setattr(lscde, "cho_factor", lambda *a, **k: calls.append(1) or real(*a, **k))
+    path = lscde._alpha_path(u, h, lams)
+    assert (len(calls) == 1) == (spread == "clustered")
+    for j, lam in enumerate(lams):
+        direct = q @ ((q.T @ h) / (e + lam))
+        np.testing.assert_allclose(
+            path[:, j], np.maximum(0, direct), rtol=0, atol=1e-9 * np.abs(direct).max()
+        )
+
+
 def test_lscde_recovers_bimodal_conditional(bimodal_fit):
     est, rng = bimodal_fit
     xt, yt = _bimodal(rng, 2000)

@@ -552,35 +552,38 @@ def _inverse_cdf(w: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 
 _CHOLESKY_MAX_LAMS = 12
-"""Up to this many ``lam`` values, solve one Cholesky per ``lam`` instead of one ``eigh``.
+"""Up to this many ``lam`` values, solve by Cholesky factorisations instead of one ``eigh``.
 
 A B x B ``eigh`` costs about 12 Cholesky factorisations of the same size (scipy/OpenBLAS,
 measured by ``experiments/bench/bench_lscde.py``)."""
 _ILL_CONDITIONED = 1e12
+_CG_MAX_ITER = 20
+"""Preconditioned CG iterations tried for one ``lam`` before factorising it directly."""
+_CG_MIN_CENTRES = 1000
+"""Below this many centres every ``lam`` is factorised: an iteration of CG costs about
+``6 B^2`` flops against ``B^3 / 3`` for a factorisation, so ``_CG_MAX_ITER`` failed
+iterations waste a third of a factorisation at ``B = 1000`` and more below."""
+_CG_TOL = 1e-15
+"""CG stops at a normwise backward error ``||r|| / (||A|| ||x|| + ||h||)`` below this (with
+``||U||_inf`` for ``||U||_2``), about that of a Cholesky solve: on kernel matrices with
+``B = 1500`` the solutions agree with the factorised ones to ~1e-13 relative."""
 
 
 def _alpha_path(u: np.ndarray, h: np.ndarray, lams, warn: bool = False) -> np.ndarray:
     """``max(0, (U + lam I)^-1 h)`` for every ``lam``; shape ``(B, len(lams))``.
 
-    Few positive ``lam``: one Cholesky solve each. Otherwise (or if a factorisation fails)
-    one eigendecomposition ``U = Q diag(e) Q^T`` serves the whole path,
+    Few positive ``lam``: :func:`_shifted_solves` (one Cholesky factorisation, the other
+    ``lam`` by CG preconditioned with it, a factorisation of their own where CG is slow).
+    Otherwise (or if a factorisation fails) one eigendecomposition
+    ``U = Q diag(e) Q^T`` serves the whole path,
     ``(U + lam I)^-1 h = Q diag(1 / (e + lam)) Q^T h``; ``lam = 0`` on a singular ``U``
     gives the minimum-norm solution. ``warn``: a RuntimeWarning when ``U + lam I`` has a
     condition number above 1e12 (the solution is then dominated by rounding).
     """
     lams = np.asarray(lams, dtype=float)
     if len(lams) <= _CHOLESKY_MAX_LAMS and np.all(lams > 0):
-        out = np.empty((len(h), len(lams)))
         try:
-            for j, lam in enumerate(lams):
-                a = u.copy()
-                a.flat[:: len(h) + 1] += lam
-                c = cho_factor(a, lower=True, overwrite_a=True, check_finite=False)
-                if warn:
-                    d = np.abs(np.diag(c[0]))
-                    _warn_conditioning((d.max() / d.min()) ** 2, lam)
-                out[:, j] = cho_solve(c, h, check_finite=False)
-            return np.maximum(0.0, out)
+            return np.maximum(0.0, _shifted_solves(u, h, lams, warn))
         except np.linalg.LinAlgError:
             pass  # U + lam I numerically indefinite: the eigen path below handles it
     e, q = symmetric_eigh(u)
@@ -592,6 +595,84 @@ def _alpha_path(u: np.ndarray, h: np.ndarray, lams, warn: bool = False) -> np.nd
             _warn_conditioning((e.max() + lam) / max(e.min() + lam, tiny), lam)
     inv = np.where(np.abs(denom) > tiny, 1.0 / np.where(denom == 0, 1.0, denom), 0.0)
     return np.maximum(0.0, q @ (inv * qh[:, None]))
+
+
+def _shifted_solves(u: np.ndarray, h: np.ndarray, lams: np.ndarray, warn: bool) -> np.ndarray:
+    """``(U + lam I)^-1 h`` for a few positive ``lam``, without a factorisation per ``lam``.
+
+    The middle ``lam`` of the grid is solved by Cholesky. Each other ``lam``, nearest (in
+    ``log lam``) first, is solved by conjugate gradients preconditioned with the factor of
+    the nearest factorised ``lam`` and started from that ``lam``'s solution: the
+    preconditioned matrix has eigenvalues ``(e + lam) / (e + lam0)``, all near 1 where
+    ``e >> lam, lam0`` and near ``lam / lam0`` where ``e << lam, lam0``, so CG needs a few
+    iterations unless many eigenvalues of ``U`` lie between the two. If CG does not reach
+    the backward error of a Cholesky solve (``_CG_TOL``) in ``_CG_MAX_ITER`` iterations,
+    that ``lam`` is factorised itself (and preconditions the rest). Below
+    ``_CG_MIN_CENTRES`` centres every ``lam`` is factorised. ``LinAlgError`` if a
+    factorisation fails.
+    """
+    b = len(h)
+    out = np.empty((b, len(lams)))
+    factors: dict[int, tuple] = {}
+
+    def factorise(j: int) -> None:
+        a = u.copy()
+        a.flat[:: b + 1] += lams[j]
+        c = cho_factor(a, lower=True, overwrite_a=True, check_finite=False)
+        if warn:
+            d = np.abs(np.diag(c[0]))
+            _warn_conditioning((d.max() / d.min()) ** 2, lams[j])
+        factors[j] = c
+        out[:, j] = cho_solve(c, h, check_finite=False)
+
+    if b < _CG_MIN_CENTRES:
+        for j in range(len(lams)):
+            factorise(j)
+            factors.clear()
+        return out
+    log_lams = np.log(lams)
+    mid = int(np.argsort(log_lams, kind="stable")[(len(lams) - 1) // 2])
+    factorise(mid)
+    norm_u = float(np.abs(u).sum(axis=1).max())
+    norm_h = float(np.linalg.norm(h))
+    for j in np.argsort(np.abs(log_lams - log_lams[mid]), kind="stable"):
+        if j in factors:
+            continue
+        near = min(factors, key=lambda k: abs(log_lams[k] - log_lams[j]))
+        x = _pcg(u, lams[j], h, factors[near], out[:, near], norm_u, norm_h)
+        if x is None:
+            factorise(j)
+        else:
+            out[:, j] = x
+    return out
+
+
+def _pcg(u, lam, h, factor, x0, norm_u: float, norm_h: float):
+    """CG on ``(U + lam I) x = h`` preconditioned by ``factor``; ``None`` if it is slow."""
+    x = x0.copy()
+    r = h - (u @ x + lam * x)
+    z = cho_solve(factor, r, check_finite=False)
+    p = z.copy()
+    rz = float(r @ z)
+    for _ in range(_CG_MAX_ITER):
+        # ||U||_inf bounds ||U||_2 (U is symmetric)
+        if np.linalg.norm(r) <= _CG_TOL * ((norm_u + lam) * np.linalg.norm(x) + norm_h):
+            return x
+        if not rz > 0:
+            return None
+        ap = u @ p + lam * p
+        curv = float(p @ ap)
+        if not curv > 0:
+            return None
+        step = rz / curv
+        x += step * p
+        r -= step * ap
+        z = cho_solve(factor, r, check_finite=False)
+        rz_new = float(r @ z)
+        p *= rz_new / rz
+        p += z
+        rz = rz_new
+    return None
 
 
 _EIGH_DRIVERS = ("evd", "evr", "ev")
