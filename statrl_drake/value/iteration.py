@@ -17,7 +17,7 @@ import numpy as np
 from statrl_drake.data import Episodes
 from statrl_drake.features.base import StateActionCopy
 from statrl_drake.policies import DiscretePolicy, GibbsPolicy
-from statrl_drake.value.lspi import LSPIFit, fit_q, improve
+from statrl_drake.value.lspi import LSPIFit, _FixedBatch, fit_q, improve, solve_q
 from statrl_drake.value.model_selection import CrossValidation, cross_validate
 from statrl_drake.value.robust import check_loss
 
@@ -107,6 +107,14 @@ def policy_iteration(
     result = PolicyIterationResult(np.zeros(features.n_features), policy, False, 0)
     pool: list[Episodes] = []
     previous = None
+    # Offline with fixed features, everything about the batch but the policy is computed
+    # once: transitions, state features, phi(s, a) and the psi-hat groups.
+    fixed = (
+        _FixedBatch(episodes, features, pool_same_state_action)
+        if (collect is None and cv is None)
+        else None
+    )
+    probs = None  # pi(a' | s') of the policy to evaluate next, at the batch's next states
     for iteration in range(1, max_iterations + 1):
         if collect is not None:
             batch = collect(policy, iteration)
@@ -131,18 +139,25 @@ def policy_iteration(
             )
             features, lam_used = cv.feature_factory(choice.best_sigma), choice.best_lam
             result.selected.append((choice.best_sigma, choice.best_lam))
-        fit = fit_q(
-            data,
-            features,
-            policy,
-            gamma,
-            estimator,
-            regularizer,
-            lam_used,
-            pool_same_state_action,
-            loss=loss,
-            loss_params=loss_params,
-        )
+        if fixed is not None:
+            if probs is None:
+                probs = fixed.next_probabilities(policy)
+            design = fixed.design(policy, gamma, probs=probs, reuse=True)
+            fit = solve_q(design, estimator, regularizer, lam_used, loss=loss,
+                          loss_params=loss_params)  # fmt: skip
+        else:
+            fit = fit_q(
+                data,
+                features,
+                policy,
+                gamma,
+                estimator,
+                regularizer,
+                lam_used,
+                pool_same_state_action,
+                loss=loss,
+                loss_params=loss_params,
+            )
         result.evaluated.append(policy)
         policy = improve(
             features,
@@ -163,7 +178,12 @@ def policy_iteration(
             result.converged = True
             break
         previous = fit.theta
-        if collect is None and _same_on_data(result.evaluated[-1], policy, data):
+        if fixed is not None:
+            evaluated_probs, probs = probs, fixed.next_probabilities(policy)
+            same = np.array_equal(evaluated_probs, probs)
+        else:
+            same = collect is None and _same_on_data(result.evaluated[-1], policy, data)
+        if same:
             # Offline, the evaluation sees the policy only through pi(.|s') at the sampled
             # next states: if that is unchanged, the next fit would repeat this one exactly.
             result.converged = True

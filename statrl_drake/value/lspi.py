@@ -118,13 +118,13 @@ class BellmanDesign:
         return _projected(self.row_scaled)
 
 
-def _expected_next_features(
+def _next_probabilities(
     features: StateActionCopy,
     policy: DiscretePolicy,
     next_states: np.ndarray,
     phi_next: np.ndarray,
 ) -> np.ndarray:
-    """``E_{pi(a'|s')}[phi(s', a')]`` per row, in the copy layout of eq. (3.1)."""
+    """``pi(a' | s')`` per row, from ``phi_next`` when the policy uses the same state features."""
     shares_features = getattr(policy, "features", None) is not None and (
         policy.features.state_features is features.state_features
     )
@@ -136,37 +136,152 @@ def _expected_next_features(
         raise ValueError(
             f"policy has {probs.shape[1]} actions, features were built for {features.n_actions}"
         )
+    return probs
+
+
+def _expected_next_features(
+    features: StateActionCopy,
+    policy: DiscretePolicy,
+    next_states: np.ndarray,
+    phi_next: np.ndarray,
+) -> np.ndarray:
+    """``E_{pi(a'|s')}[phi(s', a')]`` per row, in the copy layout of eq. (3.1)."""
+    probs = _next_probabilities(features, policy, next_states, phi_next)
     return features.mix_over_actions(phi_next, probs)
 
 
-def _group_mean(keys: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Replace each row of ``values`` by the mean over the rows with identical ``keys``.
+@dataclass(frozen=True)
+class _Groups:
+    """Rows sharing a key, stored group after group: ``rows`` (each group's rows in
+    ascending order), the groups' ``starts`` in ``rows`` and their ``counts`` (all >= 2)."""
 
-    Continuous states rarely repeat, so the first key column is checked alone first (one
-    sort); only when it has ties are all columns sorted and only the groups of more than one
-    row averaged.
+    rows: np.ndarray
+    starts: np.ndarray
+    counts: np.ndarray
+
+
+def _groups(keys: np.ndarray) -> _Groups | None:
+    """The groups of more than one row with identical ``keys``; ``None`` when none repeat.
+
+    Continuous states rarely repeat, so the first key column is sorted alone first; only the
+    rows whose first column takes a repeated value are then sorted on all columns (a stable
+    sort of those rows in their original order, so each group's rows stay ascending).
     """
+    if keys.shape[0] < 2:
+        return None
     first = np.sort(keys[:, 0])
-    if first.size < 2 or np.all(first[1:] != first[:-1]):
-        return values
-    order = np.lexsort(keys.T[::-1])
-    sorted_keys = keys[order]
-    new_group = np.empty(order.size, dtype=bool)
+    tied = first[1:] == first[:-1]
+    if not tied.any():
+        return None
+    repeated = np.unique(first[1:][tied])
+    where = np.minimum(np.searchsorted(repeated, keys[:, 0]), repeated.size - 1)
+    cand = np.flatnonzero(repeated[where] == keys[:, 0])
+    sub = np.lexsort(keys[cand].T[::-1])
+    sorted_keys = keys[cand[sub]]
+    new_group = np.empty(sub.size, dtype=bool)
     new_group[0] = True
     new_group[1:] = np.any(sorted_keys[1:] != sorted_keys[:-1], axis=1)
     starts = np.flatnonzero(new_group)
-    counts = np.diff(np.append(starts, order.size))
+    counts = np.diff(np.append(starts, sub.size))
     if counts.max() == 1:
-        return values
-    group_of_sorted = np.cumsum(new_group) - 1
-    shared = counts[group_of_sorted] > 1
-    rows = order[shared]  # rows of repeated keys, grouped together
+        return None
+    shared = np.repeat(counts > 1, counts)
+    rows = cand[sub][shared]
     sub_counts = counts[counts > 1]
     sub_starts = np.concatenate([[0], np.cumsum(sub_counts)[:-1]])
-    means = np.add.reduceat(values[rows], sub_starts, axis=0) / sub_counts[:, None]
-    out = values.copy()
-    out[rows] = np.repeat(means, sub_counts, axis=0)
+    return _Groups(rows, sub_starts, sub_counts)
+
+
+def _pool(groups: _Groups | None, values: np.ndarray, out: np.ndarray | None = None):
+    """Each grouped row of ``values`` replaced by its group's mean (in ``out``, default a
+    copy; ``values`` itself is returned when there are no groups and no ``out``)."""
+    if groups is None:
+        if out is None:
+            return values
+        out[...] = values
+        return out
+    means = np.add.reduceat(values[groups.rows], groups.starts, axis=0) / groups.counts[:, None]
+    if out is None:
+        out = values.copy()
+    elif out is not values:
+        out[...] = values
+    out[groups.rows] = np.repeat(means, groups.counts, axis=0)
     return out
+
+
+def _group_mean(keys: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Replace each row of ``values`` by the mean over the rows with identical ``keys``
+    (``values`` itself when no two keys are equal)."""
+    return _pool(_groups(keys), values)
+
+
+class _FixedBatch:
+    """What a design needs from a batch of episodes that does not depend on the policy:
+    the transitions, the state features of every state (``s_t`` and ``s_{t+1}`` share one
+    evaluation), ``phi(s, a)`` and the groups of equal ``(s, a)`` of the ``psi-hat``
+    pooling. Offline policy iteration evaluates every policy on one batch, so it builds this
+    once and :meth:`design` per round costs only the next-state expectation and ``psi``.
+    """
+
+    def __init__(self, episodes: Episodes, features: StateActionCopy, pool: bool = True):
+        if not episodes.discrete:
+            raise ValueError("LSPI needs discrete actions (Episodes with n_actions set)")
+        if episodes.n_actions != features.n_actions:
+            raise ValueError(
+                f"episodes have {episodes.n_actions} actions, features {features.n_actions}"
+            )
+        self.episodes, self.features = episodes, features
+        self.tr = tr = episodes.transitions()
+        n, t = episodes.n_episodes, episodes.horizon
+        phi_all = features.state_features(
+            episodes.states.transpose(1, 0, 2).reshape(n * (t + 1), episodes.state_dim)
+        )
+        self.phi_s, self.phi_next = phi_all[: n * t], phi_all[n:]
+        self.phi = features.from_state_features(self.phi_s, tr.actions)
+        keys = np.column_stack([tr.states, tr.actions.astype(float)])
+        self.groups = _groups(keys) if pool else None
+        self._buffer: np.ndarray | None = None
+
+    def next_probabilities(self, policy: DiscretePolicy) -> np.ndarray:
+        """``pi(a' | s_{t+1})`` for every row, from the stored next-state features when the
+        policy shares them."""
+        return _next_probabilities(self.features, policy, self.tr.next_states, self.phi_next)
+
+    def design(
+        self,
+        policy: DiscretePolicy,
+        gamma: float,
+        importance: str = "none",
+        nu: float = 1.0,
+        probs: np.ndarray | None = None,
+        reuse: bool = False,
+    ) -> BellmanDesign:
+        """The design for ``policy``; ``probs`` are its :meth:`next_probabilities` if known.
+
+        ``reuse`` writes ``psi`` into one buffer kept by the batch (the previous design's
+        ``psi`` is overwritten): for a loop that solves each design before the next.
+        """
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+        if probs is None:
+            probs = self.next_probabilities(policy)
+        m = self.features.n_actions
+        n, p = self.phi_next.shape
+        # psi = phi - gamma E_pi[phi(s', a')] in one buffer: E in the copy layout (column
+        # j m + a is phi_j(s') pi(a | s'), written one action at a time, twice as fast as
+        # one broadcast with an inner loop of m), pooled, scaled and subtracted in place.
+        psi = self._buffer if reuse and self._buffer is not None else np.empty((n, p, m))
+        if reuse:
+            self._buffer = psi
+        for a in range(m):
+            np.multiply(self.phi_next, probs[:, a, None], out=psi[:, :, a])
+        psi = psi.reshape(n, p * m)
+        if self.groups is not None:
+            _pool(self.groups, psi, out=psi)
+        np.multiply(psi, gamma, out=psi)
+        np.subtract(self.phi, psi, out=psi)
+        weights = _row_weights(self.episodes, policy, importance, nu)
+        return BellmanDesign(self.phi, psi, self.tr.rewards, self.tr.episode, weights)
 
 
 def bellman_design(
@@ -210,29 +325,9 @@ def bellman_design(
     horizons cannot overflow). Unregularised, ``theta`` does not depend on that scale; with
     ridge or LASSO it keeps ``lam`` on the same footing as without weights.
     """
-    if not episodes.discrete:
-        raise ValueError("LSPI needs discrete actions (Episodes with n_actions set)")
-    if episodes.n_actions != features.n_actions:
-        raise ValueError(
-            f"episodes have {episodes.n_actions} actions, features {features.n_actions}"
-        )
-    if not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
-    tr = episodes.transitions()
-    # Evaluate the state features once on all N (T+1) states; s_t and s_{t+1} share them.
-    n, t = episodes.n_episodes, episodes.horizon
-    phi_all = features.state_features(
-        episodes.states.transpose(1, 0, 2).reshape(n * (t + 1), episodes.state_dim)
+    return _FixedBatch(episodes, features, pool_same_state_action).design(
+        policy, gamma, importance, nu
     )
-    phi_s, phi_next = phi_all[: n * t], phi_all[n:]
-    phi = features.from_state_features(phi_s, tr.actions)
-    next_term = _expected_next_features(features, policy, tr.next_states, phi_next)
-    if pool_same_state_action:
-        keys = np.column_stack([tr.states, tr.actions.astype(float)])
-        next_term = _group_mean(keys, next_term)
-    psi = phi - gamma * next_term
-    weights = _row_weights(episodes, policy, importance, nu)
-    return BellmanDesign(phi, psi, tr.rewards, tr.episode, weights)
 
 
 def _row_weights(
