@@ -343,11 +343,16 @@ class RayBackend(Backend):
             options = {"include_dashboard": False, **self.init_options}
             if address == "local":
                 options.setdefault("_node_ip_address", "127.0.0.1")
+            main = threading.current_thread() is threading.main_thread()
+            sigterm = signal.getsignal(signal.SIGTERM) if main else None
             try:
                 ray.init(address=address, **options)
             except (ConnectionError, ValueError, RuntimeError) as err:
                 where = "a new local cluster" if address == "local" else address
                 raise BackendError(f"cannot connect to Ray at {where}: {err}") from err
+            finally:
+                if main and sigterm is not None:  # ray.init makes SIGTERM a sys.exit
+                    signal.signal(signal.SIGTERM, sigterm)
             self._owned = True
         self._depth += 1
         try:

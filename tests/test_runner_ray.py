@@ -256,3 +256,42 @@ def test_ray_missing_is_one_line_before_anything_is_written(toy, tmp_path, capsy
     assert not out.exists()
     with pytest.raises(backends.BackendError, match="needs Ray"):
         runner.run_trials(toy.run_trial, toy.Config(), [1], backend="ray", progress=False)
+
+
+_CLI_RUN = textwrap.dedent(
+    """
+    import sys
+    sys.path.insert(0, {tests_dir!r})
+    from statrl_drake import cli, experiments
+    experiments.register("toy_remote", "_toy_remote_experiment")
+    sys.exit(cli.main(["run", "toy_remote", "--backend", "ray", "--address", {address!r},
+                       "--trials", "8", "--set", "sleep=0.3", "--out", {out_dir!r},
+                       "--no-progress"]))
+    """
+)
+
+
+@pytest.mark.slow  # ~10 s: a second driver and its workers
+def test_sigterm_stops_a_cli_run_on_ray_like_ctrl_c(cluster, tmp_path):
+    """ray.init makes SIGTERM a plain exit; statrl keeps its own handler (exit 143)."""
+    out_dir = tmp_path / "run"
+    script = _CLI_RUN.format(tests_dir=str(TESTS_DIR), address=cluster, out_dir=str(out_dir))
+    process = subprocess.Popen(
+        [sys.executable, "-c", script], start_new_session=True, stderr=subprocess.PIPE
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while len(_lines(out_dir / "trials.jsonl")) < 2:
+            assert process.poll() is None, f"the run exited with {process.returncode}"
+            assert time.monotonic() < deadline, "the run wrote fewer than 2 trials in 90 s"
+            time.sleep(0.02)
+        process.send_signal(signal.SIGTERM)
+        _, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    assert process.returncode == 128 + signal.SIGTERM, stderr.decode()[-2000:]
+    assert b"terminated (SIGTERM)" in stderr and b"rerun to resume" in stderr
+    assert 2 <= len(runner.read_trials(out_dir / "trials.jsonl")) < 8
+    _wait_for_idle_cluster(timeout=30)
