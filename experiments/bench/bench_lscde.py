@@ -9,7 +9,8 @@ It prints, measured in the same run:
 
 - the full ``LSCDE.fit`` with K-fold cross-validation over a ``sigmas x lams`` grid
   (default 9 x 9, 5 folds; log-loss CV) and with a fixed ``(sigma, lam)``, against the
-  target: the CV fit within 5 x (one Gram product) per sigma candidate;
+  targets: the CV fit within 5 x (one Gram product) per sigma candidate, the fixed fit
+  within 2 x one Gram product, and how many B x B Cholesky factorisations the CV needed;
 - its building blocks at the same size: the centres' kernel Gram product
   ``K_x^T K_x`` (n x B -> B x B), one ``eigh`` of the B x B matrix ``U-hat`` and one
   held-out criterion evaluation, and for comparison one Cholesky solve of
@@ -18,8 +19,10 @@ It prints, measured in the same run:
 - ``GaussianProcessModel.fit`` on the same data (evidence maximised on a subsample).
 
 The defaults are the brief's 5,000 samples and 5,000 centres; ``--n`` and ``--centers``
-shrink them. The CV fit does ``len(sigmas) x folds x len(lams)`` Cholesky factorisations
-of B x B (one ``eigh`` per ``(sigma, fold)`` instead when there are more than 12 ``lam``).
+shrink them. Per ``(sigma, fold)`` the CV fit factorises ``U-hat + lam I`` for the middle
+``lam`` and reaches the others by preconditioned CG (B >= 1000; a ``lam`` where CG is slow
+gets its own factorisation), so it does about ``len(sigmas) x folds`` factorisations
+instead of ``len(sigmas) x folds x len(lams)``.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from statrl_drake.density import LSCDE, GaussianProcessModel
+from statrl_drake.density import LSCDE, GaussianProcessModel, lscde
 from statrl_drake.density.lscde import (
     log_mixture_weights,
     mixture_criterion,
@@ -120,13 +123,23 @@ def run(args: argparse.Namespace) -> None:
     parts = blocks(x, y, args.centers, est.sigma_, args.folds)
     for name, t in parts.items():
         print(f"  one {name:<36} {t:9.2f} s")
-    print(f"  fit / Gram product                     {t_fix / parts['gram']:9.1f} x")
+    ratio = t_fix / parts["gram"]
+    print(
+        f"  fit / Gram product                     {ratio:9.1f} x  "
+        f"(target <= 2: {'met' if ratio <= 2 else 'NOT met'})"
+    )
 
     if not args.skip_cv:
         lams = np.logspace(-3, 1, args.grid)
         sigmas = default_sigmas(x, y, args.centers, args.grid)
         est = LSCDE(args.centers, sigmas=sigmas, lams=lams, n_folds=args.folds, random_state=0)
-        t_cv, est = timed(lambda: est.fit(x, y))
+        factorisations = []
+        real = lscde.cho_factor
+        lscde.cho_factor = lambda *a, **k: factorisations.append(1) or real(*a, **k)
+        try:
+            t_cv, est = timed(lambda: est.fit(x, y))
+        finally:
+            lscde.cho_factor = real
         print(
             f"LSCDE fit, {args.folds}-fold CV over {args.grid}x{args.grid}       "
             f"{t_cv:9.2f} s  (sigma={est.sigma_:.3g}, lam={est.lam_:.3g}, "
@@ -137,15 +150,20 @@ def run(args: argparse.Namespace) -> None:
             f"  CV fit / (sigmas x one Gram product)   {per_sigma:9.1f} x  "
             f"(target <= 5: {'met' if per_sigma <= 5 else 'NOT met'})"
         )
-        # per sigma: fold Grams summing to one full Gram, then for each fold one solve per
-        # lam (Cholesky up to 12 lams, else one eigh); then the final fit
-        solves = args.folds * min(args.grid * parts["Cholesky solve (one lam)"], parts["eigh"])
-        bound = (args.grid + 1) * parts["gram"] + args.grid * solves
-        print(f"  sum of its blocks                      {bound:9.2f} s")
+        n_fact = len(factorisations)
+        direct = args.grid * args.folds * args.grid + 1
         print(
-            f"  per sigma: {args.folds} folds x {args.grid} lams Cholesky "
-            f"= {solves / parts['gram']:.1f} Gram products; U-hat depends on the fold "
-            "(through the training x Gram), so no factorisation is shared across folds"
+            f"  B x B Cholesky factorisations          {n_fact:9d}    "
+            f"(one per (sigma, fold, lam) and the final fit: {direct})"
+        )
+        # per sigma: fold Grams summing to one full Gram, one factorisation per fold; then
+        # the final fit (a Gram and a factorisation)
+        chol = parts["Cholesky solve (one lam)"]
+        floor = (args.grid + 1) * parts["gram"] + n_fact * chol
+        print(
+            f"  its Grams and factorisations alone     {floor:9.2f} s  "
+            f"({floor / (args.grid * parts['gram']):.1f} x per sigma; the rest: kernels, "
+            "CG iterations, held-out criteria)"
         )
 
     if not args.skip_gp:
