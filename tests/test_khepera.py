@@ -172,3 +172,26 @@ def test_off_node_ggk_equals_on_node_ggk_at_a_node(small_graph):
     idx, ed = graph.locate(s)
     sp = graph.shortest_paths(centers).T[idx]
     np.testing.assert_allclose(ggk(s), np.exp(-((ed[:, None] + sp) ** 2) / (2 * 1000.0**2)))
+
+
+# ------------------------------------------------------------------ the experiments
+def test_fig3_13_summary_has_the_documented_keys(tmp_path):
+    from statrl_drake.runner import run_experiment
+
+    result = run_experiment("fig3_13", quick=True, out_dir=tmp_path, progress=False)
+    s = result.summary
+    assert s["n_kernels"] == [10] and set(s["exploration"]) == {"ggk", "ogk"}
+    assert all(len(v) == len(s["n_kernels"]) for v in s["exploration"].values())
+    assert s["claims"][-1]["claim"].startswith("GGK explores more than OGK")
+
+
+def test_fig3_15_records_both_policies_in_meshcat(tmp_path):
+    from statrl_drake.drake.meshcat import embedded_commands
+    from statrl_drake.runner import run_experiment
+
+    result = run_experiment("fig3_15", quick=True, out_dir=tmp_path, progress=False)
+    names = sorted(p.name for p in result.artifacts)
+    assert names == ["fig3_16_ggk.html", "fig3_17_ogk.html"]
+    for path in result.artifacts:
+        commands = embedded_commands(path.read_text())
+        assert any(b"set_animation" in c and b"khepera" in c for c in commands)
