@@ -18,15 +18,24 @@ it prints median and min over repeats of:
   eq. (2.2), the default, and with ``estimator="fixed_point"`` (LSTD-Q, what MushroomRL
   solves);
 - ``policy_iteration(max_iterations=1)``: one offline round, i.e. an evaluation, the greedy
-  improvement and the offline stop check ``_same_on_data`` (timed on its own too);
-- the stages of the Bellman-residual ``fit_q``, re-done step by step (see
-  :func:`breakdown`): state features, the ``phi(s, a)`` copy, the next-state expectation
-  ``E_pi[phi(s', a')]``, the ``psi-hat`` pooling of §2.2.2, ``psi`` itself, the Gram
-  matrix ``Psi^T Psi``, and the guarded solve.
+  improvement and the offline stop check (``_same_on_data`` from scratch, as with CV, is
+  timed on its own too); and a
+  later offline round, ``(T(11 rounds) - T(1 round)) / 10``: offline, the policy-independent
+  part of the design (transitions, state features, ``phi(s, a)``, the psi-hat groups) is
+  built once per run, so a later round costs the next-state expectation, ``psi``, the Gram
+  matrix, the solve and the improvement;
+- the floor both are compared to, in the same run: the kernel evaluations of all
+  ``N (T + 1)`` states and the Gram product ``Psi^T Psi``, ``Psi^T r`` alone;
+- the stages of the Bellman-residual ``fit_q`` (see :func:`breakdown`): the batch's
+  policy-independent part, the policy's part of the design, the Gram matrix ``Psi^T Psi``,
+  and the guarded solve.
 
-The target: MushroomRL 1.10's LSPI needs about 1 s for its first policy evaluation of 10,000
-transitions with 30 features on this machine (``bench_lspi_mushroom.py`` measures it, in a
-separate environment); ours should be 20x faster, ``fit_q`` <= 50 ms.
+Every time is printed as wall time and as CPU time of this process (``time.process_time``,
+which a loaded machine inflates much less). Targets, at 10k x 30 with one BLAS thread: ``fit_q``
+and a later offline round within 3x of the floor (CPU medians, same run); the peer
+(``bench_lspi_mushroom.py``, MushroomRL 1.10.1 in a separate environment) needs about 1 s for
+its first evaluation on its default path and 42-47 ms on its fastest (precomputed features),
+measured at low load.
 """
 
 from __future__ import annotations
@@ -87,67 +96,81 @@ def large_case(repeats: int, seed: int = 0) -> Case:
     return Case("100k x 200", episodes, features, repeats)
 
 
-def timings(fn: Callable[[], object], repeats: int) -> np.ndarray:
-    """Wall times [s] of ``repeats`` calls of ``fn`` after one warm-up call."""
+FLOOR_FACTOR = 3.0
+"""fit_q and a later offline round within this factor of the floor (CPU medians)."""
+
+
+def timings(fn: Callable[[], object], repeats: int, cpu: bool = False) -> np.ndarray:
+    """Wall (or with ``cpu`` process CPU) times [s] of ``repeats`` calls of ``fn`` after one
+    warm-up call."""
+    clock = time.process_time if cpu else time.perf_counter
     fn()
     out = np.empty(repeats)
     for k in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         fn()
-        out[k] = time.perf_counter() - start
+        out[k] = clock() - start
     return out
 
 
+def both(fn: Callable[[], object], repeats: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(wall, cpu)`` timings of ``fn``."""
+    return timings(fn, repeats), timings(fn, repeats, cpu=True)
+
+
+def floor_fn(case: Case, design) -> Callable[[], object]:
+    """The kernel evaluations of all ``N (T+1)`` states and the Gram product, alone."""
+    ep, features = case.episodes, case.features
+    states = ep.states.transpose(1, 0, 2).reshape(-1, ep.state_dim)
+
+    def floor():
+        features.state_features(states)
+        return design.psi.T @ design.psi, design.psi.T @ design.rewards
+
+    return floor
+
+
 STAGES = (
-    "transitions+phi(s)",
-    "phi(s,a) copy",
-    "E_pi[phi(s',a')]",
-    "psi-hat pooling",
-    "psi = phi - g E",
+    "batch: transitions, phi(s), phi(s,a), groups",
+    "design: pi(a'|s'), psi",
     "Gram",
     "solve",
 )
 
 
 def breakdown(case: Case, policy: GreedyPolicy) -> dict[str, np.ndarray]:
-    """Per-stage wall times of ``fit_q``, re-doing ``bellman_design`` and ``solve_q`` by hand.
+    """Per-stage CPU times of ``fit_q``, stage by stage as ``bellman_design`` and ``solve_q``
+    run them.
 
-    Stages: flatten the transitions and evaluate the state features on all ``N (T+1)``
-    states; copy them into ``phi(s, a)`` (eq. 3.1); the next-state term; group equal
-    ``(s, a)`` (``_group_mean``, a no-op on continuous states but it still has to look); the
-    composite basis ``psi``; ``Psi^T Psi`` and ``Psi^T r``; the guarded solve.
+    Stages: the policy-independent part of the batch (flatten the transitions, the state
+    features of all ``N (T+1)`` states, their copy into ``phi(s, a)`` of eq. 3.1, the groups
+    of equal ``(s, a)`` of the psi-hat pooling: built once per run by offline policy
+    iteration); the policy's part (its probabilities at the next states, the pooled
+    next-state expectation and ``psi``, in one buffer); ``Psi^T Psi`` and ``Psi^T r``; the
+    guarded solve.
     """
     ep, features = case.episodes, case.features
     out = {name: np.empty(case.repeats) for name in STAGES}
-    n, t = ep.n_episodes, ep.horizon
     for k in range(case.repeats + 1):  # the first pass is a warm-up
-        clock = [time.perf_counter()]
-        tr = ep.transitions()
-        phi_all = features.state_features(
-            ep.states.transpose(1, 0, 2).reshape(n * (t + 1), ep.state_dim)
-        )
-        phi_s, phi_next = phi_all[: n * t], phi_all[n:]
-        clock.append(time.perf_counter())
-        phi = features.from_state_features(phi_s, tr.actions)
-        clock.append(time.perf_counter())
-        next_term = lspi._expected_next_features(features, policy, tr.next_states, phi_next)
-        clock.append(time.perf_counter())
-        keys = np.column_stack([tr.states, tr.actions.astype(float)])
-        next_term = lspi._group_mean(keys, next_term)
-        clock.append(time.perf_counter())
-        psi = phi - GAMMA * next_term
-        clock.append(time.perf_counter())
-        gram, xty = psi.T @ psi, psi.T @ tr.rewards
-        clock.append(time.perf_counter())
-        solvers.ridge(gram, xty, psi.shape[0], 0.0)
-        clock.append(time.perf_counter())
+        clock = [time.process_time()]
+        batch = lspi._FixedBatch(ep, features)
+        clock.append(time.process_time())
+        design = batch.design(policy, GAMMA)
+        clock.append(time.process_time())
+        gram, xty = design.psi.T @ design.psi, design.psi.T @ design.rewards
+        clock.append(time.process_time())
+        solvers.ridge(gram, xty, design.n, 0.0)
+        clock.append(time.process_time())
         if k:
             for j, name in enumerate(STAGES):
                 out[name][k - 1] = clock[j + 1] - clock[j]
     return out
 
 
-def _fmt(ts: np.ndarray) -> str:
+def _fmt(ts) -> str:
+    if isinstance(ts, tuple):
+        wall, cpu = ts
+        return f"wall median {1e3 * np.median(wall):7.2f} ms | CPU median {1e3 * np.median(cpu):7.2f} ms  min {1e3 * np.min(cpu):7.2f} ms"  # noqa: E501
     return f"median {1e3 * np.median(ts):8.2f} ms   min {1e3 * np.min(ts):8.2f} ms"
 
 
@@ -155,16 +178,23 @@ def run_case(case: Case) -> dict[str, float]:
     rng = np.random.default_rng(1)
     policy = GreedyPolicy(case.features, rng.standard_normal(case.features.n_features))
     ep, features = case.episodes, case.features
-    fit = timings(lambda: lspi.fit_q(ep, features, policy, GAMMA), case.repeats)
+    floor = both(floor_fn(case, lspi.bellman_design(ep, features, policy, GAMMA)), case.repeats)
+    fit = both(lambda: lspi.fit_q(ep, features, policy, GAMMA), case.repeats)
     fit_fp = timings(
         lambda: lspi.fit_q(ep, features, policy, GAMMA, estimator="fixed_point"), case.repeats
     )
-    pi_round = timings(
-        lambda: lspi.policy_iteration(
-            features, GAMMA, episodes=ep, initial_policy=policy, max_iterations=1
-        ),
-        case.repeats,
-    )
+
+    def rounds(k):
+        return lambda: lspi.policy_iteration(
+            features, GAMMA, episodes=ep, initial_policy=policy, max_iterations=k, tol=0.0
+        )
+
+    pi_round = both(rounds(1), case.repeats)
+    n_rounds = rounds(11)().n_iterations
+    reps = max(3, case.repeats // 5)
+    eleven = both(rounds(11), reps)
+    later = tuple((np.median(e) - np.median(o)) / 10.0 * np.ones(1) for e, o in
+                  zip(eleven, pi_round, strict=True))  # fmt: skip
     improved = lspi.improve(features, lspi.fit_q(ep, features, policy, GAMMA).theta)
     stop_check = timings(lambda: lspi._same_on_data(policy, improved, ep), case.repeats)
     parts = breakdown(case, policy)
@@ -172,22 +202,29 @@ def run_case(case: Case) -> dict[str, float]:
         f"  {case.name:10s} ({case.n} transitions, {features.n_features} features, "
         f"{case.repeats} repeats)"
     )
+    print(f"    floor: kernels + Gram         {_fmt(floor)}")
     print(f"    fit_q (bellman_residual)      {_fmt(fit)}")
     print(f"    fit_q (fixed_point, LSTD-Q)   {_fmt(fit_fp)}")
     print(f"    policy_iteration, 1 round     {_fmt(pi_round)}")
-    print(f"      of which the stop check     {_fmt(stop_check)}  (_same_on_data)")
-    print("    fit_q (bellman_residual) stage by stage, median:")
+    note = "" if n_rounds == 11 else f"  (the run stopped after {n_rounds} rounds: not comparable)"
+    print(f"    a later offline round         wall {1e3 * later[0][0]:7.2f} ms | CPU "
+          f"{1e3 * later[1][0]:7.2f} ms  (medians of 11 rounds - 1 round, / 10){note}")  # fmt: skip
+    print(f"    stop check from scratch       {_fmt(stop_check)}  (_same_on_data, offline with CV)")
+    print("    fit_q (bellman_residual) stage by stage, CPU median:")
     total = sum(float(np.median(v)) for v in parts.values())
     for name, ts in parts.items():
         med = float(np.median(ts))
-        print(f"      {name:20s}  {1e3 * med:8.2f} ms  ({100 * med / total:4.1f} %)")
-    print(f"      {'sum of stages':20s}  {1e3 * total:8.2f} ms")
+        print(f"      {name:46s}  {1e3 * med:8.2f} ms  ({100 * med / total:4.1f} %)")
+    print(f"      {'sum of stages':46s}  {1e3 * total:8.2f} ms")
     return {
-        "fit_q_median": float(np.median(fit)),
-        "fit_q_min": float(np.min(fit)),
+        "floor_cpu_median": float(np.median(floor[1])),
+        "fit_q_median": float(np.median(fit[0])),
+        "fit_q_min": float(np.min(fit[0])),
+        "fit_q_cpu_median": float(np.median(fit[1])),
         "fit_q_fixed_point_median": float(np.median(fit_fp)),
-        "round_median": float(np.median(pi_round)),
-        "round_min": float(np.min(pi_round)),
+        "round_median": float(np.median(pi_round[0])),
+        "round_min": float(np.min(pi_round[0])),
+        "later_round_cpu": float(later[1][0]),
         "stop_check_median": float(np.median(stop_check)),
         **{f"stage {k}": float(np.median(v)) for k, v in parts.items()},
     }
@@ -226,6 +263,14 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
                 f"target {verdict} ({key}): fit_q median {1e3 * med:.2f} ms, "
                 f"{PEER_SECONDS / med:.0f}x faster than the peer's {PEER_SECONDS:g} s"
             )
+            floor = res["floor_cpu_median"]
+            for name, value in (("fit_q", res["fit_q_cpu_median"]),
+                                ("later offline round", res["later_round_cpu"])):  # fmt: skip
+                ratio = value / floor
+                verdict = "met" if ratio <= FLOOR_FACTOR else "NOT met"
+                print(f"floor target {verdict} ({key}): {name} CPU {1e3 * value:.2f} ms = "
+                      f"{ratio:.1f}x the floor's {1e3 * floor:.2f} ms (target "
+                      f"{FLOOR_FACTOR:g}x)")  # fmt: skip
     return results
 
 

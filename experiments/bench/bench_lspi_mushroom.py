@@ -22,8 +22,12 @@ default 10). It prints median and min wall time of the first policy evaluation (
 evaluation of the whole dataset + one LSTD-Q solve, the counterpart of our ``fit_q``), of
 each later iteration (MushroomRL keeps the state features across iterations), and of the
 capped fit, and how much of the first evaluation is MushroomRL's per-sample feature
-evaluation (``parse_dataset`` with the features). Also shown, for reference, the same fit
-with the batched PyTorch features (``Features(tensor_list=[GaussianRBFTensor])``).
+evaluation (``parse_dataset`` with the features). Also shown: the same fit with the batched
+PyTorch features (``Features(tensor_list=[GaussianRBFTensor])``), and MushroomRL's fastest
+documented path, ``features=None`` on a dataset whose states are the precomputed state
+features (computed once with numpy, the same Gaussians; MushroomRL then copies them over
+the actions with ``get_action_features`` and solves LSTD-Q on them), whose precomputation is
+timed apart. Measured with MushroomRL 1.10.1 (see ``experiments/bench/README.md``).
 """
 
 from __future__ import annotations
@@ -102,17 +106,37 @@ def mushroom_dataset(s, a, r, s2, horizon: int = 100) -> list[tuple]:
     ]
 
 
+def state_features(s: np.ndarray) -> np.ndarray:
+    """The 10 Gaussians of ``GaussianRBF`` on a batch of states, in one numpy expression."""
+    d = s[:, None, :] - centers()[None]
+    return np.exp(-np.sum(d * d, axis=2) / (2.0 * SIGMA**2))
+
+
+def precomputed_dataset(dataset: list[tuple]) -> tuple[list[tuple], float]:
+    """The dataset with ``s`` and ``s'`` replaced by their state features (and the time the
+    features took: one batched evaluation of all states)."""
+    start = time.perf_counter()
+    s = state_features(np.array([d[0] for d in dataset]))
+    s2 = state_features(np.array([d[3] for d in dataset]))
+    seconds = time.perf_counter() - start
+    out = [(s[i], d[1], d[2], s2[i], d[4], d[5]) for i, d in enumerate(dataset)]
+    return out, seconds
+
+
 def make_agent(kind: str) -> LSPI:
     c = centers()
     scale = np.full(2, 2.0 * SIGMA**2)  # GaussianRBF is exp(-sum((x - mu)^2 / scale))
-    if kind == "basis_list":
+    if kind == "precomputed":
+        features = None
+        size = len(c)
+    elif kind == "basis_list":
         features = Features(basis_list=[GaussianRBF(mu, scale) for mu in c])
     else:
         features = Features(tensor_list=[GaussianRBFTensor(c, np.tile(scale, (len(c), 1)))])
+    if features is not None:
+        size = features.size
     mdp_info = MDPInfo(Box(LOW, HIGH), Discrete(N_ACTIONS), GAMMA, 100)
-    approximator_params = dict(
-        input_shape=(features.size,), output_shape=(N_ACTIONS,), n_actions=N_ACTIONS
-    )
+    approximator_params = dict(input_shape=(size,), output_shape=(N_ACTIONS,), n_actions=N_ACTIONS)
     return LSPI(
         mdp_info,
         EpsGreedy(epsilon=Parameter(0.0)),
@@ -157,7 +181,7 @@ def time_fit(kind: str, dataset: list[tuple], repeats: int, max_iterations: int)
         iterations = len(stamps)
     phi = make_agent(kind).phi
     start = time.perf_counter()
-    parse_dataset(dataset, phi)
+    parse_dataset(dataset, phi)  # phi = None: the precomputed features are only stacked
     parse = time.perf_counter() - start
     return {
         "first_median": float(np.median(first)),
@@ -184,20 +208,26 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
         f"actions = {n_centres * N_ACTIONS} features, {args.repeats} repeats"
     )
     results = {}
-    for kind in ("basis_list", "tensor_list"):
-        res = time_fit(kind, dataset, args.repeats, args.max_iterations)
+    pre_dataset, pre_seconds = precomputed_dataset(dataset)
+    for kind in ("basis_list", "tensor_list", "precomputed"):
+        data = pre_dataset if kind == "precomputed" else dataset
+        res = time_fit(kind, data, args.repeats, args.max_iterations)
         results[kind] = res
         status = (
             f"converged after {res['iterations']} iterations"
             if res["converged"]
             else f"stopped at the cap of {res['iterations']} iterations, not converged"
         )
-        print(f"  Features({kind}=...)")
+        if kind == "precomputed":
+            print(f"  features=None on precomputed state features (numpy, {1e3 * pre_seconds:.1f}"
+                  " ms once, not included below)")  # fmt: skip
+        else:
+            print(f"  Features({kind}=...)")
         print(
             f"    first evaluation (features + LSTD-Q solve)  median {res['first_median']:.3f} s"
             f"  min {res['first_min']:.3f} s"
         )
-        print(f"      of which per-sample feature parsing      {res['parse_features']:.3f} s")
+        print(f"      of which per-sample dataset parsing      {res['parse_features']:.3f} s")
         print(
             f"    each later iteration                        median "
             f"{1e3 * res['iteration_median']:.1f} ms"

@@ -22,6 +22,14 @@ does not change the distribution), and the script counts the updates after which
 standard deviation is negative (MushroomRL has no rule against it) and how much ``eta``
 still moves over the last 10 updates. Note MushroomRL's baseline is per parameter (one
 ``xi`` per component of ``rho``), not the book's scalar one (§9.2.2).
+
+Two paths for each optimiser: MushroomRL's documented default, ``Core.learn`` stepping the
+environment and the agent sample by sample; and its fastest documented one without the core
+loop, the update ``PGPE._update(Jep, theta)`` (what ``fit`` calls) on the parameters drawn by
+the distribution (``distribution.sample()``, 100 calls) and their returns computed in closed
+form in one numpy expression (the LQ task is deterministic, so these are exactly the returns
+``Core.learn`` would collect). For that path the time of ``_update`` alone (the estimator and
+the step) is reported too. Measured with MushroomRL 1.10.1 (see ``experiments/bench/README.md``).
 """
 
 from __future__ import annotations
@@ -72,7 +80,7 @@ def riccati_gain() -> float:
     return float(-GAMMA * p / (R + GAMMA * p))
 
 
-def run(optimizer, n_iterations: int, seed: int) -> dict:
+def run(optimizer, n_iterations: int, seed: int, direct: bool = False) -> dict:
     np.random.seed(seed)  # noqa: NPY002 - MushroomRL draws from numpy's global generator
     mdp = LQR.generate(dimensions=1, horizon=HORIZON, gamma=GAMMA, initial_state=np.array([X0]))
     approximator = Regressor(
@@ -84,12 +92,20 @@ def run(optimizer, n_iterations: int, seed: int) -> dict:
     distribution = GaussianDiagonalDistribution(
         mu=np.zeros(policy.weights_size), std=np.ones(policy.weights_size)
     )
-    core = Core(PGPE(mdp.info, distribution, policy, optimizer), mdp)
-    history, seconds = [distribution.get_parameters().copy()], []
+    agent = PGPE(mdp.info, distribution, policy, optimizer)
+    core = Core(agent, mdp)
+    history, seconds, update_seconds = [distribution.get_parameters().copy()], [], []
     try:
         for _ in range(n_iterations):
             t0 = time.perf_counter()
-            core.learn(n_episodes=100, n_episodes_per_fit=100, quiet=True)
+            if direct:
+                theta = np.array([distribution.sample() for _ in range(100)])
+                jep = expected_return(theta[:, 0])
+                t1 = time.perf_counter()
+                agent._update(jep, theta)
+                update_seconds.append(time.perf_counter() - t1)
+            else:
+                core.learn(n_episodes=100, n_episodes_per_fit=100, quiet=True)
             seconds.append(time.perf_counter() - t0)
             history.append(distribution.get_parameters().copy())
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as err:
@@ -102,6 +118,7 @@ def run(optimizer, n_iterations: int, seed: int) -> dict:
     return {
         "iterations": int(np.argmax(close)) if close.any() else None,
         "seconds_per_update": float(np.mean(seconds)),
+        "update_only": float(np.mean(update_seconds)) if update_seconds else float("nan"),
         "final": params[-1],
         "J_prior": float(j[-1]),
         "negative_std_updates": int(np.sum(params[1:, 1] < 0)),
@@ -127,8 +144,10 @@ def main(argv: list[str] | None = None) -> None:
         ("AdaptiveOptimizer(eps=0.01)   [step 0.1]", lambda: AdaptiveOptimizer(eps=0.01)),
         ("AdaptiveOptimizer(eps=0.0025) [step 0.05]", lambda: AdaptiveOptimizer(eps=0.0025)),
     ]
-    for label, make in settings:
-        runs = [run(make(), args.iterations, seed) for seed in range(args.seeds)]
+    paths = [(label + " " + tag, make, direct) for label, make in settings
+             for tag, direct in (("[Core.learn]", False), ("[no core loop]", True))]  # fmt: skip
+    for label, make, direct in paths:
+        runs = [run(make(), args.iterations, seed, direct) for seed in range(args.seeds)]
         failed = [r for r in runs if "failed" in r]
         if failed:
             f = failed[0]
@@ -145,8 +164,10 @@ def main(argv: list[str] | None = None) -> None:
         spread = np.mean([r["eta_spread_last10"] for r in ok])
         print(
             f"  {label}: within 1% of J* after {mean_its:.1f} updates (runs: {its}), "
-            f"{np.mean([r['seconds_per_update'] for r in ok]) * 1e3:.1f} ms per update"
-        )
+            f"{np.mean([r['seconds_per_update'] for r in ok]) * 1e3:.2f} ms per update"
+            + (f" (of which _update {np.mean([r['update_only'] for r in ok]) * 1e3:.2f} ms)"
+               if direct else "")
+        )  # fmt: skip
         print(
             f"     final J(eta, |tau|) {np.mean([r['J_prior'] for r in ok]):.2f}, "
             f"eta {np.mean([r['final'][0] for r in ok]):.3f}, "
