@@ -151,8 +151,9 @@ def features_for(task: str) -> StateActionCopy:
     return StateActionCopy(GaussianKernel(spec.centers, spec.sigma), 3)
 
 
-def learn(task: str, config: Config, rng: np.random.Generator, env=None) -> dict:
-    """One LSPI run on ``task``: the learning curve and the final parameters."""
+def learn(task: str, config: Config, rng: np.random.Generator, env=None, tick=None) -> dict:
+    """One LSPI run on ``task``: the learning curve and the final parameters; ``tick()``
+    (optional) after each policy-iteration round's collection."""
     spec = task_spec(task)
     env = env if env is not None else make_env(task, config.backend)
     features = features_for(task)
@@ -168,7 +169,10 @@ def learn(task: str, config: Config, rng: np.random.Generator, env=None) -> dict
         # Test the policy about to be evaluated, then collect its training episodes.
         test = env.rollout(policy, test_n, test_horizon, rng)
         test_returns.append(float(np.mean(test.rewards.sum(axis=1))))
-        return env.rollout(policy, n, horizon, rng)
+        batch = env.rollout(policy, n, horizon, rng)
+        if tick is not None:
+            tick()
+        return batch
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IllConditionedWarning)
@@ -192,9 +196,25 @@ def learn(task: str, config: Config, rng: np.random.Generator, env=None) -> dict
     }
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    """LSPI on every task from one random stream; ``progress(done, total)`` counts the
+    rounds, ``n_iterations + 1`` per task (its collections, then its final test)."""
     rng = np.random.default_rng(seed)
-    return {task: learn(task, config, rng) for task in config.tasks}
+    per_task = config.n_iterations + 1
+    total, done = per_task * len(config.tasks), 0
+
+    def tick() -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
+    out = {}
+    for k, task in enumerate(config.tasks):
+        out[task] = learn(task, config, rng, tick=tick)
+        done = (k + 1) * per_task - 1  # a run that converged early skips its other rounds
+        tick()
+    return out
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
