@@ -58,7 +58,9 @@ def _uniform_start(rng: np.random.Generator) -> np.ndarray:
     return np.array([*rng.uniform(-np.pi, np.pi, 2), 0.0, 0.0])
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    """The rewards of one set of episodes; ``progress(done, total)`` after the rollouts and
+    after each episode's camera frames (most of the time)."""
     from statrl_drake.experiments.classic_lspi import features_for, make_env
 
     from statrl_drake.drake.rewards import acrobot_height_reward
@@ -68,6 +70,12 @@ def run_trial(config: Config, seed: int) -> dict:
 
     if config.start not in ("uniform", "hanging"):
         raise ValueError(f"start must be 'uniform' or 'hanging', got {config.start!r}")
+    total = 1 + (config.n_episodes if config.camera else 0)
+
+    def report(done: int) -> None:
+        if progress is not None:
+            progress(done, total)
+
     rng = np.random.default_rng(seed)
     env = make_env("acrobot")
     features = features_for("acrobot")
@@ -77,6 +85,7 @@ def run_trial(config: Config, seed: int) -> dict:
         policy, config.n_episodes, config.horizon, rng, initial_state_sampler=sampler
     )
     states = info.states[:, 1:]
+    report(1)
     height = env.end_effector_height(states)
     clean = acrobot_height_reward(height)
     if not np.allclose(clean, episodes.rewards):
@@ -93,9 +102,13 @@ def run_trial(config: Config, seed: int) -> dict:
 
         cam = AcrobotCamera(pixel_noise=config.camera_pixel_noise,
                             glare_prob=config.camera_glare_prob)  # fmt: skip
-        measured = cam.measure(states, rng)
-        out["camera_height"] = measured.height.ravel().tolist()
-        out["camera"] = acrobot_height_reward(measured.height).ravel().tolist()
+        measured = []
+        for i, episode in enumerate(states):  # the frames in the same order as all at once
+            measured.append(cam.measure(episode, rng).height)
+            report(2 + i)
+        camera_height = np.stack(measured)
+        out["camera_height"] = camera_height.ravel().tolist()
+        out["camera"] = acrobot_height_reward(camera_height).ravel().tolist()
     return out
 
 
