@@ -649,12 +649,36 @@ def _timed_trial(
     kwargs = {}
     if _accepts_progress(fn):
         kwargs["progress"] = _Progress(index, send)
+    _keep_freed_memory()
     start = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"):
         result = fn(config, seed, **kwargs)
     if not isinstance(result, Mapping):
         raise TypeError(f"run_trial must return a dict, got {type(result).__name__}")
     return to_json_value(result), time.perf_counter() - start
+
+
+@functools.cache
+def _keep_freed_memory() -> None:
+    """Let glibc's malloc keep freed memory in this process for reuse (glibc only).
+
+    By default glibc serves a block above a moving threshold (128 KB to 32 MB) with fresh
+    ``mmap`` pages and hands the heap's free top back to the kernel, so a numpy temporary
+    of a few MB made at every simulation step is zero-filled by the kernel each time: in
+    ``fig10_4`` (GP predictions for 1,000 rows per model step) a third of the CPU time was
+    system time in page faults. Fixed thresholds (blocks up to 32 MB from the heap, up to
+    128 MB of free heap kept) remove those faults. No effect on any result.
+    """
+    if sys.platform != "linux":
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD
+        libc.mallopt(-1, 128 << 20)  # M_TRIM_THRESHOLD
+    except (OSError, AttributeError):
+        pass  # not glibc (e.g. musl): its allocator, its defaults
 
 
 def _failure(index: int, seed: int, error: BaseException) -> TrialFailure:
