@@ -108,10 +108,22 @@ class DiscretePolicy(Policy):
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         rng = _as_generator(rng)
         probs = self.probabilities(states)
+        if probs.shape[0] == 1:
+            return np.array([self._inverse_cdf(probs[0].tolist(), rng.random())], np.int64)
         cdf = np.cumsum(probs, axis=1)
         u = rng.random(probs.shape[0])[:, None]
         # Inverse-CDF sampling, vectorised; min() guards round-off at the top of the cdf.
         return np.minimum((u >= cdf).sum(axis=1), self.n_actions - 1).astype(np.int64)
+
+    def _inverse_cdf(self, probs: list[float], u: float) -> int:
+        """The batched rule below for one state, in plain floats (one Drake decision, where
+        numpy's per-call cost dominates): the same uniform draw (``rng.random()`` is
+        ``rng.random(1)[0]``), the cumulative sums in the same order, the same index."""
+        total, index = 0.0, 0
+        for p in probs:
+            total += p
+            index += u >= total
+        return min(index, self.n_actions - 1)
 
     def log_prob(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
         probs = self.probabilities(states)

@@ -117,3 +117,21 @@ def test_bad_inputs():
         GibbsPolicy(FEATURES).params = np.full(12, np.nan)
     with pytest.raises(ValueError, match="distribution"):
         TabularPolicy(np.array([[0.5, 0.6]]))
+
+
+def test_one_state_sampling_draws_what_the_batched_rule_draws():
+    # The one-state path (a Drake decision) takes the same uniform and the same index as
+    # the inverse CDF over a batch, including probabilities that round at the top.
+    rng = np.random.default_rng(3)
+    policy = GibbsPolicy(StateActionCopy(GaussianKernel(rng.normal(size=(4, 2)), 1.0), 5))
+    policy.params = 3.0 * rng.normal(size=policy.n_params)
+    states = rng.normal(size=(300, 2))
+    one = np.random.default_rng(9)
+    singles = [int(policy.sample(s[None, :], one)[0]) for s in states]
+    batched = np.random.default_rng(9)
+    probs = policy.probabilities(states)
+    u = np.array([batched.random(1)[0] for _ in states])
+    expected = np.minimum((u[:, None] >= np.cumsum(probs, axis=1)).sum(axis=1), 4)
+    np.testing.assert_array_equal(singles, expected)
+    assert one.random() == batched.random()  # the streams are in the same place
+    assert len(set(singles)) > 1

@@ -1,5 +1,5 @@
 """Benchmarks of the Drake machinery:
-``python -m statrl_drake.experiments.bench.bench_drake [--quick]``.
+``python -m statrl_drake.experiments.bench.bench_drake [--quick] [--only SECTION ...]``.
 
 Prints
 
@@ -141,7 +141,9 @@ def bench_overhead(cfg: BenchConfig) -> None:
             f"   {name:13s} engine {1e3 * engine / n:7.2f} ms/ep   bare: one AdvanceTo "
             f"{1e3 * bare / n:7.2f} ms/ep (overhead {100 * (engine / bare - 1):5.1f}%), "
             f"AdvanceTo per control step {1e3 * stepped / n:7.2f} ms/ep "
-            f"(overhead {100 * (engine / stepped - 1):5.1f}%)"
+            f"(overhead {100 * (engine / stepped - 1):5.1f}%)   "
+            f"Python per decision {1e6 * (engine - stepped) / (n * t):5.1f} us   "
+            f"[N={n}, T={t}; target: overhead under 50%]"
         )
 
 
@@ -311,16 +313,32 @@ def bench_pool(cfg: BenchConfig) -> None:
     print(f"   pooled episodes identical to serial: {np.array_equal(serial.states, pooled.states)}")
 
 
+SECTIONS = {
+    "tasks": bench_tasks,
+    "overhead": bench_overhead,
+    "integrators": bench_integrators,
+    "pd": bench_pd,
+    "pool": bench_pool,
+}
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer episodes and repeats")
+    parser.add_argument(
+        "--only",
+        choices=sorted(SECTIONS),
+        action="append",
+        help="run only these sections (repeatable); all by default",
+    )
+    parser.add_argument("--repeats", type=int, help="timings are the best of this many runs")
     args = parser.parse_args(argv)
     cfg = BenchConfig(episodes=4, pool_episodes=8, repeats=1) if args.quick else BenchConfig()
-    bench_tasks(cfg)
-    bench_overhead(cfg)
-    bench_integrators(cfg)
-    bench_pd(cfg)
-    bench_pool(cfg)
+    if args.repeats is not None:
+        cfg.repeats = args.repeats
+    for name, section in SECTIONS.items():
+        if not args.only or name in args.only:
+            section(cfg)
 
 
 if __name__ == "__main__":

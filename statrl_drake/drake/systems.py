@@ -92,6 +92,10 @@ class Observer:
         Same values as ``self(state)``; plain float arithmetic, because numpy's per-call
         cost dominates on a handful of numbers.
         """
+        return self.one_checked(state)[0]
+
+    def one_checked(self, state: np.ndarray) -> tuple[np.ndarray, bool]:
+        """:meth:`one` and whether every entry is finite (checked on the plain floats)."""
         values = state[self.index].tolist()
         for k, mode in enumerate(self.wrap):
             if mode == "zero_to_two_pi":
@@ -99,10 +103,13 @@ class Observer:
                 values[k] = 0.0 if w >= TWO_PI else w
             elif mode == "minus_pi_to_pi":
                 values[k] = (values[k] + math.pi) % TWO_PI - math.pi
+        # A finite sum means finite entries (NaN and inf propagate); a non-finite sum of
+        # finite entries (an overflow) is told apart by the exact test.
+        finite = math.isfinite(sum(values)) or all(map(math.isfinite, values))
         out = np.array(values)
         if self._scaled:
             out *= self.scale
-        return out
+        return out, finite
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_scaled", bool(np.any(np.asarray(self.scale) != 1.0)))
@@ -217,6 +224,7 @@ class PolicySystem(LeafSystem):
         if action_values is not None:
             values = np.atleast_2d(np.asarray(action_values, dtype=float))
             self._values: np.ndarray | None = values
+            self._commands = tuple(row.copy() for row in values)
             da = values.shape[1]
         else:
             if action_dim is None:
@@ -325,18 +333,23 @@ class PolicySystem(LeafSystem):
 
     # ----------------------------------------------------------------- events
     def _decide(self, context, state) -> None:
+        # The per-decision path of every Drake rollout: few numpy calls on small arrays.
         x = self._input.Eval(context)
-        obs = x if self._observer is None else self._observer.one(x)
+        if self._observer is None:
+            obs = np.array(x, copy=True)
+            finite = bool(np.isfinite(obs).all())
+        else:
+            obs, finite = self._observer.one_checked(x)
         t = context.get_time()
-        if not np.isfinite(obs).all():
+        if not finite:
             raise SimulationDiverged(f"the observation is not finite at t = {t:.4g} s: {obs}")
         self._sync_params(context)
         raw = np.asarray(self._policy.sample(obs[None, :], self.rng))
-        index, command = self.command_of(raw, t)
+        index, command = self._command_of_fast(raw, t)
         if self._has_noise:
             command = command + self._noise * self.rng.standard_normal(self.action_dim)
         self._times.append(t)
-        self._obs.append(np.array(obs, copy=True))
+        self._obs.append(obs)
         if self._mixture is not None:
             # The plant's disturbance: the policy's (clipped) action is the recorded one.
             if self._low is not None:
@@ -344,11 +357,20 @@ class PolicySystem(LeafSystem):
             self._raw.append(command.copy())
             command = command + self.draw_actuator_noise(self.rng, self.action_dim)
         else:
-            self._raw.append(index if self.discrete else command.copy())
+            self._raw.append(index if self._values is not None else command.copy())
         if self._low is not None:
             command = np.clip(command, self._low, self._high)
         self._cmd.append(command)
-        state.get_mutable_discrete_state(self._command_state).SetFromVector(command)
+        state.get_mutable_discrete_state().set_value(self._command_state, command)
+
+    def _command_of_fast(self, raw_action: np.ndarray, time: float) -> tuple[int, np.ndarray]:
+        """:meth:`command_of` without its checks for the common case, an integer index
+        inside the action set (the commands are never modified, so no copy is made)."""
+        if self._values is not None and raw_action.size == 1 and raw_action.dtype.kind in "iu":
+            index = int(raw_action.flat[0])
+            if 0 <= index < len(self._values):
+                return index, self._commands[index]
+        return self.command_of(raw_action, time)
 
     def draw_actuator_noise(self, rng: np.random.Generator, size: int) -> np.ndarray:
         """``size`` independent draws of the actuator-noise mixture (zeros without one).
