@@ -219,6 +219,8 @@ class ProcessBackend(Backend):
     def run(
         self, task: Callable, jobs: Sequence[Job], finish: Finish, report: Report | None
     ) -> None:
+        if not jobs:
+            return
         context = multiprocessing.get_context("spawn")
         queue = context.SimpleQueue() if report is not None else None
 
@@ -366,6 +368,8 @@ class RayBackend(Backend):
     def run(
         self, task: Callable, jobs: Sequence[Job], finish: Finish, report: Report | None
     ) -> None:
+        if not jobs:
+            return
         with self.session():
             self._run(task, list(jobs), finish, report)
 
