@@ -25,21 +25,24 @@ exactly once per job, whatever happens to the others.
     of its head node, ``"auto"`` for the one started with ``ray start`` on this machine,
     ``"ray://HOST:10001"`` through Ray Client). Without an address: the cluster in the
     environment variable ``RAY_ADDRESS`` if it is set, else a new local cluster started for
-    the run and shut down after it. That local cluster uses every core of this machine and listens
-    on 127.0.0.1 only, unless the environment already says otherwise
+    the run and shut down after it. That local cluster uses every core of this machine and
+    listens on 127.0.0.1 only, unless the environment already says otherwise
     (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER``) or Ray was imported earlier. If this process is
     already connected to Ray (``ray.init`` was called), that connection is used as it is and
-    left open. Progress reports go to a small actor (no CPU of its own) that the main process
-    drains; a trial waits for its last report to be delivered before it returns. A trial
-    that raises is reported with the worker's traceback; a worker or node that dies is retried
-    by Ray (its default ``max_retries``, trials being pure functions of their seed), then
-    reported as failed. On Ctrl-C the main process cancels the trials still queued or
-    running. The workers need this package installed in the same version (the robot models
-    and scenarios ship inside it) and whatever the experiment's module imports; the trial
-    function and config are pickled, by reference to their modules.
+    left open. ``ray.init`` turns SIGTERM into a plain exit; the handler the caller had is put
+    back (``statrl`` turns SIGTERM into a clean stop). Progress reports go to a small actor (no
+    CPU of its own) that the main process drains; a trial waits for its last report to be
+    delivered before it returns. A trial that raises is reported with the worker's traceback; a
+    worker or node that dies is retried by Ray (its default ``max_retries``, trials being pure
+    functions of their seed), then reported as failed. On Ctrl-C the main process cancels the
+    trials still queued or running. The workers need this package installed in the same version
+    (the robot models and scenarios ship inside it) and whatever the experiment's module
+    imports; the trial function and config are pickled, by reference to their modules.
 
-Every backend runs the same ``task``, which limits BLAS to one thread inside a trial (see
-:func:`statrl_drake.runner.run_trials`), so one seed gives byte-identical results on all three.
+Every backend runs the same ``task`` (the runner's trial wrapper), which limits BLAS to one
+thread inside the trial wherever it runs: trials run side by side, and results computed with
+one BLAS thread or several can differ in the last bits, so the limit is also what makes one
+seed give byte-identical results on all three backends.
 """
 
 from __future__ import annotations
