@@ -587,7 +587,7 @@ class DrakeEnv:
             else:
                 theta = np.asarray(pol_sys.policy.params, dtype=float)
             try:
-                x = self._run_episode(built, x0, theta, episode_rng, t_max)
+                x, (obs, raw, cmd) = self._run_episode(built, x0, theta, episode_rng, t_max)
             except Exception as err:
                 finished = self._assemble(
                     states, raw_actions, commands, logps, params, param_sampler
@@ -596,7 +596,6 @@ class DrakeEnv:
                 if failure is None:
                     raise
                 raise failure from err
-            obs, raw, cmd = pol_sys.record()
             if built.frame_logger is not None:
                 frame_log = built.frame_logger.FindLog(built.context)
                 frames.append((np.array(frame_log.sample_times()), np.array(frame_log.data()).T))
@@ -621,7 +620,9 @@ class DrakeEnv:
 
     def _run_episode(
         self, built: _Built, x0: np.ndarray, theta: np.ndarray, rng: np.random.Generator, t_max: int
-    ) -> np.ndarray:
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The logged plant states ``(T+1, nx)`` of one episode and the policy system's
+        record of it (:meth:`PolicySystem.record`, assembled once)."""
         context = built.context
         built.diagram.SetDefaultContext(context)
         context.SetTime(0.0)
@@ -651,11 +652,12 @@ class DrakeEnv:
                     "as it does on an extreme state"
                 ) from err
             raise
-        self._check_recorded_actions(built.policy_system)
+        record = built.policy_system.record()
+        self._check_recorded_actions(built.policy_system, record)
         data = np.array(log.data()).T
-        if data.shape[0] != t_max + 1 or len(built.policy_system.record()[1]) != t_max:
+        if data.shape[0] != t_max + 1 or len(record[1]) != t_max:
             raise RuntimeError(
-                f"logged {data.shape[0]} states and {len(built.policy_system.record()[1])} "
+                f"logged {data.shape[0]} states and {len(record[1])} "
                 f"decisions, expected {t_max + 1} and {t_max} (control period timing)"
             )
         if not np.all(np.isfinite(data)):
@@ -669,12 +671,13 @@ class DrakeEnv:
             row, what = violation
             context.SetTime(row * self.control_period)
             raise _StateDiverged(f"at t = {row * self.control_period:.4g} s {what}")
-        return data
+        return data, record
 
     @staticmethod
-    def _check_recorded_actions(policy_system: PolicySystem) -> None:
-        """Raise :class:`_BadAction` if a decision so far produced a non-finite action."""
-        _, raw, cmd = policy_system.record()
+    def _check_recorded_actions(policy_system: PolicySystem, record=None) -> None:
+        """Raise :class:`_BadAction` if a decision so far produced a non-finite action
+        (``record``: the system's :meth:`~PolicySystem.record`, if already assembled)."""
+        _, raw, cmd = policy_system.record() if record is None else record
         for name, values in (("action", raw), ("command", cmd)):
             if len(values) == 0:
                 continue
