@@ -542,3 +542,14 @@ def test_lscde_unstandardised_fit_changes_with_units_through_lam_only():
     assert not np.allclose(
         same_lam.log_density(c * xq, c * yq), rad.log_density(xq, yq) - 2 * np.log(c)
     )
+
+
+def test_log_gauss_kernel_is_the_one_line_form_bit_for_bit():
+    from statrl_drake.density.lscde import log_gauss_kernel, sq_dist
+
+    rng = np.random.default_rng(21)
+    a, b = rng.standard_normal((70, 5)) * 3, rng.standard_normal((40, 5))
+    for sigma in (0.05, 0.7, 12.0):
+        np.testing.assert_array_equal(
+            log_gauss_kernel(a, b, sigma), -sq_dist(a, b) / (2.0 * sigma**2)
+        )

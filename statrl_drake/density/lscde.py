@@ -312,10 +312,10 @@ class LSCDE(ParamsMixin, Saveable):
         return grid
 
     def _log_kx(self, Xs: np.ndarray, sigma: float) -> np.ndarray:
-        return -sq_dist(Xs, self.centers_x_) / (2.0 * sigma**2)
+        return log_gauss_kernel(Xs, self.centers_x_, sigma)
 
     def _log_ky(self, Ys: np.ndarray, sigma: float) -> np.ndarray:
-        return -sq_dist(Ys, self.centers_y_) / (2.0 * sigma**2)
+        return log_gauss_kernel(Ys, self.centers_y_, sigma)
 
     def _u_matrix(self, gram: np.ndarray, sigma: float) -> np.ndarray:
         """``U-hat`` from the x-kernel Gram average: the analytic y-integral of §10.1.3."""
@@ -791,6 +791,25 @@ def sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Squared Euclidean distances ``||a_i - b_j||^2`` (clipped at 0)."""
     d2 = (A**2).sum(1)[:, None] + (B**2).sum(1)[None, :] - 2.0 * A @ B.T
     return np.maximum(d2, 0.0)
+
+
+def log_gauss_kernel(A: np.ndarray, B: np.ndarray, sigma: float) -> np.ndarray:
+    """``-sq_dist(A, B) / (2 sigma^2)``, the same numbers, with two ``(n, m)`` arrays.
+
+    The one-line form makes six ``(n, m)`` temporaries; at the 9-joint size (5,000 x 5,000,
+    200 MB each) each costs a pass over memory and fresh pages from the kernel. Doubling
+    the product ``A B^T`` after it is formed is exact, so this equals ``(2 A) B^T`` bit
+    for bit, and the remaining operations run in place in the same order.
+    """
+    g = A @ B.T
+    g *= 2.0
+    out = np.add((A**2).sum(1)[:, None], (B**2).sum(1)[None, :])
+    np.subtract(out, g, out=out)
+    del g
+    np.maximum(out, 0.0, out=out)
+    np.negative(out, out=out)
+    np.divide(out, 2.0 * sigma**2, out=out)
+    return out
 
 
 def log_mixture_weights(log_k: np.ndarray, log_a: np.ndarray) -> np.ndarray:
