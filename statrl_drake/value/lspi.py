@@ -270,12 +270,15 @@ class _FixedBatch:
         # psi = phi - gamma E_pi[phi(s', a')] in one buffer: E in the copy layout (column
         # j m + a is phi_j(s') pi(a | s'), written one action at a time, twice as fast as
         # one broadcast with an inner loop of m), pooled, scaled and subtracted in place.
-        psi = self._buffer if reuse and self._buffer is not None else np.empty((n, p, m))
-        if reuse:
-            self._buffer = psi
-        for a in range(m):
-            np.multiply(self.phi_next, probs[:, a, None], out=psi[:, :, a])
-        psi = psi.reshape(n, p * m)
+        if type(self.features).mix_over_actions is StateActionCopy.mix_over_actions:
+            psi = self._buffer if reuse and self._buffer is not None else np.empty((n, p, m))
+            if reuse:
+                self._buffer = psi
+            for a in range(m):
+                np.multiply(self.phi_next, probs[:, a, None], out=psi[:, :, a])
+            psi = psi.reshape(n, p * m)
+        else:  # another layout (e.g. shifted graph features): the features' own mixing
+            psi = self.features.mix_over_actions(self.phi_next, probs)
         if self.groups is not None:
             _pool(self.groups, psi, out=psi)
         np.multiply(psi, gamma, out=psi)
