@@ -11,16 +11,15 @@ Auto MPG      ``ISLR::Auto``        (7, 1)      7 numeric attributes -> mpg     
 Concrete      ``modeldata::concrete`` (8, 1)    7 ingredients and age -> strength    300
 ============  ====================  ==========  ===================================  ====
 
-(:data:`statrl_drake.experiments._ch11.UCI` has the columns.) The book prints Housing as ``(3, 1)``
-in
-Table 11.1 and ``(13, 1)`` in Table 11.2; the data have 13 attributes. Auto MPG is the
-392 cars with a known horsepower (the UCI file has 398).
+(:data:`statrl_drake.experiments._ch11_data.UCI` has the columns.) The book prints Housing
+as ``(3, 1)`` in Table 11.1 and ``(13, 1)`` in Table 11.2; the data have 13 attributes.
+Auto MPG is the 392 cars with a known horsepower (the UCI file has 398).
 
 One trial is one run of the book's 10: for every data set, ``n`` samples drawn at random
 for fitting and all the others held out (``n'`` = 406, 292 and 730), and the six methods
 {SCE, SMI, none} x {LSCDE, eps-KDE} fitted to the same split; the dimension of ``z`` chosen
-by cross-validation (see :mod:`statrl_drake.experiments._ch11` for how, and for the units of the
-error).
+by cross-validation (see :mod:`statrl_drake.experiments._ch11_methods` for how, and for the
+units of the error).
 ``summary.json`` gives per data set and method the mean and standard error over runs of
 the error in standardised units (``error``) and in unit-range units (``error_unit_range``,
 our reading of the book's units, placed beside the book's values under ``book``), of the
@@ -57,7 +56,7 @@ import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
-from statrl_drake.experiments import _ch11
+from statrl_drake.experiments import _ch11_data, _ch11_methods, _ch11_report
 
 NAME = "table11_1"
 REPRODUCES = (
@@ -73,20 +72,23 @@ class Config:
     n_trials: int = 10
     """Runs (random splits); the book: 10."""
     datasets: tuple[str, ...] = ("housing", "auto_mpg", "concrete")
-    """Rows of the table (keys of :data:`statrl_drake.experiments._ch11.UCI`)."""
+    """Rows of the table (keys of :data:`statrl_drake.experiments._ch11_data.UCI`)."""
     n_train: int | None = None
     """Training samples per data set; None: the book's n (100, 100, 300)."""
     n_test: int | None = None
     """Held-out samples; None: all samples not used for fitting (the book)."""
-    methods: tuple[str, ...] = _ch11.METHODS
-    """Which methods to run: the book's six (default) and any of ``_ch11.OUTSIDE_METHODS``."""
+    methods: tuple[str, ...] = _ch11_methods.METHODS
+    """Which methods to run: the book's six (default) and any of
+    ``_ch11_methods.OUTSIDE_METHODS``."""
     dims: list[int] | None = None
     """Candidate dimensions of z; None: 1 .. d_x."""
     reducer_options: dict | None = None
     """Options of the SCE / SMI reducers (None: the package's defaults)."""
-    lscde_options: dict | None = field(default_factory=lambda: dict(_ch11.TABLE_LSCDE_OPTIONS))
+    lscde_options: dict | None = field(
+        default_factory=lambda: dict(_ch11_methods.TABLE_LSCDE_OPTIONS)
+    )
     """Options of LSCDE: every training pair a centre
-    (:data:`statrl_drake.experiments._ch11.TABLE_LSCDE_OPTIONS`
+    (:data:`statrl_drake.experiments._ch11_methods.TABLE_LSCDE_OPTIONS`
     says why); None: the package's defaults (100 centres)."""
     kde_options: dict | None = None
     """Options of eps-KDE (None: the package's defaults)."""
@@ -104,8 +106,8 @@ class Config:
         )
 
 
-def settings(config) -> _ch11.MethodSettings:
-    return _ch11.MethodSettings(
+def settings(config) -> _ch11_methods.MethodSettings:
+    return _ch11_methods.MethodSettings(
         dims=config.dims,
         reducer_options=config.reducer_options,
         lscde_options=config.lscde_options,
@@ -118,9 +120,9 @@ def run_trial(config: Config, seed: int) -> dict:
     streams = np.random.SeedSequence(seed).spawn(len(config.datasets))
     out = {}
     for name, stream in zip(config.datasets, streams, strict=True):
-        X, Y = _ch11.load_uci(name)
-        n_train = _ch11.UCI[name].n_train if config.n_train is None else config.n_train
-        out[name] = _ch11.evaluate_split(
+        X, Y = _ch11_data.load_uci(name)
+        n_train = _ch11_data.UCI[name].n_train if config.n_train is None else config.n_train
+        out[name] = _ch11_methods.evaluate_split(
             X,
             Y,
             n_train,
@@ -135,16 +137,16 @@ def run_trial(config: Config, seed: int) -> dict:
 def _row_info(config: Config) -> dict:
     info = {}
     for name in config.datasets:
-        spec = _ch11.UCI[name]
+        spec = _ch11_data.UCI[name]
         n = spec.n_train if config.n_train is None else config.n_train
         info[name] = [[len(spec.x), len(spec.y)], n]
     return info
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
-    summary = _ch11.summarize_runs(config.datasets, trials)
+    summary = _ch11_report.summarize_runs(config.datasets, trials)
     summary["rows"] = _row_info(config)
-    summary["data"] = {name: _ch11.UCI[name].note for name in config.datasets}
+    summary["data"] = {name: _ch11_data.UCI[name].note for name in config.datasets}
     summary["units"] = (
         "error: y standardised with the training split's mean and deviation; "
         "error_unit_range: y divided per output by its range over the whole data set (our "
@@ -155,13 +157,14 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
     path = pathlib.Path(out_dir) / "table11_1.png"
-    return _ch11.plot_tables(summary, _rows(summary), "UCI data", path)
+    return _ch11_report.plot_tables(summary, _rows(summary), "UCI data", path)
 
 
 def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
     path = pathlib.Path(out_dir) / "table11_1.md"
     path.write_text(
-        "## Tables 11.1 and 11.2, UCI rows\n\n" + _ch11.markdown_tables(summary, _rows(summary))
+        "## Tables 11.1 and 11.2, UCI rows\n\n"
+        + _ch11_report.markdown_tables(summary, _rows(summary))
     )
     return [path]
 

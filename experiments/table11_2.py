@@ -7,25 +7,25 @@
 ``x = (s, a)`` has ``3 x joints`` entries (angles [rad], angular velocities [rad/s],
 target angles [rad]) and the output ``y = s'`` ``2 x joints``: (6, 4), (12, 8), (27, 18).
 
-Data (:func:`statrl_drake.experiments._ch11.collect_humanoid`): every command is the joint's current
-angle plus ``U[-0.087, 0.087]`` rad, sent to the PD controller with the book's bimodal noise
-added (``N(0, 0.034^2)`` w.p. 0.6, ``N(-0.087, 0.034^2)`` w.p. 0.4, per joint and step); the
-recorded action is the command without the noise. 500, 1,000 and 1,500 transitions, of which
-``n`` = 100, 200 and 500 drawn at random for fitting and the rest held out. Choices the book
-does not state: episodes of 10 control steps (0.5 s), each from a start pose drawn
-uniformly within +-0.3 rad of the scenarios' standing pose (clipped into the action box), at
-rest; a fresh data set per run. The noise is added by the data-collection policy rather
-than by the scenario's actuators, which is the same thing since it only enters through the
-commanded target.
+Data (:func:`statrl_drake.experiments._ch11_data.collect_humanoid`): every command is the
+joint's current angle plus ``U[-0.087, 0.087]`` rad, sent to the PD controller with the
+book's bimodal noise added (``N(0, 0.034^2)`` w.p. 0.6, ``N(-0.087, 0.034^2)`` w.p. 0.4, per
+joint and step); the recorded action is the command without the noise. 500, 1,000 and 1,500
+transitions, of which ``n`` = 100, 200 and 500 drawn at random for fitting and the rest held
+out. Choices the book does not state: episodes of 10 control steps (0.5 s), each from a
+start pose drawn uniformly within +-0.3 rad of the scenarios' standing pose (clipped into
+the action box), at rest; a fresh data set per run. The noise is added by the
+data-collection policy rather than by the scenario's actuators, which is the same thing
+since it only enters through the commanded target.
 
 One trial is one run of the book's 10; methods (the outside references ``sir_lscde`` and
 ``none_smkde`` included), dimension choice, units, log-likelihoods, failed cells, t-test
 marks and the ``summary.json`` keys are those of :mod:`statrl_drake.experiments.table11_1`
-(:mod:`statrl_drake.experiments._ch11`). For these rows ``error_unit_range`` divides every output
-by its
-range over that run's whole data set. statsmodels' ``cv_ml`` grows quickly with the
-dimension: one fit took 40 s at the 4-joint size (n = 200, 20 bandwidths) and 277 s at the
-9-joint size (n = 500, 45 bandwidths) on synthetic data of those shapes, one core.
+(:mod:`statrl_drake.experiments._ch11_methods`). For these rows ``error_unit_range`` divides
+every output by its range over that run's whole data set. statsmodels' ``cv_ml`` grows
+quickly with the dimension: one fit took 40 s at the 4-joint size (n = 200, 20 bandwidths)
+and 277 s at the 9-joint size (n = 500, 45 bandwidths) on synthetic data of those shapes,
+one core.
 
 Cost: about 4.5 minutes per run on one busy core, most of it the 9-joint reducers (every
 candidate dimension, 3 restarts each) and eps-KDE's selection over them at n = 500. The
@@ -44,7 +44,7 @@ import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
-from statrl_drake.experiments import _ch11
+from statrl_drake.experiments import _ch11_data, _ch11_methods, _ch11_report
 from statrl_drake.experiments.table11_1 import settings
 
 NAME = "table11_2"
@@ -70,15 +70,18 @@ class Config:
     """Control steps per episode of the data collection (our choice)."""
     start_spread: float = 0.3
     """Half-width [rad] of the uniform start angles around the standing pose (our choice)."""
-    methods: tuple[str, ...] = _ch11.METHODS
-    """Which methods to run: the book's six (default) and any of ``_ch11.OUTSIDE_METHODS``."""
+    methods: tuple[str, ...] = _ch11_methods.METHODS
+    """Which methods to run: the book's six (default) and any of
+    ``_ch11_methods.OUTSIDE_METHODS``."""
     dims: list[int] | None = None
     """Candidate dimensions of z; None: 1 .. d_x."""
     reducer_options: dict | None = None
     """Options of the SCE / SMI reducers (None: the package's defaults)."""
-    lscde_options: dict | None = field(default_factory=lambda: dict(_ch11.TABLE_LSCDE_OPTIONS))
+    lscde_options: dict | None = field(
+        default_factory=lambda: dict(_ch11_methods.TABLE_LSCDE_OPTIONS)
+    )
     """Options of LSCDE: every training pair a centre
-    (:data:`statrl_drake.experiments._ch11.TABLE_LSCDE_OPTIONS`
+    (:data:`statrl_drake.experiments._ch11_methods.TABLE_LSCDE_OPTIONS`
     says why); None: the package's defaults (100 centres)."""
     kde_options: dict | None = None
     """Options of eps-KDE (None: the package's defaults)."""
@@ -119,10 +122,10 @@ def run_trial(config: Config, seed: int) -> dict:
         config.joints, config.n_samples, config.n_train, streams, strict=True
     ):
         collect_rng, split_rng = (np.random.default_rng(s) for s in stream.spawn(2))
-        X, Y = _ch11.collect_humanoid(
+        X, Y = _ch11_data.collect_humanoid(
             joints, n_samples, config.episode_length, collect_rng, config.start_spread
         )
-        out[row_key(joints)] = _ch11.evaluate_split(
+        out[row_key(joints)] = _ch11_methods.evaluate_split(
             X, Y, n_train, None, split_rng, settings(config), config.methods
         )
     return out
@@ -131,7 +134,7 @@ def run_trial(config: Config, seed: int) -> dict:
 def summarize(config: Config, trials: list[dict]) -> dict:
     _check(config)
     rows = [row_key(j) for j in config.joints]
-    summary = _ch11.summarize_runs(rows, trials)
+    summary = _ch11_report.summarize_runs(rows, trials)
     summary["rows"] = {
         row_key(j): [[3 * j, 2 * j], n] for j, n in zip(config.joints, config.n_train, strict=True)
     }
@@ -145,12 +148,12 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
     path = pathlib.Path(out_dir) / "table11_2.png"
-    return _ch11.plot_tables(summary, _rows(summary), "CB-i transitions", path)
+    return _ch11_report.plot_tables(summary, _rows(summary), "CB-i transitions", path)
 
 
 def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
     path = pathlib.Path(out_dir) / "table11_2.md"
-    text = _ch11.markdown_tables(summary, _rows(summary))
+    text = _ch11_report.markdown_tables(summary, _rows(summary))
     path.write_text("## Tables 11.1 and 11.2, humanoid rows\n\n" + text)
     return [path]
 

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from statrl_drake.experiments import _ch11
+from statrl_drake.experiments import _ch11, _ch11_methods
 
 
 # ------------------------------------------------------------------ paired t-test marks
@@ -155,7 +155,7 @@ def test_a_failing_reducer_is_a_failed_cell_not_a_lost_run(monkeypatch):
             raise np.linalg.LinAlgError("Eigenvalues did not converge")
         return real(kind, *args, **kwargs)
 
-    monkeypatch.setattr(_ch11, "fit_reducer", smi_fails)
+    monkeypatch.setattr(_ch11_methods, "fit_reducer", smi_fails)
     methods = ("sce_lscde", "smi_lscde", "smi_kde", "none_lscde", "sir_lscde")
     runs = []
     for seed in range(3):

@@ -6,8 +6,8 @@ Every variant is plain LSCDE (no reduction) fitted to the same splits, so the di
 are the variant's alone:
 
 - rows ``housing``, ``auto_mpg``, ``concrete``: Table 11.1's protocol
-  (:func:`statrl_drake.experiments._ch11.evaluate_split`'s split and standardisation, the book's
-  ``n``,
+  (:func:`statrl_drake.experiments._ch11_methods.evaluate_split`'s split and
+  standardisation, the book's ``n``,
   all other samples held out), error and log-likelihood in unit-range units;
 - rows ``fig11_2a``, ``fig11_2b``: §11.3.1's artificial data (5 inputs ``N(0, I)``,
   ``y = x1 + x1^2 + x1^3 + e`` and ``y = x1^2 + x2^2 + e``, ``e ~ N(0, 1/16)``), n = 100
@@ -16,8 +16,8 @@ are the variant's alone:
   oracle's expected error ``-1 / (4 sqrt(pi) 0.25) = -0.564`` and log-likelihood
   ``-log(0.25 sqrt(2 pi)) - 1/2 = -0.03`` are the floor and the ceiling;
 - rows ``joints2``, ``joints4``, ``joints9``: Table 11.2's humanoid transitions
-  (:func:`statrl_drake.experiments._ch11.collect_humanoid`, 500 / 1,000 / 1,500 transitions of which
-  100 / 200 / 500 fitted), error and log-likelihood in unit-range units;
+  (:func:`statrl_drake.experiments._ch11_data.collect_humanoid`, 500 / 1,000 / 1,500
+  transitions of which 100 / 200 / 500 fitted), error and log-likelihood in unit-range units;
 - row ``bimodal``: 2 inputs ``U[-2, 2]``, ``y = sin(2 x1) +- 0.8`` (equal weights)
   ``+ N(0, 0.15^2)``; oracle log-likelihood and error computed from the true mixture.
 
@@ -43,7 +43,7 @@ import argparse
 import time
 
 import numpy as np
-from statrl_drake.experiments import _ch11
+from statrl_drake.experiments import _ch11_data, _ch11_report
 from threadpoolctl import threadpool_limits
 
 from statrl_drake.density import LSCDE, EpsNeighbourKDE
@@ -163,10 +163,10 @@ def run_row(row: str, n_splits: int, variants, root_seed: int = 0, n_synthetic: 
         else:
             if row in HUMANOID:
                 joints, n_samples, n_train = HUMANOID[row]
-                Xall, Yall = _ch11.collect_humanoid(joints, n_samples, 10, rng)
+                Xall, Yall = _ch11_data.collect_humanoid(joints, n_samples, 10, rng)
             else:
-                Xall, Yall = _ch11.load_uci(row)
-                n_train = _ch11.UCI[row].n_train
+                Xall, Yall = _ch11_data.load_uci(row)
+                n_train = _ch11_data.UCI[row].n_train
             perm = rng.permutation(len(Xall))
             tr, te = perm[:n_train], perm[n_train:]
             xm, xs = Xall[tr].mean(0), Xall[tr].std(0)
@@ -248,7 +248,7 @@ def main(argv=None) -> None:
                 if row in SYNTHETIC:
                     cells.append(f"{oracle(row)[k]:.2f}")
                 else:
-                    book = _ch11.BOOK_TABLE_11_1[row]
+                    book = _ch11_report.BOOK_TABLE_11_1[row]
                     cells.append(f"{book[3]['none_lscde'][0] * book[2]:.2f}" if k == 0 else "-")
             print("| oracle / book | " + " | ".join(cells) + " |")
     print("\n### chosen widths (mean sigma, sigma_y in standardised units)\n")
