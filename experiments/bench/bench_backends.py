@@ -7,8 +7,9 @@ are the backends' own cost:
 - start-up: the wall time of a run of ``2`` trials (a process pool: spawning its two workers
   and importing this module in them; Ray: ``ray.init`` of a local 2-CPU cluster on
   127.0.0.1, then the first tasks, which start the Ray workers);
-- per trial: ``(wall(N trials) - wall(2 trials)) / (N - 2)`` on a warm backend, minus the
-  trial's own ``sleep`` divided by the two workers (serial: not divided).
+- per trial: ``(wall(N trials) - wall(2 trials)) / (N - 2)`` (for the pool both runs pay
+  its start-up, which varies by a few tenths of a second: hence the default ``N = 1000``),
+  minus the trial's own ``sleep`` divided by the two workers (serial: not divided).
 
 Prints one line per backend. Ray is skipped if it is not installed.
 """
@@ -51,7 +52,7 @@ def _wall(backend, config: Config, n: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=200, help="trials of the warm run")
+    parser.add_argument("--trials", type=int, default=1000, help="trials of the long run")
     parser.add_argument("--sleep", type=float, default=0.0, help="seconds each trial sleeps")
     args = parser.parse_args()
     from statrl_drake.experiments.bench.bench_backends import Config as PicklableConfig
