@@ -5,6 +5,7 @@ of threads its BLAS library may use (the runner limits it to one on every backen
 listed in the file ``fail_file`` (one per line; the file may be absent) raise: unlike an
 environment variable, a file is seen by workers that were started before it was written, so
 a test can make trials fail in one run and succeed in the next with the same config.
+Seeds in ``crash_seeds`` end their process at once, as a crash in native code would.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ class Config:
     """Seconds between reports."""
     fail_file: str = ""
     """If set, the seeds listed in this file raise."""
+    crash_seeds: tuple[int, ...] = ()
+    """Seeds whose trial kills its process (``os._exit``), as a segfault would."""
 
     def quick(self) -> Config:
         return dataclasses.replace(self, n_trials=2)
@@ -43,6 +46,8 @@ class Config:
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:
     """The toy's trial, after ``n_steps`` progress reports; with its BLAS thread limit."""
+    if seed in config.crash_seeds:
+        os._exit(3)
     if config.fail_file and os.path.exists(config.fail_file):
         with open(config.fail_file) as handle:
             if str(seed) in handle.read().split():

@@ -295,3 +295,14 @@ def test_sigterm_stops_a_cli_run_on_ray_like_ctrl_c(cluster, tmp_path):
     assert b"terminated (SIGTERM)" in stderr and b"rerun to resume" in stderr
     assert 2 <= len(runner.read_trials(out_dir / "trials.jsonl")) < 8
     _wait_for_idle_cluster(timeout=30)
+
+
+@pytest.mark.slow  # Ray retries a task whose worker died (3 times), each on a new worker
+def test_a_trial_that_kills_its_worker_fails_alone_on_ray(cluster, toy, tmp_path):
+    seeds = runner.trial_seeds(0, 3)
+    config = toy.Config(n_trials=3, crash_seeds=(seeds[1],))
+    with pytest.raises(runner.TrialError, match=rf"trial 1 \(seed {seeds[1]}\)") as caught:
+        _run(toy, tmp_path, config, backend="ray")
+    assert [failure.index for failure in caught.value.failures] == [1]
+    assert caught.value.failures[0].error.startswith("WorkerCrashedError: The worker died")
+    assert sorted(r["index"] for r in _records(tmp_path / "trials.jsonl")) == [0, 2]
