@@ -600,50 +600,50 @@ def _alpha_path(u: np.ndarray, h: np.ndarray, lams, warn: bool = False) -> np.nd
 def _shifted_solves(u: np.ndarray, h: np.ndarray, lams: np.ndarray, warn: bool) -> np.ndarray:
     """``(U + lam I)^-1 h`` for a few positive ``lam``, without a factorisation per ``lam``.
 
-    The middle ``lam`` of the grid is solved by Cholesky. Each other ``lam``, nearest (in
-    ``log lam``) first, is solved by conjugate gradients preconditioned with the factor of
-    the nearest factorised ``lam`` and started from that ``lam``'s solution: the
-    preconditioned matrix has eigenvalues ``(e + lam) / (e + lam0)``, all near 1 where
+    The middle ``lam`` of the grid is solved by Cholesky. Then the larger ``lam`` in
+    increasing order, and the smaller ones in decreasing order, are solved by conjugate
+    gradients preconditioned with the factor of the nearest factorised ``lam`` on that side
+    (the middle one to begin with), started from the solution of the ``lam`` just before:
+    the preconditioned matrix has eigenvalues ``(e + lam) / (e + lam0)``, all near 1 where
     ``e >> lam, lam0`` and near ``lam / lam0`` where ``e << lam, lam0``, so CG needs a few
     iterations unless many eigenvalues of ``U`` lie between the two. If CG does not reach
     the backward error of a Cholesky solve (``_CG_TOL``) in ``_CG_MAX_ITER`` iterations,
-    that ``lam`` is factorised itself (and preconditions the rest). Below
-    ``_CG_MIN_CENTRES`` centres every ``lam`` is factorised. ``LinAlgError`` if a
-    factorisation fails.
+    that ``lam`` is factorised itself and preconditions the next ones. At most two factors
+    are held at a time. Below ``_CG_MIN_CENTRES`` centres every ``lam`` is factorised.
+    ``LinAlgError`` if a factorisation fails.
     """
     b = len(h)
     out = np.empty((b, len(lams)))
-    factors: dict[int, tuple] = {}
 
-    def factorise(j: int) -> None:
+    def factorise(j: int):
         a = u.copy()
         a.flat[:: b + 1] += lams[j]
         c = cho_factor(a, lower=True, overwrite_a=True, check_finite=False)
         if warn:
             d = np.abs(np.diag(c[0]))
             _warn_conditioning((d.max() / d.min()) ** 2, lams[j])
-        factors[j] = c
         out[:, j] = cho_solve(c, h, check_finite=False)
+        return c
 
     if b < _CG_MIN_CENTRES:
         for j in range(len(lams)):
             factorise(j)
-            factors.clear()
         return out
-    log_lams = np.log(lams)
-    mid = int(np.argsort(log_lams, kind="stable")[(len(lams) - 1) // 2])
-    factorise(mid)
+    order = np.argsort(lams, kind="stable")
+    m = (len(lams) - 1) // 2
+    mid = int(order[m])
+    mid_factor = factorise(mid)
     norm_u = float(np.abs(u).sum(axis=1).max())
     norm_h = float(np.linalg.norm(h))
-    for j in np.argsort(np.abs(log_lams - log_lams[mid]), kind="stable"):
-        if j in factors:
-            continue
-        near = min(factors, key=lambda k: abs(log_lams[k] - log_lams[j]))
-        x = _pcg(u, lams[j], h, factors[near], out[:, near], norm_u, norm_h)
-        if x is None:
-            factorise(j)
-        else:
-            out[:, j] = x
+    for side in (order[m + 1 :], order[:m][::-1]):
+        factor, previous = mid_factor, mid
+        for j in side:
+            x = _pcg(u, lams[j], h, factor, out[:, previous], norm_u, norm_h)
+            if x is None:
+                factor = factorise(j)
+            else:
+                out[:, j] = x
+            previous = j
     return out
 
 
