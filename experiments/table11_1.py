@@ -115,11 +115,12 @@ def settings(config) -> _ch11_methods.MethodSettings:
     )
 
 
-def run_trial(config: Config, seed: int) -> dict:
-    """One run: a fresh random split of every data set, all methods on it."""
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    """One run: a fresh random split of every data set, all methods on it;
+    ``progress(done, total)`` after each data set."""
     streams = np.random.SeedSequence(seed).spawn(len(config.datasets))
     out = {}
-    for name, stream in zip(config.datasets, streams, strict=True):
+    for k, (name, stream) in enumerate(zip(config.datasets, streams, strict=True)):
         X, Y = _ch11_data.load_uci(name)
         n_train = _ch11_data.UCI[name].n_train if config.n_train is None else config.n_train
         out[name] = _ch11_methods.evaluate_split(
@@ -131,6 +132,8 @@ def run_trial(config: Config, seed: int) -> dict:
             settings(config),
             config.methods,
         )
+        if progress is not None:
+            progress(k + 1, len(config.datasets))
     return out
 
 
