@@ -113,8 +113,9 @@ def row_key(joints: int) -> str:
     return f"joints{joints}"
 
 
-def run_trial(config: Config, seed: int) -> dict:
-    """One run: fresh transitions of every joint count, a random split, all methods."""
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    """One run: fresh transitions of every joint count, a random split, all methods;
+    ``progress(done, total)`` after each joint count."""
     _check(config)
     streams = np.random.SeedSequence(seed).spawn(len(config.joints))
     out = {}
@@ -128,6 +129,8 @@ def run_trial(config: Config, seed: int) -> dict:
         out[row_key(joints)] = _ch11_methods.evaluate_split(
             X, Y, n_train, None, split_rng, settings(config), config.methods
         )
+        if progress is not None:
+            progress(len(out), len(config.joints))
     return out
 
 
