@@ -122,7 +122,8 @@ def _methods(config: Config) -> tuple[str, ...]:
     return METHODS + tuple(extra)
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    """Every data set from its own stream; ``progress(done, total)`` after each."""
     streams = np.random.SeedSequence(seed).spawn(len(config.datasets))
     methods = _methods(config)
     out: dict = {}
@@ -171,6 +172,8 @@ def run_trial(config: Config, seed: int) -> dict:
             },
         }
         out[dataset] = entry
+        if progress is not None:
+            progress(len(out), len(config.datasets))
     return out
 
 
