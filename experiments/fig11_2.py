@@ -108,8 +108,11 @@ def _estimator(name: str, seed: int):
     return LSCDE(random_state=seed) if name == "lscde" else EpsNeighbourKDE(random_state=seed)
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
+    """Every data set from its own stream; ``progress(done, total)`` after each sample size
+    of each data set."""
     streams = np.random.SeedSequence(seed).spawn(len(config.datasets))
+    total, done = len(config.datasets) * len(config.sample_sizes), 0
     out: dict = {}
     for dataset, ss in zip(config.datasets, streams, strict=True):
         rng = np.random.default_rng(ss)
@@ -142,6 +145,9 @@ def run_trial(config: Config, seed: int) -> dict:
                     model = ReducedDensity(red, _estimator(e, fit_seed), prefit=True).fit(x, y)
                     cde[f"{r}_{e}"].append(model.cde_error(x_te, y_te))
             y_hist = y[:, 0]
+            done += 1
+            if progress is not None:
+                progress(done, total)
         out[dataset] = {"dr_error": dr, "cde_error": cde, "y": y_hist.tolist()}
     return out
 
