@@ -88,7 +88,7 @@ def update_cost(n_iterations: int, n_episodes: int, last: int) -> dict:
             gamma=0.9,
             learning_rate=0.05,
             rng=np.random.default_rng(2),
-            callback=lambda k, p, e, stamps=stamps: stamps.append(time.perf_counter()),
+            callback=lambda step, stamps=stamps: stamps.append(time.perf_counter()),
             **kwargs,
         )
         per_iteration = np.diff(stamps)[-last:]
