@@ -33,7 +33,8 @@ it prints median and min over repeats of:
 Every time is printed as wall time and as CPU time of this process (``time.process_time``,
 which a loaded machine inflates much less). Targets, at 10k x 30 with one BLAS thread: ``fit_q``
 and a later offline round within 3x of the floor (CPU medians, same run); the peer
-(``bench_lspi_mushroom.py``, MushroomRL 1.10.1 in a separate environment) needs about 1 s for
+(``bench_lspi_mushroom.py``, MushroomRL 1.10.1 in a separate environment) needs about 1 s
+for
 its first evaluation on its default path and 42-47 ms on its fastest (precomputed features),
 measured at low load.
 """
@@ -56,8 +57,9 @@ from statrl_drake.policies import GreedyPolicy, UniformPolicy
 from statrl_drake.value import lspi, solvers
 
 PEER_SECONDS = 0.93
-"""MushroomRL 1.10.2 LSPI, first policy evaluation of 10,000 transitions x 30 features
-(features + one LSTD-Q solve), median measured by bench_lspi_mushroom.py on this machine."""
+"""MushroomRL 1.10.1 LSPI (default path, per-sample features), first policy evaluation of
+10,000 transitions x 30 features (features + one LSTD-Q solve), median measured by
+bench_lspi_mushroom.py on this machine at low load."""
 TARGET_SECONDS = 0.050
 """20x faster than the peer's ~1 s."""
 GAMMA = 0.95

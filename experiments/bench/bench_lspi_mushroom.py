@@ -6,8 +6,9 @@ MushroomRL is not a dependency of this project; run this in a separate environme
     /tmp/mushroom-venv/bin/pip install torch==2.13.0 "mushroom-rl==1.10.*"
     PYTHONPATH=. /tmp/mushroom-venv/bin/python experiments/bench/bench_lspi_mushroom.py
 
-(mushroom-rl 1.10.2 pins ``torch==2.5.1`` and ``numpy==1.24.4``; pip replaces the torch
-installed first.) The data are the same as ``bench_lspi``'s small case, 100 episodes x 100
+(this resolves to mushroom-rl 1.10.1: 1.10.2 pins ``torch==2.5.1`` and ``numpy==1.24.4``,
+which conflict with the torch asked for, so pip takes the unpinned 1.10.1.) The data are the
+same as ``bench_lspi``'s small case, 100 episodes x 100
 steps of ``BookMountainCar`` under a uniform random policy, when ``statrl_drake`` is
 importable (``PYTHONPATH`` at the repository root: only numpy is needed), otherwise uniform
 random transitions in the same box. The features are the same 10 Gaussian kernels (centres
