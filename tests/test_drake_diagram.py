@@ -83,3 +83,47 @@ def test_add_task_drivers():
         add_task(DiagramBuilder(), env, np.zeros(env.action_dim + 1))
     with pytest.raises(ValueError, match="driver"):
         add_task(DiagramBuilder(), env, "joystick")
+
+
+@pytest.mark.parametrize("task", ["cartpole", "mountain_car"])
+def test_a_discrete_decision_event_decides_as_the_unrestricted_one(task):
+    # Without plant steps at the control instants both event kinds give the same episode
+    # (the engine takes the cheaper discrete one there); a discrete plant keeps unrestricted.
+    from statrl_drake.drake.diagram import policy_system_of
+    from statrl_drake.drake.plant import add_plant
+    from statrl_drake.drake.systems import add_actuation
+
+    env = make_env(task)
+    policy = _gibbs(env, seed=2)
+    assert policy_system_of(env, policy).update == "discrete"
+    logs = []
+    for update in ("unrestricted", "discrete"):
+        builder = DiagramBuilder()
+        handle = add_plant(builder, env.scenario)
+        system = builder.AddSystem(
+            PolicySystem(
+                policy, env.observation_dim, env.control_period,
+                action_values=env.action_values, observer=env.observer,
+                state_size=env.plant_state_dim, update=update,
+            )
+        )  # fmt: skip
+        builder.Connect(handle.state_port, system.get_input_port())
+        command = system.GetOutputPort("command")
+        nx = handle.n_state
+        builder.Connect(add_actuation(builder, handle.layout, command, handle.state_port, nx),
+                        handle.actuation_port)  # fmt: skip
+        log = builder.AddSystem(VectorLogSink(nx, env.control_period))
+        builder.Connect(handle.state_port, log.get_input_port())
+        simulator = Simulator(builder.Build())
+        ApplySimulatorConfig(env.scenario.simulator, simulator)
+        context = simulator.get_mutable_context()
+        handle.set_state(context, env.sample_initial_state(np.random.default_rng(5)))
+        system.rng = np.random.default_rng(6)
+        fresh_integrator(simulator, env.scenario)
+        simulator.Initialize()
+        simulator.AdvanceTo(30 * env.control_period)
+        logs.append(np.array(log.FindLog(context).data()))
+    np.testing.assert_array_equal(logs[0], logs[1])
+    humanoid = make_env("humanoid_2dof")  # a discrete MultibodyPlant
+    assert humanoid.scenario.plant.time_step > 0
+    assert policy_system_of(humanoid, humanoid.linear_policy()).update == "unrestricted"

@@ -71,12 +71,12 @@ class ConstantAction(DiscretePolicy):
         return p
 
 
-def best_time(fn: Callable[[], object], repeats: int) -> float:
+def best_time(fn: Callable[[], object], repeats: int, clock=time.perf_counter) -> float:
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         fn()
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
     return min(times)
 
 
@@ -106,7 +106,7 @@ def bench_tasks(cfg: BenchConfig) -> None:
 
 
 # --------------------------------------------------------------- 2. overhead
-def time_bare(env: DrakeEnv, command, x0s, horizon: int, stepped: bool, repeats: int) -> float:
+def bare_run(env: DrakeEnv, command, x0s, horizon: int, stepped: bool) -> Callable[[], None]:
     """Bare AdvanceTo of plant + actuation with a constant command, from the same states.
 
     ``stepped``: stop at every control instant (``AdvanceTo(k * period)``), as any agent
@@ -119,11 +119,16 @@ def time_bare(env: DrakeEnv, command, x0s, horizon: int, stepped: bool, repeats:
         for x0 in x0s:
             env.simulate_constant(command, x0, ticks)
 
-    return best_time(run, repeats)
+    return run
 
 
 def bench_overhead(cfg: BenchConfig) -> None:
-    print("2. engine overhead over a bare Simulator.AdvanceTo (constant command, same plant)")
+    """Engine and bare simulation timed in turn, ``repeats`` rounds, best CPU time of each
+    (CPU time of this process: other jobs on a shared machine inflate wall time, not it)."""
+    print(
+        "2. engine overhead over a bare Simulator.AdvanceTo (constant command, same plant; "
+        "best CPU time of each, measured in turn)"
+    )
     for name in ("cartpole", "mountain_car", "acrobot"):
         env = DrakeEnv(name)
         n, t = cfg.episodes, env.horizon
@@ -132,17 +137,26 @@ def bench_overhead(cfg: BenchConfig) -> None:
         rng = np.random.default_rng(0)
         x0s = [env.sample_initial_state(rng) for _ in range(n)]
         env.simulate_constant(command, x0s[0], [env.control_period])
-        bare = time_bare(env, command, x0s, t, False, cfg.repeats)
-        stepped = time_bare(env, command, x0s, t, True, cfg.repeats)
         constant = ConstantAction(3, index)
         env.rollout(constant, 1, 2, np.random.default_rng(0))
-        engine = time_rollout(env, constant, n, t, cfg.repeats)
+        runs = {
+            "bare": bare_run(env, command, x0s, t, False),
+            "stepped": bare_run(env, command, x0s, t, True),
+            "engine": lambda env=env, constant=constant, n=n, t=t: env.rollout(
+                constant, n, t, np.random.default_rng(0)
+            ),
+        }
+        best = {k: np.inf for k in runs}
+        for _ in range(cfg.repeats):
+            for key, run in runs.items():
+                best[key] = min(best[key], best_time(run, 1, time.process_time))
+        bare, stepped, engine = best["bare"], best["stepped"], best["engine"]
         print(
             f"   {name:13s} engine {1e3 * engine / n:7.2f} ms/ep   bare: one AdvanceTo "
             f"{1e3 * bare / n:7.2f} ms/ep (overhead {100 * (engine / bare - 1):5.1f}%), "
             f"AdvanceTo per control step {1e3 * stepped / n:7.2f} ms/ep "
             f"(overhead {100 * (engine / stepped - 1):5.1f}%)   "
-            f"Python per decision {1e6 * (engine - stepped) / (n * t):5.1f} us   "
+            f"engine cost per decision {1e6 * (engine - stepped) / (n * t):5.1f} us   "
             f"[N={n}, T={t}; target: overhead under 50%]"
         )
 

@@ -94,7 +94,16 @@ def policy_system_of(env, policy) -> PolicySystem:
         action_dim=s.action_dim,
         observer=env.observer,
         state_size=env.plant_state_dim,
+        # A discrete MultibodyPlant steps at the control instants: the decision must come
+        # first (an unrestricted update). Otherwise a discrete update decides the same.
+        update="unrestricted" if _steps_at_decisions(s) else "discrete",
     )
+
+
+def _steps_at_decisions(scenario) -> bool:
+    """Whether the plant has discrete updates at the control instants: a discrete
+    MultibodyPlant (``plant.time_step > 0``). The mountain car steps half a period after."""
+    return scenario.plant.kind == "multibody" and scenario.plant.time_step > 0
 
 
 def add_task(builder: DiagramBuilder, env, driver=None, *, observation: bool = False) -> TaskParts:

@@ -202,6 +202,13 @@ class PolicySystem(LeafSystem):
         Without it the input is the ``observation`` itself.
     state_size:
         Size of the ``state`` input when ``observer`` is given.
+    update:
+        The kind of the periodic decision event. ``"unrestricted"`` (default): Drake applies
+        it before the discrete updates of the same instant, so a discrete plant whose step
+        starts at ``k * period`` already uses decision ``k``. ``"discrete"``: the same
+        decisions for a plant without discrete updates at the control instants (a
+        continuous plant, or the mountain car, which steps half a period later), and
+        cheaper: Drake then knows that only the command changed.
     """
 
     def __init__(
@@ -217,8 +224,12 @@ class PolicySystem(LeafSystem):
         observer: Observer | None = None,
         state_size: int | None = None,
         actuator_noise: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+        update: str = "unrestricted",
     ) -> None:
         super().__init__()
+        if update not in ("unrestricted", "discrete"):
+            raise ValueError(f"update must be 'unrestricted' or 'discrete', got {update!r}")
+        self.update = update
         if not (math.isfinite(control_period) and control_period > 0):
             raise ValueError(f"control_period must be positive, got {control_period}")
         if action_values is not None:
@@ -266,7 +277,12 @@ class PolicySystem(LeafSystem):
         # An unrestricted update: at a control instant Drake applies it before the discrete
         # updates of the same instant, so a discrete plant's step from k * period already
         # uses decision k (as a continuous plant does), not decision k - 1.
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self.control_period, 0.0, self._decide)
+        if update == "unrestricted":
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                self.control_period, 0.0, self._decide_unrestricted
+            )
+        else:
+            self.DeclarePeriodicDiscreteUpdateEvent(self.control_period, 0.0, self._decide_discrete)
         self.clear_record()
 
     # ------------------------------------------------------------ policy/params
@@ -332,8 +348,16 @@ class PolicySystem(LeafSystem):
             self._synced = key
 
     # ----------------------------------------------------------------- events
-    def _decide(self, context, state) -> None:
-        # The per-decision path of every Drake rollout: few numpy calls on small arrays.
+    def _decide_unrestricted(self, context, state) -> None:
+        state.get_mutable_discrete_state().set_value(self._command_state, self._decide(context))
+
+    def _decide_discrete(self, context, discrete_state) -> None:
+        discrete_state.set_value(self._command_state, self._decide(context))
+
+    def _decide(self, context) -> np.ndarray:
+        """The command of the decision at the context's time (recorded here).
+
+        The per-decision path of every Drake rollout: few numpy calls on small arrays."""
         x = self._input.Eval(context)
         if self._observer is None:
             obs = np.array(x, copy=True)
@@ -343,7 +367,8 @@ class PolicySystem(LeafSystem):
         t = context.get_time()
         if not finite:
             raise SimulationDiverged(f"the observation is not finite at t = {t:.4g} s: {obs}")
-        self._sync_params(context)
+        if self.n_params:
+            self._sync_params(context)
         raw = np.asarray(self._policy.sample(obs[None, :], self.rng))
         index, command = self._command_of_fast(raw, t)
         if self._has_noise:
@@ -361,7 +386,7 @@ class PolicySystem(LeafSystem):
         if self._low is not None:
             command = np.clip(command, self._low, self._high)
         self._cmd.append(command)
-        state.get_mutable_discrete_state().set_value(self._command_state, command)
+        return command
 
     def _command_of_fast(self, raw_action: np.ndarray, time: float) -> tuple[int, np.ndarray]:
         """:meth:`command_of` without its checks for the common case, an integer index

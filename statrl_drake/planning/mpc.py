@@ -143,7 +143,7 @@ class PlannerSystem(PolicySystem):
     def stats(self) -> PlannerStats:
         return self.policy.stats
 
-    def _decide(self, context, state) -> None:
+    def _decide(self, context) -> np.ndarray:
         if context.get_time() == 0.0:
             self.policy.reset()
-        super()._decide(context, state)
+        return super()._decide(context)
