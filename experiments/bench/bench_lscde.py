@@ -52,9 +52,11 @@ def humanoid_like(n: int, dx: int, dy: int, seed: int = 0) -> tuple[np.ndarray, 
 
 
 def timed(fn) -> tuple[float, object]:
-    start = time.perf_counter()
+    """CPU seconds of ``fn()`` (this process; BLAS runs on one thread): on a shared machine
+    the wall time of the same factorisation varied 10x between calls, its CPU time little."""
+    start = time.process_time()
     out = fn()
-    return time.perf_counter() - start, out
+    return time.process_time() - start, out
 
 
 def blocks(x: np.ndarray, y: np.ndarray, b: int, sigma: float, n_folds: int) -> dict:
@@ -114,7 +116,7 @@ def run(args: argparse.Namespace) -> None:
 
     x, y = humanoid_like(args.n, args.dx, args.dy)
     blas = [(d["internal_api"], d["num_threads"]) for d in threadpool_info()]
-    print(f"n={args.n} B={args.centers} dims {args.dx}->{args.dy}; BLAS {blas}")
+    print(f"n={args.n} B={args.centers} dims {args.dx}->{args.dy}; BLAS {blas}; CPU seconds")
 
     t_fix, est = timed(
         lambda: LSCDE(n_centers=args.centers, sigma=3.0, lam=0.1, random_state=0).fit(x, y)
