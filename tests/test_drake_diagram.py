@@ -7,7 +7,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from statrl_drake.drake import TaskParts
-from statrl_drake.drake.diagram import ACTION_INPUT, add_task
+from statrl_drake.drake.diagram import ACTION_INPUT, COMMAND_INPUT, add_task
 from statrl_drake.drake.env import fresh_integrator
 from statrl_drake.drake.systems import ActionToCommand, PolicySystem
 from statrl_drake.drake.tasks import make_env
@@ -79,6 +79,8 @@ def test_add_task_drivers():
     assert parts.command is not None and parts.policy_system is None
     parts = add_task(DiagramBuilder(), env)
     assert parts.driver is None and parts.command is None
+    parts = add_task(DiagramBuilder(), env, COMMAND_INPUT)
+    assert parts.driver.get_input_port().size() == env.action_dim
     with pytest.raises(ValueError, match="constant command"):
         add_task(DiagramBuilder(), env, np.zeros(env.action_dim + 1))
     with pytest.raises(ValueError, match="driver"):

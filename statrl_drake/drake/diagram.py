@@ -11,6 +11,8 @@ where the driver that produces the actuator command is one of
   :meth:`DrakeEnv.build_diagram <statrl_drake.drake.env.DrakeEnv.build_diagram>` gives users);
 - :data:`ACTION_INPUT`: an :class:`~statrl_drake.drake.systems.ActionToCommand` whose
   ``action`` input is set from outside, one step at a time (the Gymnasium bridge);
+- :data:`COMMAND_INPUT`: a ``PassThrough`` of the actuator command itself, set from outside
+  as it is (no action set, no clipping: the exact one-step model of the planners);
 - a constant command vector: a ``ConstantVectorSource`` (the benchmark baseline);
 - ``None``: the plant alone, its actuation left unconnected (replaying logged states
   through a visualiser).
@@ -26,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.primitives import ConstantVectorSource, PassThrough
 
 from statrl_drake.drake.plant import PlantHandle, add_plant
 from statrl_drake.drake.systems import (
@@ -36,10 +38,12 @@ from statrl_drake.drake.systems import (
     add_actuation,
 )
 
-__all__ = ["ACTION_INPUT", "TaskParts", "add_task"]
+__all__ = ["ACTION_INPUT", "COMMAND_INPUT", "TaskParts", "add_task"]
 
 ACTION_INPUT = "action_input"
 """Driver of :func:`add_task`: an ``action`` input port instead of a policy."""
+COMMAND_INPUT = "command_input"
+"""Driver of :func:`add_task`: the actuator command as an input, passed through as it is."""
 
 
 @dataclass
@@ -118,7 +122,8 @@ def add_task(builder: DiagramBuilder, env, driver=None, *, observation: bool = F
         set and noise are used).
     driver:
         A policy (anything with ``n_params``, ``params``, ``sample``), :data:`ACTION_INPUT`,
-        a constant command ``(da,)`` array, or ``None`` (see the module docstring).
+        :data:`COMMAND_INPUT`, a constant command ``(da,)`` array, or ``None`` (see the
+        module docstring).
     observation:
         Also add an ObservationSystem on the plant state.
     """
@@ -131,9 +136,14 @@ def add_task(builder: DiagramBuilder, env, driver=None, *, observation: bool = F
         parts.observation = obs.get_output_port()
     if driver is None:
         return parts
-    if isinstance(driver, str):
+    if isinstance(driver, str) and driver == COMMAND_INPUT:
+        system = builder.AddNamedSystem("command", PassThrough(env.action_dim))
+        command = system.get_output_port()
+    elif isinstance(driver, str):
         if driver != ACTION_INPUT:
-            raise ValueError(f"driver must be a policy, {ACTION_INPUT!r}, an array or None")
+            raise ValueError(
+                f"driver must be a policy, {ACTION_INPUT!r}, {COMMAND_INPUT!r}, an array or None"
+            )
         if env.discrete:
             system = ActionToCommand(action_values=env.action_values)
         else:

@@ -172,10 +172,8 @@ class DrakeStepModel:
     def __init__(self, env) -> None:
         from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
         from pydrake.systems.framework import DiagramBuilder
-        from pydrake.systems.primitives import PassThrough
 
-        from statrl_drake.drake.env import add_plant
-        from statrl_drake.drake.systems import add_actuation
+        from statrl_drake.drake.diagram import COMMAND_INPUT, add_task
 
         obs = env.observer
         nx = len(env.plant_state_names)
@@ -193,13 +191,9 @@ class DrakeStepModel:
             raise ValueError(f"{env.name}: DrakeStepModel needs a box action space")
         self.env, self.state_dim, self.action_dim = env, nx, env.action_dim
         builder = DiagramBuilder()
-        handle = add_plant(builder, env.scenario)
-        hold = builder.AddSystem(PassThrough(env.action_dim))
-        builder.ExportInput(hold.get_input_port(), "command")
-        actuation = add_actuation(
-            builder, handle.layout, hold.get_output_port(), handle.state_port, nx
-        )
-        builder.Connect(actuation, handle.actuation_port)
+        parts = add_task(builder, env, COMMAND_INPUT)
+        handle = parts.handle
+        builder.ExportInput(parts.driver.get_input_port(), "command")
         self._diagram = builder.Build()
         self._handle = handle
         self._simulator = Simulator(self._diagram)
