@@ -553,3 +553,17 @@ def test_log_gauss_kernel_is_the_one_line_form_bit_for_bit():
         np.testing.assert_array_equal(
             log_gauss_kernel(a, b, sigma), -sq_dist(a, b) / (2.0 * sigma**2)
         )
+
+
+@pytest.mark.parametrize("cv_loss", ["kl", "squared"])
+def test_lscde_batched_cv_criterion_equals_the_per_lam_one(cv_loss, monkeypatch):
+    from statrl_drake.density import lscde
+
+    rng = np.random.default_rng(22)
+    x, y = _linear_2d(rng, 150)
+    kw = dict(n_centers=50, cv_loss=cv_loss, lams=[1e-3, 1e-2, 0.1, 1.0], random_state=0)
+    per_lam = density.LSCDE(**kw).fit(x, y)
+    monkeypatch.setattr(lscde, "_BATCHED_CRITERION_MIN_CENTRES", 1)
+    batched = density.LSCDE(**kw).fit(x, y)
+    np.testing.assert_allclose(batched.cv_scores_, per_lam.cv_scores_, rtol=1e-11)
+    assert (batched.sigma_, batched.lam_) == (per_lam.sigma_, per_lam.lam_)

@@ -342,6 +342,7 @@ class LSCDE(ParamsMixin, Saveable):
             grams.append(k.T @ k)
         total_gram = sum(grams)
         n = Xs.shape[0]
+        batched = self.centers_x_.shape[0] >= _BATCHED_CRITERION_MIN_CENTRES
         heldout = heldout_lscde_nll if self.cv_loss == "kl" else heldout_lscde
         vv = sq_dist(self.centers_y_, self.centers_y_)
         scores = np.zeros((len(sigmas_y), len(lams)))
@@ -354,10 +355,24 @@ class LSCDE(ParamsMixin, Saveable):
                 n_tr = n - len(f)
                 u = y_factor * ((total_gram - g) / n_tr)
                 alphas = _alpha_path(u, (total_h - phi[f].sum(axis=0)) / n_tr, lams)
-                # every lam of the fold scored at once, by two matrix products
-                crit = heldout(log_kx[f], ly[f], alphas, self.centers_y_, Ys[f], sy)
-                scores[i] += crit / len(folds)
+                if batched:  # every lam of the fold scored at once, by two matrix products
+                    crit = heldout(log_kx[f], ly[f], alphas, self.centers_y_, Ys[f], sy)
+                    scores[i] += crit / len(folds)
+                    continue
+                for j in range(len(lams)):
+                    crit = self._criterion(log_kx[f], Ys[f], alphas[:, j], sy)
+                    scores[i, j] += crit / len(folds)
         return scores
+
+    def _criterion(self, log_kx, Ys, alpha, sigma_y) -> float:
+        """The held-out ``cv_loss`` of one ``alpha``, in log space over its active centres."""
+        act = alpha > 0
+        if not np.any(act):
+            return np.inf
+        log_w = log_mixture_weights(log_kx[:, act], np.log(alpha[act]))
+        if self.cv_loss == "kl":
+            return -float(np.mean(log_mixture_density(log_w, self.centers_y_[act], Ys, sigma_y)))
+        return mixture_criterion(log_w, self.centers_y_[act], Ys, sigma_y)
 
     # ---------------------------------------------------------------- inference
     def _log_weights(self, X) -> np.ndarray:
@@ -563,6 +578,11 @@ _CG_MIN_CENTRES = 1000
 """Below this many centres every ``lam`` is factorised: an iteration of CG costs about
 ``6 B^2`` flops against ``B^3 / 3`` for a factorisation, so ``_CG_MAX_ITER`` failed
 iterations waste a third of a factorisation at ``B = 1000`` and more below."""
+_BATCHED_CRITERION_MIN_CENTRES = 1000
+"""From this many centres cross-validation scores all ``lam`` of a fold at once, in linear
+space with a log-space fallback (:func:`heldout_lscde_nll`, :func:`heldout_lscde`: two
+``(n_fold, B) x (B, n_lam)`` products); below it, one ``lam`` at a time in log space, as
+the stored ch. 10 and 11 runs were computed (the two agree to about 1e-15 relative)."""
 _CG_TOL = 1e-15
 """CG stops at a normwise backward error ``||r|| / (||A|| ||x|| + ||h||)`` below this (with
 ``||U||_inf`` for ``||U||_2``), about that of a Cholesky solve: on kernel matrices with
