@@ -158,19 +158,22 @@ def time_fit(kind: str, dataset: list[tuple], repeats: int, max_iterations: int)
     is wrapped to time each iteration and to stop the fit after ``max_iterations``.
     """
     first, later, totals, iterations, converged = [], [], [], 0, True
+    first_cpu, later_cpu = [], []
     for _ in range(repeats):
         agent = make_agent(kind)  # a fresh agent: every fit starts from w = 0
         stamps: list[float] = []
+        cpu: list[float] = []
         set_weights = agent.approximator.set_weights
 
-        def timed(weights, _set=set_weights, _stamps=stamps):
+        def timed(weights, _set=set_weights, _stamps=stamps, _cpu=cpu):
             _stamps.append(time.perf_counter())
+            _cpu.append(time.process_time())
             _set(weights)
             if len(_stamps) >= max_iterations:
                 raise _Stop
 
         agent.approximator.set_weights = timed
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         try:
             agent.fit(dataset)
         except _Stop:
@@ -179,6 +182,8 @@ def time_fit(kind: str, dataset: list[tuple], repeats: int, max_iterations: int)
         totals.append(end - start)
         first.append(stamps[0] - start)
         later.extend(np.diff(stamps))
+        first_cpu.append(cpu[0] - start_cpu)
+        later_cpu.extend(np.diff(cpu))
         iterations = len(stamps)
     phi = make_agent(kind).phi
     start = time.perf_counter()
@@ -188,6 +193,8 @@ def time_fit(kind: str, dataset: list[tuple], repeats: int, max_iterations: int)
         "first_median": float(np.median(first)),
         "first_min": float(np.min(first)),
         "iteration_median": float(np.median(later)) if later else float("nan"),
+        "first_cpu_median": float(np.median(first_cpu)),
+        "iteration_cpu_median": float(np.median(later_cpu)) if later_cpu else float("nan"),
         "total_median": float(np.median(totals)),
         "iterations": iterations,
         "converged": converged,
@@ -226,12 +233,13 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
             print(f"  Features({kind}=...)")
         print(
             f"    first evaluation (features + LSTD-Q solve)  median {res['first_median']:.3f} s"
-            f"  min {res['first_min']:.3f} s"
+            f"  min {res['first_min']:.3f} s  (CPU median {res['first_cpu_median']:.3f} s)"
         )
         print(f"      of which per-sample dataset parsing      {res['parse_features']:.3f} s")
         print(
             f"    each later iteration                        median "
-            f"{1e3 * res['iteration_median']:.1f} ms"
+            f"{1e3 * res['iteration_median']:.1f} ms  (CPU median "
+            f"{1e3 * res['iteration_cpu_median']:.1f} ms)"
         )
         print(f"    whole fit ({status})  median {res['total_median']:.3f} s")
     return results

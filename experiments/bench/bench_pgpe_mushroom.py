@@ -95,18 +95,21 @@ def run(optimizer, n_iterations: int, seed: int, direct: bool = False) -> dict:
     agent = PGPE(mdp.info, distribution, policy, optimizer)
     core = Core(agent, mdp)
     history, seconds, update_seconds = [distribution.get_parameters().copy()], [], []
+    cpu_seconds, update_cpu = [], []
     try:
         for _ in range(n_iterations):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             if direct:
                 theta = np.array([distribution.sample() for _ in range(100)])
                 jep = expected_return(theta[:, 0])
-                t1 = time.perf_counter()
+                t1, c1 = time.perf_counter(), time.process_time()
                 agent._update(jep, theta)
                 update_seconds.append(time.perf_counter() - t1)
+                update_cpu.append(time.process_time() - c1)
             else:
                 core.learn(n_episodes=100, n_episodes_per_fit=100, quiet=True)
             seconds.append(time.perf_counter() - t0)
+            cpu_seconds.append(time.process_time() - c0)
             history.append(distribution.get_parameters().copy())
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as err:
         last = history[-1]
@@ -119,6 +122,8 @@ def run(optimizer, n_iterations: int, seed: int, direct: bool = False) -> dict:
         "iterations": int(np.argmax(close)) if close.any() else None,
         "seconds_per_update": float(np.mean(seconds)),
         "update_only": float(np.mean(update_seconds)) if update_seconds else float("nan"),
+        "cpu_per_update": float(np.mean(cpu_seconds)),
+        "update_only_cpu": float(np.mean(update_cpu)) if update_cpu else float("nan"),
         "final": params[-1],
         "J_prior": float(j[-1]),
         "negative_std_updates": int(np.sum(params[1:, 1] < 0)),
@@ -164,9 +169,10 @@ def main(argv: list[str] | None = None) -> None:
         spread = np.mean([r["eta_spread_last10"] for r in ok])
         print(
             f"  {label}: within 1% of J* after {mean_its:.1f} updates (runs: {its}), "
-            f"{np.mean([r['seconds_per_update'] for r in ok]) * 1e3:.2f} ms per update"
-            + (f" (of which _update {np.mean([r['update_only'] for r in ok]) * 1e3:.2f} ms)"
-               if direct else "")
+            f"{np.mean([r['seconds_per_update'] for r in ok]) * 1e3:.2f} ms per update (CPU "
+            f"{np.mean([r['cpu_per_update'] for r in ok]) * 1e3:.2f} ms)"
+            + (f"; _update alone {np.mean([r['update_only'] for r in ok]) * 1e3:.2f} ms (CPU "
+               f"{np.mean([r['update_only_cpu'] for r in ok]) * 1e3:.2f} ms)" if direct else "")
         )  # fmt: skip
         print(
             f"     final J(eta, |tau|) {np.mean([r['J_prior'] for r in ok]):.2f}, "
