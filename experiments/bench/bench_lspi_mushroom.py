@@ -206,6 +206,8 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--max-iterations", type=int, default=10)
+    parser.add_argument("--kinds", default="basis_list,tensor_list,precomputed",
+                        help="feature paths to time (comma-separated)")  # fmt: skip
     args = parser.parse_args(argv)
     s, a, r, s2, origin = transitions()
     dataset = mushroom_dataset(s, a, r, s2)
@@ -217,7 +219,7 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
     )
     results = {}
     pre_dataset, pre_seconds = precomputed_dataset(dataset)
-    for kind in ("basis_list", "tensor_list", "precomputed"):
+    for kind in args.kinds.split(","):
         data = pre_dataset if kind == "precomputed" else dataset
         res = time_fit(kind, data, args.repeats, args.max_iterations)
         results[kind] = res
