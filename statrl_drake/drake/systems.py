@@ -284,6 +284,15 @@ class PolicySystem(LeafSystem):
         else:
             self.DeclarePeriodicDiscreteUpdateEvent(self.control_period, 0.0, self._decide_discrete)
         self.clear_record()
+        # The most common task takes the short path of _decide_plain_choice (unless a
+        # subclass decides otherwise).
+        self._plain_choice = (
+            type(self)._decide is PolicySystem._decide
+            and self._values is not None
+            and not self._has_noise
+            and self._mixture is None
+            and self._observer is not None
+        )
 
     # ------------------------------------------------------------ policy/params
     @property
@@ -352,7 +361,31 @@ class PolicySystem(LeafSystem):
         state.get_mutable_discrete_state().set_value(self._command_state, self._decide(context))
 
     def _decide_discrete(self, context, discrete_state) -> None:
+        if self._plain_choice:
+            self._decide_plain_choice(context, discrete_state)
+            return
         discrete_state.set_value(self._command_state, self._decide(context))
+
+    def _decide_plain_choice(self, context, discrete_state) -> None:
+        """:meth:`_decide` for the most common task, a discrete action set without noise
+        and the observation computed here: the same steps in fewer Python calls."""
+        obs, finite = self._observer.one_checked(self._input.Eval(context))
+        t = context.get_time()
+        if not finite:
+            raise SimulationDiverged(f"the observation is not finite at t = {t:.4g} s: {obs}")
+        if self.n_params:
+            self._sync_params(context)
+        raw = np.asarray(self._policy.sample(obs[None, :], self.rng))
+        index = int(raw.flat[0]) if raw.size == 1 and raw.dtype.kind in "iu" else -1
+        if 0 <= index < len(self._commands):
+            command = self._commands[index]
+        else:
+            index, command = self.command_of(raw, t)  # raises for a bad action
+        self._times.append(t)
+        self._obs.append(obs)
+        self._raw.append(index)
+        self._cmd.append(command)
+        discrete_state.set_value(self._command_state, command)
 
     def _decide(self, context) -> np.ndarray:
         """The command of the decision at the context's time (recorded here).
