@@ -6,7 +6,9 @@ Prints
 1. episodes per second of each Drake task, next to the batched book equations
    (``statrl_drake.envs.classic.BookPendulum`` / ``BookMountainCar``) for the same N and T;
 2. the rollout engine's overhead over a bare ``Simulator.AdvanceTo`` of the same plant and
-   actuation with a constant command (target: under 50%);
+   actuation with a constant command (target: under 50%), both in one run: the best CPU
+   time of each, the three timed in turn (one ``AdvanceTo`` per episode, one per control
+   step, the engine), and the engine's cost per decision over the stepped bare run;
 3. the speed and one-step accuracy of integrator choices for the cart-pole and acrobot
    (continuous RK3 with error control vs discrete MultibodyPlant steps);
 4. PD controller implementations on one joint: MatrixGain (used), Drake's PidController,
