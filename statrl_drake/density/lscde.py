@@ -166,8 +166,10 @@ class LSCDE(ParamsMixin, Saveable):
             alpha = max(0, (U-hat + lam I)^-1 h-hat)
 
         (``h-hat`` is the book's ``v-hat``.) The whole ``lam`` path of one ``sigma`` is
-        solved by one Cholesky factorisation per ``lam`` (or, for long ``lam`` grids, one
-        eigendecomposition of ``U-hat``). The centres are drawn once from
+        solved by one Cholesky factorisation per ``lam``; from 1,000 centres by one
+        factorisation at the middle ``lam`` and preconditioned CG for the others
+        (:func:`_shifted_solves`); for long ``lam`` grids by one eigendecomposition of
+        ``U-hat``. The centres are drawn once from
         all of ``X, Y`` and shared by every fold, as in Sugiyama et al. (2010).
         Cross-validation scores each ``(sigma, lam)`` by the held-out ``cv_loss`` of the
         normalised estimate.
