@@ -9,8 +9,17 @@ over runs of the per-run test average, per kernel count in ``n_kernels``; ``clai
 the book's "GGK significantly above OGK" per kernel count and on the per-run mean over all
 counts (one-sided paired t-tests, :mod:`statrl_drake.experiments._claims`).
 
-Full scale (30 runs): ``statrl run fig3_13 --workers 1`` (about 2-3 min a run on one core
-of a loaded 2-core machine).
+Full scale (30 runs): ``statrl run fig3_13 --workers 1``, 54 min (1.1-2.6 min a run on one
+core of a 2-core machine shared with other jobs, load average 6-12).
+
+Measured (30 runs, root seed 0; kernels 10, 20, 40, 60, 80, 100): GGK 92.4, 92.3, 89.2, 86.8,
+89.2, 91.0 and OGK 88.5, 88.2, 88.6, 88.6, 85.2, 87.0 (s.e. 1.1-2.3), collisions ending 8-17%
+(GGK) and 13-18% (OGK) of the tests. GGK is ahead at five of the six counts by about 4 moves
+(4%), significantly at 20 kernels (p = 0.008) and on the per-run mean over all counts (+2.5,
+p = 0.019), not at the other counts singly. The book's gap is larger: here both policies
+drive straight through open space (all sensors 0, where both learn "forward") and differ
+only in the few moves near obstacles, and a robot that rocks back and forth at a wall still
+earns +1 per forward move; the arenas and wheel speeds are ours, not the book's.
 """
 
 from __future__ import annotations
