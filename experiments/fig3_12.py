@@ -12,6 +12,15 @@ read at least ``facing_threshold`` (the book's pose "C", facing a wall), where t
 OGK backing away and GGK turning. As an extra, ``cv_sigmas`` selects each method's width by
 5-fold cross-validation of the first policy evaluation (:func:`statrl_drake.value.cross_validate`,
 held-out Bellman residual) and reports the chosen width and its test exploration.
+
+Measured (one run, root seed 0, ``statrl run fig3_12``, 80 s): 640 nodes (56 of the 696 map
+units unvisited), 5,676 edges; the graph has the book's shape (a dense hub at "all sensors
+0" with arms for obstacles left, right, ahead and behind). The policies agree on 93% of the
+nodes: forward 75% / 74% (GGK / OGK), backward 21% / 25%, rotations 4% / 1%; GGK turns away
+from obstacles at the sides (left rotation with the right sensors high, right rotation with
+the left ones), OGK hardly turns. At the 18 nodes facing an obstacle both back away (the
+book: GGK turns there). Test exploration GGK 95.2, OGK 82.8; the CV chose widths 2000 (GGK)
+and 1000 (OGK), exploring 81.8 and 93.4.
 """
 
 from __future__ import annotations

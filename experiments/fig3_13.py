@@ -16,10 +16,13 @@ Measured (30 runs, root seed 0; kernels 10, 20, 40, 60, 80, 100): GGK 92.4, 92.3
 89.2, 91.0 and OGK 88.5, 88.2, 88.6, 88.6, 85.2, 87.0 (s.e. 1.1-2.3), collisions ending 8-17%
 (GGK) and 13-18% (OGK) of the tests. GGK is ahead at five of the six counts by about 4 moves
 (4%), significantly at 20 kernels (p = 0.008) and on the per-run mean over all counts (+2.5,
-p = 0.019), not at the other counts singly. The book's gap is larger: here both policies
-drive straight through open space (all sensors 0, where both learn "forward") and differ
-only in the few moves near obstacles, and a robot that rocks back and forth at a wall still
-earns +1 per forward move; the arenas and wheel speeds are ours, not the book's.
+p = 0.019), not at the other counts singly. The book's gap is larger. Here both policies
+drive straight through open space (all sensors 0, where both learn "forward") and, in front
+of an obstacle, both mostly rock forward and backward (the book's B-C oscillation, which it
+finds for OGK only; fig3_15's 2,000-move runs: rotations 2% of GGK's moves, 0.2% of OGK's),
+earning +1 every other move without colliding. With our 17-degree turns, facing away from a
+wall takes 5-10 reward-free moves, so at gamma 0.9 rocking is worth about as much as turning
+away; the arenas and wheel speeds are ours (the book's are in missing figures).
 """
 
 from __future__ import annotations
