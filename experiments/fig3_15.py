@@ -8,6 +8,11 @@ cells the robot's centre visits; the book: GGK covers a broad part of the arena,
 the area around the start. ``artifacts`` writes ``fig3_16_ggk.html`` and
 ``fig3_17_ogk.html``, Meshcat replays (``Meshcat.StaticHtml()``) of each policy's first
 ``record_steps`` moves.
+
+Measured (one run, root seed 0, ``statrl run fig3_15``, 48 s): coverage GGK 17%, OGK 7% of
+the 296 free cells; 0 and 1 collisions. Both go straight up the start room, then spend most
+moves rocking forward and backward at walls while the heading noise slowly turns them; GGK
+got round the room's top-left corner and along the top wall twice, OGK once.
 """
 
 from __future__ import annotations
