@@ -12,7 +12,8 @@ the area around the start. ``artifacts`` writes ``fig3_16_ggk.html`` and
 Measured (one run, root seed 0, ``statrl run fig3_15``, 48 s): coverage GGK 17%, OGK 7% of
 the 296 free cells; 0 and 1 collisions. Both go straight up the start room, then spend most
 moves rocking forward and backward at walls while the heading noise slowly turns them; GGK
-got round the room's top-left corner and along the top wall twice, OGK once.
+went along the top wall to the partition and back and down to the start room's bottom-left
+corner; OGK along the top wall to the partition only.
 """
 
 from __future__ import annotations
