@@ -658,43 +658,61 @@ def _shifted_solves(u: np.ndarray, h: np.ndarray, lams: np.ndarray, warn: bool) 
     norm_u = float(np.abs(u).sum(axis=1).max())
     norm_h = float(np.linalg.norm(h))
     for side in (order[m + 1 :], order[:m][::-1]):
-        factor, previous = mid_factor, mid
-        for j in side:
-            x = _pcg(u, lams[j], h, factor, out[:, previous], norm_u, norm_h)
-            if x is None:
-                factor = factorise(j)
-            else:
-                out[:, j] = x
-            previous = j
+        factor, start, pending = mid_factor, out[:, mid], [int(j) for j in side]
+        while pending:
+            xs, ok = _block_pcg(u, lams[pending], h, factor, start, norm_u, norm_h)
+            for col, j in enumerate(pending):
+                if ok[col]:
+                    out[:, j] = xs[:, col]
+            failed = [j for col, j in enumerate(pending) if not ok[col]]
+            if not failed:
+                break
+            # the failed lam nearest the factorised one gets its own factor, which then
+            # preconditions the other failed ones
+            factor = factorise(failed[0])
+            start, pending = out[:, failed[0]], failed[1:]
     return out
 
 
-def _pcg(u, lam, h, factor, x0, norm_u: float, norm_h: float):
-    """CG on ``(U + lam I) x = h`` preconditioned by ``factor``; ``None`` if it is slow."""
-    x = x0.copy()
-    r = h - (u @ x + lam * x)
+def _block_pcg(u, lams, h, factor, x0, norm_u: float, norm_h: float):
+    """CG on ``(U + lam_k I) x_k = h`` for every ``lam_k`` at once, preconditioned by
+    ``factor`` and started at ``x0``.
+
+    Each column runs its own CG; the products with ``U`` and the triangular solves are
+    done for all columns together (one pass over each B x B matrix per iteration instead of
+    one per ``lam``). Returns ``(X (B, k), converged (k,))``: a column that has not reached
+    ``_CG_TOL`` in ``_CG_MAX_ITER`` iterations, or whose CG broke down, is not converged.
+    """
+    lams = np.asarray(lams, dtype=float)
+    x = np.repeat(x0[:, None], len(lams), axis=1)
+    r = h[:, None] - (u @ x + lams * x)
     z = cho_solve(factor, r, check_finite=False)
     p = z.copy()
-    rz = float(r @ z)
-    for _ in range(_CG_MAX_ITER):
+    rz = np.einsum("ij,ij->j", r, z)
+    converged = np.zeros(len(lams), dtype=bool)
+    failed = np.zeros(len(lams), dtype=bool)
+    for iteration in range(_CG_MAX_ITER + 1):
         # ||U||_inf bounds ||U||_2 (U is symmetric)
-        if np.linalg.norm(r) <= _CG_TOL * ((norm_u + lam) * np.linalg.norm(x) + norm_h):
-            return x
-        if not rz > 0:
-            return None
-        ap = u @ p + lam * p
-        curv = float(p @ ap)
-        if not curv > 0:
-            return None
-        step = rz / curv
+        bound = _CG_TOL * ((norm_u + lams) * np.linalg.norm(x, axis=0) + norm_h)
+        converged |= ~failed & (np.linalg.norm(r, axis=0) <= bound)
+        failed |= ~converged & ~(rz > 0)
+        active = ~(converged | failed)
+        if not active.any() or iteration == _CG_MAX_ITER:
+            break
+        ap = u @ p + lams * p
+        curv = np.einsum("ij,ij->j", p, ap)
+        failed |= active & ~(curv > 0)
+        active &= ~failed
+        step = np.where(active, rz / np.where(active, curv, 1.0), 0.0)
         x += step * p
         r -= step * ap
         z = cho_solve(factor, r, check_finite=False)
-        rz_new = float(r @ z)
-        p *= rz_new / rz
+        rz_new = np.einsum("ij,ij->j", r, z)
+        beta = np.where(active, rz_new / np.where(active, rz, 1.0), 0.0)
+        p *= beta
         p += z
-        rz = rz_new
-    return None
+        rz = np.where(active, rz_new, rz)
+    return x, converged
 
 
 _EIGH_DRIVERS = ("evd", "evr", "ev")
