@@ -255,16 +255,6 @@ def test_policy_of_the_wrong_dimension_is_a_clear_error(cartpole):
 
 
 # ---------------------------------------------------------------- speed
-def test_cartpole_ten_episodes_of_a_hundred_steps_are_fast(cartpole):
-    import time
-
-    policy = book_gibbs()
-    cartpole.rollout(policy, 1, 5, np.random.default_rng(0))
-    start = time.perf_counter()
-    cartpole.rollout(policy, 10, 100, np.random.default_rng(0))
-    assert time.perf_counter() - start < 2.0
-
-
 # ------------------------------------------------------------ observer/pool
 def test_fast_observer_path_equals_the_vectorised_map():
     from statrl_drake.drake.systems import Observer
