@@ -5,6 +5,14 @@ method is the wall-clock time of building its basis (for GGK: the nearest-node s
 Dijkstra from the centres on the SOM graph) plus LSPI on the 20,000 samples, per run and
 kernel count, on whatever machine ran it (``summary["meta"]`` says when). The book: both
 grow with the number of kernels and are comparable.
+
+Measured (``statrl run fig3_14 --trials 5 --workers 1``, 7 min; one core of a 2-core machine
+at load average ~10 from other jobs, wall seconds per method, 10 LSPI rounds on 20,000
+samples): kernels 10, 20, 40, 60, 80, 100: GGK 1.5, 2.4, 4.7, 7.0, 9.5, 12.0 s; OGK 0.6, 1.4,
+3.7, 5.7, 9.0, 10.3 s. Both grow monotonically and nearly linearly; GGK costs 1.05-1.3x OGK
+from 40 kernels on (the nearest-node search and the Dijkstra runs are its extra; LSPI on
+the design matrix dominates both), 2.6x at 10 kernels. The 30 runs of fig3_13 (load 6-12)
+give 1.9-16.4 s (GGK) and 0.7-14.6 s (OGK).
 """
 
 from __future__ import annotations
