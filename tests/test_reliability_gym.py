@@ -38,6 +38,12 @@ def test_every_scenario_passes_check_env(name):
 
         check_env(make_ball_gym_env(max_episode_steps=None), skip_render_check=True)
         return
+    if name.startswith("khepera"):
+        # the navigation arenas have their own bridge (discrete moves, sensor observations)
+        from statrl_drake.drake.khepera import make_khepera_gym_env
+
+        check_env(make_khepera_gym_env(name, max_episode_steps=None), skip_render_check=True)
+        return
     env = make_gym_env(name, max_episode_steps=None)
     check_env(env, skip_render_check=True)
     env.reset(seed=0)
