@@ -33,10 +33,15 @@ it prints median and min over repeats of:
 Every time is printed as wall time and as CPU time of this process (``time.process_time``,
 which a loaded machine inflates much less). Targets, at 10k x 30 with one BLAS thread: ``fit_q``
 and a later offline round within 3x of the floor (CPU medians, same run); the peer
-(``bench_lspi_mushroom.py``, MushroomRL 1.10.1 in a separate environment) needs about 1 s
-for
-its first evaluation on its default path and 42-47 ms on its fastest (precomputed features),
-measured at low load.
+(``bench_lspi_mushroom.py``, MushroomRL 1.10.1 in a separate environment) needs 0.88 s CPU
+for its first evaluation on its default path and 40 ms CPU on its fastest (precomputed
+features), 18 ms CPU per later iteration on both (load average ~10).
+
+Measured (one BLAS thread, load average ~10, CPU medians): floor 1.11 ms; ``fit_q`` 5.4 ms,
+4.9x the floor (target not met; it was 8-9 ms; about a third is system time, ~1,550 page
+faults per call on this VM, which the warm floor does not pay); one round 4.9 ms; a later
+offline round 2.2 ms, 2.0x the floor (met; 10 ms per round before the batch's features were
+kept across rounds).
 """
 
 from __future__ import annotations
