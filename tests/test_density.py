@@ -544,15 +544,20 @@ def test_lscde_unstandardised_fit_changes_with_units_through_lam_only():
     )
 
 
-def test_log_gauss_kernel_is_the_one_line_form_bit_for_bit():
+def test_kernels_in_place_are_the_one_line_forms_bit_for_bit():
     from statrl_drake.density.lscde import log_gauss_kernel, sq_dist
 
     rng = np.random.default_rng(21)
-    a, b = rng.standard_normal((70, 5)) * 3, rng.standard_normal((40, 5))
-    for sigma in (0.05, 0.7, 12.0):
-        np.testing.assert_array_equal(
-            log_gauss_kernel(a, b, sigma), -sq_dist(a, b) / (2.0 * sigma**2)
+    a, b = rng.standard_normal((70, 9)) * 3, rng.standard_normal((40, 9))
+    for a_, b_ in ((a, b), (a[:, ::2], b[:, ::2]), (np.asfortranarray(a), b[::2])):
+        one_line = np.maximum(
+            (a_**2).sum(1)[:, None] + (b_**2).sum(1)[None, :] - 2.0 * a_ @ b_.T, 0.0
         )
+        np.testing.assert_array_equal(sq_dist(a_, b_), one_line)
+        for sigma in (0.05, 0.7, 12.0):
+            np.testing.assert_array_equal(
+                log_gauss_kernel(a_, b_, sigma), -one_line / (2.0 * sigma**2)
+            )
 
 
 @pytest.mark.parametrize("cv_loss", ["kl", "squared"])

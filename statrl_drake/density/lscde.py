@@ -233,8 +233,13 @@ class LSCDE(ParamsMixin, Saveable):
 
         kx = self._log_kx(Xs, self.sigma_)
         np.exp(kx, out=kx)
-        gram = kx.T @ kx / n
-        h = (kx * np.exp(self._log_ky(Ys, self.sigma_y_))).mean(axis=0)
+        gram = kx.T @ kx
+        gram /= n
+        ky = self._log_ky(Ys, self.sigma_y_)
+        np.exp(ky, out=ky)
+        ky *= kx
+        h = ky.mean(axis=0)
+        del ky, kx
         u = self._u_matrix(gram, self.sigma_y_)
         alpha = _alpha_path(u, h, [self.lam_], warn=True)[:, 0]
         if not np.any(alpha > 0):
@@ -321,8 +326,13 @@ class LSCDE(ParamsMixin, Saveable):
 
     def _u_matrix(self, gram: np.ndarray, sigma: float) -> np.ndarray:
         """``U-hat`` from the x-kernel Gram average: the analytic y-integral of §10.1.3."""
-        vv = sq_dist(self.centers_y_, self.centers_y_)
-        return self._u_factor(vv, sigma) * gram
+        u = sq_dist(self.centers_y_, self.centers_y_)
+        # _u_factor(u, sigma) * gram, in place in the same order
+        np.negative(u, out=u)
+        np.divide(u, 4.0 * sigma**2, out=u)
+        np.exp(u, out=u)
+        np.multiply((np.sqrt(np.pi) * sigma) ** self.centers_y_.shape[1], u, out=u)
+        return np.multiply(u, gram, out=u)
 
     def _u_factor(self, vv: np.ndarray, sigma: float) -> np.ndarray:
         """``U-hat / gram``: ``(sqrt(pi) sigma)^dy exp(-||v_l - v_l'||^2 / (4 sigma^2))``."""
@@ -355,7 +365,9 @@ class LSCDE(ParamsMixin, Saveable):
             y_factor = self._u_factor(vv, sy)
             for f, g in zip(folds, grams, strict=True):
                 n_tr = n - len(f)
-                u = y_factor * ((total_gram - g) / n_tr)
+                u = np.subtract(total_gram, g)
+                u /= n_tr
+                np.multiply(y_factor, u, out=u)
                 alphas = _alpha_path(u, (total_h - phi[f].sum(axis=0)) / n_tr, lams)
                 if batched:  # every lam of the fold scored at once, by two matrix products
                     crit = heldout(log_kx[f], ly[f], alphas, self.centers_y_, Ys[f], sy)
@@ -828,25 +840,22 @@ def make_folds(n: int, n_folds: int, rng: np.random.Generator) -> list[np.ndarra
 
 
 def sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Squared Euclidean distances ``||a_i - b_j||^2`` (clipped at 0)."""
-    d2 = (A**2).sum(1)[:, None] + (B**2).sum(1)[None, :] - 2.0 * A @ B.T
-    return np.maximum(d2, 0.0)
+    """Squared Euclidean distances ``||a_i - b_j||^2`` (clipped at 0).
 
-
-def log_gauss_kernel(A: np.ndarray, B: np.ndarray, sigma: float) -> np.ndarray:
-    """``-sq_dist(A, B) / (2 sigma^2)``, the same numbers, with two ``(n, m)`` arrays.
-
-    The one-line form makes six ``(n, m)`` temporaries; at the 9-joint size (5,000 x 5,000,
-    200 MB each) each costs a pass over memory and fresh pages from the kernel. Doubling
-    the product ``A B^T`` after it is formed is exact, so this equals ``(2 A) B^T`` bit
-    for bit, and the remaining operations run in place in the same order.
+    ``max(0, (||a||^2 + ||b||^2) - (2 A) B^T)`` with two ``(n, m)`` arrays, the rest in
+    place (at the 9-joint size, 5,000 x 5,000, each temporary is 200 MB of memory traffic
+    and fresh pages); the same operations as the one-line form, so the same numbers.
     """
-    g = A @ B.T
-    g *= 2.0
+    g = (2.0 * A) @ B.T
     out = np.add((A**2).sum(1)[:, None], (B**2).sum(1)[None, :])
     np.subtract(out, g, out=out)
     del g
-    np.maximum(out, 0.0, out=out)
+    return np.maximum(out, 0.0, out=out)
+
+
+def log_gauss_kernel(A: np.ndarray, B: np.ndarray, sigma: float) -> np.ndarray:
+    """``-sq_dist(A, B) / (2 sigma^2)``, the same numbers, computed in place."""
+    out = sq_dist(A, B)
     np.negative(out, out=out)
     np.divide(out, 2.0 * sigma**2, out=out)
     return out
