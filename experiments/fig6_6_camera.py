@@ -16,6 +16,10 @@ final LAPI policy with the detection overlaid.
 
 If Drake's VTK renderer cannot start on the machine, every trial fails with
 :class:`~statrl_drake.drake.camera.CameraUnavailableError`.
+
+Cost: a ``fig6_6`` run (about 8.5 CPU min for both methods) plus the rendering and detection
+of 11 x 20 x 150 = 33,000 training frames per method (150-170 frames/s, about 3.5 CPU min
+each). Not yet run at the full protocol on this machine: only ``--quick``.
 """
 
 from __future__ import annotations
