@@ -634,16 +634,16 @@ def _alpha_path(u: np.ndarray, h: np.ndarray, lams, warn: bool = False) -> np.nd
 def _shifted_solves(u: np.ndarray, h: np.ndarray, lams: np.ndarray, warn: bool) -> np.ndarray:
     """``(U + lam I)^-1 h`` for a few positive ``lam``, without a factorisation per ``lam``.
 
-    The middle ``lam`` of the grid is solved by Cholesky. Then the larger ``lam`` in
-    increasing order, and the smaller ones in decreasing order, are solved by conjugate
-    gradients preconditioned with the factor of the nearest factorised ``lam`` on that side
-    (the middle one to begin with), started from the solution of the ``lam`` just before:
-    the preconditioned matrix has eigenvalues ``(e + lam) / (e + lam0)``, all near 1 where
-    ``e >> lam, lam0`` and near ``lam / lam0`` where ``e << lam, lam0``, so CG needs a few
-    iterations unless many eigenvalues of ``U`` lie between the two. If CG does not reach
-    the backward error of a Cholesky solve (``_CG_TOL``) in ``_CG_MAX_ITER`` iterations,
-    that ``lam`` is factorised itself and preconditions the next ones. At most two factors
-    are held at a time. Below ``_CG_MIN_CENTRES`` centres every ``lam`` is factorised.
+    The middle ``lam`` of the grid is solved by Cholesky; every other ``lam`` then by
+    conjugate gradients preconditioned with that factor and started from its solution, all
+    in one block (:func:`_block_pcg`): the preconditioned matrix has eigenvalues
+    ``(e + lam) / (e + lam0)``, all near 1 where ``e >> lam, lam0`` and near
+    ``lam / lam0`` where ``e << lam, lam0``, so CG needs a few iterations unless many
+    eigenvalues of ``U`` lie between the two. A ``lam`` whose CG does not reach the
+    backward error of a Cholesky solve (``_CG_TOL``) in ``_CG_MAX_ITER`` iterations is
+    redone in a sweep outwards from the middle, on each side: the first such ``lam`` is
+    factorised and preconditions the next ones, and so on. At most two factors are held at
+    a time. Below ``_CG_MIN_CENTRES`` centres every ``lam`` is factorised.
     ``LinAlgError`` if a factorisation fails.
     """
     b = len(h)
@@ -669,9 +669,23 @@ def _shifted_solves(u: np.ndarray, h: np.ndarray, lams: np.ndarray, warn: bool) 
     mid_factor = factorise(mid)
     norm_u = float(np.abs(u).sum(axis=1).max())
     norm_h = float(np.linalg.norm(h))
+    # every other lam in one block with the middle factor; what it leaves unsolved is
+    # swept outwards, side by side, each failure factorised and preconditioning the rest
+    others = [int(j) for j in order if j != mid]
+    if not others:
+        return out
+    xs, ok = _block_pcg(u, lams[others], h, mid_factor, out[:, mid], norm_u, norm_h)
+    for col, j in enumerate(others):
+        if ok[col]:
+            out[:, j] = xs[:, col]
+    unsolved = {j for col, j in enumerate(others) if not ok[col]}
     for side in (order[m + 1 :], order[:m][::-1]):
-        factor, start, pending = mid_factor, out[:, mid], [int(j) for j in side]
+        factor, start, pending = None, out[:, mid], [int(j) for j in side if j in unsolved]
         while pending:
+            if factor is None:
+                factor = factorise(pending[0])
+                start, pending = out[:, pending[0]], pending[1:]
+                continue
             xs, ok = _block_pcg(u, lams[pending], h, factor, start, norm_u, norm_h)
             for col, j in enumerate(pending):
                 if ok[col]:
