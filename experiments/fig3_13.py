@@ -24,11 +24,12 @@ earning +1 every other move without colliding. With our 17-degree turns, facing 
 wall takes 5-10 reward-free moves, so at gamma 0.9 rocking is worth about as much as turning
 away; the arenas and wheel speeds are ours (the book's are in missing figures).
 
-With 41.5-degree turns (``systems/khepera_*_fastturn.yaml``: ``statrl run fig3_13 --trials 12
+With 41.5-degree turns (``systems/khepera_*_fastturn.yaml``: ``statrl run fig3_13 --trials 30
 --set train_scenario=khepera_train_fastturn --set test_scenario=khepera_test_fastturn --set
-n_kernels=20,60,100``; 12 runs, 10 min) turning pays and both explore more: GGK 118.7, 115.4,
-104.7 and OGK 114.6, 99.4, 99.2 (s.e. 2.3-5.5), GGK ahead at all three counts, significantly
-at 60 kernels (+16.0, p = 0.004), +8.5 on the mean over counts (p = 0.077, 12 runs only).
+n_kernels=20,60,100``; 30 runs, 25 min) turning pays, both explore more and the book's claim
+holds: kernels 20, 60, 100: GGK 117.2, 115.0, 107.5 and OGK 111.3, 96.8, 97.4 (s.e. 1.4-3.1);
+GGK ahead by +5.9 (p = 0.085), +18.2 (p < 1e-6) and +10.1 (p = 0.003), and by +11.4 on the
+per-run mean over the counts (p = 0.0002).
 """
 
 from __future__ import annotations
