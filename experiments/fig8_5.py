@@ -12,29 +12,34 @@ and CMA-ES (:mod:`statrl_drake.experiments._ch8`).
 The book's reading: RRR keeps improving; NIW saturates after the 3rd iteration; PIW improves
 first and drops at the 5th. :func:`summarize` tests each of these on the trials.
 
-Measured (``statrl run fig8_5 --workers 2``, 2 of the 10 trials, the book's interpolation;
-a trial costs 7-10 CPU min, about 70 min of wall time each on the shared machine at a load
-average of ~25): test return (two axes summed, maximum 36.4) at updates 0 / 3 / 5 / 10:
+Measured (``statrl run fig8_5``, the book's protocol and interpolation, 8 of the 10 trials;
+a trial costs about 3.5 CPU min): test return (two axes summed, maximum 36.4) at updates
+0 / 3 / 5 / 10, mean of 8 (standard errors 0.1-0.4, CMA-ES 0.6-1.3):
 
 =======  =====  =====  =====  =====
-NIW      1.49   1.62   2.28   2.11
-PIW      1.49   1.19   1.17   0.82
-RRR      1.49   1.58   2.19   2.07
-RWR      1.49   1.63   2.30   2.28
-CMA-ES   2.39   7.70   7.59   4.46
+NIW      1.60   1.93   2.17   2.03
+PIW      1.60   1.33   1.29   1.01
+RRR      1.60   1.91   2.11   1.95
+RWR      1.60   2.07   2.30   2.76
+CMA-ES   2.47   5.73   6.02   5.41
 =======  =====  =====  =====  =====
 
-RRR chose ``nu = 0`` on the roll axis in 18 of the 20 updates and 0-0.5 on the pitch axis
-(mean over both 0.12), so it tracks NIW; PIW falls behind from the 2nd update on, its
-deviation growing from 0.1 to 0.14-0.33 rad as the per-decision weights concentrate on a few
-episodes (the book's instability of ``nu = 1``, earlier than its 5th iteration). The book's
-"RRR keeps improving" and NIW's saturation are not separable here: both gain about 0.5 from
-update 3 to 10 (one-sided paired t-test on 2 runs, p = 0.04 each). All returns stay low
-because the initial policy's target noise (``sigma`` 0.1 rad every 0.2 s) throws the ball
-off this tray within 0.4-1 s and ten updates barely shrink it (NIW and RRR keep it at
-0.08-0.10, pooling the old samples; RWR without reuse brings it to 0.06-0.08); CMA-ES is
-scored with its noise-free mean policy, which from the same start already returns 2.4
-instead of 1.5.
+RRR chose a mean ``nu`` of 0.03-0.12 per update, so it tracks NIW; PIW falls behind from
+the 2nd update on (not best or comparable from then on), its deviation growing as the
+per-decision weights concentrate on a few episodes (the book's instability of ``nu = 1``,
+earlier than its 5th iteration). None of the book's readings is significant (paired
+t-tests: RRR after 10 > after 3, p = 0.38; PIW after 4 > initial, p = 0.91): all returns
+stay low because the initial policy throws the ball off this tray within 0.4-1 s and ten
+updates barely change that; RWR without reuse gains a little more; CMA-ES is scored with
+its noise-free mean policy, which from the same start already returns 2.5 instead of 1.6.
+
+The scaled protocol (``statrl run fig8_5 --set mean_scale=0.1 --set sigma=0.01 --set
+methods=niw,piw,rrr``: the book's start shrunk tenfold, everything else as printed; about
+5 CPU min a trial, the ball staying on costs more contact), 2 trials so far: NIW
+12.55 / 13.52 / 15.22 / 16.52, PIW 12.55 / 13.85 / 16.80 / 20.22, RRR 12.55 / 13.91 /
+17.26 / 20.79 at updates 0 / 3 / 5 / 10; RRR chose ``nu`` 0.75 from its 2nd update and 1
+from its 8th, so it follows PIW, which here does not collapse. Ordering as in the book
+(RRR on top, NIW flattest), but with 2 trials no difference is significant.
 
 Why the ball falls (short diagnostic runs, 10 episodes each unless noted, time on the tray
 out of 4 s; a ball rolls at 5/7 g sin(tilt), 0.7 m/s^2 at 0.1 rad):
@@ -63,10 +68,10 @@ So every training episode ends with the ball off the tray within about a second,
 return is set by the 4-7 steps before the fall, and the weighted regressions have almost
 nothing to separate: the book's initial policy and noise are about ten times too large for a real
 rolling ball on a 0.24 m tray, unless the book's simulator tilts the tray much less per
-radian of joint angle or keeps the ball on it. Scaled down tenfold (``mu_1 / 10``,
-``sigma`` 0.01; one run of 6 updates, continuous interpolation, not the book's protocol)
-the same methods do learn: NIW from 13.8 to 18.7, PIW from 13.8 to 19.9, and RRR, choosing
-``nu = 1`` from its 2nd update on, as PIW.
+radian of joint angle or keeps the ball on it. Scaled down tenfold (``mean_scale=0.1``,
+``sigma`` 0.01, the scaled protocol above) the same methods do learn; an earlier probe of
+6 updates under the continuous interpolation gave the same picture (NIW 13.8 -> 18.7,
+PIW 13.8 -> 19.9, RRR choosing ``nu = 1`` as PIW).
 """
 
 from __future__ import annotations
