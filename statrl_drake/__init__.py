@@ -21,7 +21,7 @@ import importlib
 
 from statrl_drake.data import Episodes
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _LAZY: dict[str, str] = {
     # features and policies
