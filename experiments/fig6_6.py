@@ -25,13 +25,39 @@ The acrobot's masses, damping and start state are not in the book (see
 :class:`statrl_drake.drake.tasks.Acrobot`), so the absolute sums differ from the book's
 figure; the comparison is what is reproduced.
 
-Cost of one run (both methods in both environments), measured in parts on this 2-core
-machine: each method and environment simulates 11 x (20 x 150 + 50 x 300) = 198,000 acrobot
-steps (about 110 s on an idle core) and LAPI solves 10 linear programs of 3000 rows and 405
-+ 3000 variables (one took 41.5 s idle with QDLDL, 37 iterations; 200 s in 22 iterations at
-load average 27 with faer in the orthonormal basis); LSPI's solves take under a second. So
-about 17 CPU minutes per run, 14 CPU hours for the book's 50
-(``experiments/bench/bench_lapi.py``).
+Cost of one run (both methods in both environments) on this 2-core machine: each method and
+environment simulates 11 x (20 x 150 + 50 x 300) = 198,000 acrobot steps (about 110 s on an
+idle core), and LAPI solves 10 linear programs of 3000 rows and 405 + 3000 variables, 0.5-0.6
+CPU s each with the Frisch-Newton interior point (about 20 iterations; Clarabel's primal took
+28-40 s on an idle core, 123 s at load average 9; ``experiments/bench/bench_lapi.py``); LSPI's
+solves take under a second. So about 8.5 CPU minutes per run (measured: 21 CPU min for the
+first 2.5 runs), 7 CPU hours for the book's 50; one niced worker at load average ~10 from
+other jobs finished a run in 10-41 min wall.
+
+Measured (5 runs at the full protocol, ``statrl run fig6_6 --workers 1``, from a frozen
+snapshot on this 2-core machine at load average ~10 from other jobs; the run was stopped
+after 5 of the book's 50 runs for time). Mean (standard error) of the test sum of rewards:
+
+=============  ======  ==============  ==============  ==============  ==============
+environment    method  round 1         round 5         round 10        final policy
+=============  ======  ==============  ==============  ==============  ==============
+noise_free     lspi      8.5 (0.6) o    11.0 (1.4) o     9.7 (0.8) o    13.1 (1.1) o
+noise_free     lapi      8.5 (0.6) o     9.8 (1.1) o     9.9 (1.2) o    11.3 (1.1) o
+laplacian      lspi     10.4 (0.7) o    11.4 (1.4) o    10.6 (1.2) o    13.0 (1.1) o
+laplacian      lapi     10.4 (0.7) o    11.2 (1.2) o    10.0 (0.6) o    12.3 (0.9) o
+=============  ======  ==============  ==============  ==============  ==============
+
+("o": best or comparable by the paired t-test at 5 %.) The claims, paired t-tests on the final
+policies: without noise LAPI - LSPI -1.72, p = 0.320 (two-sided: comparable); with Laplacian
+noise LAPI - LSPI -0.69, p = 0.673 (one-sided, not significant); improvement over round 1:
+noise_free lspi +4.50 (p = 0.002); noise_free lapi +2.78 (p = 0.050); laplacian lspi +2.53 (p =
+0.089); laplacian lapi +1.83 (p = 0.077). So without noise the two are comparable, as in the
+book; with the book's noise model both still improve, and LAPI does not end higher than LSPI in
+these 5 runs: the chapter's second claim (LSPI barely improves, LAPI does) is not reproduced
+here. A likely reason: on this acrobot (masses, damping and start not in the book) the end
+effector reaches the rewarded heights only briefly (test sums of 8-13 out of up to 3000), so
+the squared-loss fit is dominated by the common small rewards whether or not 10 % carry
+outliers; more runs are needed for a firm verdict.
 """
 
 from __future__ import annotations
