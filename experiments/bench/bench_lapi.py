@@ -19,14 +19,20 @@ The design comes from random-policy episodes of the Drake acrobot; the times dep
 machine and its load (they are printed with ``os.getloadavg()``); run with
 ``OMP_NUM_THREADS=1`` for the one-core numbers of a trial.
 
-Measured on this 2-core machine, one BLAS thread, in one run at load average 9.4 from other
-jobs (wall times; an idle core is 4-5x faster): at 3000 x 405 the squared loss 0.40 s,
-Frisch-Newton 3.3 s (21 iterations; setup, the SVD, 0.9 s), Clarabel's primal 123 s (22
-iterations), objectives 0.04248273 and 0.04248274; at 30,000 x 405 the squared loss 1.2 s,
-Frisch-Newton 68 s (29 iterations, SVD 15 s); Clarabel's primal at that size got 4 % of a
-core and was stopped unfinished after 40 min. At load average 2, Frisch-Newton at 3000 x 405
-took 0.6 s against Clarabel's 28-40 s in earlier runs; HiGHS's interior point (``highs``)
-took 98 s at load 6 and stopped at 0.0424827569, 5e-7 above the optimum.
+Measured on this 2-core machine, one BLAS thread, in one run at load average 3.1 from other
+jobs (wall times):
+
+============  =======  =============================  ================================
+T x B         squared  absolute, Frisch-Newton        absolute, Clarabel (primal)
+============  =======  =============================  ================================
+3000 x 405    0.04 s   0.58 s, 21 it., 0.0424827337   20.1 s, 22 it., 0.0424827381
+30,000 x 405  0.14 s   6.69 s, 29 it., 0.0316519682   172.9 s, 20 it., 0.0316519759
+============  =======  =============================  ================================
+
+(the Frisch-Newton setup, the thin SVD, is 0.18 s and 1.84 s of it). So 35x and 26x faster
+than Clarabel, with a slightly lower objective; at load average 9.4 the same cases took
+3.3 s / 123 s and 68 s / (Clarabel not finished). HiGHS's interior point (``highs``) took
+98 s at 3000 x 405 at load 6 and stopped at 0.0424827569, 5e-7 above the optimum.
 """
 
 from __future__ import annotations

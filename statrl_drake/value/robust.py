@@ -9,8 +9,8 @@ program with ``T`` rows holds ``T (B + k)`` numbers, never a dense ``T x T`` mat
 
 The absolute and pinball losses (LAPI's and the quantile fits) are by default solved instead
 by the interior point of quantile regression (:mod:`statrl_drake.value.frisch_newton`), whose
-iteration is one dense ``B x B`` Cholesky: the same optimum, 40-50 times faster at the
-acrobot's size; ``solver="clarabel"`` keeps the book's program (see :func:`solve_loss`).
+iteration is one dense ``B x B`` Cholesky: the same optimum, 26-35 times faster at the
+acrobot's sizes; ``solver="clarabel"`` keeps the book's program (see :func:`solve_loss`).
 
 ==============  =================================  ===========================================
 ``loss``        objective (sum over rows)          program (book)
@@ -352,11 +352,10 @@ def solve_loss(
         to ``tol``; Frisch-Newton is the default for these two losses because its iteration
         is one dense ``k x k`` Cholesky of ``Psi^T D Psi`` while Clarabel factorises the
         sparse KKT matrix of all ``B + T`` variables, where the dense ``T x B`` block of the
-        design is the whole cost. On the acrobot's design (3000 x 405, random policy, one
-        thread, this 2-core machine): 0.6 s in 21 iterations at load average 2 against
-        Clarabel's 28-40 s; 3.3 s against 123 s (22 iterations) at load average 9 from other
-        jobs, objectives 0.04248273 and 0.04248274; at 30,000 x 405, 68 s in 29 iterations
-        at that load (``experiments/bench/bench_lapi.py``).
+        design is the whole cost. On the acrobot's design (random policy, one thread, this
+        2-core machine at load average 3): 0.58 s in 21 iterations against Clarabel's 20.1 s
+        in 22 at 3000 x 405 (objectives 0.04248273 and 0.04248274), 6.7 s in 29 against
+        172.9 s in 20 at 30,000 x 405 (``experiments/bench/bench_lapi.py``).
     form:
         Clarabel's program. ``"primal"``: the book's program; ``"dual"`` (absolute and
         pinball loss without regularisation only): its LP dual ``min r^T y`` s.t.
