@@ -446,11 +446,7 @@ def solve_loss(
         aux = float(x[k])
     elif loss == "cvar":
         aux = float(x[k + 2 * n])
-    objective = loss_value(psi @ theta - r, loss, p, w)
-    if regularizer == "ridge":
-        objective += lam * float(theta @ theta)
-    elif regularizer == "lasso":
-        objective += lam * float(np.abs(theta).sum())
+    objective = _penalised_objective(theta, psi, r, w, loss, p, regularizer, lam)
     return RobustFit(
         theta=theta,
         loss=loss,
@@ -512,12 +508,18 @@ def _solve_frisch_newton(psi, r, w, loss, p, regularizer, lam, tol, max_iter) ->
     )
 
 
-def _fn_fit(theta, psi, r, w, loss, p, regularizer, lam, status, iterations, solve, setup):
+def _penalised_objective(theta, psi, r, w, loss, p, regularizer, lam) -> float:
+    """The program's objective at ``theta``: the loss plus the penalty."""
     objective = loss_value(psi @ theta - r, loss, p, w)
     if regularizer == "ridge":
         objective += lam * float(theta @ theta)
     elif regularizer == "lasso":
         objective += lam * float(np.abs(theta).sum())
+    return objective
+
+
+def _fn_fit(theta, psi, r, w, loss, p, regularizer, lam, status, iterations, solve, setup):
+    objective = _penalised_objective(theta, psi, r, w, loss, p, regularizer, lam)
     return RobustFit(
         theta=theta,
         loss=loss,
