@@ -20,7 +20,9 @@ import copy
 import inspect
 from typing import Any, TypeVar
 
-__all__ = ["ParamsMixin", "clone"]
+import numpy as np
+
+__all__ = ["DensityMixin", "ParamsMixin", "clone"]
 
 T = TypeVar("T")
 
@@ -95,6 +97,20 @@ class ParamsMixin:
 
     def __sklearn_clone__(self):
         return clone(self)
+
+
+class DensityMixin(ParamsMixin):
+    """:class:`ParamsMixin` plus scikit-learn's ``score`` for a conditional density model
+    with ``log_density(X, Y)``."""
+
+    def score(self, X, Y) -> float:
+        """Mean log-likelihood ``mean_i log p-hat(y_i | x_i)`` of held-out pairs (higher is
+        better), as ``score`` of scikit-learn's density estimators.
+
+        ``score`` used to return the squared-loss error of Table 11.1 (lower is better); that
+        number is now ``cde_error``.
+        """
+        return float(np.mean(self.log_density(X, Y)))
 
 
 def clone(estimator: T, *, safe: bool = True) -> T:

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.linalg import cho_solve, cholesky, solve_triangular
 from scipy.optimize import minimize
 
-from statrl_drake.density.base import ParamsMixin
+from statrl_drake.density.base import DensityMixin
 from statrl_drake.density.lscde import (
     _check_fitted,
     _set_standardisation,
@@ -34,7 +34,7 @@ _LOG_2PI = np.log(2.0 * np.pi)
 _BOUNDS = [(np.log(1e-2), np.log(1e3)), (np.log(1e-4), np.log(1e3)), (np.log(1e-6), 1.0)]
 
 
-class GaussianProcessModel(ParamsMixin, Saveable):
+class GaussianProcessModel(DensityMixin, Saveable):
     """GP-regression transition model with evidence-maximised hyper-parameters (§10.1.1).
 
     Inputs and outputs are standardised per coordinate. For output ``j`` the kernel is
@@ -231,15 +231,6 @@ class GaussianProcessModel(ParamsMixin, Saveable):
     def score_samples(self, X, Y) -> np.ndarray:
         """Alias of :meth:`log_density`."""
         return self.log_density(X, Y)
-
-    def score(self, X, Y) -> float:
-        """Mean log-likelihood ``mean_i log p-hat(y_i|x_i)`` of held-out pairs (higher is better).
-
-        The mean of :meth:`score_samples`, as ``score`` of scikit-learn's density estimators.
-        ``score`` used to return the squared-loss error of Table 11.1 (lower is better);
-        that number is now :meth:`cde_error`.
-        """
-        return float(np.mean(self.log_density(X, Y)))
 
     def cde_error(self, X, Y) -> float:
         """Table 11.1's held-out error ``1/2 mean ∫p-hat^2 dy - mean p-hat(y_i|x_i)``.

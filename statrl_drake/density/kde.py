@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from statrl_drake.density.base import ParamsMixin
+from statrl_drake.density.base import DensityMixin
 from statrl_drake.density.lscde import (
     _check_fitted,
     _positive_grid,
@@ -30,7 +30,7 @@ from statrl_drake.io import (
 __all__ = ["EpsNeighbourKDE"]
 
 
-class EpsNeighbourKDE(ParamsMixin, Saveable):
+class EpsNeighbourKDE(DensityMixin, Saveable):
     """eps-neighbour KDE of §10.1.2.
 
     ``p-hat(y|x) = 1/|I(x)| sum_{i in I(x)} N(y; y_i, h^2 I)`` where ``I(x)`` holds the
@@ -258,15 +258,6 @@ class EpsNeighbourKDE(ParamsMixin, Saveable):
     def score_samples(self, X, Y) -> np.ndarray:
         """Alias of :meth:`log_density`."""
         return self.log_density(X, Y)
-
-    def score(self, X, Y) -> float:
-        """Mean log-likelihood ``mean_i log p-hat(y_i|x_i)`` of held-out pairs (higher is better).
-
-        The mean of :meth:`score_samples`, as ``score`` of scikit-learn's density estimators.
-        ``score`` used to return the squared-loss error of Table 11.1 (lower is better);
-        that number is now :meth:`cde_error`.
-        """
-        return float(np.mean(self.log_density(X, Y)))
 
     def cde_error(self, X, Y) -> float:
         """Table 11.1's held-out error ``1/2 mean ∫p-hat^2 dy - mean p-hat(y_i|x_i)``.

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve, eigh
 from scipy.special import logsumexp
 
-from statrl_drake.density.base import ParamsMixin
+from statrl_drake.density.base import DensityMixin
 from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 
 __all__ = ["LSCDE"]
@@ -34,7 +34,7 @@ __all__ = ["LSCDE"]
 _LOG_2PI = np.log(2.0 * np.pi)
 
 
-class LSCDE(ParamsMixin, Saveable):
+class LSCDE(DensityMixin, Saveable):
     """Least-squares conditional density estimator (book §10.1.3, Sugiyama et al. 2010).
 
     Parameters
@@ -422,15 +422,6 @@ class LSCDE(ParamsMixin, Saveable):
     def score_samples(self, X, Y) -> np.ndarray:
         """Alias of :meth:`log_density`."""
         return self.log_density(X, Y)
-
-    def score(self, X, Y) -> float:
-        """Mean log-likelihood ``mean_i log p-hat(y_i|x_i)`` of held-out pairs (higher is better).
-
-        The mean of :meth:`score_samples`, as ``score`` of scikit-learn's density estimators.
-        ``score`` used to return the squared-loss error of Table 11.1 (lower is better);
-        that number is now :meth:`cde_error`.
-        """
-        return float(np.mean(self.log_density(X, Y)))
 
     def cde_error(self, X, Y) -> float:
         """Held-out squared-loss error of Table 11.1 / §11.3.1 (lower is better).

@@ -26,7 +26,7 @@ import warnings
 
 import numpy as np
 
-from statrl_drake.density.base import ParamsMixin
+from statrl_drake.density.base import DensityMixin
 from statrl_drake.density.lscde import (
     _check_fitted,
     check_x,
@@ -41,7 +41,7 @@ from statrl_drake.density.lscde import (
 __all__ = ["StatsmodelsConditionalKDE"]
 
 
-class StatsmodelsConditionalKDE(ParamsMixin):
+class StatsmodelsConditionalKDE(DensityMixin):
     """statsmodels' conditional KDE with per-coordinate bandwidths (outside reference).
 
     Parameters
@@ -129,15 +129,6 @@ class StatsmodelsConditionalKDE(ParamsMixin):
     def score_samples(self, X, Y) -> np.ndarray:
         """Alias of :meth:`log_density`."""
         return self.log_density(X, Y)
-
-    def score(self, X, Y) -> float:
-        """Mean log-likelihood ``mean_i log p-hat(y_i|x_i)`` of held-out pairs (higher is better).
-
-        The mean of :meth:`score_samples`, as ``score`` of scikit-learn's density estimators.
-        ``score`` used to return the squared-loss error of Table 11.1 (lower is better);
-        that number is now :meth:`cde_error`.
-        """
-        return float(np.mean(self.log_density(X, Y)))
 
     def cde_error(self, X, Y) -> float:
         """Table 11.1's held-out error ``1/2 mean ∫p-hat^2 dy - mean p-hat(y_i|x_i)``.

@@ -15,7 +15,7 @@ import copy
 
 import numpy as np
 
-from statrl_drake.density.base import ParamsMixin
+from statrl_drake.density.base import DensityMixin, ParamsMixin
 from statrl_drake.density.lscde import _as_2d, check_x, check_xy
 from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 
@@ -81,7 +81,7 @@ class FixedProjection(ParamsMixin, Saveable):
         return est
 
 
-class ReducedDensity(ParamsMixin, Saveable):
+class ReducedDensity(DensityMixin, Saveable):
     """Dimension reduction followed by conditional density estimation (e.g. SCE-LSCDE).
 
     Parameters
@@ -221,14 +221,6 @@ class ReducedDensity(ParamsMixin, Saveable):
     def score_samples(self, X, Y) -> np.ndarray:
         """Alias of :meth:`log_density`."""
         return self.log_density(X, Y)
-
-    def score(self, X, Y) -> float:
-        """Mean log-likelihood ``mean_i log p-hat(y_i | W x_i)`` (higher is better).
-
-        As the estimators' :meth:`~statrl_drake.density.LSCDE.score`; this used to return the
-        estimator's squared-loss error, now :meth:`cde_error`.
-        """
-        return float(np.mean(self.log_density(X, Y)))
 
     def cde_error(self, X, Y) -> float:
         """The estimator's Table 11.1 error on ``(W x, y)`` (lower is better)."""
