@@ -12,23 +12,23 @@ and CMA-ES (:mod:`statrl_drake.experiments._ch8`).
 The book's reading: RRR keeps improving; NIW saturates after the 3rd iteration; PIW improves
 first and drops at the 5th. :func:`summarize` tests each of these on the trials.
 
-Measured (``statrl run fig8_5``, the book's protocol and interpolation, 8 of the 10 trials;
-a trial costs about 3.5 CPU min): test return (two axes summed, maximum 36.4) at updates
-0 / 3 / 5 / 10, mean of 8 (standard errors 0.1-0.4, CMA-ES 0.6-1.3):
+Measured (``statrl run fig8_5``, the book's protocol and interpolation, 10 trials; a trial
+costs about 3.5 CPU min): test return (two axes summed, maximum 36.4) at updates
+0 / 3 / 5 / 10, mean of 10 (standard errors 0.09-0.2; RWR 0.1-0.3, CMA-ES 0.5-1.1):
 
 =======  =====  =====  =====  =====
-NIW      1.60   1.93   2.17   2.03
-PIW      1.60   1.33   1.29   1.01
-RRR      1.60   1.91   2.11   1.95
-RWR      1.60   2.07   2.30   2.76
-CMA-ES   2.47   5.73   6.02   5.41
+NIW      1.60   1.99   2.18   2.08
+PIW      1.60   1.41   1.35   1.05
+RRR      1.60   1.94   2.15   2.01
+RWR      1.60   2.15   2.43   2.99
+CMA-ES   2.47   5.46   5.94   5.51
 =======  =====  =====  =====  =====
 
-RRR chose a mean ``nu`` of 0.03-0.12 per update, so it tracks NIW; PIW falls behind from
+RRR chose a mean ``nu`` of 0.05-0.13 per update, so it tracks NIW; PIW falls behind from
 the 2nd update on (not best or comparable from then on), its deviation growing as the
 per-decision weights concentrate on a few episodes (the book's instability of ``nu = 1``,
 earlier than its 5th iteration). None of the book's readings is significant (paired
-t-tests: RRR after 10 > after 3, p = 0.38; PIW after 4 > initial, p = 0.91): all returns
+t-tests: RRR after 10 > after 3, p = 0.30; PIW after 4 > initial, p = 0.92): all returns
 stay low because the initial policy throws the ball off this tray within 0.4-1 s and ten
 updates barely change that; RWR without reuse gains a little more; CMA-ES is scored with
 its noise-free mean policy, which from the same start already returns 2.5 instead of 1.6.
