@@ -34,30 +34,31 @@ solves take under a second. So about 8.5 CPU minutes per run (measured: 21 CPU m
 first 2.5 runs), 7 CPU hours for the book's 50; one niced worker at load average ~10 from
 other jobs finished a run in 10-41 min wall.
 
-Measured (5 runs at the full protocol, ``statrl run fig6_6 --workers 1``, from a frozen
-snapshot on this 2-core machine at load average ~10 from other jobs; the run was stopped
-after 5 of the book's 50 runs for time). Mean (standard error) of the test sum of rewards:
+Measured (10 runs at the full protocol from one frozen commit, on this 2-core machine at
+load average ~10 from other jobs: ``statrl run fig6_6`` stopped after 5 runs, and
+``statrl run fig6_6 --seed 1 --trials 10`` stopped after 5, pooled as independent runs of the
+same protocol). Mean (standard error) of the test sum of rewards:
 
 =============  ======  ==============  ==============  ==============  ==============
 environment    method  round 1         round 5         round 10        final policy
 =============  ======  ==============  ==============  ==============  ==============
-noise_free     lspi      8.5 (0.6) o    11.0 (1.4) o     9.7 (0.8) o    13.1 (1.1) o
-noise_free     lapi      8.5 (0.6) o     9.8 (1.1) o     9.9 (1.2) o    11.3 (1.1) o
-laplacian      lspi     10.4 (0.7) o    11.4 (1.4) o    10.6 (1.2) o    13.0 (1.1) o
-laplacian      lapi     10.4 (0.7) o    11.2 (1.2) o    10.0 (0.6) o    12.3 (0.9) o
+noise_free     lspi      9.7 (0.7) o    10.4 (0.8) o    10.1 (0.5) o    12.8 (0.7) o
+noise_free     lapi      9.7 (0.7) o    10.2 (0.7) o     9.4 (0.6) o    11.7 (0.6) o
+laplacian      lspi     10.3 (0.5) o    10.9 (0.8) o    12.3 (0.8) o    12.1 (1.0) o
+laplacian      lapi     10.3 (0.5) o    10.9 (0.7) o     9.8 (0.4)      10.9 (0.7) o
 =============  ======  ==============  ==============  ==============  ==============
 
 ("o": best or comparable by the paired t-test at 5 %.) The claims, paired t-tests on the final
-policies: without noise LAPI - LSPI -1.72, p = 0.320 (two-sided: comparable); with Laplacian
-noise LAPI - LSPI -0.69, p = 0.673 (one-sided, not significant); improvement over round 1:
-noise_free lspi +4.50 (p = 0.002); noise_free lapi +2.78 (p = 0.050); laplacian lspi +2.53 (p =
-0.089); laplacian lapi +1.83 (p = 0.077). So without noise the two are comparable, as in the
-book; with the book's noise model both still improve, and LAPI does not end higher than LSPI in
-these 5 runs: the chapter's second claim (LSPI barely improves, LAPI does) is not reproduced
-here. A likely reason: on this acrobot (masses, damping and start not in the book) the end
-effector reaches the rewarded heights only briefly (test sums of 8-13 out of up to 3000), so
-the squared-loss fit is dominated by the common small rewards whether or not 10 % carry
-outliers; more runs are needed for a firm verdict.
+policies: without noise LAPI - LSPI -1.04 (se 0.93), two-sided p = 0.29: comparable; with
+Laplacian noise LAPI - LSPI -1.27 (se 1.21), one-sided p = 0.84: not higher; improvement over
+round 1: noise_free lspi +3.03 (p = 0.001), noise_free lapi +1.99 (p = 0.025), laplacian lspi
++1.80 (p = 0.060), laplacian lapi +0.53 (p = 0.30). So without noise the two are comparable
+and both improve, as in the book; with the book's noise model LSPI is not hurt and LAPI does
+not end higher: the chapter's second claim (LSPI barely improves, LAPI does) is not
+reproduced here. A likely reason, not yet tested: on this acrobot (masses, damping and start
+not in the book) the end effector reaches the rewarded heights only briefly (test sums of
+8-13 out of up to 3000), so the fits are dominated by the common 0.001 rewards whether or not
+10 % of them carry outliers; more runs are needed for a firm verdict.
 """
 
 from __future__ import annotations
