@@ -309,7 +309,8 @@ def plot_curves(summary: dict, path: pathlib.Path, title: str) -> pathlib.Path:
         ax.set_ylabel("sum of rewards (test)")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left")
-    fig.suptitle(f"{title}: acrobot, mean and s.d. over {summary['n_runs']} runs; "
+    # two lines: a one-panel figure (the camera variant) is too narrow for one
+    fig.suptitle(f"{title}: acrobot, mean and s.d. over {summary['n_runs']} runs\n"
                  "o = best or comparable (paired t-test, 5 %)", fontsize=9)  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -19,7 +19,15 @@ If Drake's VTK renderer cannot start on the machine, every trial fails with
 
 Cost: a ``fig6_6`` run (about 8.5 CPU min for both methods) plus the rendering and detection
 of 11 x 20 x 150 = 33,000 training frames per method (150-170 frames/s, about 3.5 CPU min
-each). Not yet run at the full protocol on this machine: only ``--quick``.
+each); 2 runs in parallel took 9 min on the idle 2-core machine.
+
+Measured (``statrl run fig6_6_camera --trials 2 --workers 2``, 2 of the 50 runs): test sum of
+rewards of the final policies LSPI 10.9 (se 0.7), LAPI 15.3 (se 1.1); LAPI - LSPI +4.35,
+one-sided paired t-test p = 0.12 (not significant with 2 runs); improvement over round 1:
+LSPI +2.57 (p = 0.015), LAPI +6.92 (p = 0.085). The height estimate's absolute error over
+the training frames: median 5 mm, 90 % 1.0 cm, 95 % 3.6 cm, 99 % 0.68 m, largest 1.13 m (the
+glare blob's mis-detections make the outliers). In the direction of the book's claim for
+outlying rewards, but 2 runs decide nothing.
 """
 
 from __future__ import annotations
