@@ -446,18 +446,10 @@ def solve_loss(
         aux = float(x[k])
     elif loss == "cvar":
         aux = float(x[k + 2 * n])
-    objective = _penalised_objective(theta, psi, r, w, loss, p, regularizer, lam)
-    return RobustFit(
-        theta=theta,
-        loss=loss,
-        params=p,
-        status=status,
-        iterations=int(solution.iterations),
-        solve_time=float(solution.solve_time),
-        setup_time=setup,
-        objective=objective,
-        aux=aux,
-    )
+    return _fit_result(
+        theta, psi, r, w, loss, p, regularizer, lam, status,
+        solution.iterations, solution.solve_time, setup, aux,
+    )  # fmt: skip
 
 
 def _solve_frisch_newton(psi, r, w, loss, p, regularizer, lam, tol, max_iter) -> RobustFit:
@@ -487,7 +479,8 @@ def _solve_frisch_newton(psi, r, w, loss, p, regularizer, lam, tol, max_iter) ->
     else:
         basis = _orthonormal_basis(psi_k, keep_values=True)
         if basis is None:  # an all-zero design: every theta fits equally, take 0
-            return _fn_fit(np.zeros(bdim), psi, r, w, loss, p, regularizer, lam, status, 0, 0, 0)
+            zero = np.zeros(bdim)
+            return _fit_result(zero, psi, r, w, loss, p, regularizer, lam, status, 0, 0, 0)
         x, target = basis[0], r_k
         ridge = regularizer == "ridge" and lam > 0
         p_diag = lam_t / basis[2] ** 2 if ridge else None
@@ -503,7 +496,7 @@ def _solve_frisch_newton(psi, r, w, loss, p, regularizer, lam, tol, max_iter) ->
         )
     theta = res.z if basis is None else basis[1] @ res.z
     theta = _finite_theta(theta, loss, status)
-    return _fn_fit(
+    return _fit_result(
         theta, psi, r, w, loss, p, regularizer, lam, status, res.iterations, res.solve_time, setup
     )
 
@@ -518,7 +511,10 @@ def _penalised_objective(theta, psi, r, w, loss, p, regularizer, lam) -> float:
     return objective
 
 
-def _fn_fit(theta, psi, r, w, loss, p, regularizer, lam, status, iterations, solve, setup):
+def _fit_result(
+    theta, psi, r, w, loss, p, regularizer, lam, status, iterations, solve, setup, aux=float("nan")
+):
+    """The :class:`RobustFit` of a solved program, its objective evaluated at ``theta``."""
     objective = _penalised_objective(theta, psi, r, w, loss, p, regularizer, lam)
     return RobustFit(
         theta=theta,
@@ -529,6 +525,7 @@ def _fn_fit(theta, psi, r, w, loss, p, regularizer, lam, status, iterations, sol
         solve_time=float(solve),
         setup_time=float(setup),
         objective=objective,
+        aux=aux,
     )
 
 
@@ -594,17 +591,10 @@ def _solve_dual(psi, r, w, loss, p, tol, max_iter) -> RobustFit:
     solution = solver.solve()
     status = _check_status(solution, loss, n, bdim, "none")
     theta = _finite_theta(-np.asarray(solution.z)[:bdim], loss, status)
-    objective = loss_value(psi @ theta - r, loss, p, w)
-    return RobustFit(
-        theta=theta,
-        loss=loss,
-        params=p,
-        status=status,
-        iterations=int(solution.iterations),
-        solve_time=float(solution.solve_time),
-        setup_time=setup,
-        objective=objective,
-    )
+    return _fit_result(
+        theta, psi, r, w, loss, p, "none", 0.0, status,
+        solution.iterations, solution.solve_time, setup,
+    )  # fmt: skip
 
 
 def __getattr__(name: str):
