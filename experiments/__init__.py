@@ -56,6 +56,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "fig6_5",
     "fig6_6",
     "fig6_6_camera",
+    "fig6_6_outliers",
     "losses",
     "fig7_4",
     "fig7_9",

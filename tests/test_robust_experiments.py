@@ -88,3 +88,33 @@ def test_losses_targets_hold_on_two_data_sets():
     assert checks["chebyshev_has_the_smallest_worst_residual"]
     assert checks["pinball_tau0.1_is_the_90th_percentile"]
     assert checks["absolute_is_the_median"]
+
+
+def test_fig6_6_outliers_without_noise_nothing_moves_and_with_noise_lspi_does():
+    from statrl_drake.experiments import fig6_6_outliers as fo
+
+    quiet = dataclasses.replace(fo.Config().quick(), noise_std=0.0)
+    t = fo.run_trial(quiet, 4)
+    for m in ("lspi", "lapi"):
+        assert t[m]["greedy_agreement"] == 1.0
+        assert t[m]["q_change"] == 0.0
+        assert all(v == 0.0 for v in t[m]["policy_tv"].values())
+        assert all(1 / 3 - 1e-12 <= p <= 1 for p in t[m]["max_probability"].values())
+    d = t["diagnostics"]
+    assert 0.0 <= d["uncovered_share"] <= 1.0 and len(d["speed_q90"]) == 2
+    noisy = fo.run_trial(fo.Config().quick(), 4)
+    assert noisy == fo.run_trial(fo.Config().quick(), 4)
+    # The squared loss follows every outlier (its gamma = 1 system is near singular).
+    assert noisy["lspi"]["q_change"] > 0.01
+    summary = fo.summarize(fo.Config().quick(), [noisy, t])
+    assert set(summary["claims"]) == {"lspi_greedy_actions_move_more", "lspi_q_moves_more"}
+    assert summary["lspi"]["condition_median"] > 0 and summary["lapi"]["condition_median"] is None
+
+
+def test_fig6_6_outliers_rejects_bad_settings():
+    from statrl_drake.experiments import fig6_6_outliers as fo
+
+    with pytest.raises(ValueError, match="n_noise"):
+        fo.run_trial(dataclasses.replace(fo.Config().quick(), n_noise=0), 0)
+    with pytest.raises(ValueError, match="temperatures"):
+        fo.run_trial(dataclasses.replace(fo.Config().quick(), temperatures=(0.0,)), 0)
