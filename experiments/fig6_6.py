@@ -55,10 +55,32 @@ round 1: noise_free lspi +3.03 (p = 0.001), noise_free lapi +1.99 (p = 0.025), l
 +1.80 (p = 0.060), laplacian lapi +0.53 (p = 0.30). So without noise the two are comparable
 and both improve, as in the book; with the book's noise model LSPI is not hurt and LAPI does
 not end higher: the chapter's second claim (LSPI barely improves, LAPI does) is not
-reproduced here. A likely reason, not yet tested: on this acrobot (masses, damping and start
-not in the book) the end effector reaches the rewarded heights only briefly (test sums of
-8-13 out of up to 3000), so the fits are dominated by the common 0.001 rewards whether or not
-10 % of them carry outliers; more runs are needed for a firm verdict.
+reproduced here.
+
+Why (measured by ``fig6_6_outliers``, which evaluates one batch of the first round under the
+noise-free rewards and under many outlier draws): on this acrobot neither method learns a
+policy far from the uniformly random one, so the returns cannot show what the outliers do.
+The first entry of every curve *is* the random policy (the policy evaluated in round 1), and
+the final policies gain 0.5-3 over it out of a possible ~3,000. The soft-max policies stay
+within 0.03 of uniform in every round (mean largest action probability 0.33-0.36 over the
+training states of a run, against 1/3) because the fitted action gaps (median 0.008 for
+LSPI, 0.0003 for LAPI) are 100-30,000 times smaller than the book's temperatures 10..1.
+The gaps are small because the signal is rare and partly out of the features' reach: the
+random policy spends 1.9 % of its steps above 1.5 m (0.19 % above 1.75 m) — less than the
+10 % of rewards the outliers hit, so LAPI's median fit treats the real rewards like outliers
+and its Q is nearly flat — and 39 % of its states lie outside every kernel (the joints turn
+at up to 10 and 23 rad/s, 90 % quantiles, against centres at 0 and +-pi rad/s of width pi).
+At the estimator level the outliers do hurt LSPI more (it keeps 49 % of its greedy actions
+under outliers, LAPI 58 %, p = 5e-8), but with gaps this small the policies barely change
+(total variation 0.006 for LSPI at eta = 10). What the book's result needs is an arm on which
+random torques reach the rewarded heights in a good share of steps *and* the joint speeds
+stay near the kernels' +-pi rad/s; with the book's +-50 N m on 0.3 m links these pulled
+apart in every variant tried (not shipped): joint damping 4-8 N m s/rad keeps the speeds
+inside but random torques then never lift the end effector above 1.5 m; link masses of
+2-5 kg instead of 14.3 reach above 1.5 m in 7-9 % of steps but leave 52-59 % of the states
+uncovered; a start anywhere on the circle: 3 % of steps, 40 % uncovered. Lowering the
+temperatures 10-1000 times or adding a ridge did not make LSPI learn reliably either (final
+test sums 11-22 against 12 at the book's settings, 3 runs each, noise-free).
 """
 
 from __future__ import annotations

@@ -139,8 +139,11 @@ class Acrobot(_Task):
     - *Masses.* Each link a solid aluminium cylinder of the joints' 0.15 m diameter, 14.3
       kg; the end effector an aluminium sphere, 1.41 kg. With the book's ``+-50`` N m a
       light (1 kg) arm spins the elbow at hundreds of rad/s; at these masses the joint
-      speeds stay near the range the book's kernels cover (centres at ``+-pi`` rad/s,
-      width ``pi``).
+      speeds come closer to the range the book's kernels cover (centres at ``+-pi``
+      rad/s, width ``pi``) but not into it: under random torques the shoulder and elbow
+      turn at up to 10 and 23 rad/s (90 % quantiles), and 39 % of the states lie outside
+      every kernel (``experiments/fig6_6_outliers.py``; the consequence for ``fig6_6`` is
+      in its docstring).
     - *Damping.* 1.0 N m s/rad at both joints. The book's model is silent; without any,
       random torques pump energy into the elbow without bound.
     - *Control period.* 0.1 s, the book's ``dt`` of §4.5; in units of the arm's natural
