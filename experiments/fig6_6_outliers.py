@@ -58,9 +58,10 @@ each Q-function varies, LAPI's moves more (p = 0.996 against the claim), because
 noise-free Q is nearly flat: only 1.9 % of the random policy's steps are above 1.5 m (0.19 %
 above 1.75 m) — fewer than the 10 % of outliers — so the absolute loss, which fits the median
 of the residuals, treats the real rewards as it treats outliers and fits the 0.001 of the other
-98 %. And neither matters to the policies: the median action gaps are 125 to 30,000 times smaller than
-the book's temperatures, so every soft-max policy is within 0.03 of uniform (largest action
-probability 0.334-0.359 of 1/3), and the outliers change it by a total variation of 0.0007-0.048.
+98 %. And neither matters to the policies: the median action gaps are 125 to 30,000 times
+smaller than the book's temperatures, so every soft-max policy is within 0.03 of uniform
+(largest action probability 0.334-0.359 of 1/3), and the outliers change it by a total
+variation of 0.0007-0.048.
 39 % of the visited states lie outside every kernel (the joints turn at up to 10 and 23 rad/s,
 90 % quantiles; the centres sit at 0 and +-pi rad/s with width pi). This is why ``fig6_6``'s
 returns stay near the random policy's for both methods, with or without outliers.

@@ -19,7 +19,10 @@ exactly once per job, whatever happens to the others.
     and ``fork`` do not mix). Workers die with the main process, however it ends (on Linux
     ``PR_SET_PDEATHSIG``, elsewhere a thread watching the parent's pid) and ignore SIGINT: on
     Ctrl-C the main process terminates them at once. Progress reports travel over a
-    ``SimpleQueue``.
+    ``SimpleQueue``. A worker that dies (a crash in native code, the out-of-memory killer)
+    breaks the pool: the trials it left unfinished are rerun in a fresh pool, and a trial that
+    was running then is rerun alone in a fresh worker first; if that worker dies too, that
+    trial alone is reported as failed (:class:`WorkerCrashedError`).
 ``RayBackend(address=None)``
     Each trial a Ray task asking for one CPU, on the cluster at ``address`` (``"HOST:PORT"``
     of its head node, ``"auto"`` for the one started with ``ray start`` on this machine,
@@ -66,6 +69,7 @@ __all__ = [
     "RayBackend",
     "RemoteTraceback",
     "SerialBackend",
+    "WorkerCrashedError",
     "die_with_parent",
     "make_backend",
 ]
@@ -226,38 +230,95 @@ class ProcessBackend(Backend):
             return
         context = multiprocessing.get_context("spawn")
         queue = context.SimpleQueue() if report is not None else None
+        breaks: dict[Job, int] = {}
+        pending = list(jobs)
+        try:
+            while pending:
+                unstarted, suspects, _ = self._pool(
+                    context, queue, task, pending, finish, report, self.workers
+                )
+                for job in unstarted + suspects:
+                    breaks[job] = breaks.get(job, 0) + 1
+                # A trial seen running when its worker died, or caught in two broken pools, is
+                # run alone in a fresh worker: if that one dies too, the trial killed it.
+                alone = suspects + [job for job in unstarted if breaks[job] >= 2]
+                for job in alone:
+                    again, died, code = self._pool(context, queue, task, [job], finish, report, 1)
+                    if again or died:
+                        finish(job[0], job[1], WorkerCrashedError(job[0], code))
+                pending = [job for job in unstarted if job not in alone]
+        finally:
+            if queue is not None:
+                queue.close()
+
+    @staticmethod
+    def _pool(context, queue, task, jobs, finish, report, workers):
+        """Run ``jobs`` in one pool. If a worker dies, the pool breaks: return the jobs it
+        left unfinished as ``(not seen running, seen running, a dead worker's exit code)``;
+        else ``([], [], None)``."""
 
         def drain() -> None:
             while queue is not None and not queue.empty():
                 report(*queue.get())
 
         executor = concurrent.futures.ProcessPoolExecutor(
-            max_workers=max(1, min(self.workers, len(jobs))),
+            max_workers=max(1, min(workers, len(jobs))),
             mp_context=context,
             initializer=_pool_worker_init,
             initargs=(os.getpid(), queue),
         )
         send = _send_to_parent if queue is not None else None
+        broken: list[concurrent.futures.Future] = []
+        started: set[concurrent.futures.Future] = set()
+        processes: dict = {}  # kept here: the pool forgets its processes when it breaks
         try:
             futures = {
                 executor.submit(task, seed, index, send): (index, seed) for index, seed in jobs
             }
+            processes.update(getattr(executor, "_processes", None) or {})
             pending = set(futures)
             while pending:
                 done, pending = concurrent.futures.wait(
                     pending, timeout=0.1, return_when=concurrent.futures.FIRST_COMPLETED
                 )
+                started.update(f for f in pending if f.running())
+                processes.update(getattr(executor, "_processes", None) or {})
                 drain()
                 for future in done:
                     index, seed = futures[future]
                     error = future.exception()
+                    if isinstance(error, concurrent.futures.process.BrokenProcessPool):
+                        broken.append(future)
+                        continue
                     finish(index, seed, error if error is not None else future.result())
         except BaseException:
             _stop_workers(executor)  # Ctrl-C, SIGTERM (see cli) or an error in a callback
             raise
+        code = None
+        if broken:
+            codes = [process.exitcode for process in processes.values()]
+            code = next((c for c in codes if c not in (None, 0)), None)
         executor.shutdown(wait=True)
-        if queue is not None:
-            queue.close()
+        drain()
+        return (
+            [futures[f] for f in broken if f not in started],
+            [futures[f] for f in broken if f in started],
+            code,
+        )
+
+
+class WorkerCrashedError(RuntimeError):
+    """A trial ended its worker process (a crash in native code, the out-of-memory killer,
+    ``os._exit``): it was run alone in a fresh worker and that worker died too."""
+
+    def __init__(self, index: int, exitcode: int | None) -> None:
+        how = "" if exitcode is None else (
+            f" (killed by signal {-exitcode})" if exitcode < 0 else f" (exit code {exitcode})"
+        )  # fmt: skip
+        super().__init__(
+            f"the worker process died while running trial {index}{how}, also when it ran "
+            "alone in a fresh worker; the pool's other trials were rerun"
+        )
 
 
 # --------------------------------------------------------------------------- Ray

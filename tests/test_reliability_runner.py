@@ -441,3 +441,28 @@ def test_the_bar_shows_a_running_trials_progress(toy, tmp_path, capsys, workers)
     assert main(args) == 0
     err = capsys.readouterr().err
     assert "trial 0: " in err and "/6" in err
+
+
+@pytest.fixture
+def crashing_toy(monkeypatch: pytest.MonkeyPatch):
+    """The remote toy, whose ``crash_seeds`` end their worker with ``os._exit(3)``."""
+    monkeypatch.syspath_prepend(str(TESTS_DIR))
+    return importlib.import_module("_toy_remote_experiment")
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_trial_that_kills_its_pool_worker_fails_alone(crashing_toy, tmp_path, workers):
+    seeds = runner.trial_seeds(0, 5)
+    config = crashing_toy.Config(n_trials=5, n_steps=2, crash_seeds=(seeds[1],))
+    with pytest.raises(runner.TrialError, match=rf"trial 1 \(seed {seeds[1]}\)") as caught:
+        _run(crashing_toy, tmp_path / "run", config, workers=workers, backend="process")
+    assert [failure.index for failure in caught.value.failures] == [1]
+    assert "WorkerCrashedError" in caught.value.failures[0].error
+    assert "exit code 3" in caught.value.failures[0].error
+    records = [json.loads(line) for line in _lines(tmp_path / "run" / "trials.jsonl")]
+    assert sorted(r["index"] for r in records) == [0, 2, 3, 4]
+    # the rerun trials are the ones a pool without the crash computes
+    whole = _run(crashing_toy, tmp_path / "whole", crashing_toy.Config(n_trials=5, n_steps=2))
+    assert {r["index"]: r["result"] for r in records} == {
+        i: t for i, t in enumerate(whole.trials) if i != 1
+    }
