@@ -57,6 +57,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "fig6_6",
     "fig6_6_camera",
     "fig6_6_outliers",
+    "fig6_6_pendulum",
     "losses",
     "fig7_4",
     "fig7_9",

@@ -136,6 +136,12 @@ class Config:
     end effector."""
     record: bool = True
     """Meshcat recordings of trial 0's LSPI and LAPI policies (Figs. 6.7 / 6.8)."""
+    task: str = "acrobot"
+    """The Drake task: ``"acrobot"`` (the book's), or ``"pendulum"`` / ``"mountain_car"``
+    with their kernels of §4.5 (``experiments/classic_lspi.py``; see ``fig6_6_pendulum``)."""
+    temperature: str = "book"
+    """Soft-max schedule: ``"book"`` (``eta = 10 - l + 1``) or ``"inverse"`` (``tau = 1 / l``,
+    greedier each round)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -150,7 +156,17 @@ class Config:
         )
 
 
+TASKS = ("acrobot", "pendulum", "mountain_car")
+TEMPERATURES = ("book", "inverse")
+
+
 def _check(config: Config) -> None:
+    if config.task not in TASKS:
+        raise ValueError(f"task must be among {TASKS}, got {config.task!r}")
+    if config.temperature not in TEMPERATURES:
+        raise ValueError(f"temperature must be among {TEMPERATURES}, got {config.temperature!r}")
+    if "camera" in config.envs and config.task != "acrobot":
+        raise ValueError(f"the camera reward model is the acrobot's; task is {config.task!r}")
     for env in config.envs:
         if env not in ENVS:
             raise ValueError(f"envs must be among {ENVS}, got {env!r}")
@@ -183,14 +199,21 @@ def temperature(iteration: int) -> float:
     return float(max(10 - iteration + 1, 1))
 
 
+def schedule(config: Config):
+    """The soft-max temperature of round ``l`` for ``config.temperature``."""
+    if config.temperature == "inverse":
+        return lambda iteration: 1.0 / iteration
+    return temperature
+
+
 def learn(config: Config, env_name: str, method: str, rng: np.random.Generator,
           progress=None) -> dict:  # fmt: skip
     """One run of LSPI or LAPI in one reward model: the test curve and the final policy."""
     from statrl_drake.value import IllConditionedWarning, policy_iteration
 
-    spec = task_spec("acrobot")
-    env = make_env("acrobot")
-    features = features_for("acrobot")
+    spec = task_spec(config.task)
+    env = make_env(config.task)
+    features = features_for(config.task)
     test_returns: list[float] = []
 
     def collect(policy, iteration):
@@ -208,7 +231,7 @@ def learn(config: Config, env_name: str, method: str, rng: np.random.Generator,
             spec.gamma,
             collect=collect,
             rule="gibbs",
-            tau=temperature,
+            tau=schedule(config),
             max_iterations=config.n_iterations,
             tol=0.0,
             loss=METHODS[method],
@@ -250,7 +273,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     """``returns``/``returns_se``/``returns_sd``: env -> method -> per round;
     ``best_or_comparable``: env -> method -> per round; ``claims``: the book's statements."""
     out: dict = {"returns": {}, "returns_se": {}, "returns_sd": {}, "best_or_comparable": {},
-                 "n_runs": len(trials), "envs": list(config.envs),
+                 "n_runs": len(trials), "envs": list(config.envs), "task": config.task,
                  "methods": list(config.methods)}  # fmt: skip
     last: dict = {}
     first: dict = {}
@@ -332,7 +355,8 @@ def plot_curves(summary: dict, path: pathlib.Path, title: str) -> pathlib.Path:
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left")
     # two lines: a one-panel figure (the camera variant) is too narrow for one
-    fig.suptitle(f"{title}: acrobot, mean and s.d. over {summary['n_runs']} runs\n"
+    task = summary.get("task", "acrobot").replace("_", " ")
+    fig.suptitle(f"{title}: {task}, mean and s.d. over {summary['n_runs']} runs\n"
                  "o = best or comparable (paired t-test, 5 %)", fontsize=9)  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -344,7 +368,7 @@ def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathli
     """Meshcat HTML of trial 0's LSPI and LAPI policies in the noisiest reward model."""
     if not config.record:
         return []
-    return record(config, trials[0], summary, pathlib.Path(out_dir) / "acrobot.html")
+    return record(config, trials[0], summary, pathlib.Path(out_dir) / f"{config.task}.html")
 
 
 def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
@@ -358,8 +382,9 @@ def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path
     paths = []
     for m in config.methods:
         run = trial[env_name][m]
-        policy = GibbsPolicy(features_for("acrobot"), np.array(run["theta"]), tau=run["tau"])
+        policy = GibbsPolicy(features_for(config.task), np.array(run["theta"]), tau=run["tau"])
         target = path.with_name(f"{path.stem}-{env_name}-{m}{path.suffix}")
-        record_episode(make_env("acrobot"), policy, target, seed=0, horizon=config.test_horizon)
+        env = make_env(config.task)
+        record_episode(env, policy, target, seed=0, horizon=config.test_horizon)
         paths.append(target)
     return paths

@@ -118,3 +118,16 @@ def test_fig6_6_outliers_rejects_bad_settings():
         fo.run_trial(dataclasses.replace(fo.Config().quick(), n_noise=0), 0)
     with pytest.raises(ValueError, match="temperatures"):
         fo.run_trial(dataclasses.replace(fo.Config().quick(), temperatures=(0.0,)), 0)
+
+
+def test_fig6_6_task_and_temperature_settings():
+    with pytest.raises(ValueError, match="task"):
+        fig6_6.run_trial(dataclasses.replace(fig6_6.Config().quick(), task="cartpole2"), 0)
+    with pytest.raises(ValueError, match="temperature"):
+        fig6_6.run_trial(dataclasses.replace(fig6_6.Config().quick(), temperature="hot"), 0)
+    with pytest.raises(ValueError, match="camera"):
+        config = dataclasses.replace(fig6_6.Config().quick(), task="pendulum", envs=("camera",))
+        fig6_6.run_trial(config, 0)
+    tau = fig6_6.schedule(dataclasses.replace(fig6_6.Config(), temperature="inverse"))
+    assert [tau(k) for k in (1, 2, 4)] == [1.0, 0.5, 0.25]
+    assert [fig6_6.schedule(fig6_6.Config())(k) for k in (1, 10, 12)] == [10.0, 1.0, 1.0]
