@@ -4,9 +4,10 @@ The protocol of §6.3: each policy-iteration round ``l = 1..10`` collects 20 tra
 episodes of 150 steps with the current soft-max policy (temperature ``eta = 10 - l + 1``),
 evaluates it on them alone with the Bellman-residual model over the book's 405 Gaussian
 kernels (width pi, ``gamma = 1``) — under the squared loss (LSPI) or the absolute loss
-(LAPI, a linear program solved by Clarabel) — and improves it. Performance is the sum of
-the *true* rewards of 50 test episodes of 300 steps of the policy (never used for
-learning); the last entry of a curve is the policy after the tenth update.
+(LAPI, a linear program, by default solved by the Frisch-Newton interior point) — and
+improves it. Performance is the sum of the *true* rewards of 50 test episodes of 300 steps
+of the policy (never used for learning); the last entry of a curve is the policy after the
+tenth update.
 
 Reward models of the training samples (``envs``):
 
