@@ -7,6 +7,8 @@ t-test of the claimed direction:
 - :func:`paired` -- "A beats B": ``d_i = a_i - b_i``, ``t = mean(d) / se(d)`` with ``n - 1``
   degrees of freedom, ``p = P(T >= t)``.
 - :func:`best` -- "A is the best of these": ``A`` against each other candidate.
+- :func:`unpaired` -- "A is larger than B" for runs that share nothing (different seeds, as
+  a method in two environments): Welch's t-test, one-sided.
 
 Verdicts: ``"supported"`` (the claimed direction is significant at ``alpha``),
 ``"contradicted"`` (the opposite direction is), ``"not significant"`` (neither), or
@@ -58,6 +60,48 @@ def paired(a: Sequence[float], b: Sequence[float], claim: str, a_name: str, b_na
         out["t"] = t
         p = float(stats.t.sf(t, n - 1))
         p_opposite = float(stats.t.cdf(t, n - 1))
+    out["p_value"] = p
+    if p < alpha:
+        out["verdict"] = "supported"
+    elif p_opposite < alpha:
+        out["verdict"] = "contradicted"
+    else:
+        out["verdict"] = "not significant"
+    return out
+
+
+def unpaired(a: Sequence[float], b: Sequence[float], claim: str, a_name: str, b_name: str,
+             alpha: float = ALPHA) -> dict:  # fmt: skip
+    """The claim "``a`` is larger than ``b``" for two independent samples of runs.
+
+    Welch's t-test (unequal variances, Welch-Satterthwaite degrees of freedom), one-sided.
+    Returns the keys of :func:`paired` (``n_runs`` as ``[len(a), len(b)]``) and ``df``.
+    """
+    from scipy import stats
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.ndim != 1 or b.ndim != 1:
+        raise ValueError(f"a and b must be 1-D sequences, got {a.shape}, {b.shape}")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise ValueError(f"{claim!r}: the per-run values contain NaN or inf")
+    out = {"claim": claim, "a": a_name, "b": b_name, "n_runs": [int(a.size), int(b.size)],
+           "mean_difference": float(a.mean() - b.mean()) if a.size and b.size else None,
+           "se_difference": None, "t": None, "df": None, "p_value": None,
+           "alpha": alpha}  # fmt: skip
+    if a.size < 2 or b.size < 2:
+        out["verdict"] = "too few runs"
+        return out
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    se = float(math.sqrt(va + vb))
+    out["se_difference"] = se
+    if se == 0.0:
+        p = 0.0 if out["mean_difference"] > 0 else 1.0
+        p_opposite = 0.0 if out["mean_difference"] < 0 else 1.0
+    else:
+        t = out["mean_difference"] / se
+        df = float((va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1)))
+        out["t"], out["df"] = float(t), df
+        p, p_opposite = float(stats.t.sf(t, df)), float(stats.t.cdf(t, df))
     out["p_value"] = p
     if p < alpha:
         out["verdict"] = "supported"

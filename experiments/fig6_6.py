@@ -278,8 +278,10 @@ def summarize(config: Config, trials: list[dict]) -> dict:
                  "methods": list(config.methods)}  # fmt: skip
     last: dict = {}
     first: dict = {}
+    all_curves: dict = {}
     for env in config.envs:
         curves = {m: np.array([t[env][m]["test_return"] for t in trials]) for m in config.methods}
+        all_curves[env] = curves
         out["returns"][env] = {m: c.mean(axis=0).tolist() for m, c in curves.items()}
         n = len(trials)
         out["returns_sd"][env] = {m: c.std(axis=0, ddof=1 if n > 1 else 0).tolist()
@@ -293,11 +295,15 @@ def summarize(config: Config, trials: list[dict]) -> dict:
         out["best_or_comparable"][env] = {m: [mk[m] for mk in marks] for m in config.methods}
         last[env] = {m: c[:, -1] for m, c in curves.items()}
         first[env] = {m: c[:, 0] for m, c in curves.items()}
-    out["claims"] = _claims_of(config, first, last)
+    updated = {env: {m: c[:, 1:].mean(axis=1) if c.shape[1] > 1 else c[:, 0] for m, c in by.items()}
+               for env, by in all_curves.items()}  # fmt: skip
+    out["claims"] = _claims_of(config, first, last, updated)
     return out
 
 
-def _claims_of(config: Config, first: dict, last: dict) -> dict:
+def _claims_of(config: Config, first: dict, last: dict, updated: dict) -> dict:
+    """The book's claims, and the outliers' effect on each method (``updated``: each run's
+    mean return over the policies after the first update, less noisy than the last one)."""
     claims: dict = {}
     if not {"lspi", "lapi"} <= set(config.methods):
         return claims
@@ -323,6 +329,23 @@ def _claims_of(config: Config, first: dict, last: dict) -> dict:
             claims[f"{env}_{m}_improves"] = _claims.paired(
                 last[env][m], first[env][m], f"{env}: {m} improves over round 1", m, "first"
             )
+    # The outliers' effect on each method: the same method without and with them. The two
+    # reward models run on different seeds, so the test is Welch's, not a paired one.
+    for env in config.envs:
+        if env == "noise_free" or "noise_free" not in config.envs:
+            continue
+        for m in ("lspi", "lapi"):
+            claims[f"{env}_lowers_{m}"] = _claims.unpaired(
+                last["noise_free"][m],
+                last[env][m],
+                f"the {env} rewards lower {m}'s final return",
+                "noise_free",
+                env,
+            )
+            claims[f"{env}_lowers_{m}_over_rounds"] = _claims.unpaired(
+                updated["noise_free"][m], updated[env][m],
+                f"the {env} rewards lower {m}'s mean return over the updated policies",
+                "noise_free", env)  # fmt: skip
     return claims
 
 

@@ -249,7 +249,7 @@ def format_summary(summary: Mapping) -> str:
     final (mean ± s.e. over trials)
       a  1 ± 0.1
       b  0.5 ± 0.2
-    claims (one-sided paired t-tests)
+    claims (one-sided t-tests, paired by run unless two run counts are given)
       supported        a beats b  (difference 0.5 ± 0.1, p = 0.01, 10 runs)
     """
     lines = _header(summary.get("meta"))
@@ -263,7 +263,7 @@ def format_summary(summary: Mapping) -> str:
             )
     tests = _tests(summary.get("claims"))
     if tests:
-        lines.append("claims (one-sided paired t-tests)")
+        lines.append("claims (one-sided t-tests, paired by run unless two run counts are given)")
         lines += tests
     improvement = summary.get("improvement")
     if isinstance(improvement, Mapping):
@@ -309,12 +309,36 @@ def _finals(summary: Mapping) -> list[tuple[str, float, float | None]]:
     final = summary.get("final")
     if not rows and isinstance(final, Mapping):
         rows = [(k, v, None) for k, v in final.items() if _is_number(v)]
+    if not rows:
+        rows = _curve_ends(summary)
+    return rows
+
+
+def _curve_ends(summary: Mapping) -> list[tuple[str, float, float | None]]:
+    """The last points of curves stored as ``KEY`` -> (group ->) method -> list, with their
+    standard errors in ``KEY_se`` of the same shape (``returns`` / ``returns_se``)."""
+    rows: list[tuple[str, float, float | None]] = []
+
+    def walk(values: Any, ses: Any, name: str) -> None:
+        if isinstance(values, Mapping):
+            for key, value in values.items():
+                se = ses.get(key) if isinstance(ses, Mapping) else None
+                walk(value, se, f"{name}/{key}" if name else str(key))
+        elif isinstance(values, list) and values and _is_number(values[-1]):
+            se = ses[-1] if isinstance(ses, list) and ses and _is_number(ses[-1]) else None
+            rows.append((name, values[-1], se))
+
+    for key, value in summary.items():
+        if isinstance(value, Mapping) and isinstance(summary.get(f"{key}_se"), Mapping):
+            walk(value, summary[f"{key}_se"], "")
     return rows
 
 
 def _tests(claims: Any, indent: str = "  ") -> list[str]:
-    """One line per claim tested by :mod:`statrl_drake.experiments._claims` (``paired`` or
-    ``best``)."""
+    """One line per claim tested by :mod:`statrl_drake.experiments._claims` (``paired``,
+    ``unpaired`` or ``best``), given as a list or as a mapping of names to claims."""
+    if isinstance(claims, Mapping):
+        claims = list(claims.values())
     if not isinstance(claims, list):
         return []
     lines = []
@@ -328,7 +352,10 @@ def _tests(claims: Any, indent: str = "  ") -> list[str]:
                 line += f" ± {_number(claim['se_difference'])}"
             if _is_number(claim.get("p_value")):
                 line += f", p = {_number(claim['p_value'])}"
-            line += f", {claim.get('n_runs')} runs)"
+            runs = claim.get("n_runs")
+            if isinstance(runs, list):  # unpaired: the two groups' sizes
+                runs = " + ".join(str(n) for n in runs)
+            line += f", {runs} runs)"
         lines.append(line)
         lines += _tests(claim.get("comparisons"), indent + "    ")
     return lines

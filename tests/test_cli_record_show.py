@@ -197,3 +197,20 @@ def test_show_refuses_a_run_without_a_summary(fig9_6_run, tmp_path, capsys):
     (out / runner.SUMMARY_FILE).unlink()
     assert main(["show", str(out)]) == 2
     assert "no summary.json yet (1 of 1 trials finished)" in _one_error_line(capsys)
+
+
+def test_show_prints_curve_ends_and_claims_given_by_name():
+    unpaired = {"claim": "noise lowers A", "a": "clean", "b": "noisy", "n_runs": [50, 40],
+                "mean_difference": 5.5, "se_difference": 1.25, "p_value": 0.001,
+                "verdict": "supported"}  # fmt: skip
+    summary = {
+        "returns": {"clean": {"a": [0.0, 2.0, 3.5]}, "noisy": {"a": [0.0, 1.0, 1.5]}},
+        "returns_se": {"clean": {"a": [0.1, 0.2, 0.25]}, "noisy": {"a": [0.1, 0.2, 0.5]}},
+        "claims": {"noisy_lowers_a": unpaired},
+    }
+    lines = runs.format_summary(summary).splitlines()
+    assert "  clean/a  3.5 ± 0.25" in lines and "  noisy/a  1.5 ± 0.5" in lines
+    assert (
+        "  supported        noise lowers A  (difference 5.5 ± 1.25, p = 0.001, 50 + 40 runs)"
+        in lines
+    )
