@@ -90,3 +90,18 @@ def test_external_script_detector_finds_remote_code():
         "https://unpkg.com/x.js",
     ]
     assert external_script_urls('<script src="data:text/javascript,1"></script>') == []
+
+
+def test_a_cartpole_recording_keeps_the_cart_in_view_and_scrolls_the_track(tmp_path):
+    msgpack = pytest.importorskip("msgpack")
+    path = record(make_env("cartpole"), UniformPolicy(3), tmp_path / "c.html", seed=1, horizon=40)
+    (animation,) = [c for c in embedded_commands(path.read_text()) if b"set_animation" in c]
+    tracks = {
+        a["path"]: a["clip"]["tracks"][0]["keys"]
+        for a in msgpack.unpackb(animation, strict_map_key=False)["animations"]
+    }
+    cart = [key["value"][0] for key in tracks["/drake/visualizer/cartpole/cart"]]
+    ticks = [key["value"][0] for key in tracks["/track/ticks"]]
+    assert cart == [0.0] * len(cart)  # drawn in place (it travels metres in 4 s)
+    assert len(ticks) == len(cart) and all(abs(x) < 0.5 for x in ticks)
+    assert max(ticks) - min(ticks) > 0.05  # the track moves under it

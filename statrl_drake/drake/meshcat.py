@@ -2,7 +2,10 @@
 
 :func:`record` opens a Meshcat server bound to ``localhost`` only, runs one episode, and
 records it: for MultibodyPlant tasks the plant states logged at ``frame_period`` are
-replayed through a :class:`~pydrake.geometry.MeshcatVisualizer` recording; the mountain car,
+replayed through a :class:`~pydrake.geometry.MeshcatVisualizer` recording (a task whose
+``recording_scroll_joint`` names an unbounded slider, the cart-pole's track, is drawn with
+that joint at 0 and tick marks scrolling under it by its travel, so that the robot stays in
+view: the cart travels hundreds of metres in an episode); the mountain car,
 which has no geometry, is drawn directly (the hill ``sin(3x)`` as a polyline, the car as a
 box, one keyframe per control step). It then writes ``Meshcat.StaticHtml()`` — the
 page with its JavaScript inlined, which replays the animation offline — and closes the
@@ -142,14 +145,40 @@ def _record_multibody(env, policy, meshcat, seed, horizon, sampler, frame_period
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = handle.plant.GetMyMutableContextFromRoot(context)
+    scroll = getattr(env, "recording_scroll_joint", None)  # a task's (tasks.py); else None
+    if scroll is not None:
+        # An unbounded track: the cart would leave the fixed view within a second. Draw it
+        # in place and scroll tick marks under it by its travel instead.
+        states = np.array(states, dtype=float)
+        travel = states[:, env._probe.position_index[scroll]].copy()
+        states[:, env._probe.position_index[scroll]] = 0.0
+        _add_track(meshcat)
     visualizer.StartRecording(set_transforms_while_recording=False)
-    for t, x in zip(times, states, strict=True):
+    for k, (t, x) in enumerate(zip(times, states, strict=True)):
         context.SetTime(float(t))
         handle.plant.SetPositionsAndVelocities(plant_context, x)
         diagram.ForcedPublish(context)
+        if scroll is not None:
+            offset = -math.fmod(float(travel[k]), _TICK_SPACING)
+            meshcat.SetTransform("/track/ticks", RigidTransform([offset, 0.0, 0.0]), float(t))
     visualizer.StopRecording()
     visualizer.PublishRecording()
     return meshcat.StaticHtml()
+
+
+_TICK_SPACING = 0.5  # metres between the track's tick marks
+
+
+def _add_track(meshcat) -> None:
+    """A rail along x and tick marks every :data:`_TICK_SPACING` m, under ``/track``."""
+    grey = Rgba(0.35, 0.35, 0.35, 1.0)
+    meshcat.SetObject("/track/rail", Box(8.0, 0.02, 0.02), grey)
+    meshcat.SetTransform("/track/rail", RigidTransform([0.0, 0.0, -0.11]))
+    n = int(round(4.0 / _TICK_SPACING))
+    for i in range(-n, n + 1):
+        path = f"/track/ticks/{i + n}"
+        meshcat.SetObject(path, Box(0.03, 0.4, 0.01), grey)
+        meshcat.SetTransform(path, RigidTransform([i * _TICK_SPACING, 0.0, -0.12]))
 
 
 def _record_mountain_car(env, policy, meshcat, seed, horizon, sampler) -> str:

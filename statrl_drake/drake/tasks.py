@@ -53,6 +53,9 @@ __all__ = [
 
 class _Task(DrakeEnv):
     scenario_name: str
+    recording_scroll_joint: str | None = None
+    """An unbounded slider that Meshcat recordings hold at 0, scrolling the track under it
+    (:func:`statrl_drake.drake.meshcat.record`); None for tasks that stay in view."""
 
     def __init__(self, scenario: Scenario | str | os.PathLike | None = None, **kwargs) -> None:
         super().__init__(
@@ -91,6 +94,8 @@ class CartPoleSwingUp(_Task):
     """
 
     scenario_name = "cartpole"
+    recording_scroll_joint = "cart_slider"
+    """Meshcat recordings keep the cart in view and scroll the track (see ``record``)."""
 
 
 class MountainCar(_Task):
