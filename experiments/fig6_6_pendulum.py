@@ -14,8 +14,38 @@ pendulum's, ``cos`` of the angle from upright (between -1 and 1 a step), so the 
 of standard deviation 2 are large against them: a hard test of the claim. ``--set
 task=mountain_car`` runs the mountain car of §4.5.2 with its kernels.
 
+Besides ``fig6_6``'s claims, the summary tests the outliers' effect on each method: Welch's
+t-test of the noise-free runs against the noisy ones (different seeds), on the final return
+and on each run's mean return over the ten updated policies (``laplacian_lowers_lspi``,
+``..._over_rounds``; less noisy than the last round alone).
+
 Cost: 11 x (10 x 100 + 20 x 100) simulated steps per method and reward model, and LAPI's
-linear programs of 1,000 rows by 48 columns: well under a CPU minute a run.
+linear programs of 1,000 rows by 48 columns: about 31 s a run (``statrl run
+fig6_6_pendulum``: the 50 runs in 27 min on one core shared with two other jobs).
+
+Measured (``statrl run fig6_6_pendulum``, 50 runs; mean (standard error) of the test sum of
+rewards over 100 steps, between -100 hanging and +100 upright; round 1 is the random policy):
+
+=============  ======  ============  ============  ============  ============  ============
+rewards        method  round 1       round 3       round 6       round 10      final
+=============  ======  ============  ============  ============  ============  ============
+noise-free     LSPI    -30.3 (1.1)    -7.5 (1.4)    -2.8 (2.1)   -13.8 (3.8)   -11.0 (3.4)
+noise-free     LAPI    -30.3 (1.1)   -16.5 (2.3)   -11.5 (3.2)   -32.0 (4.1)   -25.8 (4.0)
+outliers       LSPI    -30.2 (1.1)   -13.2 (2.3)    -5.3 (2.9)   -12.5 (3.5)   -25.8 (4.7)
+outliers       LAPI    -30.2 (1.1)   -14.1 (2.6)    -7.2 (2.5)   -19.6 (4.0)   -22.9 (4.1)
+=============  ======  ============  ============  ============  ============  ============
+
+The outliers hurt LSPI, as the chapter says: its mean over the updated policies falls from
+-6.4 to -12.0 (by 5.6, se 1.3, p = 1e-5) and its final policy from -11.0 to -25.8 (p = 0.006),
+so with outliers LSPI's final policy is no longer significantly better than the random one
+(+4.4, p = 0.17; noise-free +19.3, p < 1e-6). LAPI is unaffected by them, as the chapter
+says (mean over updated policies -16.0 noise-free, -14.2 with outliers; final -25.8 and
+-22.9). But LAPI is worse than LSPI without outliers (final -14.8, se 4.8, two-sided p =
+0.004; mean over the updated policies -9.7, se 1.4), so with outliers it ends only comparable
+to LSPI (+2.9, se 5.5, p = 0.30) rather than above it, and its own gain over the random policy
+is not significant either (+7.2, p = 0.051). Why the absolute loss evaluates this noise-free
+task worse was not investigated. Both methods fall back in the last rounds, when ``tau = 1 /
+l`` makes the policies nearly greedy.
 """
 
 from __future__ import annotations
