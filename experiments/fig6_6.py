@@ -82,6 +82,13 @@ inside but random torques then never lift the end effector above 1.5 m; link mas
 uncovered; a start anywhere on the circle: 3 % of steps, 40 % uncovered. Lowering the
 temperatures 10-1000 times or adding a ridge did not make LSPI learn reliably either (final
 test sums 11-22 against 12 at the book's settings, 3 runs each, noise-free).
+
+On a task where LSPI does learn, the Drake swing-up pendulum (``fig6_6_pendulum``, the same
+protocol with §4.5.1's sizes and kernels, 50 runs), half of the chapter's claim shows: the
+outliers cost LSPI most of its gain (mean return over the updated policies -6.4 -> -12.0,
+p = 1e-5; final -11.0 -> -25.8) and leave LAPI unchanged, but LAPI is worse than LSPI
+without them (final -25.8 against -11.0), so with them it ends comparable (-22.9 against
+-25.8, p = 0.30), not above.
 """
 
 from __future__ import annotations
