@@ -15,7 +15,7 @@ The diagram is the book's Fig. 8.3, two feedback loops:
   axis: ``(x_roll, xdot_roll, x_pitch, xdot_pitch)``, ``x_roll`` along the tray's y axis
   (the wrist roll tilts the tray about its x axis) and ``x_pitch`` along its x axis;
 - :class:`~statrl_drake.drake.systems.PolicySystem`: the learned policy, an
-  :class:`~statrl_drake.search.rwr.IndependentPolicies` of one Gaussian policy per axis,
+  :class:`~statrl_drake.policies.IndependentPolicies` of one Gaussian policy per axis,
   each on its own ``(x, xdot)``, as the book's two subsystems (:func:`book_policy`);
 - :class:`TargetInterpolator`: the book's ``a_{t,u} = a_t + u adot_t`` with ``adot_t =
   (a_t - a_{t-1}) / 0.2`` and ``a_0`` the initial joint angle;
@@ -67,9 +67,8 @@ from statrl_drake.drake.scenario import (
 )
 from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.features import GaussianKernel
-from statrl_drake.policies import GaussianLinearPolicy
+from statrl_drake.policies import GaussianLinearPolicy, IndependentPolicies
 from statrl_drake.rollout import FunctionSampler, draw_one
-from statrl_drake.search.rwr import IndependentPolicies
 
 __all__ = [
     "BOOK_CENTERS",

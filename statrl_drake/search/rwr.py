@@ -51,7 +51,7 @@ import numpy as np
 
 from statrl_drake import importance as _iw
 from statrl_drake.data import Episodes
-from statrl_drake.policies import GaussianLinearPolicy
+from statrl_drake.policies import GaussianLinearPolicy, IndependentPolicies
 from statrl_drake.search.common import (
     SearchCallback,
     SearchResult,
@@ -331,98 +331,6 @@ def choose_nu(
                 candidate = _with_params(policy, fit.params)
                 scores[i] += iwcv_score(episodes[held], candidate, gamma, normalize) / k
     return nus[int(np.argmax(scores))], scores
-
-
-# ---------------------------------------------------------- subsystems
-class IndependentPolicies:
-    """Independent Gaussian policies, each acting on its own slice of the state.
-
-    Subsystem ``j`` sees ``states[:, state_index[j]]`` and sets ``actions[:, action_index
-    [j]]``; the joint density is the product. ``params`` concatenates the subsystems'
-    parameter vectors. The book's ball balancing (§8.3) has two: one per tray axis.
-    """
-
-    discrete = False
-
-    def __init__(
-        self,
-        policies: Sequence,
-        state_index: Sequence[Sequence[int]],
-        action_index: Sequence[Sequence[int]] | None = None,
-    ) -> None:
-        if len(policies) == 0 or len(policies) != len(state_index):
-            raise ValueError("give one state_index per policy (and at least one policy)")
-        self.policies = [copy.deepcopy(p) for p in policies]
-        self.state_index = [np.asarray(s, dtype=np.int64) for s in state_index]
-        if action_index is None:
-            starts = np.cumsum([0] + [p.action_dim for p in self.policies])
-            action_index = [range(starts[j], starts[j + 1]) for j in range(len(policies))]
-        self.action_index = [np.asarray(a, dtype=np.int64) for a in action_index]
-        for j, p in enumerate(self.policies):
-            if self.action_index[j].size != p.action_dim:
-                raise ValueError(f"action_index[{j}] has {self.action_index[j].size} entries, "
-                                 f"policy {j} has action_dim {p.action_dim}")  # fmt: skip
-        self.action_dim = int(sum(p.action_dim for p in self.policies))
-        self.stochastic = all(getattr(p, "stochastic", True) for p in self.policies)
-        self._sizes = [int(p.n_params) for p in self.policies]
-        self.n_params = int(sum(self._sizes))
-
-    def __len__(self) -> int:
-        return len(self.policies)
-
-    @property
-    def params(self) -> np.ndarray:
-        return np.concatenate([p.params for p in self.policies])
-
-    @params.setter
-    def params(self, value) -> None:
-        v = np.asarray(value, dtype=float).reshape(-1)
-        if v.shape != (self.n_params,):
-            raise ValueError(f"params has {v.size} entries, expected {self.n_params}")
-        start = 0
-        for p, size in zip(self.policies, self._sizes, strict=True):
-            p.params = v[start : start + size]
-            start += size
-
-    def _slices(self, states, actions=None):
-        s = np.atleast_2d(np.asarray(states, dtype=float))
-        a = None if actions is None else np.asarray(actions, dtype=float).reshape(s.shape[0], -1)
-        for j, p in enumerate(self.policies):
-            yield p, s[:, self.state_index[j]], None if a is None else a[:, self.action_index[j]]
-
-    def sample(self, states, rng) -> np.ndarray:
-        s = np.atleast_2d(np.asarray(states, dtype=float))
-        out = np.zeros((s.shape[0], self.action_dim))
-        for j, (p, sj, _) in enumerate(self._slices(s)):
-            out[:, self.action_index[j]] = p.sample(sj, rng)
-        return out
-
-    def mean(self, states) -> np.ndarray:
-        s = np.atleast_2d(np.asarray(states, dtype=float))
-        out = np.zeros((s.shape[0], self.action_dim))
-        for j, (p, sj, _) in enumerate(self._slices(s)):
-            out[:, self.action_index[j]] = p.mean(sj)
-        return out
-
-    def log_prob(self, states, actions) -> np.ndarray:
-        return sum(p.log_prob(sj, aj) for p, sj, aj in self._slices(states, actions))
-
-    def subsystem_episodes(self, episodes: Episodes, rewards: np.ndarray) -> list[Episodes]:
-        """Each subsystem's episodes: its state and action slices, its rewards ``(K, N, T)``,
-        and ``logp_behavior`` under its current policy (call right after collecting)."""
-        rewards = np.asarray(rewards, dtype=float)
-        if rewards.shape != (len(self), episodes.n_episodes, episodes.horizon):
-            raise ValueError(f"rewards has shape {rewards.shape}, expected "
-                             f"{(len(self), episodes.n_episodes, episodes.horizon)}")  # fmt: skip
-        out = []
-        for j, p in enumerate(self.policies):
-            sub = Episodes(
-                states=episodes.states[..., self.state_index[j]],
-                actions=np.asarray(episodes.actions)[..., self.action_index[j]],
-                rewards=rewards[j],
-            )
-            out.append(sub.replace(logp_behavior=_iw.target_log_probs(p, sub)))
-        return out
 
 
 # -------------------------------------------------------------------- driver
