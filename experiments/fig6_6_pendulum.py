@@ -43,9 +43,10 @@ says (mean over updated policies -16.0 noise-free, -14.2 with outliers; final -2
 -22.9). But LAPI is worse than LSPI without outliers (final -14.8, se 4.8, two-sided p =
 0.004; mean over the updated policies -9.7, se 1.4), so with outliers it ends only comparable
 to LSPI (+2.9, se 5.5, p = 0.30) rather than above it, and its own gain over the random policy
-is not significant either (+7.2, p = 0.051). Why the absolute loss evaluates this noise-free
-task worse was not investigated. Both methods fall back in the last rounds, when ``tau = 1 /
-l`` makes the policies nearly greedy.
+is not significant either (+7.2, p = 0.051). LAPI's first update is as good as LSPI's
+(round 2: -6.4 against -7.8 without outliers); the gap opens from the third round on, as the
+policies grow greedier, and why was not investigated further. Both methods fall back in the
+last rounds, when ``tau = 1 / l`` makes the policies nearly greedy.
 """
 
 from __future__ import annotations
