@@ -294,12 +294,12 @@ class ProcessBackend(Backend):
         except BaseException:
             _stop_workers(executor)  # Ctrl-C, SIGTERM (see cli) or an error in a callback
             raise
-        code = None
-        if broken:
-            codes = [process.exitcode for process in processes.values()]
-            code = next((c for c in codes if c not in (None, 0)), None)
         executor.shutdown(wait=True)
         drain()
+        code = None
+        if broken:  # read after the shutdown: a dead worker's exit code is set once reaped
+            codes = [process.exitcode for process in processes.values()]
+            code = next((c for c in codes if c not in (None, 0)), None)
         return (
             [futures[f] for f in broken if f not in started],
             [futures[f] for f in broken if f in started],
