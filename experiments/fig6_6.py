@@ -35,37 +35,38 @@ solves take under a second. So about 8.5 CPU minutes per run (measured: 21 CPU m
 first 2.5 runs), 7 CPU hours for the book's 50; one niced worker at load average ~10 from
 other jobs finished a run in 10-41 min wall.
 
-Measured (10 runs at the full protocol from one frozen commit, on this 2-core machine at
-load average ~10 from other jobs: ``statrl run fig6_6`` stopped after 5 runs, and
-``statrl run fig6_6 --seed 1 --trials 10`` stopped after 5, pooled as independent runs of the
-same protocol). Mean (standard error) of the test sum of rewards:
+Measured (30 runs at the full protocol on this 2-core machine, shared with other jobs: root
+seeds 0 and 1, 5 runs each, from one commit, and ``statrl run fig6_6 --seed 2 --trials 20``
+from a later one whose fig6_6 trials are bit-identical at ``--quick``; pooled as independent
+runs of the same protocol). Mean (standard error) of the test sum of rewards:
 
 =============  ======  ==============  ==============  ==============  ==============
 environment    method  round 1         round 5         round 10        final policy
 =============  ======  ==============  ==============  ==============  ==============
-noise_free     lspi      9.7 (0.7) o    10.4 (0.8) o    10.1 (0.5) o    12.8 (0.7) o
-noise_free     lapi      9.7 (0.7) o    10.2 (0.7) o     9.4 (0.6) o    11.7 (0.6) o
-laplacian      lspi     10.3 (0.5) o    10.9 (0.8) o    12.3 (0.8) o    12.1 (1.0) o
-laplacian      lapi     10.3 (0.5) o    10.9 (0.7) o     9.8 (0.4)      10.9 (0.7) o
+noise_free     lspi      10.1 (0.4) o    10.9 (0.4) o    10.8 (0.4) o    13.2 (0.5) o
+noise_free     lapi      10.1 (0.4) o    10.5 (0.4) o    10.0 (0.3) o    11.3 (0.4)
+laplacian      lspi      10.4 (0.3) o    10.5 (0.4) o    11.8 (0.3) o    12.0 (0.5) o
+laplacian      lapi      10.4 (0.3) o    10.4 (0.4) o    10.7 (0.4) o    11.4 (0.3) o
 =============  ======  ==============  ==============  ==============  ==============
 
 ("o": best or comparable by the paired t-test at 5 %.) The claims, paired t-tests on the final
-policies: without noise LAPI - LSPI -1.04 (se 0.93), two-sided p = 0.29: comparable; with
-Laplacian noise LAPI - LSPI -1.27 (se 1.21), one-sided p = 0.84: not higher; improvement over
-round 1: noise_free lspi +3.03 (p = 0.001), noise_free lapi +1.99 (p = 0.025), laplacian lspi
-+1.80 (p = 0.060), laplacian lapi +0.53 (p = 0.30). So without noise the two are comparable
-and both improve, as in the book; with the book's noise model LSPI is not hurt and LAPI does
-not end higher: the chapter's second claim (LSPI barely improves, LAPI does) is not
+policies: without noise LAPI - LSPI -1.90 (se 0.66), two-sided p = 0.007: LSPI slightly
+higher, not comparable; with Laplacian noise LAPI - LSPI -0.65 (se 0.62), one-sided p = 0.85:
+not higher; improvement over round 1: noise_free lspi +3.10 (p < 1e-4), noise_free lapi +1.20
+(p = 0.017), laplacian lspi +1.58 (p = 0.004), laplacian lapi +0.93 (p = 0.024). The outliers
+do not lower LSPI (final 13.2 -> 12.0, Welch p = 0.06; mean over the updated policies 11.27 ->
+11.25, p = 0.46) nor LAPI. So every policy ends within a few units of the random one (out of
+up to 3,000), and the chapter's second claim (LSPI barely improves, LAPI does) is not
 reproduced here.
 
 Why (measured by ``fig6_6_outliers``, which evaluates one batch of the first round under the
 noise-free rewards and under many outlier draws): on this acrobot neither method learns a
 policy far from the uniformly random one, so the returns cannot show what the outliers do.
 The first entry of every curve *is* the random policy (the policy evaluated in round 1), and
-the final policies gain 0.5-3 over it out of a possible ~3,000. The soft-max policies stay
+the final policies gain 1-3 over it out of a possible ~3,000. The soft-max policies stay
 within 0.03 of uniform in every round (mean largest action probability 0.33-0.36 over the
 training states of a run, against 1/3) because the fitted action gaps (median 0.008 for
-LSPI, 0.0003 for LAPI) are 100-30,000 times smaller than the book's temperatures 10..1.
+LSPI, 0.0003 for LAPI) are 125-30,000 times smaller than the book's temperatures 10..1.
 The gaps are small because the signal is rare and partly out of the features' reach: the
 random policy spends 1.9 % of its steps above 1.5 m (0.19 % above 1.75 m) — less than the
 10 % of rewards the outliers hit, so LAPI's median fit treats the real rewards like outliers
