@@ -47,6 +47,13 @@ is not significant either (+7.2, p = 0.051). LAPI's first update is as good as L
 (round 2: -6.4 against -7.8 without outliers); the gap opens from the third round on, as the
 policies grow greedier, and why was not investigated further. Both methods fall back in the
 last rounds, when ``tau = 1 / l`` makes the policies nearly greedy.
+
+The mountain car (``statrl run fig6_6_pendulum --set task=mountain_car``, 50 runs, 5 min with
+``--workers 2``; reward 1 a step at the goal, -0.01 elsewhere) shows the same pattern. The
+outliers lower LSPI's mean over the updated policies from 29.9 to 23.7 (by 6.2, se 1.5, p <
+1e-4; final 24.8 -> 21.2, p = 0.25) and leave LAPI's unchanged (9.1 and 10.6), but LAPI is far
+below LSPI in both reward models (over the updated policies -20.8 without outliers, -13.1
+with them; final 13.3 against 24.8 without, 13.5 against 21.2 with).
 """
 
 from __future__ import annotations
