@@ -89,7 +89,7 @@ protocol with §4.5.1's sizes and kernels, 50 runs), half of the chapter's claim
 outliers cost LSPI most of its gain (mean return over the updated policies -6.4 -> -12.0,
 p = 1e-5; final -11.0 -> -25.8) and leave LAPI unchanged, but LAPI is worse than LSPI
 without them (final -25.8 against -11.0), so with them it ends comparable (-22.9 against
--25.8, p = 0.30), not above The mountain car (``--set task=mountain_car``) shows the same
+-25.8, p = 0.30), not above. The mountain car (``--set task=mountain_car``) shows the same
 pattern.
 """
 
