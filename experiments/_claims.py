@@ -35,7 +35,6 @@ def paired(a: Sequence[float], b: Sequence[float], claim: str, a_name: str, b_na
     and ``verdict``. ``t`` and ``p_value`` are ``None`` for fewer than 2 runs; for a
     constant non-zero difference ``t`` is ``None`` and ``p_value`` is 0 or 1.
     """
-    from scipy import stats
 
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.shape != b.shape or a.ndim != 1:
@@ -50,16 +49,22 @@ def paired(a: Sequence[float], b: Sequence[float], claim: str, a_name: str, b_na
     if n < 2:
         out["verdict"] = "too few runs"
         return out
-    se = float(d.std(ddof=1) / math.sqrt(n))
+    return _t_test(out, float(d.mean()), float(d.std(ddof=1) / math.sqrt(n)), n - 1, alpha)
+
+
+def _t_test(out: dict, difference: float, se: float, df: float, alpha: float) -> dict:
+    """Fill ``se_difference``, ``t``, the one-sided ``p_value`` of ``difference > 0`` under a
+    t distribution with ``df`` degrees of freedom, and the ``verdict``, into ``out``."""
+    from scipy import stats
+
     out["se_difference"] = se
     if se == 0.0:
-        p = 0.0 if d[0] > 0 else 1.0
-        p_opposite = 0.0 if d[0] < 0 else 1.0
+        p = 0.0 if difference > 0 else 1.0
+        p_opposite = 0.0 if difference < 0 else 1.0
     else:
-        t = float(d.mean() / se)
-        out["t"] = t
-        p = float(stats.t.sf(t, n - 1))
-        p_opposite = float(stats.t.cdf(t, n - 1))
+        t = difference / se
+        out["t"] = float(t)
+        p, p_opposite = float(stats.t.sf(t, df)), float(stats.t.cdf(t, df))
     out["p_value"] = p
     if p < alpha:
         out["verdict"] = "supported"
@@ -77,7 +82,6 @@ def unpaired(a: Sequence[float], b: Sequence[float], claim: str, a_name: str, b_
     Welch's t-test (unequal variances, Welch-Satterthwaite degrees of freedom), one-sided.
     Returns the keys of :func:`paired` (``n_runs`` as ``[len(a), len(b)]``) and ``df``.
     """
-    from scipy import stats
 
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.ndim != 1 or b.ndim != 1:
@@ -93,23 +97,9 @@ def unpaired(a: Sequence[float], b: Sequence[float], claim: str, a_name: str, b_
         return out
     va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
     se = float(math.sqrt(va + vb))
-    out["se_difference"] = se
-    if se == 0.0:
-        p = 0.0 if out["mean_difference"] > 0 else 1.0
-        p_opposite = 0.0 if out["mean_difference"] < 0 else 1.0
-    else:
-        t = out["mean_difference"] / se
-        df = float((va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1)))
-        out["t"], out["df"] = float(t), df
-        p, p_opposite = float(stats.t.sf(t, df)), float(stats.t.cdf(t, df))
-    out["p_value"] = p
-    if p < alpha:
-        out["verdict"] = "supported"
-    elif p_opposite < alpha:
-        out["verdict"] = "contradicted"
-    else:
-        out["verdict"] = "not significant"
-    return out
+    if se > 0.0:  # Welch-Satterthwaite
+        out["df"] = float((va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1)))
+    return _t_test(out, out["mean_difference"], se, out["df"] or 1.0, alpha)
 
 
 def best(values: Mapping[str, Sequence[float]], name: str, claim: str,
