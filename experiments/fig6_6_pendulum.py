@@ -88,24 +88,13 @@ class Config(fig6_6.Config):
     """``tau = 1 / l`` (see the module docstring); ``"book"`` for the acrobot's schedule."""
 
 
-def run_trial(config: Config, seed: int, progress=None) -> dict:
-    """Both methods in both reward models (see :func:`fig6_6.run_trial`)."""
-    return fig6_6.run_trial(config, seed, progress)
-
-
-def summarize(config: Config, trials: list[dict]) -> dict:
-    """As :func:`fig6_6.summarize`."""
-    return fig6_6.summarize(config, trials)
+# fig6_6's trial, summary (with its claims) and recordings, on this Config.
+run_trial = fig6_6.run_trial
+summarize = fig6_6.summarize
+artifacts = fig6_6.artifacts
+record = fig6_6.record
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
     title = "Fig. 6.6 protocol"
     return [fig6_6.plot_curves(summary, pathlib.Path(out_dir) / f"{NAME}.png", title)]
-
-
-def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    """Meshcat HTML of trial 0's LSPI and LAPI policies under the outliers."""
-    return fig6_6.artifacts(config, trials, summary, out_dir)
-
-
-record = fig6_6.record
