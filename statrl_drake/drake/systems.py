@@ -369,18 +369,8 @@ class PolicySystem(LeafSystem):
     def _decide_plain_choice(self, context, discrete_state) -> None:
         """:meth:`_decide` for the most common task, a discrete action set without noise
         and the observation computed here: the same steps in fewer Python calls."""
-        obs, finite = self._observer.one_checked(self._input.Eval(context))
-        t = context.get_time()
-        if not finite:
-            raise SimulationDiverged(f"the observation is not finite at t = {t:.4g} s: {obs}")
-        if self.n_params:
-            self._sync_params(context)
-        raw = np.asarray(self._policy.sample(obs[None, :], self.rng))
-        index = int(raw.flat[0]) if raw.size == 1 and raw.dtype.kind in "iu" else -1
-        if 0 <= index < len(self._commands):
-            command = self._commands[index]
-        else:
-            index, command = self.command_of(raw, t)  # raises for a bad action
+        t, obs, raw = self._observe_and_sample(context)
+        index, command = self._command_of_fast(raw, t)  # raises for a bad action
         self._times.append(t)
         self._obs.append(obs)
         self._raw.append(index)
@@ -391,18 +381,7 @@ class PolicySystem(LeafSystem):
         """The command of the decision at the context's time (recorded here).
 
         The per-decision path of every Drake rollout: few numpy calls on small arrays."""
-        x = self._input.Eval(context)
-        if self._observer is None:
-            obs = np.array(x, copy=True)
-            finite = bool(np.isfinite(obs).all())
-        else:
-            obs, finite = self._observer.one_checked(x)
-        t = context.get_time()
-        if not finite:
-            raise SimulationDiverged(f"the observation is not finite at t = {t:.4g} s: {obs}")
-        if self.n_params:
-            self._sync_params(context)
-        raw = np.asarray(self._policy.sample(obs[None, :], self.rng))
+        t, obs, raw = self._observe_and_sample(context)
         index, command = self._command_of_fast(raw, t)
         if self._has_noise:
             command = command + self._noise * self.rng.standard_normal(self.action_dim)
@@ -420,6 +399,21 @@ class PolicySystem(LeafSystem):
             command = np.clip(command, self._low, self._high)
         self._cmd.append(command)
         return command
+
+    def _observe_and_sample(self, context) -> tuple[float, np.ndarray, np.ndarray]:
+        """The decision's time, its checked observation and the policy's raw action."""
+        x = self._input.Eval(context)
+        if self._observer is None:
+            obs = np.array(x, copy=True)
+            finite = bool(np.isfinite(obs).all())
+        else:
+            obs, finite = self._observer.one_checked(x)
+        t = context.get_time()
+        if not finite:
+            raise SimulationDiverged(f"the observation is not finite at t = {t:.4g} s: {obs}")
+        if self.n_params:
+            self._sync_params(context)
+        return t, obs, np.asarray(self._policy.sample(obs[None, :], self.rng))
 
     def _command_of_fast(self, raw_action: np.ndarray, time: float) -> tuple[int, np.ndarray]:
         """:meth:`command_of` without its checks for the common case, an integer index
