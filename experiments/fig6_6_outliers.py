@@ -75,6 +75,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.special
 from statrl_drake.experiments import _claims
 from statrl_drake.experiments.classic_lspi import features_for, make_env, task_spec
 
@@ -118,10 +119,7 @@ def _check(config: Config) -> None:
 
 
 def _softmax(q: np.ndarray, tau: float) -> np.ndarray:
-    z = q / tau
-    z = z - z.max(axis=1, keepdims=True)
-    p = np.exp(z)
-    return p / p.sum(axis=1, keepdims=True)
+    return scipy.special.softmax(q / tau, axis=1)
 
 
 def _fit(episodes, features, policy, gamma, loss):
@@ -154,7 +152,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
     ]
     total = len(METHODS) * (1 + config.n_noise)
     done = 0
-    out: dict = {"diagnostics": _coverage(states, spec, episodes.rewards)}
+    out: dict = {"diagnostics": _coverage(states, phi_s, episodes.rewards)}
     for method, loss in METHODS.items():
         clean_fit = _fit(episodes, features, uniform, spec.gamma, loss)
         q_clean = features.q_values_from_state_features(phi_s, clean_fit.theta)
@@ -201,10 +199,10 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
     return out
 
 
-def _coverage(states: np.ndarray, spec, rewards: np.ndarray) -> dict:
-    """How much of the visited state space the book's kernels cover, and the reward mix."""
-    d2 = ((states[:, None, :] - spec.centers[None]) ** 2).sum(axis=-1)
-    k_max = np.exp(-d2.min(axis=1) / (2 * spec.sigma**2))
+def _coverage(states: np.ndarray, phi_s: np.ndarray, rewards: np.ndarray) -> dict:
+    """How much of the visited state space the book's kernels cover (``phi_s``: the state
+    features, each kernel's value), and the reward mix."""
+    k_max = phi_s.max(axis=1)
     return {
         "uncovered_share": float(np.mean(k_max < 0.01)),
         "speed_q90": [float(np.quantile(np.abs(states[:, i]), 0.9)) for i in (2, 3)],
