@@ -23,7 +23,7 @@ This is the book's remark in §11.2.3 made concrete: SCE integrates ``y`` agains
 measure where SMI integrates it against ``p(y)``.
 
 The gradient (§11.2.2) with the centres moving with ``W`` (``z_b = W x_b``) and ``sigma``,
-``lam`` held fixed is
+``lam`` held fixed is::
 
     dS/dW = 2 (dv/dW)^T alpha - alpha^T (dU/dW) alpha        (the v-hat and U-hat terms)
           = -(1 / sigma^2) W sum_{m,b} C_mb (x_m - x_b)(x_m - x_b)^T,

@@ -359,9 +359,9 @@ class SCEReducer(_SufficientReducer):
 
     Attributes
     ----------
-    components_ : ndarray (n_components_, d_x)
+    components_ : ndarray, shape ``(n_components_, d_x)``
         ``W``, orthonormal rows, acting on standardised inputs.
-    subspace_ : ndarray (n_components_, d_x)
+    subspace_ : ndarray, shape ``(n_components_, d_x)``
         Orthonormal basis of the subspace of the *original* inputs that ``z`` depends on
         (the row space of ``W diag(1 / x_scale_)``): use it for the book's ``Error_DR``.
     n_components_ : int

@@ -51,11 +51,11 @@ class SIRReducer(ParamsMixin):
         eigenvalue.
     eigenvalues_ : ndarray (d_x,)
         The eigenvalues of ``M``, decreasing.
-    components_ : ndarray (n_components_, d_x)
+    components_ : ndarray, shape ``(n_components_, d_x)``
         Orthonormal rows spanning the leading directions, acting on standardised inputs.
     components_path_ : dict
         ``d -> components`` for every candidate dimension.
-    subspace_ : ndarray (n_components_, d_x)
+    subspace_ : ndarray, shape ``(n_components_, d_x)``
         Orthonormal basis of the subspace of the original inputs (for ``Error_DR``).
     n_components_ : int
     slices_ : ndarray of int (n,)

@@ -57,7 +57,9 @@ FISHER_ESTIMATORS = ("trajectory", "per_step")
 class NaturalGradientEstimate(GradientEstimate):
     """A natural-gradient estimate: ``grad`` is ``(F + lam I)^-1 g``.
 
-    Attributes (besides :class:`~statrl_drake.search.common.GradientEstimate`'s)
+    It has the attributes of :class:`~statrl_drake.search.common.GradientEstimate`, and:
+
+    Attributes
     ----------
     vanilla : numpy.ndarray, shape (P,)
         The ordinary REINFORCE estimate ``g``.

@@ -41,7 +41,7 @@ Blocked move: if ``C'`` is outside the shape, ``r' < R_MIN``, or the tip cannot 
 (no axis/boundary point at that distance behind), the footprint stays as it was.
 
 Reward (§7.4.2.3), for the move ``f_t -> f_{t+1}``: 0 if blocked or ``l_{t+1} = 0``, else a
-bounded reading of the book's quotient
+bounded reading of the book's quotient::
 
     q = (2 + |kappa1| + |kappa2|) / (E_location + E_posture),
 

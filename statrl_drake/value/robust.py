@@ -12,20 +12,20 @@ by the interior point of quantile regression (:mod:`statrl_drake.value.frisch_ne
 iteration is one dense ``B x B`` Cholesky: the same optimum, 26-35 times faster at the
 acrobot's sizes; ``solver="clarabel"`` keeps the book's program (see :func:`solve_loss`).
 
-==============  =================================  ===========================================
-``loss``        objective (sum over rows)          program (book)
-==============  =================================  ===========================================
-``"squared"``   ``e_t^2``                          closed form of LSPI (§2.2.2), not here
-``"absolute"``  ``|e_t|``                          LP, ``-b_t <= e_t <= b_t`` (§6.2.1)
-``"huber"``     ``rho_kappa(e_t)``                 QP of Mangasarian & Musicant (§6.4.1)
-``"pinball"``   ``2 tau e_t`` / ``2 (tau-1) e_t``  LP, ``b_t/(2(tau-1)) <= e_t <= b_t/(2tau)``
-                                                   (§6.4.2)
-``"deadzone"``  ``max(|e_t| - epsilon, 0)``        LP, ``-b_t - eps <= e_t <= b_t + eps``,
-                                                   ``b_t >= 0`` (§6.4.3)
-``"chebyshev"`` ``max_t |e_t|`` (not a sum)        LP, ``-b <= e_t <= b`` (§6.4.4)
-``"cvar"``      mean of the worst ``1 - beta``     LP of Rockafellar & Uryasev (§6.4.5)
-                of ``|e_t|``
-==============  =================================  ===========================================
+===============  =================================  ===========================================
+``loss``         objective (sum over rows)          program (book)
+===============  =================================  ===========================================
+``"squared"``    ``e_t^2``                          closed form of LSPI (§2.2.2), not here
+``"absolute"``   ``|e_t|``                          LP, ``-b_t <= e_t <= b_t`` (§6.2.1)
+``"huber"``      ``rho_kappa(e_t)``                 QP of Mangasarian & Musicant (§6.4.1)
+``"pinball"``    ``2 tau e_t`` / ``2 (tau-1) e_t``  LP, ``b_t/(2(tau-1)) <= e_t <= b_t/(2tau)``
+                                                    (§6.4.2)
+``"deadzone"``   ``max(|e_t| - epsilon, 0)``        LP, ``-b_t - eps <= e_t <= b_t + eps``,
+                                                    ``b_t >= 0`` (§6.4.3)
+``"chebyshev"``  ``max_t |e_t|`` (not a sum)        LP, ``-b <= e_t <= b`` (§6.4.4)
+``"cvar"``       mean of the worst ``1 - beta``     LP of Rockafellar & Uryasev (§6.4.5)
+                 of ``|e_t|``
+===============  =================================  ===========================================
 
 Conventions chosen here (the book leaves them open):
 
