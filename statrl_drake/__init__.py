@@ -141,7 +141,7 @@ __test__ = {
     >>> task = LinearToyTask()
     >>> real = task.rollout(UniformBoxPolicy(-1, 1), 20, 10, np.random.default_rng(0))
     >>> model = LSCDE(n_centers=50, random_state=0).fit(*collect_transitions(real))
-    >>> sim = ModelEnv(model, lambda s, a, s2: task.reward(s, a)[:, 0],
+    >>> sim = ModelEnv(model, lambda s, a, s2: task.reward(s, a, s2)[:, 0],
     ...                lambda n, rng: rng.normal(size=(n, 1)))
     >>> sim.rollout(DeterministicLinearPolicy(LinearStateFeatures(1)), 100, 10,
     ...             np.random.default_rng(1), param_sampler=GaussianPrior([0.0]))

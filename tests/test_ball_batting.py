@@ -112,7 +112,7 @@ def test_the_ball_leaves_the_pin_only_after_arm_contact(env):
     plant_context = plant.GetMyMutableContextFromRoot(context)
     arm = {plant.GetBodyByName(n).index() for n in ("link1", "link2")}
     ball = plant.GetBodyByName("ball").index()
-    x = env.sample_initial_state(np.random.default_rng(0))
+    x = env.sample_initial_plant_state(np.random.default_rng(0))
     handle.set_state(context, x)
     torque = plant.get_actuation_input_port()
     touched_at = left_at = None

@@ -191,7 +191,7 @@ def test_rollout_is_consistent_with_step_and_reward(env):
             ep.states[:, t + 1], env.dynamics(ep.states[:, t], forces[:, t])
         )
     np.testing.assert_array_equal(
-        ep.rewards, env.reward(ep.states[:, 1:].reshape(-1, 2)).reshape(7, 20)
+        ep.rewards, env.reward(None, None, ep.states[:, 1:].reshape(-1, 2)).reshape(7, 20)
     )
     np.testing.assert_allclose(ep.logp_behavior, math.log(1.0 / 3.0))
     assert env.gamma == 0.95 and env.n_actions == 3 and env.state_dim == 2

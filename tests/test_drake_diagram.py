@@ -41,7 +41,7 @@ def test_own_diagram_reproduces_the_engines_episode(task):
     context = simulator.get_mutable_context()
     # What the engine does per episode: start state, then actions, from the episode's stream.
     episode_rng = np.random.default_rng(seed)
-    parts.handle.set_state(context, env.sample_initial_state(episode_rng))
+    parts.handle.set_state(context, env.sample_initial_plant_state(episode_rng))
     parts.policy_system.set_params(context, policy.params)
     parts.policy_system.rng = episode_rng
     fresh_integrator(simulator, env.scenario)
@@ -119,7 +119,7 @@ def test_a_discrete_decision_event_decides_as_the_unrestricted_one(task):
         simulator = Simulator(builder.Build())
         ApplySimulatorConfig(env.scenario.simulator, simulator)
         context = simulator.get_mutable_context()
-        handle.set_state(context, env.sample_initial_state(np.random.default_rng(5)))
+        handle.set_state(context, env.sample_initial_plant_state(np.random.default_rng(5)))
         system.rng = np.random.default_rng(6)
         fresh_integrator(simulator, env.scenario)
         simulator.Initialize()

@@ -147,7 +147,8 @@ def test_mountain_car_system_is_the_book_map():
     # Same rewards as the batched numpy task on the same transitions.
     book = BookMountainCar()
     np.testing.assert_array_equal(
-        episodes.rewards, book.reward(episodes.states[:, 1:].reshape(-1, 2)).reshape(3, 50)
+        episodes.rewards,
+        book.reward(None, None, episodes.states[:, 1:].reshape(-1, 2)).reshape(3, 50),
     )
 
 

@@ -119,7 +119,7 @@ def test_each_episode_starts_from_its_own_initial_state(cartpole):
     seeds = np.array([11, 12, 13])
     episodes, info = cartpole.rollout_seeded(UniformPolicy(3), seeds, 15)
     for k, seed in enumerate(seeds):
-        x0 = cartpole.sample_initial_state(np.random.default_rng(seed))
+        x0 = cartpole.sample_initial_plant_state(np.random.default_rng(seed))
         np.testing.assert_array_equal(info.states[k, 0], x0)
         np.testing.assert_array_equal(episodes.states[k, 0], cartpole.observe(x0))
         alone, _ = cartpole.rollout_seeded(UniformPolicy(3), seeds[k : k + 1], 15)

@@ -6,19 +6,17 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from statrl_drake.drake.env import DrakeEnv, RolloutError, add_plant
+from statrl_drake.drake.env import DrakeEnv, add_plant
 from statrl_drake.drake.humanoid import (
     JOINTS,
     HumanoidReach,
-    ReachStepData,
-    humanoid_reach,
     right_hand_position,
 )
 from statrl_drake.drake.meshcat import embedded_commands, external_script_urls, record
-from statrl_drake.drake.rewards import StepData
 from statrl_drake.drake.scenario import (
     HeldJoint,
     JointInitial,
+    ObservationEntry,
     PdGains,
     ScenarioError,
     load_scenario,
@@ -96,11 +94,11 @@ def test_urdf_mass_joints_and_the_action_box_inside_the_limits(env9):
 
 
 def test_start_pose_is_upright_with_the_arms_down(env2, env9):
-    x9 = env9.sample_initial_state(np.random.default_rng(0))
+    x9 = env9.sample_initial_plant_state(np.random.default_rng(0))
     angles = env9.joint_angles(x9)
     assert np.all(x9[9:] == 0.0)
     assert [float(angles[j]) for j in JOINTS] == [0.0, 0.1, 0.3, 0.0, 0.1, 0.3, 0.0, 0.0, 0.0]
-    x2 = env2.sample_initial_state(np.random.default_rng(1))
+    x2 = env2.sample_initial_plant_state(np.random.default_rng(1))
     np.testing.assert_array_equal(env2.observe(x2), [0.0, 0.3, 0.0, 0.0])
     hand = env9.right_hand_position(x9)
     np.testing.assert_allclose(env2.right_hand_position(x2), hand)
@@ -168,7 +166,7 @@ def test_pd_step_settles_at_the_gravity_equilibrium(env2):
 
 
 def test_targets_at_the_start_pose_keep_the_robot_at_rest(env9):
-    x0 = env9.sample_initial_state(np.random.default_rng(0))
+    x0 = env9.sample_initial_plant_state(np.random.default_rng(0))
     start = env9.observe(x0)[:9]
     episodes, info = env9.rollout_with_info(
         targets_policy(env9, start), 1, 40, np.random.default_rng(0)
@@ -242,6 +240,11 @@ def test_held_joints_alternative_holds_the_body_by_pd(env2):
         for j, angle in fixed.items()
     ]
     s.initial_state += [JointInitial(j, [a, a], [0.0, 0.0]) for j, a in fixed.items()]
+    # The hand's position depends on the held joints, which then sway: the reward needs
+    # them observed (a scenario that reads an unobserved joint is refused at load).
+    with pytest.raises(ScenarioError, match="right_shoulder_roll, quantity: position"):
+        HumanoidReach(s)
+    s.observation += [ObservationEntry(j, "position") for j in fixed]
     held = HumanoidReach(s)
     targets = np.array([0.7, 1.0])
     _, info = held.rollout_with_info(targets_policy(held, targets), 1, 20, np.random.default_rng(0))
@@ -407,14 +410,14 @@ def test_wrong_action_or_state_dimension_is_a_clear_error(env2):
         )
 
 
-def test_reward_without_the_decision_state_is_a_clear_error(env2):
-    data = StepData(np.zeros((1, 4)), {}, {}, np.zeros((1, 2)))
-    with pytest.raises(ValueError, match="angles at the decision instant"):
-        humanoid_reach(data, 0.4, -0.2, 1.0)
-    # A plain DrakeEnv of the scenario file has no such data: it fails loudly, not silently.
-    with pytest.raises((ValueError, RolloutError), match="make_env"):
-        DrakeEnv("humanoid_2dof").rollout(env2.linear_policy(), 1, 3, np.random.default_rng(0))
-    assert issubclass(ReachStepData, StepData)
+def test_a_plain_drake_env_of_the_scenario_gives_the_tasks_rewards(env2):
+    # The control cost needs the angles at the decision instant; StepData carries both
+    # states of a transition, so the scenario file alone makes the task.
+    policy = env2.linear_policy(np.random.default_rng(3).standard_normal(8))
+    plain = DrakeEnv("humanoid_2dof").rollout(policy, 2, 6, np.random.default_rng(0))
+    task = env2.rollout(policy, 2, 6, np.random.default_rng(0))
+    np.testing.assert_array_equal(plain.rewards, task.rewards)
+    assert np.ptp(task.rewards) > 0
 
 
 def test_inconsistent_scenarios_are_scenario_errors():

@@ -109,7 +109,7 @@ def test_observation_reward_equals_the_engines_reward(env2):
         (None, env2.linear_policy(np.random.default_rng(0).standard_normal(8))),
     ):
         ep = env2.rollout(policy, 3, 30, np.random.default_rng(1), initial_state_sampler=sampler)
-        r = env2.observation_reward(*_transitions(ep)).reshape(ep.rewards.shape)
+        r = env2.reward(*_transitions(ep)).reshape(ep.rewards.shape)
         np.testing.assert_allclose(r, ep.rewards, rtol=0, atol=1e-12)
 
 
@@ -122,7 +122,7 @@ def test_observation_reward_nine_joints_equals_the_engines_reward():
         np.random.default_rng(2),
         initial_state_sampler=FunctionSampler(env9.sample_uniform_state),
     )
-    r = env9.observation_reward(*_transitions(ep)).reshape(ep.rewards.shape)
+    r = env9.reward(*_transitions(ep)).reshape(ep.rewards.shape)
     np.testing.assert_allclose(r, ep.rewards, rtol=0, atol=1e-12)
     assert env9.state_low.shape == (18,) and np.all(np.isinf(env9.state_low[9:]))
 
@@ -192,7 +192,7 @@ def test_model_env_of_the_task_and_m_pgpe_on_a_collected_budget(env2):
     # The task's model env starts where the task starts and keeps angles at the stops.
     sim = env2.model_env(result.model)
     episodes = sim.rollout(policy, 5, 10, np.random.default_rng(2), param_sampler=prior)
-    np.testing.assert_allclose(episodes.states[:, 0], env2.start_observations(5, rng))
+    np.testing.assert_allclose(episodes.states[:, 0], env2.sample_initial_states(5, rng))
     assert np.all(episodes.states[..., :2] >= env2.state_low[:2] - 1e-12)
     with pytest.raises(ValueError, match="budget_episodes"):
         m_pgpe(

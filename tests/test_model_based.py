@@ -84,8 +84,8 @@ def prior0() -> GaussianPrior:
 # ------------------------------------------------------------ continuous chain
 def test_chain_reward_is_the_open_interval_4_6():
     s = np.array([[3.99], [4.0], [4.01], [5.0], [5.99], [6.0], [9.0]])
-    np.testing.assert_array_equal(ContinuousChainWalk.reward(s), [0, 0, 1, 1, 1, 0, 0])
-    assert ContinuousChainWalk.reward(np.full((2, 3, 1), 5.0)).shape == (2, 3)
+    np.testing.assert_array_equal(ContinuousChainWalk.reward(None, None, s), [0, 0, 1, 1, 1, 0, 0])
+    assert ContinuousChainWalk.reward(None, None, np.full((2, 3, 1), 5.0)).shape == (2, 3)
 
 
 def test_chain_gaussian_step_moments_and_clipping():
@@ -126,7 +126,9 @@ def test_chain_rollout_records_clipped_actions_and_rewards_of_next_states():
     assert ep.states.shape == (50, T + 1, 1) and ep.policy_params.shape == (50, 6)
     assert ep.actions.min() >= -5 and ep.actions.max() <= 5
     assert ep.states.min() >= 0 and ep.states.max() <= 10
-    np.testing.assert_array_equal(ep.rewards, ContinuousChainWalk.reward(ep.states[:, 1:]))
+    np.testing.assert_array_equal(
+        ep.rewards, ContinuousChainWalk.reward(None, None, ep.states[:, 1:])
+    )
     # Start states are uniform on [0, 10].
     s0 = env.sample_initial_states(20000, np.random.default_rng(3))
     assert s0.min() >= 0 and s0.max() <= 10 and abs(s0.mean() - 5) < 0.06
@@ -279,7 +281,7 @@ def test_model_plant_equals_model_env_for_the_same_seed(variant):
 def test_model_plant_multidimensional_batch_layout():
     # ds = 2, da = 2: a mixing linear model, so a row-major layout mistake would show.
     w = np.array([[1.0, 0.1], [0.2, 0.9], [0.5, 0.0], [0.0, -0.5], [0.1, 0.2]])
-    sim = ModelEnv(LinearGaussianModel(w, [0.1, 0.2]), lambda s: s[:, 0], lambda n, r: None)
+    sim = ModelEnv(LinearGaussianModel(w, [0.1, 0.2]), lambda s, a, s2: s2[:, 0], lambda n, r: None)
     ep, states = _open_loop_case(sim, 7, 2, 2, seed=4)
     np.testing.assert_array_equal(states, ep.states)
 

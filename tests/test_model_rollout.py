@@ -101,7 +101,7 @@ def test_closed_loop_with_an_sce_reduced_model_in_two_dimensions():
     assert model.n_components_ == 2
     sim = ModelEnv(
         model,
-        lambda s: -np.sum(s**2, axis=1),
+        lambda s, a, s_next: -np.sum(s_next**2, axis=1),
         lambda n, rng: rng.uniform(-1, 1, (n, 2)),
         action_low=-1.0,
         action_high=1.0,

@@ -27,7 +27,7 @@ class _LQModel:
 
 def lq_env(low=-10.0, high=10.0) -> ModelEnv:
     return ModelEnv(
-        _LQModel(), lambda s, a, nxt: TASK.reward(s, a)[:, 0], TASK.sample_initial_states, [low],
+        _LQModel(), TASK.reward, TASK.sample_initial_states, [low],
         [high],
     )  # fmt: skip
 

@@ -270,7 +270,7 @@ def test_reduced_model_drives_model_env():
     model = ReducedDensity(
         SCEReducer(n_components=3, random_state=0, **FAST), LSCDE(n_centers=60, random_state=0)
     ).fit(X, s_next)
-    env = ModelEnv(model, lambda s_: -np.abs(s_[:, 0]), lambda n, g: g.uniform(-1, 1, (n, 3)))
+    env = ModelEnv(model, lambda s, a, s_: -np.abs(s_[:, 0]), lambda n, g: g.uniform(-1, 1, (n, 3)))
     ep_a = env.rollout(UniformBoxPolicy(-1, 1), 20, 4, np.random.default_rng(0))
     ep_b = env.rollout(UniformBoxPolicy(-1, 1), 20, 4, np.random.default_rng(0))
     assert ep_a.states.shape == (20, 5, 3)

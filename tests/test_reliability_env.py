@@ -44,7 +44,7 @@ def _spinning_start(env: DrakeEnv, speed: float = 1e5, from_episode: int = 1):
     calls = {"n": 0}
 
     def sample(rng):
-        x = env.sample_initial_state(rng)
+        x = env.sample_initial_plant_state(rng)
         if calls["n"] >= from_episode:
             x[env.plant_state_names.index("pole_hinge_v")] = speed
         calls["n"] += 1

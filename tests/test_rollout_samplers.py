@@ -56,7 +56,7 @@ def test_drake_episodes_draw_start_state_then_parameters_from_their_own_stream(c
     seeds = np.random.default_rng(7).integers(0, 2**63 - 1, size=3)
     for k, seed in enumerate(seeds):
         stream = np.random.default_rng(int(seed))
-        x0 = car.sample_initial_state(stream)
+        x0 = car.sample_initial_plant_state(stream)
         np.testing.assert_array_equal(episodes.states[k, 0], car.observe(x0))
         np.testing.assert_array_equal(episodes.policy_params[k], prior.sample(1, stream)[0])
 

@@ -137,7 +137,7 @@ def bench_overhead(cfg: BenchConfig) -> None:
         index = 2 if name != "acrobot" else 1  # the zero action
         command = env.action_values[index]
         rng = np.random.default_rng(0)
-        x0s = [env.sample_initial_state(rng) for _ in range(n)]
+        x0s = [env.sample_initial_plant_state(rng) for _ in range(n)]
         env.simulate_constant(command, x0s[0], [env.control_period])
         constant = ConstantAction(3, index)
         env.rollout(constant, 1, 2, np.random.default_rng(0))

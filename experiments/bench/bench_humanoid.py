@@ -131,7 +131,7 @@ def bench_breakdown(cfg: BenchConfig) -> None:
         python = everything - advance
         decide = sum(v[3] for k, v in stats.stats.items() if k[2] == "_decide")
         # Bare simulation: constant targets at the start pose, the same plant and actuation.
-        x0 = env.sample_initial_state(np.random.default_rng(0))
+        x0 = env.sample_initial_plant_state(np.random.default_rng(0))
         command = env.observe(x0)[: env.action_dim]
         ticks = [k * env.control_period for k in range(1, env.horizon + 1)]
         env.simulate_constant(command, x0, ticks[:1])
@@ -263,7 +263,7 @@ def bench_integrators(cfg: BenchConfig) -> None:
         except RuntimeError:
             seconds = "  failed"
         print(f"   {label:52s} {seconds} ms/ep   error max {errors[0]:.1e}, median {errors[1]:.1e}")
-    x0 = reference.sample_initial_state(np.random.default_rng(0))
+    x0 = reference.sample_initial_plant_state(np.random.default_rng(0))
     start = np.array([x0[reference._probe.position_index[j]] for j in JOINTS])
     for time_step in (0.01, 0.005):
         sap = SapPd(reference.scenario, time_step)

@@ -50,7 +50,7 @@ def ballistic_carry(
     return p[..., 0] + v[..., 0] * t_land - x_start
 
 
-@register_reward("ball_carry")
+@register_reward("ball_carry", observable=False)
 def ball_carry(
     data: StepData,
     ground_height: float = 0.0,
@@ -162,7 +162,9 @@ class BallBatting(DrakeEnv):
             p, v, float(self.ball_rest[0]), self.ground_height, BALL_RADIUS, self.gravity
         )
 
-    def compute_rewards(self, plant_states: np.ndarray, commands: np.ndarray) -> np.ndarray:
+    def compute_rewards(
+        self, plant_states: np.ndarray, commands: np.ndarray, actions: np.ndarray | None = None
+    ) -> np.ndarray:
         """The carry at the transition that first moves the ball off its rest, else 0."""
         x = np.asarray(plant_states, dtype=float)
         at_rest = self.ball_at_rest(x)

@@ -51,10 +51,17 @@ from statrl_drake.drake.plant import (
     make_observer,
     scenario_reward,
 )
-from statrl_drake.drake.rewards import StepData
-from statrl_drake.drake.scenario import Scenario, load_scenario
+from statrl_drake.drake.rewards import (
+    OBSERVABLE,
+    JointValues,
+    MissingObservation,
+    StepData,
+    UnobservedCommands,
+)
+from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.drake.systems import SimulationDiverged as _StateDiverged
+from statrl_drake.envs.model import ModelEnv
 from statrl_drake.rollout import Sampler, check_sampler, draw_one
 
 __all__ = [
@@ -232,6 +239,17 @@ class DrakeEnv:
         self.observer = make_observer(self.scenario, self._probe)
         self.reward_fn = scenario_reward(self.scenario)
         self._built: dict[int, _Built] = {}
+        actuators = self.scenario.actuators
+        self.command_joints = tuple(a.joint for a in actuators)
+        """The actuated joint of each action entry, in action order."""
+        self._command_kp = np.array([a.pd.kp if a.pd is not None else 0.0 for a in actuators])
+        self._command_kd = np.array([a.pd.kd if a.pd is not None else 0.0 for a in actuators])
+        self._fixed = {j: float(v) for j, v in self.scenario.plant.fixed_joints.items()}
+        self._observed_index: dict[tuple[str, str], int] = {}
+        for k, entry in enumerate(self.scenario.observation):
+            self._observed_index.setdefault((entry.quantity, entry.joint), k)
+        self.reward_unavailable: str | None = self._check_observation_reward()
+        """Why this task has no reward on observations (:meth:`reward`), or ``None``."""
 
     @classmethod
     def from_yaml(cls, path: str | os.PathLike, **kwargs) -> DrakeEnv:
@@ -317,8 +335,9 @@ class DrakeEnv:
         return self.observer(plant_states)
 
     # --------------------------------------------------------- initial states
-    def sample_initial_state(self, rng: np.random.Generator) -> np.ndarray:
-        """One initial plant state ``[q; v]`` from the scenario's uniform box."""
+    def sample_initial_plant_state(self, rng: np.random.Generator) -> np.ndarray:
+        """One initial plant state ``[q; v]`` from the scenario's uniform box (what a
+        rollout draws per episode with the episode's generator)."""
         x = self._probe.default_state.copy()
         for entry in self.scenario.initial_state:
             qi = self._probe.position_index[entry.joint]
@@ -326,6 +345,210 @@ class DrakeEnv:
             x[qi] = _uniform(rng, entry.position)
             x[vi] = _uniform(rng, entry.velocity)
         return x
+
+    def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``(n, ds)`` observations of ``n`` start states drawn from the scenario's box.
+
+        The start-state distribution in observation space, the one every env offers (a
+        learned model's artificial rollouts start from it). The draws are those of ``n``
+        calls of :meth:`sample_initial_plant_state` with ``rng``.
+        """
+        n = _positive_int("n", n)
+        return self.observer(np.array([self.sample_initial_plant_state(rng) for _ in range(n)]))
+
+    # ------------------------------------------- the reward on observations
+    @property
+    def state_low(self) -> np.ndarray:
+        """``(ds,)`` lower bounds of the observation (``observation[].bounds``; a wrapped
+        angle's range; ``-inf`` where nothing is known)."""
+        return self.observer.bounds()[0]
+
+    @property
+    def state_high(self) -> np.ndarray:
+        """``(ds,)`` upper bounds of the observation (see :attr:`state_low`)."""
+        return self.observer.bounds()[1]
+
+    def _joint_values(self, x: np.ndarray, quantity: str) -> JointValues:
+        """Joint -> values of plant states ``x (..., nx)``; welded joints as constants."""
+        index = self._probe.position_index if quantity == "position" else self._probe.velocity_index
+        known = {j: x[..., i] for j, i in index.items()}
+        for j, value in self._fixed.items():
+            known[j] = np.full(x.shape[:-1], value if quantity == "position" else 0.0)
+        return JointValues(known, quantity, self._probe.position_index)
+
+    def _observed_values(self, obs: np.ndarray, quantity: str) -> JointValues:
+        """Joint -> values read off observations ``(..., ds)`` (back in plant units)."""
+        known = {
+            j: obs[..., k] / self.observer.scale[k]
+            for (q, j), k in self._observed_index.items()
+            if q == quantity
+        }
+        for j, value in self._fixed.items():
+            known[j] = np.full(obs.shape[:-1], value if quantity == "position" else 0.0)
+        return JointValues(known, quantity, self._probe.position_index)
+
+    def plant_step_data(
+        self, plant_states: np.ndarray, commands: np.ndarray, actions: np.ndarray | None = None
+    ) -> StepData:
+        """The :class:`StepData` of logged plant states ``(..., T+1, nx)`` and the commands
+        ``(..., T, da)`` (and recorded actions) between them: what the engine's reward sees."""
+        x = np.asarray(plant_states, dtype=float)
+        before, after = x[..., :-1, :], x[..., 1:, :]
+        commands = np.asarray(commands, dtype=float)
+        return StepData(
+            observations=self.observer(after),
+            positions=self._joint_values(after, "position"),
+            velocities=self._joint_values(after, "velocity"),
+            commands=commands,
+            previous_observations=self.observer(before),
+            previous_positions=self._joint_values(before, "position"),
+            previous_velocities=self._joint_values(before, "velocity"),
+            actions=commands if actions is None else np.asarray(actions),
+            command_joints=self.command_joints,
+            command_kp=self._command_kp,
+            command_kd=self._command_kd,
+        )
+
+    def _commands_of_actions(self, actions: np.ndarray, batch: tuple[int, ...]):
+        """``(actions as recorded, commands)`` of actions given in observation space."""
+        a = np.asarray(actions)
+        if self.discrete:
+            if a.shape == batch + (1,):
+                a = a[..., 0]
+            if a.shape != batch:
+                raise ValueError(f"actions has shape {a.shape}, expected {batch} (indices)")
+            index = np.asarray(a, dtype=float)
+            if not np.all((index == np.round(index)) & (index >= 0) & (index < self.n_actions)):
+                raise ValueError(f"actions must be indices in [0, {self.n_actions}), got {a}")
+            index = index.astype(np.int64)
+            if any(self.scenario.actions.noise_std):
+                return index, UnobservedCommands()
+            return index, self.action_values[index]
+        if a.shape != batch + (self.action_dim,):
+            raise ValueError(f"actions has shape {a.shape}, expected {batch + (self.action_dim,)}")
+        clipped = np.clip(np.asarray(a, dtype=float), self.action_low, self.action_high)
+        return clipped, clipped
+
+    def observation_step_data(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray
+    ) -> StepData:
+        """The :class:`StepData` of transitions given as observations: ``states`` and
+        ``next_states`` ``S + (ds,)``, ``actions`` ``S`` indices or ``S + (da,)``."""
+        s = np.asarray(states, dtype=float)
+        nxt = np.asarray(next_states, dtype=float)
+        if s.shape != nxt.shape or s.ndim < 1 or s.shape[-1] != self.observation_dim:
+            raise ValueError(
+                f"states {s.shape} and next_states {nxt.shape} must both be (..., "
+                f"{self.observation_dim}) observations ({', '.join(self.observed_names())})"
+            )
+        recorded, commands = self._commands_of_actions(actions, s.shape[:-1])
+        return StepData(
+            observations=nxt,
+            positions=self._observed_values(nxt, "position"),
+            velocities=self._observed_values(nxt, "velocity"),
+            commands=commands,
+            previous_observations=s,
+            previous_positions=self._observed_values(s, "position"),
+            previous_velocities=self._observed_values(s, "velocity"),
+            actions=recorded,
+            command_joints=self.command_joints,
+            command_kp=self._command_kp,
+            command_kd=self._command_kd,
+        )
+
+    def reward(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray
+    def reward(self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray):
+        """The scenario's reward ``r(s, a, s')`` of transitions given as observations.
+
+        What a learned transition model needs (:meth:`model_env`): the reward computed from
+        observations and actions alone. On logged rollouts it equals the engine's rewards
+        (tested to 1e-9): a box action is clipped into the box, as the engine clips the
+        command; a discrete action is its command vector.
+
+        Raises
+        ------
+        ScenarioError
+            If the task's reward cannot be computed from observations
+            (:attr:`reward_unavailable` says why).
+        """
+        if self.reward_unavailable is not None:
+            raise ScenarioError(self.reward_unavailable)
+        data = self.observation_step_data(states, actions, next_states)
+        return np.asarray(self.reward_fn(data), dtype=float)
+
+    def _check_observation_reward(self) -> str | None:
+        """Check at load that the reward can be computed from observations: it may read only
+        observed joints, and on a few start states it must equal the engine's reward.
+
+        Returns the reason a reward registered as not observable is unavailable; raises
+        :class:`ScenarioError` naming the observation entry to add for any other."""
+        s = self.scenario
+        origin, name = s.origin, s.reward.name
+        if type(self).compute_rewards is not DrakeEnv.compute_rewards or not OBSERVABLE.get(
+            name, True
+        ):
+            return (
+                f"{origin}: the reward {name!r} of {type(self).__name__} is computed from the "
+                "plant state (compute_rewards), which the observation does not determine; this "
+                "task has no reward r(s, a, s') on observations, so it cannot be learned with "
+                "a transition model"
+            )
+        rng = np.random.default_rng(0)
+        plant = np.array(
+            [self._probe.default_state] + [self.sample_initial_plant_state(rng) for _ in range(4)]
+        )
+        pairs = np.stack([plant[:-1], plant[1:]], axis=1)  # (4, 2, nx): (x_i, x_{i+1})
+        if self.discrete:
+            actions = np.arange(4) % self.n_actions
+            commands = self.action_values[actions]
+        else:
+            span = np.nan_to_num(self.action_high - self.action_low, posinf=2.0)
+            actions = np.clip(self.action_low + span * rng.random((4, self.action_dim)),
+                              self.action_low, self.action_high)  # fmt: skip
+            commands = actions
+        obs = self.observer(pairs)
+        try:
+            from_obs = self.reward_fn(self.observation_step_data(obs[:, 0], actions, obs[:, 1]))
+        except MissingObservation as err:
+            raise ScenarioError(f"{origin}: reward {name!r}: {err}{_hint(err)}") from err
+        except Exception as err:  # noqa: BLE001 - any failure of the reward is the scenario's
+            raise ScenarioError(
+                f"{origin}: reward {name!r} fails on observations of start states: {err!r}"
+            ) from err
+        if self.discrete and any(self.scenario.actions.noise_std):
+            return None  # the engine's commands carry unrecorded noise: nothing to compare
+        engine = self.compute_rewards(pairs, commands[:, None], actions[:, None])[:, 0]
+        from_obs = np.asarray(from_obs, dtype=float).reshape(-1)
+        if not np.allclose(from_obs, engine, rtol=1e-9, atol=1e-9):
+            raise ScenarioError(
+                f"{origin}: reward {name!r} computed from observations ({from_obs}) differs "
+                f"from the plant's ({engine}) on start states: it reads something the "
+                "observation changes (a wrapped or converted angle, an unobserved joint); "
+                "observe the quantity it needs without wrapping"
+            )
+        return None
+
+    def model_env(self, model) -> ModelEnv:
+        """A :class:`~statrl_drake.envs.model.ModelEnv` of a fitted transition ``model`` for
+        this task: :meth:`reward` on observations, :meth:`sample_initial_states`, the action
+        box and the observation box (:attr:`state_low`, :attr:`state_high`; a model's draw of
+        a wrapped angle is wrapped back into its range, not clipped)."""
+        if self.reward_unavailable is not None:
+            raise ScenarioError(self.reward_unavailable)
+        low, high = self.state_low.copy(), self.state_high.copy()
+        wrapped = np.array([w != "none" for w in self.observer.wrap], dtype=bool)
+        low[wrapped], high[wrapped] = -np.inf, np.inf
+        return ModelEnv(
+            model,
+            self.reward,
+            self.sample_initial_states,
+            self.action_low,
+            self.action_high,
+            low,
+            high,
+            project=self.observer.wrap_observations if wrapped.any() else None,
+        )
 
     def _checked_initial_state(self, x0, where: str = "initial_state_sampler") -> np.ndarray:
         x = np.asarray(x0, dtype=float).reshape(-1)
@@ -487,7 +710,7 @@ class DrakeEnv:
         initial_state_sampler:
             Optional sampler of plant states ``[q; v]`` (the same protocol), asked for one
             per episode with the episode's generator before anything else; the scenario's
-            ``initial_state`` box otherwise (:meth:`sample_initial_state`).
+            ``initial_state`` box otherwise (:meth:`sample_initial_plant_state`).
         initial_states:
             Optional ``(N, nx)`` plant states, one per episode (then nothing is drawn for
             them): the start states given outright, as the numpy envs take them.
@@ -578,7 +801,7 @@ class DrakeEnv:
             if starts is not None:
                 x0 = starts[k]
             elif initial_state_sampler is None:
-                x0 = self.sample_initial_state(episode_rng)
+                x0 = self.sample_initial_plant_state(episode_rng)
             else:
                 x0 = draw_one(initial_state_sampler, episode_rng, "initial_state_sampler")
                 x0 = self._checked_initial_state(x0)
@@ -715,23 +938,20 @@ class DrakeEnv:
         message = f"{self.name}: episode {k} failed at t = {time:.4g} s: {err}"
         return kind(message, episode=k, time=time, episodes=finished)
 
-    def compute_rewards(self, plant_states: np.ndarray, commands: np.ndarray) -> np.ndarray:
-        """Rewards ``(N, T)`` of logged plant states ``(N, T+1, nx)`` and commands ``(N, T, da)``.
+    def compute_rewards(
+        self, plant_states: np.ndarray, commands: np.ndarray, actions: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Rewards ``(N, T)`` of logged plant states ``(N, T+1, nx)``, commands ``(N, T, da)``
+        and the recorded actions (default: the commands).
 
-        The scenario's reward of each transition, given the :class:`StepData` after it. A
-        task whose reward needs more (e.g. the state at the decision instant) overrides
-        this; the rollout engine calls nothing else.
+        The scenario's reward of each transition, given its :class:`StepData`
+        (:meth:`plant_step_data`). A task whose reward needs plant quantities no observation
+        can hold (a free body's flight) overrides this; it then has no :meth:`reward` on
+        observations. The rollout engine calls nothing else.
         """
-        x = np.asarray(plant_states, dtype=float)
-        p = self._probe
-        next_x = x[:, 1:]
-        data = StepData(
-            observations=self.observer(next_x),
-            positions={j: next_x[..., i] for j, i in p.position_index.items()},
-            velocities={j: next_x[..., i] for j, i in p.velocity_index.items()},
-            commands=np.asarray(commands, dtype=float),
+        return np.asarray(
+            self.reward_fn(self.plant_step_data(plant_states, commands, actions)), dtype=float
         )
-        return np.asarray(self.reward_fn(data), dtype=float)
 
     def _assemble(
         self, states, raw_actions, commands, logps, params, param_sampler
@@ -745,7 +965,7 @@ class DrakeEnv:
         # command: the noise is the plant's, and a model of the plant (ch. 10) can then
         # compute the same reward from (s, a, s').
         cmd = actions if self.actuator_noise is not None else np.array(commands)
-        rewards = self.compute_rewards(x, cmd)
+        rewards = self.compute_rewards(x, cmd, actions)
         logp = None if any(lp is None for lp in logps) else np.array(logps)
         return Episodes(
             obs,
@@ -817,6 +1037,12 @@ def fresh_integrator(simulator: Simulator, s: Scenario) -> None:
     integrator.set_fixed_step_mode(fixed)
     if s.simulator.use_error_control and not fixed:
         integrator.set_target_accuracy(s.simulator.accuracy)
+
+
+def _hint(err: MissingObservation) -> str:
+    if err.quantity in ("position", "velocity") and err.joint:
+        return f"; add `- {{joint: {err.joint}, quantity: {err.quantity}}}` to observation"
+    return ""
 
 
 def _uniform(rng: np.random.Generator, low_high) -> float:

@@ -134,7 +134,7 @@ def make_gym_env(
     def reset_handler(sim, context, seed) -> None:
         if seed is not None:
             stream["rng"] = np.random.default_rng(seed)
-        handle.set_state(context, env.sample_initial_state(stream["rng"]))
+        handle.set_state(context, env.sample_initial_plant_state(stream["rng"]))
         context.SetTime(0.0)
         fresh_integrator(sim, scenario)
         sim.Initialize()

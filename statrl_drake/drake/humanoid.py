@@ -1,22 +1,26 @@
 """The CB-i humanoid reaching tasks of Sugiyama (2015) §9.3.3 (and §10.3.2) on Drake.
 
-=================  ==============================  =========================================
-name               class                           book
-=================  ==============================  =========================================
-``humanoid_2dof``  :class:`HumanoidReach2Dof`      §9.3.3.2 (Figs. 9.6-9.8), §10.3.2.2
-``humanoid_9dof``  :class:`HumanoidReach9Dof`      §9.3.3.3 (Figs. 9.9-9.10), §10.3.2.3
-``humanoid_2dof_   :class:`HumanoidReach2DofNoisy` §10.3.2.2 (Figs. 10.8-10.10): bimodal
-noisy``                                            actuator noise, ch. 10 reward constants
-``humanoid_9dof_   :class:`HumanoidReach9DofNoisy` §10.3.2.3 (Figs. 10.11-10.13)
-noisy``
-=================  ==============================  =========================================
+=======================  ===============================  ================================
+name                     class                            book
+=======================  ===============================  ================================
+``humanoid_2dof``        :class:`HumanoidReach2Dof`       §9.3.3.2 (Figs. 9.6-9.8),
+                                                          §10.3.2.2
+``humanoid_9dof``        :class:`HumanoidReach9Dof`       §9.3.3.3 (Figs. 9.9-9.10),
+                                                          §10.3.2.3
+``humanoid_2dof_noisy``  :class:`HumanoidReach2DofNoisy`  §10.3.2.2 (Figs. 10.8-10.10):
+                                                          bimodal actuator noise, ch. 10
+                                                          reward constants
+``humanoid_9dof_noisy``  :class:`HumanoidReach9DofNoisy`  §10.3.2.3 (Figs. 10.11-10.13)
+=======================  ===============================  ================================
 
 The robot is ``models/urdf/cbi_upper_body.urdf``: the upper body of a humanoid about the size
 of CB-i, its pelvis welded to the world, 9 revolute joints driven by the book's PD law. The
 reward is :func:`humanoid_reach` (``exp(-10 d) - 0.0005 min(c, 10000)``); its control cost
-needs the state at the decision instant, which :class:`HumanoidReach` supplies by overriding
-:meth:`~statrl_drake.drake.env.DrakeEnv.compute_rewards`. Build these tasks with
-:func:`statrl_drake.drake.make_env`, not as a plain ``DrakeEnv`` of the scenario file.
+compares each target with the joint's angle at the decision instant
+(:class:`~statrl_drake.drake.rewards.StepData` carries both states of a transition), so it is
+a reward ``r(s, a, s')`` like any scenario's, on plant states and on observations alike. A
+plain ``DrakeEnv`` of the scenario file computes the same rewards; the classes here add the
+book's geometry, linear policy and the observation box of the joint stops.
 
 The forward kinematics of the right hand are written out in numpy
 (:func:`right_hand_position`, vectorised over any batch shape), so that rewards of whole
@@ -36,7 +40,6 @@ import numpy as np
 from statrl_drake.drake.env import DrakeEnv
 from statrl_drake.drake.rewards import StepData, register_reward
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
-from statrl_drake.envs.model import ModelEnv
 from statrl_drake.features import ConstantFeature, FeatureConcat, LinearStateFeatures
 from statrl_drake.policies import DeterministicLinearPolicy
 
@@ -46,7 +49,6 @@ __all__ = [
     "GEOMETRY",
     "UpperBodyGeometry",
     "right_hand_position",
-    "ReachStepData",
     "angle_control_cost",
     "torque_control_cost",
     "reach_reward",
@@ -159,39 +161,7 @@ def right_hand_position(
 
 
 # ---------------------------------------------------------------------- reward
-@dataclass(frozen=True)
-class ReachStepData(StepData):
-    """:class:`StepData` plus the state at the decision instant and the commanded joints.
-
-    Attributes
-    ----------
-    previous_positions, previous_velocities:
-        Joint positions and velocities by name at the decision instant ``t`` (batch ``S``).
-    command_joints:
-        Joint of each command entry (``commands[..., i]`` is the target of joint ``i``).
-    command_kp, command_kd:
-        ``(da,)`` PD gains of those joints.
-    """
-
-    previous_positions: Mapping[str, np.ndarray]
-    previous_velocities: Mapping[str, np.ndarray]
-    command_joints: tuple[str, ...]
-    command_kp: np.ndarray
-    command_kd: np.ndarray
-
-
-def _require_reach_data(data: StepData, name: str) -> ReachStepData:
-    if not isinstance(data, ReachStepData):
-        raise ValueError(
-            f"the reward {name!r} needs the joint angles at the decision instant (its control "
-            f"cost compares each target angle with the angle when it was commanded), which a "
-            f"plain StepData does not carry; build the task with "
-            f"statrl_drake.drake.make_env('humanoid_2dof' or 'humanoid_9dof')"
-        )
-    return data
-
-
-def angle_control_cost(data: ReachStepData) -> np.ndarray:
+def angle_control_cost(data: StepData) -> np.ndarray:
     """``c_t = sum_i (a_i - q_i(t))^2`` over the commanded joints, in degrees squared.
 
     ``a_i`` is the applied target angle, ``q_i(t)`` the joint angle when it was commanded.
@@ -200,7 +170,7 @@ def angle_control_cost(data: ReachStepData) -> np.ndarray:
     return np.sum(((data.commands - q) * RAD_TO_DEG) ** 2, axis=-1)
 
 
-def torque_control_cost(data: ReachStepData) -> np.ndarray:
+def torque_control_cost(data: StepData) -> np.ndarray:
     """``c_t = sum_i tau_i^2`` [N^2 m^2], the book's PD torque at the decision instant.
 
     ``tau_i = Kp_i (a_i - q_i(t)) - Kd_i qdot_i(t)``: the torque the controller applies
@@ -247,9 +217,8 @@ def humanoid_reach(
 
     ``d`` is the distance [m] from the right hand (after the transition) to the target
     ``(target_x, target_y, target_z)``; ``c`` the squared target-angle errors in degrees^2
-    when the targets were commanded. ``data`` must be a :class:`ReachStepData`.
+    when the targets were commanded.
     """
-    data = _require_reach_data(data, "humanoid_reach")
     target = np.array([target_x, target_y, target_z])
     return _reach(
         data,
@@ -272,7 +241,6 @@ def humanoid_reach_torque(
     cost_cap: float = 10000.0,
 ) -> np.ndarray:
     """The reaching reward with :func:`torque_control_cost` (an alternative reading of c)."""
-    data = _require_reach_data(data, "humanoid_reach_torque")
     target = np.array([target_x, target_y, target_z])
     return _reach(
         data,
@@ -386,17 +354,14 @@ class HumanoidReach(DrakeEnv):
                 f"{s.name}: reward.name: a humanoid reaching task needs one of "
                 f"{_REACH_REWARDS}, got {s.reward.name!r}"
             )
-        self._fixed = {j: float(v) for j, v in s.plant.fixed_joints.items()}
         missing = [
             j for j in JOINTS if j not in self._probe.position_index and j not in self._fixed
         ]
         if missing:
             raise ScenarioError(f"{s.name}: the plant lacks the CB-i joints {missing}")
-        self._command_joints = tuple(a.joint for a in s.actuators)
+        self._command_joints = self.command_joints
         if any(a.pd is None for a in s.actuators):
             raise ScenarioError(f"{s.name}: actuators: every humanoid joint needs PD gains")
-        self._command_kp = np.array([a.pd.kp for a in s.actuators])
-        self._command_kd = np.array([a.pd.kd for a in s.actuators])
         shown = _weld_translation(s, "target::target")
         if shown is not None and not np.allclose(shown, self.target, atol=1e-9):
             raise ScenarioError(
@@ -410,11 +375,6 @@ class HumanoidReach(DrakeEnv):
         """``(3,)`` world position of the target object [m]."""
         p = self.scenario.reward.params
         return np.array([p.get("target_x", 0.0), p.get("target_y", 0.0), p.get("target_z", 0.0)])
-
-    @property
-    def command_joints(self) -> tuple[str, ...]:
-        """The joints the policy commands, in action order."""
-        return self._command_joints
 
     @property
     def fixed_joints(self) -> dict[str, float]:
@@ -438,30 +398,9 @@ class HumanoidReach(DrakeEnv):
         return np.linalg.norm(self.right_hand_position(plant_states) - self.target, axis=-1)
 
     # ------------------------------------------------------------------ reward
-    def step_data(self, plant_states: np.ndarray, commands: np.ndarray) -> ReachStepData:
-        """The :class:`ReachStepData` of logged states ``(N, T+1, nx)`` and commands."""
-        x = np.asarray(plant_states, dtype=float)
-        p = self._probe
-        before, after = x[:, :-1], x[:, 1:]
-        return ReachStepData(
-            observations=self.observer(after),
-            positions=self.joint_angles(after),
-            velocities={j: after[..., i] for j, i in p.velocity_index.items()},
-            commands=np.asarray(commands, dtype=float),
-            previous_positions=self.joint_angles(before),
-            previous_velocities={j: before[..., i] for j, i in p.velocity_index.items()},
-            command_joints=self._command_joints,
-            command_kp=self._command_kp,
-            command_kd=self._command_kd,
-        )
-
-    def compute_rewards(self, plant_states: np.ndarray, commands: np.ndarray) -> np.ndarray:
-        """Rewards ``(N, T)``: the scenario's reaching reward of each transition."""
-        return np.asarray(self.reward_fn(self.step_data(plant_states, commands)), dtype=float)
-
     def control_cost(self, plant_states: np.ndarray, commands: np.ndarray) -> np.ndarray:
         """``(N, T)`` control cost ``c_t`` of the scenario's reward (uncapped)."""
-        data = self.step_data(plant_states, commands)
+        data = self.plant_step_data(plant_states, commands)
         if self.scenario.reward.name == "humanoid_reach_torque":
             return torque_control_cost(data)
         return angle_control_cost(data)
@@ -471,78 +410,6 @@ class HumanoidReach(DrakeEnv):
         return {
             e.joint: k for k, e in enumerate(self.scenario.observation) if e.quantity == quantity
         }
-
-    def _check_plain_observation(self) -> None:
-        if not (np.allclose(self.observer.scale, 1.0) and set(self.observer.wrap) <= {"none"}):
-            raise ValueError(
-                f"{self.name}: observation_reward needs angles in rad and velocities in rad/s "
-                "without wrapping (the scenario's observation has units or wrapping)"
-            )
-
-    def observation_angles(self, observations: np.ndarray) -> dict[str, np.ndarray]:
-        """Joint angles [rad] by name of observations ``(..., ds)``.
-
-        Observed angles are read off; fixed joints take their welded angle; any other joint
-        (e.g. a held one) its start angle, the only value known without the plant state.
-        """
-        self._check_plain_observation()
-        o = np.asarray(observations, dtype=float)
-        shape = o.shape[:-1]
-        observed = self._observed("position")
-        start = {e.joint: float(e.position[0]) for e in self.scenario.initial_state}
-        angles = {}
-        for j in JOINTS:
-            if j in observed:
-                angles[j] = o[..., observed[j]]
-            elif j in self._fixed:
-                angles[j] = np.full(shape, self._fixed[j])
-            else:
-                angles[j] = np.full(shape, start.get(j, 0.0))
-        return angles
-
-    def observation_reward(
-        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray
-    ) -> np.ndarray:
-        """The task's reward ``(n,)`` of transitions given as observations ``(n, ds)``.
-
-        The reward of a rollout computed from ``(s, a, s')`` alone, as a learned model of the
-        dynamics needs it (:class:`~statrl_drake.model_based.ModelEnv`): the hand distance
-        of ``s'`` and the control cost of the action ``a`` (clipped into the box) against
-        the commanded joints' angles (and, for the torque cost, velocities) of ``s``. It
-        equals the reward the rollout engine computes when the actions are those the cost
-        sees: the recorded actions of a task with actuator noise (``*_noisy``), or the
-        commands of one without.
-        """
-        s = np.asarray(states, dtype=float)
-        a = np.clip(np.asarray(actions, dtype=float), self.action_low, self.action_high)
-        nxt = np.asarray(next_states, dtype=float)
-        if not (s.ndim == nxt.ndim == a.ndim == 2 and s.shape == nxt.shape):
-            raise ValueError(
-                f"states {s.shape}, actions {a.shape}, next_states {nxt.shape} must be "
-                f"(n, {self.observation_dim}), (n, {self.action_dim}), (n, {self.observation_dim})"
-            )
-        vel = self._observed("velocity")
-        if self.scenario.reward.name == "humanoid_reach_torque":
-            missing = [j for j in self._command_joints if j not in vel]
-            if missing:
-                raise ValueError(f"{self.name}: the torque cost needs the velocities of {missing}")
-        # The engine's own reward path (compute_rewards), fed from observations.
-        data = ReachStepData(
-            observations=nxt,
-            positions=self.observation_angles(nxt),
-            velocities={j: nxt[:, k] for j, k in vel.items()},
-            commands=a,
-            previous_positions=self.observation_angles(s),
-            previous_velocities={j: s[:, k] for j, k in vel.items()},
-            command_joints=self._command_joints,
-            command_kp=self._command_kp,
-            command_kd=self._command_kd,
-        )
-        return np.asarray(self.reward_fn(data), dtype=float)
-
-    def start_observations(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        """``(n, ds)`` observations of start states drawn from the scenario's box."""
-        return self.observer(np.array([self.sample_initial_state(rng) for _ in range(int(n))]))
 
     @property
     def state_low(self) -> np.ndarray:
@@ -588,20 +455,6 @@ class HumanoidReach(DrakeEnv):
             x[self._probe.position_index[j]] = value
             x[self._probe.velocity_index[j]] = v
         return x
-
-    def model_env(self, model):
-        """A :class:`~statrl_drake.envs.model.ModelEnv` of ``model`` for this task: its
-        :meth:`observation_reward`, start states, action box and :attr:`state_low`/
-        :attr:`state_high` box."""
-        return ModelEnv(
-            model,
-            self.observation_reward,
-            self.start_observations,
-            self.action_low,
-            self.action_high,
-            self.state_low,
-            self.state_high,
-        )
 
     # ------------------------------------------------------------------ policy
     def linear_policy(

@@ -1,16 +1,26 @@
-"""Rewards of the Drake tasks, computed vectorised from logged states.
+"""Rewards of the Drake tasks: functions of a transition ``(s, a, s')``, vectorised.
 
-A reward function maps the quantities after each transition to the rewards
-``r_t = r(s_t, a_t, s_{t+1})``; every book task's reward depends only on ``s_{t+1}``. It gets a
-:class:`StepData` whose arrays share any leading batch shape (``(N, T)`` for a rollout's
-logs, ``(1,)`` for one Gymnasium step) and returns rewards of that shape. Scenario files name
-a reward by its registry key (``reward.name``) and pass ``reward.params`` as keyword
-arguments.
+A reward function maps the quantities of each transition to the rewards
+``r_t = r(s_t, a_t, s_{t+1})``. It gets a :class:`StepData` whose arrays share any leading
+batch shape (``(N, T)`` for a rollout's logs, ``(n,)`` for a batch of model transitions,
+``(1,)`` for one Gymnasium step) and returns rewards of that shape. Scenario files name a
+reward by its registry key (``reward.name``) and pass ``reward.params`` as keyword arguments.
+
+The same function is evaluated two ways. The rollout engine fills :class:`StepData` from the
+plant states it logged (every joint of the plant); :meth:`DrakeEnv.reward
+<statrl_drake.drake.env.DrakeEnv.reward>` fills it from observations alone, as a learned
+transition model needs it: a joint's position or velocity is then known only if the
+observation holds it (or the joint is welded by ``plant.fixed_joints``, a constant). Reading
+one that is not raises :class:`MissingObservation`, which the env turns into a
+:class:`~statrl_drake.drake.scenario.ScenarioError` at load naming the entry to add to the
+scenario's ``observation``. A reward that needs more than joints (a free ball's flight, say)
+is registered with ``observable=False``: its task computes it from the plant state and it
+cannot be used on a learned model.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +29,11 @@ from statrl_drake.envs.classic import MountainCarParams, mountain_car_reward
 
 __all__ = [
     "StepData",
+    "JointValues",
+    "MissingObservation",
+    "UnobservedCommands",
     "REWARDS",
+    "OBSERVABLE",
     "register_reward",
     "get_reward",
     "cos_angle",
@@ -30,35 +44,130 @@ __all__ = [
 ]
 
 
+class MissingObservation(LookupError):
+    """A reward read a plant quantity that the observation does not hold.
+
+    Attributes
+    ----------
+    joint, quantity:
+        The joint and ``"position"``, ``"velocity"`` or ``"command"`` that was read.
+    """
+
+    def __init__(self, joint: str, quantity: str, hint: str = "") -> None:
+        self.joint, self.quantity = joint, quantity
+        what = f"the {quantity} of joint {joint!r}" if joint else f"the {quantity}"
+        super().__init__(f"the reward reads {what}, which the observation does not hold{hint}")
+
+
+class JointValues(Mapping):
+    """Joint name -> values ``S``: what a :class:`StepData` knows of one quantity.
+
+    ``known`` maps the joints whose values are known; reading a joint of ``plant_joints``
+    that is not known raises :class:`MissingObservation` (not ``KeyError``, so ``get`` with
+    a default does not hide it); any other name is a ``KeyError``. Iteration and ``len`` go
+    over the known joints.
+    """
+
+    def __init__(self, known: Mapping[str, np.ndarray], quantity: str, plant_joints=()) -> None:
+        self._known = dict(known)
+        self._quantity = quantity
+        self._plant = frozenset(plant_joints)
+
+    def __getitem__(self, joint: str) -> np.ndarray:
+        try:
+            return self._known[joint]
+        except KeyError:
+            if joint in self._plant:
+                raise MissingObservation(joint, self._quantity) from None
+            raise
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._known)
+
+    def __len__(self) -> int:
+        return len(self._known)
+
+    def __contains__(self, joint: object) -> bool:
+        return joint in self._known
+
+
+class UnobservedCommands:
+    """The ``commands`` of a :class:`StepData` built from observations when the recorded
+    action does not determine the command (a discrete action set with ``noise_std``: the
+    noise is drawn after the choice and not recorded). Any use raises
+    :class:`MissingObservation`."""
+
+    def _fail(self, *args, **kwargs):
+        raise MissingObservation(
+            "", "command", " (the discrete action's noise_std is not part of the action)"
+        )
+
+    __array__ = __array_ufunc__ = __getitem__ = __len__ = __iter__ = _fail
+    __add__ = __radd__ = __sub__ = __rsub__ = __mul__ = __rmul__ = __truediv__ = _fail
+    __rtruediv__ = __pow__ = __neg__ = __abs__ = _fail
+
+    @property
+    def shape(self):
+        self._fail()
+
+
 @dataclass(frozen=True)
 class StepData:
-    """What a reward may depend on, after a transition (batch shape ``S``).
+    """What a reward may depend on: one transition ``(s_t, a_t, s_{t+1})``, batch shape ``S``.
 
     Attributes
     ----------
     observations:
         ``S + (ds,)`` next observations ``s_{t+1}``.
     positions, velocities:
-        Next joint positions and velocities by joint name, each of shape ``S``.
+        Next joint positions [rad or m] and velocities by joint name, each of shape ``S``
+        (:class:`JointValues`; welded joints have their fixed position and zero velocity).
     commands:
-        ``S + (da,)`` actuator commands applied during the transition.
+        ``S + (da,)`` actuator commands of the transition: the command vector of a discrete
+        action, the clipped action of a box. With actuator noise (the plant's disturbance)
+        the policy's clipped action, not the disturbed command.
+    previous_observations:
+        ``S + (ds,)`` the observations ``s_t`` at the decision instant.
+    previous_positions, previous_velocities:
+        Joint positions and velocities at the decision instant, like ``positions``.
+    actions:
+        ``S`` action indices (discrete) or ``S + (da,)`` actions as recorded.
+    command_joints:
+        The actuated joint of each command entry, in action order.
+    command_kp, command_kd:
+        ``(da,)`` PD gains of those joints (0 for a joint driven by force or torque).
     """
 
     observations: np.ndarray
     positions: Mapping[str, np.ndarray]
     velocities: Mapping[str, np.ndarray]
     commands: np.ndarray
+    previous_observations: np.ndarray
+    previous_positions: Mapping[str, np.ndarray]
+    previous_velocities: Mapping[str, np.ndarray]
+    actions: np.ndarray
+    command_joints: tuple[str, ...]
+    command_kp: np.ndarray
+    command_kd: np.ndarray
 
 
 RewardFn = Callable[..., np.ndarray]
 REWARDS: dict[str, RewardFn] = {}
+OBSERVABLE: dict[str, bool] = {}
+"""Reward name -> whether it can be computed from observations (see the module docstring)."""
 
 
-def register_reward(name: str) -> Callable[[RewardFn], RewardFn]:
-    """Decorator adding a reward function to :data:`REWARDS` under ``name``."""
+def register_reward(name: str, *, observable: bool = True) -> Callable[[RewardFn], RewardFn]:
+    """Decorator adding a reward function to :data:`REWARDS` under ``name``.
+
+    ``observable=False`` marks a reward that needs plant quantities no observation entry
+    can hold (its task overrides ``compute_rewards``); such a task has no reward on
+    observations, so it cannot be learned with a transition model.
+    """
 
     def decorate(fn: RewardFn) -> RewardFn:
         REWARDS[name] = fn
+        OBSERVABLE[name] = bool(observable)
         return fn
 
     return decorate

@@ -114,6 +114,20 @@ class Observer:
     def __post_init__(self) -> None:
         object.__setattr__(self, "_scaled", bool(np.any(np.asarray(self.scale) != 1.0)))
 
+    def wrap_observations(self, observations: np.ndarray) -> np.ndarray:
+        """Observations ``(..., ds)`` with each wrapped angle brought back into its range
+        (in the observation's units): where a learned model's draw of an angle goes."""
+        out = np.array(observations, dtype=float, copy=True)
+        for k, mode in enumerate(self.wrap):
+            period = TWO_PI * self.scale[k]
+            if mode == "zero_to_two_pi":
+                w = np.mod(out[..., k], period)
+                out[..., k] = np.where(w >= period, 0.0, w)
+            elif mode == "minus_pi_to_pi":
+                half = 0.5 * period
+                out[..., k] = np.mod(out[..., k] + half, period) - half
+        return out
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Known bounds of each entry (wrapped angles), ``+-inf`` elsewhere."""
         low = np.full(self.size, -np.inf)

@@ -317,7 +317,8 @@ class _BookTask:
     def dynamics(self, states: np.ndarray, forces: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def reward(self, next_states: np.ndarray) -> np.ndarray:
+    def reward(self, states, actions, next_states: np.ndarray) -> np.ndarray:
+        """``r(s, a, s')`` of a batch; the book's tasks read ``s'`` only."""
         raise NotImplementedError
 
     def book_kernel_centers(self) -> np.ndarray:
@@ -363,7 +364,7 @@ class _BookTask:
         if f.shape != (s.shape[0],):
             raise ValueError(f"actions has {f.shape[0]} rows, expected {s.shape[0]} like states")
         s_next = self.dynamics(s, f)
-        return s_next, self.reward(s_next)
+        return s_next, self.reward(s, actions, s_next)
 
     # -- start states
     def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -450,7 +451,7 @@ class _BookTask:
                 except NotImplementedError:
                     logp = None
             states[:, t + 1] = self.dynamics(s, forces)
-            rewards[:, t] = self.reward(states[:, t + 1])
+            rewards[:, t] = self.reward(s, a, states[:, t + 1])
         return Episodes(states, actions, rewards, n_actions=self.n_actions, logp_behavior=logp)
 
     def _check_policy(self, policy) -> None:
@@ -526,7 +527,7 @@ class BookPendulum(_BookTask):
     def dynamics(self, states: np.ndarray, forces: np.ndarray) -> np.ndarray:
         return pendulum_step(states, forces, self.params)
 
-    def reward(self, next_states: np.ndarray) -> np.ndarray:
+    def reward(self, states, actions, next_states: np.ndarray) -> np.ndarray:
         return pendulum_reward(next_states)
 
     def book_kernel_centers(self) -> np.ndarray:
@@ -586,7 +587,7 @@ class BookMountainCar(_BookTask):
     def dynamics(self, states: np.ndarray, forces: np.ndarray) -> np.ndarray:
         return mountain_car_step(states, forces, self.params)
 
-    def reward(self, next_states: np.ndarray) -> np.ndarray:
+    def reward(self, states, actions, next_states: np.ndarray) -> np.ndarray:
         return mountain_car_reward(next_states, self.params)
 
     def book_kernel_centers(self) -> np.ndarray:

@@ -99,8 +99,9 @@ class ContinuousChainWalk:
 
     # --------------------------------------------------------------- dynamics
     @classmethod
-    def reward(cls, next_states: np.ndarray) -> np.ndarray:
-        """``1`` where ``4 < s' < 6``, else ``0``, elementwise over any shape (§10.3.1.1).
+    def reward(cls, states, actions, next_states: np.ndarray) -> np.ndarray:
+        """``r(s, a, s') = 1`` where ``4 < s' < 6``, else ``0``, elementwise over any shape
+        (§10.3.1.1); ``s`` and ``a`` are not used.
 
         A trailing axis of size ``ds = 1`` is dropped, so ``(M, 1)`` gives ``(M,)``.
         """
@@ -172,7 +173,7 @@ class ContinuousChainWalk:
             t_max,
             rng,
             self.step,
-            lambda st, ac: self.reward(st[:, 1:]),
+            lambda st, ac: self.reward(st[:, :-1], ac, st[:, 1:]),
             param_sampler=param_sampler,
             clip=self.clip_actions,
         )

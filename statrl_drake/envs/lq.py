@@ -88,8 +88,8 @@ class LinearQuadraticTask:
             raise ValueError(f"LinearQuadraticTask.gamma must be in (0, 1], got {self.gamma}")
 
     # --------------------------------------------------------------- dynamics
-    def reward(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """``r = -(q s^2 + c a^2)`` elementwise."""
+    def reward(self, states: np.ndarray, actions: np.ndarray, next_states=None) -> np.ndarray:
+        """``r(s, a, s') = -(q s^2 + c a^2)`` elementwise (``s'`` is not used)."""
         s, a = np.asarray(states, dtype=float), np.asarray(actions, dtype=float)
         return -(self.state_cost * s * s + self.action_cost * a * a)
 

@@ -8,7 +8,6 @@ It needs only the model's ``sample``: no learner, no physics engine.
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Callable
 
 import numpy as np
@@ -58,9 +57,9 @@ class ModelEnv:
     model
         A fitted model with ``sample(X (n, ds + da), rng) -> (n, ds)``.
     reward_fn
-        ``reward_fn(next_states (n, ds)) -> (n,)``, or a function of ``(states, actions,
-        next_states)`` if it has three required positional arguments: the known reward
-        ``r(s, a, s')`` (the book learns only the transition model).
+        ``reward_fn(states (n, ds), actions (n, da), next_states (n, ds)) -> (n,)``: the
+        known reward ``r(s, a, s')`` (the book learns only the transition model), the
+        ``reward`` method of every env.
     initial_sampler
         ``initial_sampler(n, rng) -> (n, ds)``: the start-state distribution.
     action_low, action_high
@@ -69,6 +68,10 @@ class ModelEnv:
     state_low, state_high
         Optional state box: sampled next states are projected onto it, so a model whose
         density leaks out of the box still gives states the task can be in.
+    project
+        Optional ``project(next_states (n, ds)) -> (n, ds)`` applied after the box, e.g.
+        wrapping angles back into their range (:meth:`DrakeEnv.model_env
+        <statrl_drake.drake.env.DrakeEnv.model_env>`).
 
     Random draws, in this order, all from the ``rng`` passed to :meth:`rollout`: the start
     states, the policy parameters, then per step the actions (stochastic policies only)
@@ -85,6 +88,7 @@ class ModelEnv:
         action_high=None,
         state_low=None,
         state_high=None,
+        project: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
         if not callable(getattr(model, "sample", None)):
             raise TypeError(f"model must have a sample(X, rng) method, got {type(model).__name__}")
@@ -101,7 +105,9 @@ class ModelEnv:
         self.state_low, self.state_high = check_box(
             "state_low", state_low, "state_high", state_high
         )
-        self._reward_arity = _arity(reward_fn)
+        if project is not None and not callable(project):
+            raise TypeError("project must be callable as project(next_states)")
+        self.project = project
 
     # ------------------------------------------------------------ one step
     def clip_actions(self, actions: np.ndarray) -> np.ndarray:
@@ -123,14 +129,17 @@ class ModelEnv:
             )
         if not np.all(np.isfinite(nxt)):
             raise ValueError("model.sample returned NaN or inf next states")
-        return clip_box(nxt, self.state_low, self.state_high)
+        nxt = clip_box(nxt, self.state_low, self.state_high)
+        return nxt if self.project is None else np.asarray(self.project(nxt), dtype=float)
 
     def reward(self, states, actions, next_states) -> np.ndarray:
-        if self._reward_arity == 3:
-            r = self.reward_fn(states, actions, next_states)
-        else:
-            r = self.reward_fn(next_states)
-        return np.asarray(r, dtype=float).reshape(-1)
+        """``(n,)`` rewards ``r(s, a, s')`` of a batch of transitions."""
+        r = np.asarray(self.reward_fn(states, actions, next_states), dtype=float).reshape(-1)
+        if r.shape[0] != np.shape(states)[0]:
+            raise ValueError(
+                f"reward_fn returned {r.shape[0]} rewards for {np.shape(states)[0]} transitions"
+            )
+        return r
 
     def episode_rewards(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """``(N, T)`` rewards of logged ``states (N, T+1, ds)`` and ``actions (N, T, da)``,
@@ -208,9 +217,12 @@ class ModelEnv:
     def like(cls, real_env, model) -> ModelEnv:
         """A ModelEnv for ``model`` with the reward, start states and boxes of ``real_env``.
 
-        ``real_env`` must have ``reward(next_states)`` and ``sample_initial_states(n, rng)``;
+        ``real_env.model_env(model)`` if the env has one (every Drake task does); else an env
+        with ``reward(s, a, s')`` and ``sample_initial_states(n, rng)``, whose
         ``action_low``/``action_high``/``state_low``/``state_high`` are used if present.
         """
+        if callable(getattr(real_env, "model_env", None)):
+            return real_env.model_env(model)
         for name in ("reward", "sample_initial_states"):
             if not callable(getattr(real_env, name, None)):
                 raise TypeError(f"real_env must have a {name} method to build a ModelEnv")
@@ -223,17 +235,3 @@ class ModelEnv:
                 for k in ("action_low", "action_high", "state_low", "state_high")
             ),
         )
-
-
-def _arity(fn) -> int:
-    """3 if ``fn`` takes ``(s, a, s')``, else 1 (a reward of the next state only)."""
-    try:
-        params = inspect.signature(fn).parameters.values()
-    except (TypeError, ValueError):
-        return 1
-    positional = [
-        p
-        for p in params
-        if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) and p.default is p.empty
-    ]
-    return 3 if len(positional) >= 3 else 1

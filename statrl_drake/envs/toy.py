@@ -75,8 +75,8 @@ class LinearToyTask:
 
     # --------------------------------------------------------------- dynamics
     @staticmethod
-    def reward(states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """``r = exp(-s^2/2 - a^2/2) + 1`` elementwise."""
+    def reward(states: np.ndarray, actions: np.ndarray, next_states=None) -> np.ndarray:
+        """``r(s, a, s') = exp(-s^2/2 - a^2/2) + 1`` elementwise (``s'`` is not used)."""
         s, a = np.asarray(states, dtype=float), np.asarray(actions, dtype=float)
         return np.exp(-0.5 * (s * s + a * a)) + 1.0
 
