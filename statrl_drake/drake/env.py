@@ -458,7 +458,7 @@ class DrakeEnv:
 
     def reward(
         self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray
-    def reward(self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray):
+    ) -> np.ndarray:
         """The scenario's reward ``r(s, a, s')`` of transitions given as observations.
 
         What a learned transition model needs (:meth:`model_env`): the reward computed from
