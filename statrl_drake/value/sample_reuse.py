@@ -11,7 +11,7 @@ behaviour policy (AIW, §4.2.3, and its many-policy form eq. 4.3):
 per-decision weighting (PIW). The flattening is chosen by importance-weighted
 cross-validation (IWCV, §4.3.1): ``K`` folds of whole episodes; for each candidate ``nu``
 fit on ``K - 1`` folds and score the held-out fold by its per-decision weighted
-(``nu = 1``) squared residual,
+(``nu = 1``) squared residual, ::
 
     G_IWCV = (1/K) sum_k (1/|rows of fold k|) sum_{rows of fold k} w_t (theta_k^T psi-hat - r)^2,
 
