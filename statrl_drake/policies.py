@@ -503,11 +503,45 @@ class DeterministicLinearPolicy(_LinearContinuous):
     stochastic = False
 
     def __init__(
-        self, features: StateFeatures, action_dim: int = 1, theta: np.ndarray | None = None
+        self,
+        features: StateFeatures,
+        action_dim: int = 1,
+        theta: np.ndarray | None = None,
+        action_scale=None,
     ) -> None:
         super().__init__(features, action_dim)
         self.n_params = self.n_basis * self.action_dim
         self.params = np.zeros(self.n_params) if theta is None else theta
+        self.action_scale = None
+        if action_scale is not None:
+            scale = np.broadcast_to(np.asarray(action_scale, dtype=float), (self.action_dim,))
+            if not np.all(np.isfinite(scale) & (scale > 0)):
+                raise ValueError(f"action_scale must be positive and finite, got {action_scale}")
+            self.action_scale = scale.copy()
+        """Optional ``(da,)`` factors: ``a = action_scale * theta^T phi(s)``, so that the
+        parameters are in units of each actuator's range (e.g. the half-widths of the box)."""
+
+    def mean(self, states: np.ndarray) -> np.ndarray:
+        a = super().mean(states)
+        return a if self.action_scale is None else a * self.action_scale
+
+    def _state(self) -> dict:
+        out = super()._state()
+        if self.action_scale is not None:
+            out["action_scale"] = self.action_scale
+        return out
+
+    @classmethod
+    def _from_state(cls, state: dict) -> DeterministicLinearPolicy:
+        policy = super()._from_state(state)
+        if "action_scale" in state:
+            policy = cls(
+                policy.features,
+                policy.action_dim,
+                policy.params,
+                state_array(state, "action_scale", (policy.action_dim,)),
+            )
+        return policy
 
     @property
     def params(self) -> np.ndarray:
@@ -536,7 +570,8 @@ class DeterministicLinearPolicy(_LinearContinuous):
                 f"params has shape {np.shape(params)}, expected ({m}, {self.n_params}) "
                 "(one parameter vector per state)"
             )
-        return np.einsum("mb,mbd->md", phi, p.reshape(m, self.n_basis, self.action_dim))
+        a = np.einsum("mb,mbd->md", phi, p.reshape(m, self.n_basis, self.action_dim))
+        return a if self.action_scale is None else a * self.action_scale
 
 
 # ------------------------------------------------------------------------ priors

@@ -14,6 +14,7 @@ import os
 import numpy as np
 
 from statrl_drake.drake.env import DrakeEnv
+from statrl_drake.drake.registry import register_task
 from statrl_drake.drake.rewards import StepData, register_reward
 from statrl_drake.drake.scenario import Scenario, load_scenario
 
@@ -86,6 +87,7 @@ def ball_batting_features():
     return StateActionCopy(FeatureConcat([kernel, ConstantFeature()]), 2)
 
 
+@register_task("ball_batting")
 class BallBatting(DrakeEnv):
     """Ball batting: drive a ball off its pin as far as possible (book §5.3, Fig. 5.6).
 

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from statrl_drake.drake.env import DrakeEnv
+from statrl_drake.drake.registry import register_task
 from statrl_drake.drake.rewards import StepData, register_reward
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.features import ConstantFeature, FeatureConcat, LinearStateFeatures
@@ -472,6 +473,7 @@ class HumanoidReach(DrakeEnv):
         return DeterministicLinearPolicy(features, self.action_dim, theta)
 
 
+@register_task("humanoid_2dof")
 class HumanoidReach2Dof(HumanoidReach):
     """Reaching with the right shoulder pitch and right elbow pitch only (§9.3.3.2).
 
@@ -496,6 +498,7 @@ class HumanoidReach2Dof(HumanoidReach):
     scenario_name = "humanoid_2dof"
 
 
+@register_task("humanoid_9dof")
 class HumanoidReach9Dof(HumanoidReach):
     """Reaching with all 9 upper-body joints (§9.3.3.3).
 
@@ -517,6 +520,7 @@ class HumanoidReach9Dof(HumanoidReach):
     scenario_name = "humanoid_9dof"
 
 
+@register_task("humanoid_4dof")
 class HumanoidReach4Dof(HumanoidReach):
     """Reaching with right shoulder pitch and roll, right elbow pitch and waist yaw: the
     4-joint robot of §11.3.2 (the other 5 joints welded at the start pose); see
@@ -525,6 +529,7 @@ class HumanoidReach4Dof(HumanoidReach):
     scenario_name = "humanoid_4dof"
 
 
+@register_task("humanoid_2dof_noisy")
 class HumanoidReach2DofNoisy(HumanoidReach2Dof):
     """:class:`HumanoidReach2Dof` with the noise and reward constants of §10.3.2.
 
@@ -538,6 +543,7 @@ class HumanoidReach2DofNoisy(HumanoidReach2Dof):
     scenario_name = "humanoid_2dof_noisy"
 
 
+@register_task("humanoid_9dof_noisy")
 class HumanoidReach9DofNoisy(HumanoidReach9Dof):
     """:class:`HumanoidReach9Dof` with the noise and reward constants of §10.3.2 (see
     :class:`HumanoidReach2DofNoisy`)."""

@@ -37,6 +37,7 @@ __all__ = [
     "register_reward",
     "get_reward",
     "cos_angle",
+    "quadratic",
     "mountain_car_goal",
     "acrobot_end_effector_height",
     "acrobot_height_reward",
@@ -188,9 +189,58 @@ def get_reward(name: str, params: Mapping[str, float]) -> Callable[[StepData], n
 
 
 @register_reward("cos_angle")
-def cos_angle(data: StepData, observation_index: float = 0) -> np.ndarray:
-    """``cos(phi')`` of the observed angle at ``observation_index``: the pendulum's §4.5.1."""
-    return np.cos(data.observations[..., int(observation_index)])
+def cos_angle(data: StepData, observation_index: float = 0, offset: float = 0.0) -> np.ndarray:
+    """``cos(phi' - offset)`` of the observed angle [rad] at ``observation_index``: the
+    pendulum's §4.5.1 (``offset = 0``: 1 at ``phi = 0``); ``offset = pi`` rewards the
+    angle ``pi`` (upright, for a pendulum whose zero hangs down)."""
+    phi = data.observations[..., int(observation_index)]
+    return np.cos(phi - offset) if offset else np.cos(phi)
+
+
+def _indexed(params: Mapping[str, float], prefix: str, size: int, where: str) -> dict[int, float]:
+    out = {}
+    for key, value in params.items():
+        if not key.startswith(prefix):
+            continue
+        tail = key[len(prefix) :]
+        if not tail.isdigit() or int(tail) >= size:
+            raise ValueError(f"{where}: {key!r}: expected {prefix}<k> with k an index below {size}")
+        if not np.isfinite(value):
+            raise ValueError(f"{where}: {key!r} must be finite, got {value}")
+        out[int(tail)] = float(value)
+    return out
+
+
+@register_reward("quadratic")
+def quadratic(data: StepData, **params: float) -> np.ndarray:
+    """``-sum_k w_k (s'_k - c_k)^2 - sum_j u_j a_j^2``: a weighted squared distance of the
+    next observation to a target, plus an action cost; the generic reward of a task of
+    one's own.
+
+    Parameters are given per entry: ``weight_<k>`` and ``target_<k>`` for observation entry
+    ``k`` (weight 0 and target 0 where not given), ``action_weight_<j>`` for actuator ``j``
+    (the command of the transition: a box action clipped, a discrete action's vector).
+    E.g. ``{weight_0: 1.0, target_0: 3.14159, weight_1: 0.1}``.
+    """
+    ds = data.observations.shape[-1]
+    da = len(data.command_joints)
+    known = ("weight_", "target_", "action_weight_")
+    unknown = [k for k in params if not k.startswith(known)]
+    if unknown:
+        raise ValueError(f"quadratic: unknown parameters {unknown}; expected {known} + index")
+    action = {k: v for k, v in params.items() if k.startswith("action_weight_")}
+    state = {k: v for k, v in params.items() if k not in action}
+    weights = _indexed(state, "weight_", ds, "quadratic")
+    targets = _indexed(state, "target_", ds, "quadratic")
+    costs = _indexed(action, "action_weight_", da, "quadratic")
+    r = np.zeros(data.observations.shape[:-1])
+    for k, w in weights.items():
+        r = r - w * (data.observations[..., k] - targets.get(k, 0.0)) ** 2
+    if costs:
+        commands = data.commands
+        for j, u in costs.items():
+            r = r - u * commands[..., j] ** 2
+    return r
 
 
 @register_reward("mountain_car_goal")

@@ -31,6 +31,7 @@ built (:func:`statrl_drake.drake.env.DrakeEnv`). Every error is a :class:`Scenar
 that names the file (:attr:`Scenario.origin`) and the field.
 """
 
+import copy
 import dataclasses
 import math
 import os
@@ -323,6 +324,20 @@ class Scenario:
         """The file this scenario was loaded from (its name if it was not loaded from one):
         what error messages about it name."""
         return self.__dict__.get("_origin") or self.name or "<scenario>"
+
+    def with_box_actions(self) -> "Scenario":
+        """A copy whose discrete action set becomes the box spanning it, per actuator
+        (``[min, max]`` of ``actions.values``): the same robot with continuous commands, for
+        the methods that need them (M-PGPE, the planners). ``noise_std`` stays, now part
+        of the recorded action as on any box. A box scenario is returned as a copy."""
+        out = copy.deepcopy(self)
+        if self.actions.kind == "discrete":
+            values = [list(v) for v in zip(*self.actions.values, strict=True)]
+            out.actions.kind = "box"
+            out.actions.low = [float(min(v)) for v in values]
+            out.actions.high = [float(max(v)) for v in values]
+            out.actions.values = []
+        return out
 
     def validate(self, origin: str = "<scenario>") -> "Scenario":
         """Check the values against each other; raise :class:`ScenarioError` naming the field."""

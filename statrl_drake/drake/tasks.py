@@ -14,13 +14,12 @@ name                     class                                       book
 ``humanoid_9dof_noisy``  :class:`~.humanoid.HumanoidReach9DofNoisy`  §10.3.2.3 (Figs. 10.11-10.13)
 =======================  ==========================================  =============================
 
-Each is a :class:`~statrl_drake.drake.env.DrakeEnv` on ``systems/<name>.yaml``; pass another
+Each is a :class:`~statrl_drake.drake.env.DrakeEnv` on ``systems/<name>.yaml``, registered
+where it is defined (:func:`~statrl_drake.drake.registry.register_task`); pass another
 scenario (a path or a modified :class:`~statrl_drake.drake.scenario.Scenario`) to vary it.
 """
 
 from __future__ import annotations
-
-import os
 
 import numpy as np
 
@@ -33,8 +32,8 @@ from statrl_drake.drake.humanoid import (
     HumanoidReach9Dof,
     HumanoidReach9DofNoisy,
 )
+from statrl_drake.drake.registry import TASKS, ScenarioTask, register_task
 from statrl_drake.drake.rewards import acrobot_end_effector_height
-from statrl_drake.drake.scenario import Scenario, load_scenario
 
 __all__ = [
     "CartPoleSwingUp",
@@ -51,19 +50,8 @@ __all__ = [
 ]
 
 
-class _Task(DrakeEnv):
-    scenario_name: str
-    recording_scroll_joint: str | None = None
-    """An unbounded slider that Meshcat recordings hold at 0, scrolling the track under it
-    (:func:`statrl_drake.drake.meshcat.record`); None for tasks that stay in view."""
-
-    def __init__(self, scenario: Scenario | str | os.PathLike | None = None, **kwargs) -> None:
-        super().__init__(
-            load_scenario(self.scenario_name) if scenario is None else scenario, **kwargs
-        )
-
-
-class CartPoleSwingUp(_Task):
+@register_task("cartpole")
+class CartPoleSwingUp(ScenarioTask):
     """Swing-up inverted pendulum on a cart, a MultibodyPlant (book §4.5.1).
 
     **Observation.** ``(phi, phidot)``: the pole angle [rad] wrapped to ``[0, 2 pi)``, ``0``
@@ -98,7 +86,8 @@ class CartPoleSwingUp(_Task):
     """Meshcat recordings keep the cart in view and scroll the track (see ``record``)."""
 
 
-class MountainCar(_Task):
+@register_task("mountain_car")
+class MountainCar(ScenarioTask):
     """Mountain car, the book's difference equation as a Drake LeafSystem (§4.5.2).
 
     **Observation.** ``(x, xdot)`` [m, m/s], in the box ``[-1.2, 0.5] x [-1.5, 1.5]``.
@@ -123,7 +112,8 @@ class MountainCar(_Task):
     scenario_name = "mountain_car"
 
 
-class Acrobot(_Task):
+@register_task("acrobot")
+class Acrobot(ScenarioTask):
     """Acrobot: two links under a bar, only the second joint driven (book §6.3).
 
     **Observation.** ``(theta1, theta2, theta1dot, theta2dot)``: shoulder and elbow angles
@@ -190,21 +180,13 @@ class Acrobot(_Task):
         )
 
 
-TASKS: dict[str, type[DrakeEnv]] = {
-    "cartpole": CartPoleSwingUp,
-    "mountain_car": MountainCar,
-    "acrobot": Acrobot,
-    "ball_batting": BallBatting,
-    "humanoid_2dof": HumanoidReach2Dof,
-    "humanoid_9dof": HumanoidReach9Dof,
-    "humanoid_4dof": HumanoidReach4Dof,
-    "humanoid_2dof_noisy": HumanoidReach2DofNoisy,
-    "humanoid_9dof_noisy": HumanoidReach9DofNoisy,
-}
-
-
 def make_env(name: str, **kwargs) -> DrakeEnv:
-    """The Drake env of a task name (a key of :data:`TASKS`, e.g. ``cartpole``)."""
+    """The Drake env of a task name (a key of :data:`TASKS`, e.g. ``cartpole``).
+
+    :data:`TASKS` holds every task registered with
+    :func:`~statrl_drake.drake.registry.register_task`; a scenario file of one's own needs
+    no registration: ``DrakeEnv.from_yaml(path)``.
+    """
     if name not in TASKS:
         raise ValueError(f"unknown Drake task {name!r}; available: {sorted(TASKS)}")
     return TASKS[name](**kwargs)

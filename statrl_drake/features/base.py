@@ -134,30 +134,57 @@ class GaussianKernel(StateFeatures):
 
 class LinearStateFeatures(StateFeatures):
     """The linear basis ``phi(s) = s`` (``n_features = ds``), used with the toy and LQ tasks
-    (§7.2.3, §7.3.2, §9.2.3) and the humanoid (§9.3.3.1).
+    (§7.2.3, §7.3.2, §9.2.3) and the humanoid (§9.3.3.1); optionally standardised,
+    ``phi(s) = (s - offset) / scale`` (a robot of one's own, whose coordinates have
+    different units and ranges).
 
     >>> LinearStateFeatures(2)([[1.0, 2.0]])
     array([[1., 2.]])
+    >>> LinearStateFeatures(2, offset=[1.0, 0.0], scale=[2.0, 4.0])([[3.0, 2.0]])
+    array([[1. , 0.5]])
     """
 
-    def __init__(self, state_dim: int = 1) -> None:
+    def __init__(self, state_dim: int = 1, offset=None, scale=None) -> None:
         if isinstance(state_dim, bool) or int(state_dim) != state_dim or state_dim < 1:
             raise ValueError(f"state_dim must be a positive integer, got {state_dim}")
         self.state_dim = int(state_dim)
         self.n_features = self.state_dim
+        self.offset = None if offset is None else self._vector("offset", offset)
+        self.scale = None if scale is None else self._vector("scale", scale)
+        if self.scale is not None and np.any(self.scale <= 0):
+            raise ValueError(f"scale must be positive, got {self.scale}")
+
+    def _vector(self, name: str, value) -> np.ndarray:
+        v = np.broadcast_to(np.asarray(value, dtype=float), (self.state_dim,)).copy()
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must be finite, got {value!r}")
+        return v
 
     def __call__(self, states: np.ndarray) -> np.ndarray:
-        return as_state_batch(states, self.state_dim).copy()
+        x = as_state_batch(states, self.state_dim).copy()
+        if self.offset is not None:
+            x -= self.offset
+        if self.scale is not None:
+            x /= self.scale
+        return x
 
     def _state(self) -> dict:
-        return {"state_dim": self.state_dim}
+        out: dict = {"state_dim": self.state_dim}
+        if self.offset is not None:
+            out["offset"] = self.offset
+        if self.scale is not None:
+            out["scale"] = self.scale
+        return out
 
     @classmethod
     def _from_state(cls, state: dict) -> LinearStateFeatures:
-        return cls(state_number(state, "state_dim", integer=True))
+        dim = state_number(state, "state_dim", integer=True)
+        extra = {k: state_array(state, k, (dim,)) for k in ("offset", "scale") if k in state}
+        return cls(dim, **extra)
 
     def __repr__(self) -> str:
-        return f"LinearStateFeatures(state_dim={self.state_dim})"
+        standardised = ", standardised" if self.offset is not None or self.scale is not None else ""
+        return f"LinearStateFeatures(state_dim={self.state_dim}{standardised})"
 
 
 class ConstantFeature(StateFeatures):
