@@ -85,6 +85,20 @@ class LSCDE(DensityMixin, Saveable):
         smallest candidates; the log loss charges the missed points ``-log p-hat``.
     random_state : int or numpy.random.Generator, optional
         Seeds the centre subsample and the fold split.
+    sampler : {"exact", "truncated"}
+        How :meth:`sample` picks the mixture component. ``"exact"``: from every active
+        centre's float32 weight (the sampler of version 0.2). ``"truncated"``: from the
+        centres whose weight is at least ``sampler_tol / B_active`` times the row's largest
+        (found from the same float32 log-weights, so no exponential, cumulative sum or
+        categorical search is spent on the others). Each dropped centre weighs less than
+        ``sampler_tol / B_active`` of the kept mass, so the mass dropped from a row, which
+        is exactly the total variation distance between the truncated and the exact
+        component distribution (and so between the two distributions of the draw
+        ``y | x``), is at most ``sampler_tol``; :meth:`sample_components` returns the
+        bound of every row. Over a model rollout of ``T`` steps the distance between the
+        two trajectory distributions is at most ``T * sampler_tol``.
+    sampler_tol : float
+        The truncated sampler's bound on the dropped mass per row, in ``(0, 1)``.
 
     Attributes
     ----------
@@ -140,6 +154,8 @@ class LSCDE(DensityMixin, Saveable):
         sigma_y: float | None = None,
         sigmas_y=None,
         standardize: bool = True,
+        sampler: str = "exact",
+        sampler_tol: float = 1e-4,
     ) -> None:
         self.n_centers = n_centers
         self.sigma = sigma
@@ -153,6 +169,8 @@ class LSCDE(DensityMixin, Saveable):
         self.sigma_y = sigma_y
         self.sigmas_y = sigmas_y
         self.standardize = standardize
+        self.sampler = sampler
+        self.sampler_tol = sampler_tol
 
     # ------------------------------------------------------------------ fitting
     def fit(self, X, Y) -> LSCDE:
@@ -190,6 +208,7 @@ class LSCDE(DensityMixin, Saveable):
             raise ValueError(f"widths must be 'shared' or 'separate', got {self.widths!r}")
         if self.widths == "shared" and (self.sigma_y is not None or self.sigmas_y is not None):
             raise ValueError("sigma_y/sigmas_y need widths='separate'")
+        self._check_sampler()
         n = X.shape[0]
         rng = np.random.default_rng(self.random_state)
         if self.n_centers is not None and int(self.n_centers) < 1:
@@ -271,7 +290,10 @@ class LSCDE(DensityMixin, Saveable):
 
     @classmethod
     def _from_state(cls, state: dict) -> LSCDE:
-        est = cls(**state["params"])
+        # files written before the sampler option sampled exactly: they load as they were
+        params = {"sampler": "exact", **state["params"]}
+        est = cls(**params)
+        est._check_sampler()
         fitted = state["fitted"]
         if not fitted:
             return est
@@ -439,18 +461,14 @@ class LSCDE(DensityMixin, Saveable):
     def sample(self, X, rng=None) -> np.ndarray:
         """Draw ``y ~ p-hat(y | x_i)`` for each row of ``X`` (§10.1.3: sampling is direct).
 
-        Picks centre ``l`` with probability ``w_l(x) ∝ alpha_l K_x(x)_l``, draws
+        Picks centre ``l`` with probability ``w_l(x) ∝ alpha_l K_x(x)_l``
+        (:meth:`sample_components`, by the ``sampler`` chosen), draws
         ``y_s = v_l + sigma_y eps`` with ``eps ~ N(0, I)`` and returns
-        ``y_mean_ + y_scale_ * y_s``.
-
-        The weights are computed in float32 from one matrix product with ``sample_coef_``
-        (``||x - u||^2 = ||x||^2 - 2 x.u + ||u||^2``), in row chunks small enough to stay
-        in cache, over the active centres only. The centre is drawn by inverting the
-        cumulative weights in two levels: a block of 64 centres from the block sums, then
-        a centre inside the block. A row whose weights all underflow in float32 (an ``x``
-        far from every centre) is redone in float64 log space, so every row gets a valid
-        draw. Random numbers used, in order: ``rng.random(n)`` (the centre), then
-        ``rng.standard_normal((n, dy))``; the same seed gives the same samples.
+        ``y_mean_ + y_scale_ * y_s``. Random numbers used, in order: ``rng.random(n)``
+        (the centre), then ``rng.standard_normal((n, dy))``; the same seed gives the same
+        samples, and both samplers read the same numbers (with one seed their draws differ
+        only in the rows where truncation moved the pick, at most ``sampler_tol`` of them
+        in expectation).
 
         Parameters
         ----------
@@ -462,11 +480,57 @@ class LSCDE(DensityMixin, Saveable):
         ndarray (n, dy)
         """
         rng = np.random.default_rng(rng)
+        pick, _ = self.sample_components(X, rng)
+        v = self.active_centers_y_[pick]
+        ys = v + self.sigma_y_ * rng.standard_normal(v.shape)
+        return self.y_mean_ + self.y_scale_ * ys
+
+    def sample_components(self, X, rng=None) -> tuple[np.ndarray, np.ndarray]:
+        """The mixture component of each row's draw and the bound on the mass dropped.
+
+        ``"exact"``: the weights are computed in float32 from one matrix product with
+        ``sample_coef_`` (``||x - u||^2 = ||x||^2 - 2 x.u + ||u||^2``), in row chunks small
+        enough to stay in cache, over the active centres only. The centre is drawn by
+        inverting the cumulative weights in two levels: a block of 64 centres from the
+        block sums, then a centre inside the block.
+
+        ``"truncated"``: the same float32 log-weights ``z_l`` (the matrix product is the
+        whole cost that remains), in larger chunks; a centre is kept when
+        ``z_l >= max_l' z_l' + log(sampler_tol / B_active)``, and only the kept ones are
+        exponentiated and searched. The bound returned for a row is
+        ``(B_active - kept) * sampler_tol / B_active * exp(max z) / sum_kept exp(z)``,
+        at least the dropped mass (the total variation distance to the exact component
+        distribution) and at most ``sampler_tol``.
+
+        With either sampler a row whose weights all underflow in float32 (largest weight
+        under 1e-20: an ``x`` far from every centre) is redone exactly in float64 log space
+        (its bound is 0), so every row gets a valid draw. Uses ``rng.random(n)``.
+
+        Parameters
+        ----------
+        X : array_like (n, dx)
+        rng : numpy.random.Generator or seed
+
+        Returns
+        -------
+        pick : ndarray of int (n,)
+            Indices into the active centres (``active_centers_y_``, ``active_``).
+        dropped : ndarray (n,)
+            The bound on each row's dropped mass (zeros with ``sampler="exact"``).
+        """
+        rng = np.random.default_rng(rng)
         _check_fitted(self, "alpha_")
+        self._check_sampler()
         X = check_x(X, self.centers_x_.shape[1])
         xs = (X - self.x_mean_) / self.x_scale_
         u = rng.random(xs.shape[0])
-        pick, lost = _draw_centres(xs, self.sample_coef_, self.active_.size, u)
+        if self.sampler == "exact":
+            pick, lost = _draw_centres(xs, self.sample_coef_, self.active_.size, u)
+            dropped = np.zeros(xs.shape[0])
+        else:
+            pick, dropped, lost = _draw_truncated(
+                xs, self.sample_coef_, self.active_.size, u, float(self.sampler_tol)
+            )
         if lost.size:
             log_w = log_mixture_weights(
                 -sq_dist(xs[lost], self.active_centers_x_) / (2.0 * self.sigma_**2),
@@ -474,9 +538,15 @@ class LSCDE(DensityMixin, Saveable):
             )
             w = np.exp(log_w)
             pick[lost] = _inverse_cdf(w, u[lost] * w.sum(1))
-        v = self.active_centers_y_[pick]
-        ys = v + self.sigma_y_ * rng.standard_normal(v.shape)
-        return self.y_mean_ + self.y_scale_ * ys
+            dropped[lost] = 0.0
+        return pick, dropped
+
+    def _check_sampler(self) -> None:
+        if self.sampler not in _SAMPLERS:
+            raise ValueError(f"sampler must be one of {_SAMPLERS}, got {self.sampler!r}")
+        tol = self.sampler_tol
+        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0 < tol < 1:
+            raise ValueError(f"sampler_tol must be a number in (0, 1), got {tol!r}")
 
     def _standardise_y(self, Y, n: int) -> np.ndarray:
         Y = check_x(Y, self.centers_y_.shape[1], name="Y")
@@ -556,6 +626,67 @@ def _draw_centres(xs: np.ndarray, coef: np.ndarray, n_real: int, u: np.ndarray):
             lost.append(start + bad)
     lost = np.concatenate(lost) if lost else np.empty(0, dtype=np.intp)
     return pick, lost
+
+
+_SAMPLERS = ("exact", "truncated")
+"""The values of ``LSCDE(sampler=...)``."""
+_TRUNCATED_CHUNK_ELEMENTS = 1 << 20
+"""Float32 log-weights per row chunk of the truncated draw (4 MiB): after the matrix
+product each is read twice (maximum, comparison), so a chunk need not stay in L2 cache,
+and the product is faster on more rows at once."""
+_LOG_UNDERFLOW = float(np.log(_UNDERFLOW))
+
+
+def _draw_truncated(xs, coef: np.ndarray, n_real: int, u: np.ndarray, tol: float):
+    """Inverse-CDF draw of one centre per row from the centres whose float32 weight
+    ``exp([x, |x|^2, 1] C)`` is at least ``tol / n_real`` times the row's largest.
+
+    Returns the picks, the bound on each row's dropped mass (see
+    :meth:`LSCDE.sample_components`) and the rows whose largest weight is under
+    ``_UNDERFLOW`` (to be redone in float64; their picks and bounds are placeholders).
+    Padding columns (``-1e30``) are never kept.
+    """
+    n = xs.shape[0]
+    width = coef.shape[1]
+    xa = np.empty((n, coef.shape[0]), dtype=np.float32)
+    xa[:, :-2] = xs
+    xa[:, -2] = (xs**2).sum(1)
+    xa[:, -1] = 1.0
+    log_cut = np.float32(np.log(tol / n_real))
+    chunk = max(1, min(n, _TRUNCATED_CHUNK_ELEMENTS // width))
+    buf = np.empty((chunk, width), dtype=np.float32)
+    pick = np.zeros(n, dtype=np.intp)
+    dropped = np.zeros(n)
+    lost = []
+    for start in range(0, n, chunk):
+        stop = min(n, start + chunk)
+        m = stop - start
+        z = buf[:m]
+        np.matmul(xa[start:stop], coef, out=z)
+        top = z.max(axis=1)
+        keep = np.flatnonzero(z >= (top + log_cut)[:, None])  # row by row, ascending
+        ends = np.searchsorted(keep, np.arange(1, m + 1) * width)
+        counts = np.diff(ends, prepend=0)
+        # each row's weights relative to its largest, so every row's sum is >= 1 and the
+        # float64 cumulative sum over the chunk resolves the smallest kept weight
+        w = z.ravel()[keep]
+        w -= np.repeat(top, counts)
+        np.exp(w, out=w)
+        cdf = np.cumsum(w, dtype=np.float64)
+        hi = cdf[ends - 1]
+        lo = np.concatenate(([0.0], hi[:-1]))
+        total = hi - lo
+        # the first kept centre whose cumulative weight exceeds the target: never one
+        # of the previous row, never a zero weight; rounding past the row's end falls
+        # back to its last kept centre
+        pos = np.minimum(np.searchsorted(cdf, lo + u[start:stop] * total, side="right"), ends - 1)
+        pick[start:stop] = keep[pos] - np.arange(m) * width
+        dropped[start:stop] = (n_real - counts) * (tol / n_real) / total
+        bad = np.flatnonzero(~(top >= _LOG_UNDERFLOW))
+        if bad.size:
+            lost.append(start + bad)
+    lost = np.concatenate(lost) if lost else np.empty(0, dtype=np.intp)
+    return pick, dropped, lost
 
 
 def _inverse_cdf(w: np.ndarray, target: np.ndarray) -> np.ndarray:
