@@ -219,8 +219,8 @@ def m_pgpe(
     ----------
     real_env
         The real system: ``rollout(policy, n, horizon, rng, param_sampler=...)``, plus
-        ``reward(next_states)``, ``sample_initial_states(n, rng)`` and optionally the boxes
-        (:meth:`ModelEnv.like`).
+        ``model_env(model)`` (every Drake task), or ``reward(s, a, s')``,
+        ``sample_initial_states(n, rng)`` and optionally the boxes (:meth:`ModelEnv.like`).
     model
         A transition model (``fit``/``sample``). A clone of it is fitted and returned as
         ``result.model``: a deep copy, so any model or wrapper of one is cloned with its
@@ -297,13 +297,17 @@ def m_pgpe(
 
     prior = prior.copy()
     test_rng = rng.spawn(1)[0] if test_episodes else None
+    model = copy.deepcopy(model)  # a wrapper may forward get_params to what it wraps
+    # The model env first: a task without a reward on observations fails before any real
+    # episode is spent (the model is fitted in place below).
+    sim = ModelEnv.like(real_env, model) if model_env is None else model_env(model)
     if real_episodes is None:
         real = _collect(real_env, policy, prior, collection, budget, horizon, rng, random_policy)
     else:
         real = real_episodes
-    model = copy.deepcopy(model)  # a wrapper may forward get_params to what it wraps
-    model.fit(*collect_transitions(real))
-    sim = ModelEnv.like(real_env, model) if model_env is None else model_env(model)
+    fitted = model.fit(*collect_transitions(real))
+    if fitted is not model:
+        raise TypeError(f"{type(model).__name__}.fit must return self (the fitted model)")
     artificial = sim
     if rollout == "drake":
         # Imported here: the learners do not depend on Drake unless asked to.

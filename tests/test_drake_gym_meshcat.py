@@ -6,25 +6,36 @@ import numpy as np
 import pytest
 
 from statrl_drake.drake.meshcat import embedded_commands, external_script_urls, record
-from statrl_drake.drake.tasks import make_env
+from statrl_drake.drake.tasks import TASKS, make_env
+from statrl_drake.model_based import UniformBoxPolicy
 from statrl_drake.policies import UniformPolicy
 
 gymnasium = pytest.importorskip("gymnasium")
 
-TASKS = ("cartpole", "mountain_car", "acrobot")
+
+def _random_policy(env):
+    if env.discrete:
+        return UniformPolicy(env.n_actions)
+    return UniformBoxPolicy(env.action_low, env.action_high)
 
 
 @pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value")
-@pytest.mark.parametrize("name", TASKS)
+@pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")
+@pytest.mark.parametrize("name", list(TASKS))
 def test_gym_env_passes_check_env(name):
-    """check_env passes; its only remarks are the unbounded velocity entries."""
+    """Every registered task: check_env passes (its only remarks are the unbounded velocity
+    entries), with the task's action space."""
     from gymnasium.utils.env_checker import check_env
 
     from statrl_drake.drake.gym import make_gym_env
 
     env = make_gym_env(name, max_episode_steps=None)
     check_env(env, skip_render_check=True)
-    assert env.action_space == gymnasium.spaces.Discrete(3)
+    task = make_env(name)
+    if task.discrete:
+        assert env.action_space == gymnasium.spaces.Discrete(task.n_actions)
+    else:
+        assert env.action_space.shape == (task.action_dim,)
 
 
 def test_gym_episode_matches_the_rollout_reward_and_truncates():
@@ -67,18 +78,20 @@ def _open_ports(ports) -> set[int]:
     return found
 
 
-@pytest.mark.parametrize("name", ["cartpole", "mountain_car"])
+@pytest.mark.parametrize("name", list(TASKS))
 def test_meshcat_recording_is_self_contained_and_leaves_no_port(tmp_path, name):
     ports = range(7000, 7020)
     before = _open_ports(ports)
-    path = record(make_env(name), UniformPolicy(3), tmp_path / f"{name}.html", seed=0, horizon=20)
+    env = make_env(name)
+    horizon = min(20, env.horizon)
+    path = record(env, _random_policy(env), tmp_path / f"{name}.html", seed=0, horizon=horizon)
     html = path.read_text()
     assert html.lstrip().lower().startswith("<!doctype html") or "<html" in html[:500].lower()
     assert external_script_urls(html) == []
     commands = embedded_commands(html)
     animations = [c for c in commands if b"set_animation" in c]
     assert len(animations) == 1
-    assert len(animations[0]) > 2000  # keyframes of 20 control steps, not an empty clip
+    assert len(animations[0]) > 1000  # keyframes of the control steps, not an empty clip
     assert _open_ports(ports) <= before
 
 
