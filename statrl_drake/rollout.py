@@ -28,6 +28,7 @@ import numpy as np
 from statrl_drake.data import Episodes
 
 __all__ = [
+    "Env",
     "FixedSamples",
     "FunctionSampler",
     "Sampler",
@@ -35,10 +36,32 @@ __all__ = [
     "check_rng",
     "check_sampler",
     "draw_one",
+    "episode_params",
     "draw_params",
     "rollout_batched",
     "start_states_1d",
 ]
+
+
+class Env(Protocol):
+    """The one environment protocol, numpy and Drake tasks alike.
+
+    ``rollout(policy, n_episodes, horizon, rng, *, initial_states=None, param_sampler=None)
+    -> Episodes`` runs ``n_episodes`` episodes of ``horizon`` steps (``initial_states``: one
+    start state per episode given outright; ``param_sampler``: a :class:`Sampler` of one
+    policy parameter vector per episode, for policies with ``sample_with_params``), and
+    ``sample_initial_states(n, rng) -> (n, ds)`` draws start states (in observation space).
+    Tasks for model-based learning also have the reward ``reward(s, a, s')`` and, for
+    Drake tasks, ``model_env(model)``. A Drake env's ``initial_states`` are plant states
+    ``[q; v]`` (an observation need not determine the plant's state).
+    """
+
+    def rollout(
+        self, policy, n_episodes: int, horizon: int, rng: np.random.Generator, *,
+        initial_states=None, param_sampler=None,
+    ) -> Episodes: ...  # fmt: skip
+
+    def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
 
 
 @runtime_checkable
@@ -147,6 +170,18 @@ def draw_params(param_sampler, n: int, rng: np.random.Generator, name: str = "pa
     return thetas
 
 
+def episode_params(policy, param_sampler, n: int, rng: np.random.Generator):
+    """``(n, B)`` per-episode parameters drawn from ``param_sampler`` for a batched rollout
+    (``None`` without a sampler); the policy must act with them, ``sample_with_params``."""
+    if param_sampler is None:
+        return None
+    if not callable(getattr(policy, "sample_with_params", None)):
+        raise TypeError(
+            f"param_sampler needs a policy with sample_with_params, got {type(policy).__name__}"
+        )
+    return draw_params(param_sampler, n, rng)
+
+
 def draw_one(sampler, rng: np.random.Generator, name: str = "param_sampler") -> np.ndarray:
     """One row ``sampler.sample(1, rng)[0]``: what a Drake env draws per episode."""
     return draw_params(sampler, 1, rng, name)[0]
@@ -173,13 +208,7 @@ def rollout_batched(
     once after the loop.
     """
     n = s0.shape[0]
-    thetas = None
-    if param_sampler is not None:
-        if not hasattr(policy, "sample_with_params"):
-            raise TypeError(
-                f"param_sampler needs a policy with sample_with_params, got {type(policy).__name__}"
-            )
-        thetas = draw_params(param_sampler, n, rng)
+    thetas = episode_params(policy, param_sampler, n, rng)
     log_prob = getattr(policy, "log_prob", None)
     if thetas is not None or not getattr(policy, "stochastic", True):
         log_prob = None

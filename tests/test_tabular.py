@@ -243,7 +243,9 @@ def test_policy_evaluation_matches_monte_carlo(chain5: TabularMDP) -> None:
     v, _ = chain5.policy_evaluation(policy)
     n_per_state, horizon = 400, 150  # gamma^150 / (1 - gamma) < 2e-6: truncation is negligible
     starts = np.repeat(chain5.state_labels, n_per_state)
-    ep = chain5.rollout(policy, starts.size, horizon, np.random.default_rng(11), starts)
+    ep = chain5.rollout(
+        policy, starts.size, horizon, np.random.default_rng(11), initial_states=starts
+    )
     returns = ep.returns(chain5.gamma).reshape(chain5.n_states, n_per_state)
     mean = returns.mean(axis=1)
     stderr = returns.std(axis=1, ddof=1) / np.sqrt(n_per_state)

@@ -49,7 +49,9 @@ class FreeEnv:
     def __init__(self, b: int, seed: int = 0) -> None:
         self.target = np.random.default_rng(seed).normal(size=b)
 
-    def rollout(self, policy, n_episodes, horizon, rng, param_sampler=None) -> Episodes:
+    def rollout(
+        self, policy, n_episodes, horizon, rng, *, initial_states=None, param_sampler=None
+    ) -> Episodes:
         thetas = param_sampler.sample(n_episodes, rng)
         r = -np.mean((thetas - self.target) ** 2, axis=1) + 0.01 * rng.normal(size=n_episodes)
         return Episodes(
@@ -67,7 +69,13 @@ def update_cost(n_iterations: int, n_episodes: int, last: int) -> dict:
     rollout = []
     for _ in range(50):
         t0 = time.perf_counter()
-        env.rollout(policy, n_episodes, 1, np.random.default_rng(0), GaussianPrior(np.zeros(B)))
+        env.rollout(
+            policy,
+            n_episodes,
+            1,
+            np.random.default_rng(0),
+            param_sampler=GaussianPrior(np.zeros(B)),
+        )
         rollout.append(time.perf_counter() - t0)
     out = {"free_rollout": float(np.median(rollout))}
     variants = {

@@ -276,6 +276,7 @@ class ModelDiagram:
         n_episodes: int,
         horizon: int,
         rng: np.random.Generator,
+        *,
         initial_states: np.ndarray | None = None,
         param_sampler=None,
     ) -> Episodes:

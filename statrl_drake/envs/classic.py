@@ -20,7 +20,7 @@ import numpy as np
 
 from statrl_drake.data import Episodes
 from statrl_drake.features.base import GaussianKernel, StateActionCopy, gaussian_grid_centers
-from statrl_drake.rollout import check_rng
+from statrl_drake.rollout import check_rng, episode_params
 
 __all__ = [
     "PendulumParams",
@@ -400,7 +400,9 @@ class _BookTask:
         n_episodes: int,
         horizon: int,
         rng: np.random.Generator,
+        *,
         initial_states: np.ndarray | None = None,
+        param_sampler=None,
     ) -> Episodes:
         """Run ``n_episodes`` episodes of ``horizon`` steps at once.
 
@@ -420,6 +422,10 @@ class _BookTask:
             The generator drawing start states and actions.
         initial_states:
             Optional ``(N, 2)`` start states, overriding :meth:`sample_initial_states`.
+        param_sampler:
+            Optional :class:`~statrl_drake.rollout.Sampler` of one parameter vector per
+            episode (drawn after the start states), for a policy with
+            ``sample_with_params``; stored in ``policy_params``.
         """
         check_rng(rng)
         n, t_max = _check_count("n_episodes", n_episodes), _check_count("horizon", horizon)
@@ -436,11 +442,15 @@ class _BookTask:
         states[:, 0] = s0
         actions = np.empty((n, t_max, 1), dtype=float if self.continuous else np.int64)
         rewards = np.empty((n, t_max))
-        log_prob = getattr(policy, "log_prob", None)
+        thetas = episode_params(policy, param_sampler, n, rng)
+        log_prob = getattr(policy, "log_prob", None) if thetas is None else None
         logp = np.empty((n, t_max)) if log_prob is not None else None
         for t in range(t_max):
             s = states[:, t]
-            a = np.asarray(policy.sample(s, rng))
+            if thetas is None:
+                a = np.asarray(policy.sample(s, rng))
+            else:
+                a = np.asarray(policy.sample_with_params(s, thetas))
             forces = self.forces_of(a)
             if forces.shape != (n,):
                 raise ValueError(f"policy.sample returned shape {a.shape}, expected ({n}, ...)")
@@ -452,7 +462,10 @@ class _BookTask:
                     logp = None
             states[:, t + 1] = self.dynamics(s, forces)
             rewards[:, t] = self.reward(s, a, states[:, t + 1])
-        return Episodes(states, actions, rewards, n_actions=self.n_actions, logp_behavior=logp)
+        return Episodes(
+            states, actions, rewards, n_actions=self.n_actions, logp_behavior=logp,
+            policy_params=thetas,
+        )  # fmt: skip
 
     def _check_policy(self, policy) -> None:
         if not callable(getattr(policy, "sample", None)):

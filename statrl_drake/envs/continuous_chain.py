@@ -145,6 +145,7 @@ class ContinuousChainWalk:
         n_episodes: int,
         horizon: int | None,
         rng: np.random.Generator,
+        *,
         initial_states: np.ndarray | None = None,
         param_sampler: ParamSampler | None = None,
     ) -> Episodes:

@@ -114,6 +114,7 @@ class LinearQuadraticTask:
         n_episodes: int,
         horizon: int,
         rng: np.random.Generator,
+        *,
         initial_states: np.ndarray | None = None,
         param_sampler: ParamSampler | None = None,
     ) -> Episodes:

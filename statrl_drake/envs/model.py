@@ -174,6 +174,7 @@ class ModelEnv:
         n_episodes: int,
         horizon: int,
         rng: np.random.Generator,
+        *,
         initial_states: np.ndarray | None = None,
         param_sampler=None,
     ) -> Episodes:

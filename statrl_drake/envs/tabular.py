@@ -22,6 +22,7 @@ import numpy as np
 from statrl_drake.data import Episodes, as_action_indices
 from statrl_drake.features.base import as_state_batch
 from statrl_drake.policies import DiscretePolicy
+from statrl_drake.rollout import episode_params
 
 __all__ = ["TabularMDP", "PolicyLike"]
 
@@ -333,16 +334,21 @@ class TabularMDP:
         return float(self.initial @ v)
 
     # --------------------------------------------------------------- sampling
-    def sample_initial(self, n: int, rng: np.random.Generator) -> np.ndarray:
+    def sample_initial_indices(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` initial-state indices drawn from ``p0`` (zero-based), shape ``(n,)``."""
         u = _as_generator(rng).random(int(n))
         return np.searchsorted(self._p0_cdf, u, side="right")
+
+    def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``(n, 1)`` start-state labels drawn from ``p0`` (the draws of
+        :meth:`sample_initial_indices`)."""
+        return self.state_labels[self.sample_initial_indices(n, rng)][:, None]
 
     def _initial_indices(
         self, initial_states: np.ndarray | float | None, n: int, rng: np.random.Generator
     ) -> np.ndarray:
         if initial_states is None:
-            return self.sample_initial(n, rng)
+            return self.sample_initial_indices(n, rng)
         labels = np.asarray(initial_states, dtype=float)
         if labels.ndim == 0:
             labels = np.full(n, float(labels))
@@ -358,7 +364,9 @@ class TabularMDP:
         n_episodes: int,
         horizon: int,
         rng: np.random.Generator,
+        *,
         initial_states: np.ndarray | float | None = None,
+        param_sampler=None,
     ) -> Episodes:
         """Collect ``n_episodes`` episodes of ``horizon`` steps (the procedure of fig. 1.11).
 
@@ -377,6 +385,10 @@ class TabularMDP:
         initial_states:
             Optional start labels: one label for all episodes or ``(N,)`` labels. ``None``
             draws them from ``p0``.
+        param_sampler:
+            Optional :class:`~statrl_drake.rollout.Sampler` of one parameter vector per
+            episode (drawn after the start states), for a policy with
+            ``sample_with_params``; stored in ``policy_params``.
         """
         rng = _as_generator(rng)
         self._check_policy(policy)
@@ -390,10 +402,15 @@ class TabularMDP:
         logp = np.empty((n, t_max))
         has_logp = True
         idx[:, 0] = self._initial_indices(initial_states, n, rng)
+        thetas = episode_params(policy, param_sampler, n, rng)
+        has_logp = thetas is None
         for t in range(t_max):
             s = idx[:, t]
             labels = self.state_labels[s][:, None]
-            a = as_action_indices(policy.sample(labels, rng), n, self.n_actions, "policy.sample")
+            raw = policy.sample(labels, rng) if thetas is None else policy.sample_with_params(
+                labels, thetas
+            )  # fmt: skip
+            a = as_action_indices(raw, n, self.n_actions, "policy.sample")
             actions[:, t] = a
             if has_logp:
                 try:
@@ -410,4 +427,5 @@ class TabularMDP:
             rewards,
             n_actions=self.n_actions,
             logp_behavior=logp if has_logp else None,
+            policy_params=thetas,
         )

@@ -96,6 +96,7 @@ class LinearToyTask:
         n_episodes: int,
         horizon: int,
         rng: np.random.Generator,
+        *,
         initial_states: np.ndarray | None = None,
         param_sampler: ParamSampler | None = None,
     ) -> Episodes:

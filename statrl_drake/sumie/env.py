@@ -102,8 +102,26 @@ class BrushEnv:
         st = _b.start_state(self.bank, shape_index, self.style, self.capacity)
         return st, _b.features(self.bank, st)
 
-    def rollout(self, policy, n_episodes: int, horizon: int, rng: np.random.Generator) -> Episodes:
-        """``n_episodes`` episodes of ``horizon`` moves, continuing the slots' strokes."""
+    def rollout(
+        self,
+        policy,
+        n_episodes: int,
+        horizon: int,
+        rng: np.random.Generator,
+        *,
+        initial_states=None,
+        param_sampler=None,
+    ) -> Episodes:
+        """``n_episodes`` episodes of ``horizon`` moves, continuing the slots' strokes.
+
+        The Env protocol's signature; the brush's start states are where its slots' strokes
+        left off, so ``initial_states`` and ``param_sampler`` must be ``None``.
+        """
+        if initial_states is not None or param_sampler is not None:
+            raise ValueError(
+                "the brush continues its slots' strokes: rollout takes no initial_states, "
+                "and no param_sampler (its policies are not drawn per episode)"
+            )
         n, t_max = int(n_episodes), int(horizon)
         if n < 1 or t_max < 1:
             raise ValueError(f"n_episodes and horizon must be >= 1, got {n_episodes}, {horizon}")

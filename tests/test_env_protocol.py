@@ -1,0 +1,52 @@
+"""One Env protocol: every environment's rollout has the same signature (policy, n_episodes,
+horizon, rng, keyword-only initial_states and param_sampler) and every one draws start states
+with sample_initial_states(n, rng)."""
+
+import inspect
+
+import numpy as np
+import pytest
+
+from statrl_drake.drake import DrakeEnv, ModelDiagram, RolloutPool
+from statrl_drake.envs import chain_walk_ch5
+from statrl_drake.envs.classic import BookMountainCar, BookPendulum
+from statrl_drake.envs.continuous_chain import ContinuousChainWalk
+from statrl_drake.envs.lq import LinearQuadraticTask
+from statrl_drake.envs.model import ModelEnv
+from statrl_drake.envs.tabular import TabularMDP
+from statrl_drake.envs.toy import LinearToyTask
+from statrl_drake.policies import GaussianPrior
+from statrl_drake.sumie.env import BrushEnv
+
+ENVS = [TabularMDP, BookPendulum, BookMountainCar, ContinuousChainWalk, LinearQuadraticTask,
+        LinearToyTask, ModelEnv, DrakeEnv, ModelDiagram, RolloutPool, BrushEnv]  # fmt: skip
+
+
+@pytest.mark.parametrize("cls", ENVS, ids=lambda c: c.__name__)
+def test_one_rollout_signature(cls):
+    params = inspect.signature(cls.rollout).parameters
+    names = list(params)
+    assert names[:5] == ["self", "policy", "n_episodes", "horizon", "rng"]
+    for keyword in ("initial_states", "param_sampler"):
+        assert params[keyword].kind is inspect.Parameter.KEYWORD_ONLY, keyword
+        assert params[keyword].default is None
+
+
+def test_start_states_and_per_episode_parameters_on_a_tabular_task():
+    mdp = chain_walk_ch5()
+    assert mdp.sample_initial_states(6, np.random.default_rng(0)).shape == (6, 1)
+
+    class IndexPolicy:  # the action is the episode's parameter
+        discrete = True
+        n_actions = 2
+
+        def sample(self, states, rng):
+            raise AssertionError("with a param_sampler the episode's parameters act")
+
+        def sample_with_params(self, states, params):
+            return params[:, 0].astype(int)
+
+    prior = GaussianPrior([0.0], 1e-9)
+    episodes = mdp.rollout(IndexPolicy(), 4, 3, np.random.default_rng(1), param_sampler=prior)
+    assert episodes.policy_params.shape == (4, 1)
+    assert np.all(episodes.actions == 0)
