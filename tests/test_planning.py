@@ -181,3 +181,113 @@ def test_bad_arguments_are_refused():
         planner.plan(_Spy(-1, 1), np.zeros((1, 1)), np.random.default_rng(0), init=np.zeros(3))
     with pytest.raises(TypeError, match="model"):
         planner.plan(object(), np.zeros((1, 1)), np.random.default_rng(0))
+
+
+class _NoisyLinear:
+    """``s' = 0.9 s + 0.5 a_0 + noise``: a stochastic model for the step-by-step checks."""
+
+    def sample(self, X, rng):
+        return 0.9 * X[:, :2] + 0.5 * X[:, 2:3] + 0.3 * rng.standard_normal((X.shape[0], 2))
+
+
+def _boxed_env() -> ModelEnv:
+    return ModelEnv(
+        _NoisyLinear(),
+        lambda s, a, nxt: -np.sum(nxt**2, axis=1) - 0.1 * a[:, 0] ** 2 + 0.01 * s[:, 1],
+        lambda n, rng: np.zeros((n, 2)),
+        action_low=[-1.0],
+        action_high=[0.5],
+        state_low=[-2.0, -np.inf],
+        state_high=[2.0, 1.0],
+        project=lambda x: np.round(x, 3),
+    )
+
+
+def _returns_by_steps(env: ModelEnv, s, a, gamma, rng) -> np.ndarray:
+    """The reference: one ModelEnv.step and one reward call per step."""
+    rewards = []
+    for t in range(a.shape[1]):
+        at = env.clip_actions(a[:, t])
+        nxt = env.step(s, at, rng)
+        rewards.append(env.reward(s, at, nxt))
+        s = nxt
+    return np.stack(rewards, axis=1) @ (gamma ** np.arange(a.shape[1]))
+
+
+def test_model_env_returns_equal_stepping_the_env():
+    """Bit for bit, with action and state boxes, a projection and a stochastic model; the
+    buffer kept between calls of one size does not leak into a call of another."""
+    env = _boxed_env()
+    model = ModelEnvReturns(env)
+    rng = np.random.default_rng(0)
+    for m, h in ((40, 6), (40, 6), (7, 3), (40, 6)):
+        s = rng.uniform(-3, 3, size=(m, 2))
+        a = rng.uniform(-2, 2, size=(m, h, 1))  # beyond the box: both clip
+        got = model.returns(s, a, 0.9, np.random.default_rng(m + h))
+        want = _returns_by_steps(env, s, a, 0.9, np.random.default_rng(m + h))
+        np.testing.assert_array_equal(got, want)
+
+
+def test_model_env_returns_refuse_non_finite_draws():
+    class _Bad:
+        def sample(self, X, rng):
+            out = X[:, :1].copy()
+            out[0] = np.nan
+            return out
+
+    env = ModelEnv(_Bad(), lambda s, a, nxt: nxt[:, 0], lambda n, rng: np.zeros((n, 1)))
+    with pytest.raises(ValueError, match="NaN or inf"):
+        ModelEnvReturns(env).returns(np.zeros((3, 1)), np.zeros((3, 2, 1)), 1.0, None)
+
+
+def test_box_clip_is_np_clip():
+    from statrl_drake.planning.models import BoxClip
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(3, 5, 4, 2)) * 3
+    low, high = np.array([-1.0, 0.0]), np.array([2.0, 0.5])
+    np.testing.assert_array_equal(BoxClip(low, high)(x), np.clip(x, low, high))
+    np.testing.assert_array_equal(BoxClip(None, high)(x), np.clip(x, None, high))
+    out = x.copy()
+    BoxClip(low, None)(out, out=out)
+    np.testing.assert_array_equal(out, np.clip(x, low, None))
+    assert not BoxClip(None, None).active
+
+
+def test_mppi_weights_are_the_softmax_of_the_returns():
+    """Equal to scipy's ``exp(l - logsumexp(l))`` to the last bit (ties of the maximum
+    included) and to the plain softmax formula to rounding."""
+    from scipy.special import logsumexp
+
+    from statrl_drake.planning.mppi import softmax_weights
+
+    rng = np.random.default_rng(0)
+    for scale in (1e-3, 1.0, 50.0, 1e4):
+        logw = rng.normal(size=(4, 300)) * scale
+        logw[1, :5] = logw[1].max() + 1.0  # five tied maxima
+        w = softmax_weights(logw)
+        np.testing.assert_array_equal(w, np.exp(logw - logsumexp(logw, axis=1, keepdims=True)))
+        # exp(l - lse) carries the rounding of lse: a relative error ~ eps |lse| per weight
+        tol = (2.0 * np.abs(logw).max() + logw.shape[1]) * np.finfo(float).eps
+        e = np.exp(logw - logw.max(axis=1, keepdims=True))
+        np.testing.assert_allclose(w, e / e.sum(axis=1, keepdims=True), rtol=tol, atol=1e-300)
+        np.testing.assert_allclose(w.sum(axis=1), 1.0, rtol=tol)
+
+
+def test_mppi_update_is_the_weighted_perturbation():
+    """One MPPI iteration against its formula, with the noise drawn from the same stream:
+    ``u + sum_j w_j (clip(u + sd eps_j) - u)``, ``w = softmax(R / lambda)``."""
+    planner = MPPIPlanner([-1.0, 0.0], [2.0, 0.5], horizon=3, population=64, temperature=0.3,
+                          noise_std=0.4)  # fmt: skip
+    spy = _Spy(-1.0, 2.0)
+    u0 = np.full((2, 3, 2), 0.25)
+    plan = planner.plan(spy, np.zeros((2, 1)), np.random.default_rng(4), init=u0)
+    rng = np.random.default_rng(4)
+    sd = 0.4 * 0.5 * np.array([3.0, 0.5])
+    cand = np.clip(u0[:, None] + sd * rng.standard_normal((2, 64, 3, 2)), [-1.0, 0.0], [2.0, 0.5])
+    score = -np.sum((cand[..., 0] - 7.0) ** 2, axis=2)  # what _Spy returns
+    w = np.exp(score / 0.3 - (score / 0.3).max(axis=1, keepdims=True))
+    w /= w.sum(axis=1, keepdims=True)
+    want = u0 + np.einsum("np,nphd->nhd", w, cand - u0[:, None])
+    np.testing.assert_allclose(plan.actions, want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(plan.expected_return, np.sum(w * score, axis=1), rtol=1e-12)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from statrl_drake.planning.models import as_open_loop
+from statrl_drake.planning.models import BoxClip, as_open_loop
 
 __all__ = ["Plan", "SequencePlanner"]
 
@@ -86,8 +86,10 @@ class SequencePlanner:
             raise ValueError(f"action_low {low.shape} and action_high {high.shape} must be (da,)")
         if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low < high)):
             raise ValueError(f"the action box must be finite with low < high, got {low}, {high}")
+        low.flags.writeable = high.flags.writeable = False  # the clip below keeps them
         self.action_low, self.action_high = low, high
         self.action_dim = low.size
+        self._box = BoxClip(low, high)
         self.horizon = _count("horizon", horizon)
         self.population = _count("population", population)
         self.iterations = _count("iterations", iterations)
@@ -97,8 +99,11 @@ class SequencePlanner:
         self.gamma = float(gamma)
 
     # ------------------------------------------------------------------ helpers
-    def clip(self, actions: np.ndarray) -> np.ndarray:
-        return np.clip(actions, self.action_low, self.action_high)
+    def clip(self, actions: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``actions (..., da)`` clipped into the box (into ``out`` if given)."""
+        if self._box.low is not self.action_low or self._box.high is not self.action_high:
+            self._box = BoxClip(self.action_low, self.action_high)  # the box was replaced
+        return self._box(np.asarray(actions, dtype=float), out=out)
 
     def centre(self, n: int) -> np.ndarray:
         """``(n, H, da)`` sequences at the box's centre: the default initial plan."""
@@ -114,14 +119,14 @@ class SequencePlanner:
         s = np.asarray(states, dtype=float)
         if s.ndim == 1:
             s = s[None, :]
-        if s.ndim != 2 or not np.all(np.isfinite(s)):
+        if s.ndim != 2 or not np.isfinite(s).all():
             raise ValueError(f"states must be a finite (N, ds) array, got shape {np.shape(states)}")
         n = s.shape[0]
         shape = (n, self.horizon, self.action_dim)
         if init is None:
             return s, self.centre(n)
         mean = np.asarray(init, dtype=float)
-        if mean.shape != shape or not np.all(np.isfinite(mean)):
+        if mean.shape != shape or not np.isfinite(mean).all():
             raise ValueError(f"init has shape {mean.shape}, expected a finite {shape}")
         return s, self.clip(mean)
 
@@ -129,16 +134,19 @@ class SequencePlanner:
         """``(N, P)`` mean return over ``K`` model trajectories of each candidate.
 
         ``candidates (N, P, H, da)`` are simulated as ``N P K`` rows in one batch: row
-        order start state, candidate, sample.
+        order start state, candidate, sample (with ``K = 1`` the candidates are passed as
+        they are, without a copy).
         """
         n, p, h, da = candidates.shape
         k = self.n_samples
         rows = np.repeat(states, p * k, axis=0)
-        acts = np.repeat(candidates.reshape(n * p, h, da), k, axis=0)
+        acts = candidates.reshape(n * p, h, da)
+        if k > 1:
+            acts = np.repeat(acts, k, axis=0)
         r = np.asarray(model.returns(rows, acts, self.gamma, rng), dtype=float)
-        if r.shape != (n * p * k,) or not np.all(np.isfinite(r)):
+        if r.shape != (n * p * k,) or not np.isfinite(r).all():
             raise ValueError(f"the model returned {r.shape} returns with NaN/inf or a bad shape")
-        return r.reshape(n, p, k).mean(axis=2)
+        return r.reshape(n, p) if k == 1 else r.reshape(n, p, k).mean(axis=2)
 
     def plan(self, model, states, rng: np.random.Generator, init=None) -> Plan:
         """Plan from ``states (N, ds)`` on ``model`` (a ModelEnv or an

@@ -77,13 +77,16 @@ class CEMPlanner(SequencePlanner):
         std = np.broadcast_to(self.init_std * half, mean.shape).copy()
         floor = self.min_std * half
         rows = np.arange(n)[:, None]
+        keep = self.smoothing
         for _ in range(self.iterations):
-            eps = rng.standard_normal((n, self.population, h, da))
-            cand = self.clip(mean[:, None] + std[:, None] * eps)
+            # clip(mean + std eps), computed in place in the noise's buffer
+            cand = rng.standard_normal((n, self.population, h, da))
+            np.multiply(cand, std[:, None], out=cand)
+            np.add(cand, mean[:, None], out=cand)
+            self.clip(cand, out=cand)
             score = self.scores(model, states, cand, rng)
             best = np.argsort(-score, axis=1, kind="stable")[:, : self.elites]
             elite = cand[rows, best]  # (N, E, H, da)
-            keep = self.smoothing
             mean = keep * mean + (1.0 - keep) * elite.mean(axis=1)
             std = np.maximum(keep * std + (1.0 - keep) * elite.std(axis=1), floor)
             value = score[rows, best].mean(axis=1)

@@ -26,10 +26,12 @@ import numpy as np
 from statrl_drake.envs.model import ModelEnv
 
 __all__ = [
+    "BoxClip",
     "DrakePlantReturns",
     "DrakeStepModel",
     "ModelEnvReturns",
     "OpenLoopModel",
+    "Tiled",
     "as_open_loop",
 ]
 
@@ -54,24 +56,80 @@ def _check_batch(states, actions) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(
             f"states {s.shape} and actions {a.shape} must be (M, ds) and (M, H, da), H >= 1"
         )
-    if not (np.all(np.isfinite(s)) and np.all(np.isfinite(a))):
+    if not (np.isfinite(s).all() and np.isfinite(a).all()):
         raise ValueError("states and actions must be finite")
     return s, a
 
 
-def _discounted(rewards: list[np.ndarray], gamma: float) -> np.ndarray:
-    r = np.stack(rewards, axis=1)  # (M, H)
-    if not np.all(np.isfinite(r)):
+class Tiled:
+    """A vector ``(d,)`` broadcast to full shapes ``(..., d)``: built once per shape, kept.
+
+    numpy's ufuncs loop over the innermost axis, so an operand of shape ``(d,)`` against
+    an array ``(..., d)`` costs one inner loop of ``d`` elements per row: about 10x slower
+    than an operand of the array's own shape for ``d = 2``. A planner meets the same few
+    shapes at every decision, so the full-shape copies are made once.
+    """
+
+    _KEEP = 8
+    """Shapes kept; one more distinct shape restarts the cache."""
+
+    def __init__(self, vector) -> None:
+        self.vector = np.asarray(vector, dtype=float)
+        self._full: dict[tuple[int, ...], np.ndarray] = {}
+
+    def __call__(self, shape: tuple[int, ...]) -> np.ndarray:
+        full = self._full.get(shape)
+        if full is None:
+            if len(self._full) >= self._KEEP:
+                self._full.clear()
+            full = np.ascontiguousarray(np.broadcast_to(self.vector, shape))
+            full.flags.writeable = False
+            self._full[shape] = full
+        return full
+
+
+class BoxClip:
+    """``np.clip(x, low, high)`` for ``x (..., d)``, with :class:`Tiled` bounds.
+
+    The same numbers as ``np.clip`` with the ``(d,)`` bounds, as ``minimum(maximum(x,
+    low), high)`` (``np.clip``'s own wrapper costs more than the two passes here); a bound
+    of ``None`` is no bound, and :attr:`active` is false when both are ``None``.
+    """
+
+    def __init__(self, low, high) -> None:
+        self.low, self.high = low, high
+        self.active = low is not None or high is not None
+        self._low = Tiled(-np.inf if low is None else low)
+        self._high = Tiled(np.inf if high is None else high)
+
+    def __call__(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        out = np.maximum(x, self._low(x.shape), out=out)
+        return np.minimum(out, self._high(x.shape), out=out)
+
+
+def _discounted(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """``(M,)`` returns ``sum_t gamma^t r_t`` of ``rewards (M, H)``."""
+    if not np.isfinite(rewards).all():
         raise ValueError("the model's rewards contain NaN or inf")
-    return r @ (gamma ** np.arange(r.shape[1]))
+    return rewards @ (gamma ** np.arange(rewards.shape[1]))
 
 
 class ModelEnvReturns:
     """Open-loop returns on a :class:`~statrl_drake.model_based.ModelEnv`, in numpy.
 
-    Per step: one :meth:`ModelEnv.step` (actions clipped into the env's box, one
-    ``model.sample`` call on the whole batch, the state box), then the env's reward of
-    ``(s, a, s')``.
+    Per step, :meth:`ModelEnv.step`'s computation on the whole batch: the actions clipped
+    into the env's box (once, for the whole horizon), one ``model.sample`` call on the rows
+    ``[s, a]``, the shape and finiteness checks, the state box and the env's ``project``;
+    then the env's reward of all ``M H`` transitions in one :meth:`ModelEnv.reward` call
+    (the reward is a function of each row alone). The numbers are those of stepping with
+    :meth:`ModelEnv.step` and one reward call per step (tested).
+
+    The rows ``[s_t, a_t]`` of every step live in one ``(H + 1, M, ds + da)`` buffer kept
+    between calls of the same size: ``model.sample`` gets a view of step ``t``'s rows and
+    the reward gets views of the whole trajectory, so a step costs the model's draw and
+    one copy of its output, and no call allocates (and page-faults in) its working memory
+    afresh. The boxes are applied with full-shape bounds (:class:`BoxClip`). Neither the
+    model nor the reward may keep references to their inputs past the call.
     """
 
     def __init__(self, model_env: ModelEnv) -> None:
@@ -79,16 +137,46 @@ class ModelEnvReturns:
             raise TypeError(f"model_env must be a ModelEnv, got {type(model_env).__name__}")
         self.model_env = model_env
         self.action_low, self.action_high = model_env.action_low, model_env.action_high
+        self._action_box = BoxClip(model_env.action_low, model_env.action_high)
+        self._state_box = BoxClip(model_env.state_low, model_env.state_high)
+        self._rows = np.empty((0, 0, 0))
 
     def returns(self, states, actions, gamma: float, rng: np.random.Generator) -> np.ndarray:
         s, a = _check_batch(states, actions)
-        env, rewards = self.model_env, []
-        for t in range(a.shape[1]):
-            at = env.clip_actions(a[:, t])
-            nxt = env.step(s, at, rng)
-            rewards.append(env.reward(s, at, nxt))
-            s = nxt
-        return _discounted(rewards, gamma)
+        env = self.model_env
+        m, horizon, da = a.shape
+        ds = s.shape[1]
+        rows = self._buffer((horizon + 1, m, ds + da))
+        acts = rows[:-1, :, ds:]
+        acts[...] = (self._action_box(a) if self._action_box.active else a).transpose(1, 0, 2)
+        rows[0, :, :ds] = s
+        for t in range(horizon):
+            rows[t + 1, :, :ds] = self._next_states(env.model.sample(rows[t], rng), (m, ds))
+        states, nxt = rows[:-1, :, :ds].reshape(-1, ds), rows[1:, :, :ds].reshape(-1, ds)
+        r = env.reward(states, acts.reshape(-1, da), nxt)
+        # (M, H) in row order, as one reward call per step gave them
+        return _discounted(np.ascontiguousarray(r.reshape(horizon, m).T), gamma)
+
+    def _buffer(self, shape: tuple[int, int, int]) -> np.ndarray:
+        if self._rows.shape != shape:
+            self._rows = np.empty(shape)
+        return self._rows
+
+    def _next_states(self, drawn, shape: tuple[int, int]) -> np.ndarray:
+        """What :meth:`ModelEnv.step` makes of ``model.sample``'s output."""
+        nxt = np.asarray(drawn, dtype=float)
+        if nxt.ndim == 1 and shape[1] == 1 and nxt.size == shape[0]:
+            nxt = nxt[:, None]
+        if nxt.shape != shape:
+            raise ValueError(
+                f"model.sample returned shape {nxt.shape}, expected {shape} (one s' per row)"
+            )
+        if not np.isfinite(nxt).all():
+            raise ValueError("model.sample returned NaN or inf next states")
+        if self._state_box.active:
+            nxt = self._state_box(nxt)
+        project = self.model_env.project
+        return nxt if project is None else np.asarray(project(nxt), dtype=float)
 
 
 class DrakePlantReturns:
@@ -128,19 +216,18 @@ class DrakePlantReturns:
         plant.reseed(rng)
         port = plant.get_input_port(0)
         held = context.get_discrete_state(0)
-        env, rewards = self.model_env, []
+        env, acts = self.model_env, self.model_env.clip_actions(a)
+        traj = np.empty((m, horizon + 1, s.shape[1]))
+        traj[:, 0] = s
         try:
             simulator.Initialize()
             for t in range(horizon):
-                at = env.clip_actions(a[:, t])
-                port.FixValue(context, at.ravel())
+                port.FixValue(context, acts[:, t].ravel())
                 simulator.AdvanceTo((t + 1) * self.period)
-                nxt = held.get_value().reshape(m, -1).copy()
-                rewards.append(env.reward(s, at, nxt))
-                s = nxt
+                traj[:, t + 1] = held.get_value().reshape(m, -1)
         finally:
             plant.reseed(0)  # hold no reference to the caller's Generator
-        return _discounted(rewards, gamma)
+        return _discounted(env.episode_rewards(traj, acts), gamma)
 
 
 def as_open_loop(model) -> OpenLoopModel:

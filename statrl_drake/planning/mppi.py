@@ -4,11 +4,11 @@ MPC), over open-loop action sequences."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import logsumexp
 
 from statrl_drake.planning.base import Plan, SequencePlanner, _positive
+from statrl_drake.planning.models import Tiled
 
-__all__ = ["MPPIPlanner"]
+__all__ = ["MPPIPlanner", "softmax_weights"]
 
 
 class MPPIPlanner(SequencePlanner):
@@ -57,18 +57,47 @@ class MPPIPlanner(SequencePlanner):
         )
         self.temperature = _positive("temperature", temperature)
         self.noise_std = _positive("noise_std", noise_std)
+        self._scale: Tiled | None = None
+        self._scale_key: tuple | None = None  # what _scale was built from
 
     def _plan(self, model, states, mean, rng) -> Plan:
         n, h, da = mean.shape
-        sd = self.noise_std * 0.5 * (self.action_high - self.action_low)
+        shape = (n, self.population, h, da)
+        sd = self._noise_scale(shape)
         u = mean
         for _ in range(self.iterations):
-            eps = rng.standard_normal((n, self.population, h, da)) * sd
-            cand = self.clip(u[:, None] + eps)
+            # clip(u + sd eps), computed in place in the noise's buffer
+            cand = rng.standard_normal(shape)
+            np.multiply(cand, sd, out=cand)
+            np.add(cand, u[:, None], out=cand)
+            self.clip(cand, out=cand)
             score = self.scores(model, states, cand, rng)
-            logw = score / self.temperature
-            w = np.exp(logw - logsumexp(logw, axis=1, keepdims=True))  # (N, P)
-            u = u + np.einsum("np,nphd->nhd", w, cand - u[:, None])
+            w = softmax_weights(score / self.temperature)  # (N, P)
+            u = u + np.einsum("np,nphd->nhd", w, np.subtract(cand, u[:, None], out=cand))
             value = np.sum(w * score, axis=1)
         calls = n * self.population * self.n_samples * self.iterations
         return Plan(self.clip(u), value, calls)
+
+    def _noise_scale(self, shape: tuple[int, ...]) -> np.ndarray:
+        """``noise_std`` times the box's half-width, broadcast to ``shape``."""
+        key = (self.noise_std, self.action_low, self.action_high)
+        old = self._scale_key
+        if old is None or any(a is not b for a, b in zip(key, old, strict=True)):
+            self._scale = Tiled(self.noise_std * 0.5 * (self.action_high - self.action_low))
+            self._scale_key = key
+        return self._scale(shape)
+
+
+def softmax_weights(logw: np.ndarray) -> np.ndarray:
+    """Row-wise softmax ``exp(l - logsumexp(l))`` of ``logw (N, P)``, in log space.
+
+    The operations of :func:`scipy.special.logsumexp` (the maximal terms, ties included,
+    kept out of the sum and added back through ``log1p``), done directly in numpy: the same
+    weights to the last bit at a fraction of the wrapper's cost. ``logw`` must be finite.
+    """
+    top = logw.max(axis=1, keepdims=True)
+    is_top = logw == top
+    count = is_top.sum(axis=1, keepdims=True, dtype=logw.dtype)
+    rest = np.exp(np.where(is_top, -np.inf, logw) - top).sum(axis=1, keepdims=True)
+    rest = np.where(rest == 0, rest, rest / count)
+    return np.exp(logw - (np.log1p(rest) + np.log(count) + top))
