@@ -97,8 +97,8 @@ def run_method(method: str, env: BallBalancing, config, seed: int, progress=None
             progress(config.n_iterations)
         return {
             "test_returns": result.test_returns.tolist(),
-            "episodes": [0] + result.episodes.tolist(),
-            "final": result.means[-1].tolist(),
+            "episodes": [0] + np.cumsum(result.n_samples).tolist(),
+            "final": result.params[-1].tolist(),
         }
     nus: list[list[float]] = []
 

@@ -102,15 +102,15 @@ def run_method(
         )
         scored(0.0)
         # Score the means at the same episode counts as the other methods' test points.
-        spent = np.concatenate([[0], result.episodes])
+        spent = np.concatenate([[0], np.cumsum(result.n_samples)])
         curve = []
         for it in iterations:
             row = int(np.searchsorted(spent, it * config.n_episodes, side="right") - 1)
             policy = deterministic_policy(env)
-            policy.params = result.means[row]
+            policy.params = result.params[row]
             episodes = env.rollout(policy, 1, horizon, test_rng)  # deterministic task
             curve.append(scored(float(episodes.returns(gamma)[0])))
-        return {"iterations": iterations, "test_return": curve, "final": result.means[-1].tolist()}
+        return {"iterations": iterations, "test_return": curve, "final": result.params[-1].tolist()}
     if method == "iw_reinforce_ob":
         policy = GaussianLinearPolicy(features(env), env.action_dim)
         policy.params = np.append(eta0, 1.0)

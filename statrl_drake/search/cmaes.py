@@ -14,41 +14,12 @@ the global numpy state is changed as a side effect (the package offers no other 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from statrl_drake.rollout import FixedSamples
+from statrl_drake.search.common import SearchCallback, SearchResult, SearchStep
 
-__all__ = ["CMAESResult", "cma_es"]
-
-
-@dataclass(frozen=True)
-class CMAESResult:
-    """One CMA-ES run, a row per generation.
-
-    ``means (K + 1, B)`` are the distribution means before the first generation and after
-    each; ``episodes (K,)`` the cumulative number of episodes spent; ``returns (K,)`` the
-    mean return of each generation's candidates; ``test_returns (K + 1,)`` the mean return
-    of fresh test episodes of each mean (``None`` without test episodes).
-    """
-
-    means: np.ndarray
-    episodes: np.ndarray
-    returns: np.ndarray
-    sigmas: np.ndarray
-    test_returns: np.ndarray | None
-
-    def to_dict(self) -> dict:
-        out = {
-            "means": self.means.tolist(),
-            "episodes": self.episodes.tolist(),
-            "returns": self.returns.tolist(),
-            "sigmas": self.sigmas.tolist(),
-        }
-        if self.test_returns is not None:
-            out["test_returns"] = self.test_returns.tolist()
-        return out
+__all__ = ["cma_es"]
 
 
 def _import_cma():
@@ -80,8 +51,18 @@ def cma_es(
     rng: np.random.Generator,
     popsize: int | None = None,
     test_episodes: int = 0,
-) -> CMAESResult:
+    callback: SearchCallback | None = None,
+) -> SearchResult:
     """Maximise the one-episode return over ``policy.params`` with CMA-ES.
+
+    Returns the :class:`~statrl_drake.search.common.SearchResult` of the other search
+    drivers, one row per generation: ``params (K + 1, B)`` the distribution means before the
+    first generation and after each; ``returns`` the mean return of each generation's
+    candidates; ``n_samples`` the candidates of each generation (their cumulative sum is
+    the episodes spent); ``gradient_norms`` the length of each move of the mean (CMA-ES has
+    no gradient; RWR reports its update the same way); ``effective_sample_sizes`` CMA-ES's
+    variance-effective selection mass ``mu_eff``; ``baselines``, ``max_log_weights`` and
+    ``resets`` zero (none is used); ``test_returns`` the test returns of every mean.
 
     Parameters
     ----------
@@ -99,6 +80,11 @@ def cma_es(
         Candidates per generation; ``None`` uses the package default ``4 + 3 ln B``.
     test_episodes:
         Fresh episodes to score each generation's mean (never used for learning).
+    callback:
+        ``callback(step)`` after every generation, ``step`` a
+        :class:`~statrl_drake.search.common.SearchStep` (``current`` the new mean,
+        ``estimate`` None, ``test_return`` this generation's test return if any, ``info``
+        the step size ``sigma`` and the episodes spent); a true return stops the run.
     """
     cma = _import_cma()
     x0 = np.asarray(x0, dtype=float)
@@ -110,7 +96,7 @@ def cma_es(
     if popsize is not None:
         options["popsize"] = int(popsize)
     es = cma.CMAEvolutionStrategy(x0, float(sigma0), options)
-    means, episodes, returns, sigmas = [x0.copy()], [], [], []
+    means, counts, returns = [x0.copy()], [], []
     tests = []
     if test_episodes:
         tests.append(
@@ -134,16 +120,27 @@ def cma_es(
             mean = np.asarray(es.mean)
         used += candidates.shape[0]
         means.append(np.array(mean, dtype=float))
-        episodes.append(used)
+        counts.append(int(candidates.shape[0]))
         returns.append(float(np.mean(scores)))
-        sigmas.append(float(es.sigma))
+        score = None
         if test_episodes:
             tiled = np.tile(means[-1], (test_episodes, 1))
-            tests.append(float(np.mean(_evaluate(env, policy, tiled, horizon, gamma, rng))))
-    return CMAESResult(
-        np.array(means),
-        np.array(episodes),
-        np.array(returns),
-        np.array(sigmas),
-        np.array(tests) if test_episodes else None,
+            score = float(np.mean(_evaluate(env, policy, tiled, horizon, gamma, rng)))
+            tests.append(score)
+        if callback is not None:
+            info = {"sigma": float(es.sigma), "episodes": used}
+            if callback(SearchStep(len(returns) - 1, means[-1].copy(), None, score, info)):
+                break
+    k = len(returns)
+    params = np.array(means)
+    return SearchResult(
+        params=params,
+        returns=np.array(returns),
+        gradient_norms=np.linalg.norm(np.diff(params, axis=0), axis=1),
+        max_log_weights=np.zeros(k),
+        baselines=np.zeros(k),
+        effective_sample_sizes=np.full(k, float(es.sp.weights.mueff)),
+        n_samples=np.array(counts, dtype=np.int64),
+        resets=np.zeros(k, dtype=np.int64),
+        test_returns=np.array(tests) if test_episodes else None,
     )
