@@ -22,6 +22,19 @@ the centres left after pruning, the split between model draws and the rest, and 
 sampler's figure (:func:`statrl_drake.experiments.bench.bench_mpgpe_sampling.naive_sample`) for the
 same
 update. Wall and CPU seconds; the machine is shared (check ``uptime``).
+
+Then the exact sampler against the truncated one (``LSCDE(sampler="truncated",
+sampler_tol=--tol)``) on the same fitted model and the same update (numpy rollouts, the
+same seeds), alternating, ``--repeats`` times each, CPU time with the BLAS threads stated:
+the ratio (target: >= 5x), the split of the exact update into the model draws and the
+float32 matrix product inside them (the floor of any sampler that computes every weight),
+and on every 100th query row of the update: the bound on the dropped mass the sampler
+reports, the dropped mass itself (the total variation distance of the truncated
+component distribution to the exact one, from the float64 weights), the share of rows
+whose pick differs with one seed, and the mean log-likelihood of both samplers' draws
+under the exact model. ``--indexes`` adds
+:func:`~statrl_drake.experiments.bench.bench_mpgpe_sampling.index_study` on those rows:
+what a KD-tree, clusters of centres and principal-axis projections would keep.
 """
 
 from __future__ import annotations
@@ -49,9 +62,13 @@ def main() -> None:
     parser.add_argument(
         "--artificial", type=int, default=1000, help="artificial trajectories per batch"
     )
+    parser.add_argument("--tol", type=float, default=1e-4, help="truncated sampler_tol")
+    parser.add_argument("--repeats", type=int, default=2, help="updates per sampler")
+    parser.add_argument("--indexes", action="store_true", help="also run index_study")
+    parser.add_argument("--skip-paths", action="store_true", help="only the sampler part")
     args = parser.parse_args()
 
-    from statrl_drake.experiments.bench.bench_mpgpe_sampling import naive_sample
+    from statrl_drake.experiments.bench.bench_mpgpe_sampling import index_study, naive_sample
 
     from statrl_drake.density import LSCDE
     from statrl_drake.drake import make_env
@@ -62,7 +79,7 @@ def main() -> None:
     from statrl_drake.rollout import FunctionSampler
     from statrl_drake.search.pgpe import pgpe_gradient
 
-    print(f"uptime: {os.getloadavg()}  BLAS threads: {args.threads}")
+    print(f"load average: {os.getloadavg()}  BLAS threads: {args.threads}")
     env = make_env("humanoid_9dof_noisy")
     rng = np.random.default_rng(0)
     t = time.perf_counter()
@@ -125,6 +142,8 @@ def main() -> None:
                 return out
 
         paths = ("numpy", "drake") if args.rollout == "both" else (args.rollout,)
+        if args.skip_paths:
+            paths = ()
         grads, walls = {}, {}
         for path in paths:
             timed = Timed(model)
@@ -142,6 +161,7 @@ def main() -> None:
                 f"{timed.seconds:.2f} s, policy, reward, bookkeeping and gradient "
                 f"{wall - timed.seconds:.2f} s"
             )
+        compare_samplers(env, model, update, args, index_study)
         if len(paths) == 2:
             same = np.array_equal(grads["numpy"], grads["drake"])
             print(
@@ -161,7 +181,7 @@ def main() -> None:
         print(
             f"  the same 200 x 1000 draws on queries from the data: {time.perf_counter() - t:.2f} s"
         )
-        if not args.skip_naive:
+        if not args.skip_naive and not args.skip_paths:
 
             class Naive:
                 def __init__(self, m):
@@ -174,6 +194,102 @@ def main() -> None:
             t = time.perf_counter()
             update(naive_sim)
             print(f"the same update with the naive sampler: {time.perf_counter() - t:.2f} s wall")
+
+
+def compare_samplers(env, model, update, args, index_study) -> None:
+    """The exact and the truncated sampler on the same model and update (module docstring)."""
+    import copy
+
+    from threadpoolctl import threadpool_info
+
+    exact = copy.deepcopy(model)
+    exact.sampler = "exact"
+    trunc = copy.deepcopy(model)
+    trunc.sampler, trunc.sampler_tol = "truncated", args.tol
+
+    class Timed:
+        """A model timing its draws and keeping every ``stride``-th query row."""
+
+        def __init__(self, m, stride=100):
+            self.m, self.stride, self.seconds, self.rows = m, stride, 0.0, []
+
+        def sample(self, X, rng):
+            self.rows.append(np.array(X[:: self.stride]))
+            start = time.process_time()
+            out = self.m.sample(X, rng)
+            self.seconds += time.process_time() - start
+            return out
+
+    blas = [(d["internal_api"], d["num_threads"]) for d in threadpool_info()]
+    cpu = {"exact": [], "truncated": []}
+    draws = {"exact": [], "truncated": []}
+    timed = {}
+    for _ in range(args.repeats):
+        for name, m in (("exact", exact), ("truncated", trunc)):
+            timed[name] = Timed(m)
+            sim = env.model_env(timed[name])
+            start = time.process_time()
+            update(sim)
+            cpu[name].append(time.process_time() - start)
+            draws[name].append(timed[name].seconds)
+    t_e, t_t = min(cpu["exact"]), min(cpu["truncated"])
+    k = args.artificial
+    print(
+        f"exact vs truncated sampler (tol {args.tol:g}), one update of 2 x {k} x 100 steps, "
+        f"numpy rollouts, BLAS {blas}, load average {os.getloadavg()[0]:.1f}; CPU s of "
+        f"{args.repeats} alternating runs each:"
+    )
+    print(f"  exact     {np.round(cpu['exact'], 2)} (model draws {np.round(draws['exact'], 2)})")
+    print(
+        f"  truncated {np.round(cpu['truncated'], 2)} (model draws "
+        f"{np.round(draws['truncated'], 2)})"
+    )
+    print(
+        f"  ratio (best of each): {t_e / t_t:.2f}x (target >= 5x: "
+        f"{'met' if t_e / t_t >= 5 else 'NOT met'})"
+    )
+    rows = np.concatenate(timed["exact"].rows)
+    calls = len(timed["exact"].rows)
+    # the floor inside the exact draws: the float32 weight product of every call
+    xs = (rows - model.x_mean_) / model.x_scale_
+    xa = np.c_[xs, (xs**2).sum(1), np.ones(len(xs))].astype(np.float32)
+    per_call = k  # every call draws one row per trajectory
+    big = np.tile(xa, (per_call // len(xa) + 1, 1))[:per_call]
+    start = time.process_time()
+    for _ in range(5):
+        big @ model.sample_coef_
+    gemm = (time.process_time() - start) / 5 * calls
+    print(
+        f"  of the exact update: model draws {min(draws['exact']):.2f} s, of which the float32 "
+        f"weight product alone ~{gemm:.2f} s ({calls} calls of {per_call} rows); the rest of "
+        f"the update {t_e - min(draws['exact']):.2f} s. A sampler that computes every weight "
+        f"cannot beat {t_e / (t_e - min(draws['exact']) + gemm):.1f}x."
+    )
+    # accuracy on every 100th query row of the update
+    z = model._log_weights(rows)
+    p = np.exp(z)
+    cut = z.max(1, keepdims=True) + np.log(args.tol / model.active_.size)
+    dropped = np.where(z < cut, p, 0.0).sum(1)
+    pick_e, _ = exact.sample_components(rows, 11)
+    pick_t, bound = trunc.sample_components(rows, 11)
+    ll = {}
+    for name, m in (("exact", exact), ("truncated", trunc)):
+        ll[name] = [model.log_density(rows, m.sample(rows, seed)).mean() for seed in range(5)]
+    print(
+        f"  on {len(rows)} query rows of the update (every {timed['exact'].stride}th): dropped "
+        f"mass = TV to the exact components max {dropped.max():.1e}, mean {dropped.mean():.1e}; "
+        f"the sampler's bound max {bound.max():.1e}, mean {bound.mean():.1e}; picks differing "
+        f"with one seed {np.mean(pick_e != pick_t):.2%}"
+    )
+    print(
+        "  mean log-likelihood of the draws under the exact model (5 seeds, same seeds for "
+        f"both): exact {np.mean(ll['exact']):.4f} +- {np.std(ll['exact']):.4f}, truncated "
+        f"{np.mean(ll['truncated']):.4f} +- {np.std(ll['truncated']):.4f}"
+    )
+    if args.indexes:
+        per_1000 = min(draws["exact"]) / (calls * k) * 1e6
+        print(f"  exact sampler: {per_1000:.0f} ms CPU per 1,000 rows")
+        index_study(model, rows, args.tol)
 
 
 if __name__ == "__main__":

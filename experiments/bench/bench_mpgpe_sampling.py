@@ -15,12 +15,19 @@ It prints, measured in the same run and excluding the policy:
 - the time of the 100 ``sample`` calls of the earlier sampler (copied below as
   :func:`naive_sample`: float64 distances, ``logsumexp``, a full cumulative sum per row),
   and of the current ``LSCDE.sample``; target: under 2 s;
-- how far the current sampler's categorical probabilities are from the float64 ones.
+- how far the current sampler's categorical probabilities are from the float64 ones;
+- the truncated sampler (``sampler="truncated"``, ``--tol``) beside the exact one: CPU
+  time and ratio, the bound on the dropped mass, and the float32 matrix product alone,
+  the floor of any sampler that computes every weight.
+
+:func:`index_study` (also run by :mod:`bench_mpgpe` on the real humanoid model with
+``--indexes``) measures what the spatial indexes that could avoid that product would keep.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import time
 
@@ -30,6 +37,9 @@ from threadpoolctl import threadpool_info, threadpool_limits
 
 from statrl_drake.density import LSCDE
 from statrl_drake.density.lscde import log_mixture_weights, sample_categorical, sq_dist
+
+TOL = 1e-4
+"""The truncated sampler's tolerance benchmarked by default (the default ``sampler_tol``)."""
 
 
 def naive_sample(est: LSCDE, X: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -69,6 +79,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--lam", type=float, default=0.1)
     p.add_argument("--naive-steps", type=int, default=10, help="naive calls timed (x scaled)")
     p.add_argument("--threads", type=int, default=1, help="BLAS threads (0: default)")
+    p.add_argument("--tol", type=float, default=TOL, help="truncated sampler's sampler_tol")
     args = p.parse_args(argv)
     with threadpool_limits(args.threads or None):
         run(args)
@@ -113,6 +124,125 @@ def run(args: argparse.Namespace) -> None:
     w32 /= w32.sum(1, keepdims=True)
     tv = 0.5 * np.abs(w32 - w64).sum(1).max()
     print(f"  float32 vs float64 categorical probabilities: max total variation {tv:.2e}")
+
+    # the truncated sampler on the same model and queries, alternating with the exact one
+    trunc = copy.deepcopy(est)
+    trunc.sampler, trunc.sampler_tol = "truncated", args.tol
+    cpu = {"exact": [], "truncated": []}
+    for _ in range(2):
+        for name, e in (("exact", est), ("truncated", trunc)):
+            cpu[name].append(rollout_cost(current, e, 27, args.rows, args.steps)[1])
+    floor = gemm_cost(est, 27, args.rows, args.steps)
+    t_e, t_t = min(cpu["exact"]), min(cpu["truncated"])
+    _, bound = trunc.sample_components(q, 0)
+    print(
+        f"  exact sampler CPU {t_e:.2f} s, truncated (tol {args.tol:g}) {t_t:.2f} s: "
+        f"{t_e / t_t:.2f}x (best of 2 each, alternating); dropped-mass bound max "
+        f"{bound.max():.1e}; the float32 matrix product alone {floor:.2f} s "
+        f"({floor / t_e:.0%} of the exact sampler)"
+    )
+
+
+def gemm_cost(est: LSCDE, x_dim: int, rows: int, steps: int, seed: int = 0) -> float:
+    """CPU seconds of the float32 weight matrix product of ``steps`` sample calls alone
+    (``[x, |x|^2, 1] @ sample_coef_`` on fresh inputs, in the truncated sampler's chunks):
+    what a sampler that computes every centre's weight cannot go below."""
+    from statrl_drake.density.lscde import _TRUNCATED_CHUNK_ELEMENTS
+
+    rng = np.random.default_rng(seed)
+    width = est.sample_coef_.shape[1]
+    chunk = max(1, min(rows, _TRUNCATED_CHUNK_ELEMENTS // width))
+    buf = np.empty((chunk, width), dtype=np.float32)
+    xa = [
+        np.c_[xs, (xs**2).sum(1), np.ones(rows)].astype(np.float32)
+        for xs in (rng.standard_normal((rows, x_dim)) for _ in range(steps))
+    ]
+    cpu = time.process_time()
+    for a in xa:
+        for start in range(0, rows, chunk):
+            stop = min(rows, start + chunk)
+            np.matmul(a[start:stop], est.sample_coef_, out=buf[: stop - start])
+    return time.process_time() - cpu
+
+
+def index_study(est: LSCDE, X: np.ndarray, tol: float) -> None:
+    """Print what each way of finding the centres that matter keeps, for queries ``X``.
+
+    A centre may be dropped from a row when its weight is below ``tol / B`` of the row's
+    largest (the rule of ``sampler="truncated"``; dropped mass <= ``tol``). The spatial
+    indexes must find the kept ones from lower bounds on the distance:
+
+    - the ideal: the fewest centres whose mass reaches ``1 - tol`` (sorted weights), and
+      the truncation rule's kept fraction (exact weights, from the matrix product);
+    - ``cKDTree`` over the 27-D centres: CPU time per 1,000 rows of the 1-nearest-neighbour
+      query (the row's reference weight) and of the ball query at the radius the rule
+      needs (counts only), and the candidates it returns;
+    - clusters of centres (k-means, a ball tree's leaves): the triangle inequality
+      ``|x - u| >= |x - c| - r`` excludes a cluster; the fraction of centres not excluded;
+    - projections onto the centres' top ``k`` principal axes plus the residual's norm
+      (``|x - u|^2 >= |P(x - u)|^2 + (|Qx| - |Qu|)^2``, a ``k + 1``-column product): the
+      fraction of centres not excluded.
+    """
+    from scipy.cluster.vq import kmeans2
+    from scipy.spatial import cKDTree
+
+    u, log_a = est.active_centers_x_, est.active_log_alpha_
+    b, s2 = len(u), 2.0 * est.sigma_**2
+    xs = (X - est.x_mean_) / est.x_scale_
+    d2 = sq_dist(xs, u)
+    z = log_a[None] - d2 / s2
+    top = z.max(1, keepdims=True)
+    p = np.exp(z - top)
+    p /= p.sum(1, keepdims=True)
+    need = (np.cumsum(np.sort(p, 1), 1) > tol).sum(1)
+    cut = np.log(tol / b)  # log weight relative to the row's largest
+    kept = (z - top >= cut).mean()
+    print(f"  finding the centres that matter, tol {tol:g}, {len(xs)} query rows, {b} centres:")
+    print(
+        f"    ideal (fewest centres holding 1 - tol of the mass): {need.mean() / b:.1%} "
+        f"(row median {np.median(need):.0f}); the truncation rule: {kept:.1%}"
+    )
+    # with the largest alpha, a centre at squared distance r2 weighs at most
+    # exp(max log alpha - r2 / s2): below tol / b of the nearest centre's weight beyond r2
+    tree = cKDTree(u)
+    cpu = time.process_time()
+    dist, near = tree.query(xs, k=1)
+    t_nn = time.process_time() - cpu
+    ref = log_a[near] - dist**2 / s2
+    r2 = s2 * (log_a.max() - ref - cut)
+    cpu = time.process_time()
+    count = tree.query_ball_point(xs, np.sqrt(r2), return_length=True)
+    t_ball = time.process_time() - cpu
+    scale = 1000.0 / len(xs)
+    print(
+        f"    cKDTree (27-D): 1-NN {t_nn * scale * 1e3:.0f} ms, ball count "
+        f"{t_ball * scale * 1e3:.0f} ms CPU per 1,000 rows; candidates {count.mean() / b:.1%}"
+    )
+    ub_rel = log_a.max() - top  # bound on a centre's log weight above the row's largest
+    for n_clusters in (64, 256, 1024):
+        centre, label = kmeans2(u, n_clusters, seed=1, minit="++", iter=20)
+        size = np.bincount(label, minlength=n_clusters)
+        radius = np.zeros(n_clusters)
+        np.maximum.at(radius, label, np.sqrt(((u - centre[label]) ** 2).sum(1)))
+        lower = np.maximum(0.0, np.sqrt(sq_dist(xs, centre)) - radius) ** 2
+        alive = (ub_rel - lower / s2 >= cut) & (size > 0)
+        print(
+            f"    {n_clusters} clusters (median radius {np.median(radius[size > 0]):.2f}, "
+            f"rows' median nearest distance {np.sqrt(np.median(d2.min(1))):.2f}): "
+            f"not excluded {(alive * size).sum(1).mean() / b:.1%}"
+        )
+    mean = u.mean(0)
+    _, vecs = np.linalg.eigh(np.cov((u - mean).T))
+    vecs = vecs[:, ::-1]
+    for k in (8, 18):
+        proj, rest = vecs[:, :k], vecs[:, k:]
+
+        def lift(a, proj=proj, rest=rest):
+            return np.c_[(a - mean) @ proj, np.linalg.norm((a - mean) @ rest, axis=1)]
+
+        lower = sq_dist(lift(xs), lift(u))
+        alive = log_a[None] - lower / s2 - top >= cut
+        print(f"    top {k} principal axes + residual norm: not excluded {alive.mean():.1%}")
 
 
 if __name__ == "__main__":

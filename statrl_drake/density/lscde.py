@@ -96,7 +96,17 @@ class LSCDE(DensityMixin, Saveable):
         component distribution (and so between the two distributions of the draw
         ``y | x``), is at most ``sampler_tol``; :meth:`sample_components` returns the
         bound of every row. Over a model rollout of ``T`` steps the distance between the
-        two trajectory distributions is at most ``T * sampler_tol``.
+        two trajectory distributions is at most ``T * sampler_tol``. It pays only where few
+        weights pass the cut: at the 9-joint humanoid's size (27 inputs, 4,781 active
+        centres, ``sigma`` 1.07, the queries of one M-PGPE update) 21.6% pass at
+        ``sampler_tol = 1e-4`` and the update was 1.19x faster (14.3 against 12.0 s CPU,
+        ``experiments/bench/bench_mpgpe.py``); where most pass (wide kernels, queries among
+        the centres) it is slower than the exact sampler (0.44x in
+        ``bench_mpgpe_sampling.py``'s synthetic model, 1,000 centres, ``sigma = 3``). Hence the
+        exact sampler stays the default. No spatial index finds the kept centres faster
+        than the matrix product in 27 dimensions: a KD-tree's nearest-neighbour query alone
+        took 5x the exact sampler's time, and clusters of centres or projections on the
+        centres' principal axes exclude almost none (``bench_mpgpe.py --indexes``).
     sampler_tol : float
         The truncated sampler's bound on the dropped mass per row, in ``(0, 1)``.
 
