@@ -81,8 +81,10 @@ class Config:
     """Episode length T in control steps; 0: the scenario's ``horizon``."""
     gamma: float = 0.95
     """Discount factor of every return (also inside the planners' horizon)."""
-    lscde_centers: int = 500
-    """LSCDE kernel centres (also SCE-LSCDE's)."""
+    lscde_centers: int = 200
+    """LSCDE kernel centres (also SCE-LSCDE's). The cross-validated fit on 2,000 transitions
+    took 3.8 s of CPU with 200 centres and 10.5 s with 500 (one BLAS thread, this 2-core
+    machine), and each planner refits once a round."""
     gp_train: int = 300
     """GP training pairs kept (subsampled from the budget's transitions)."""
     n_iterations: int = 50
@@ -102,15 +104,15 @@ class Config:
     """PGPE's real episodes per update (``budget / pgpe_batch`` updates)."""
     plan_rounds: int = 2
     """Planner rounds after round 0 (the random policy)."""
-    plan_episodes: int = 5
+    plan_episodes: int = 3
     """Real episodes a planner collects in each round, added to its model's data."""
     plan_test_episodes: int = 3
     """Real test episodes of a planner per round."""
     plan_horizon: int = 15
     """Planning horizon H (control steps)."""
-    population: int = 200
+    population: int = 100
     """Candidate action sequences per planner iteration."""
-    plan_iterations: int = 3
+    plan_iterations: int = 2
     """Planner iterations per decision."""
     elite_fraction: float = 0.1
     """CEM: the fraction of the population kept as elites."""
@@ -219,6 +221,7 @@ class _Run:
         self.random = UniformBoxPolicy(self.env.action_low, self.env.action_high)
         self.real = self.env.rollout(self.random, config.budget, self.horizon, self.budget_rng)
         self.policy = linear_policy(self.env, self.real)
+        self._budget_model = None
         b = self.policy.n_params
         self.prior = GaussianPrior(np.zeros(b), np.full(b, config.prior_std))
 
@@ -234,9 +237,14 @@ class _Run:
         """The model fitted to the real budget's transitions and those of ``extra`` batches."""
         from statrl_drake.model_based import collect_transitions
 
+        if not extra and self._budget_model is not None:
+            return self._budget_model  # the fit is deterministic: every user shares one
         pairs = [collect_transitions(batch) for batch in (self.real, *extra)]
         x, y = (np.concatenate(parts) for parts in zip(*pairs, strict=True))
-        return make_model(self.config, self.model_seed).fit(x, y)
+        model = make_model(self.config, self.model_seed).fit(x, y)
+        if not extra:
+            self._budget_model = model
+        return model
 
 
 # ------------------------------------------------------------------ the trial
