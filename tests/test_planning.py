@@ -152,6 +152,7 @@ def test_receding_horizon_on_the_exact_chain_beats_random_actions():
     # random actions stay in [4, 6] about a fifth of the time; planning close to always
     assert mpc.mean() > 7.0 > 3.0 > rand.returns(task.gamma).mean()
     assert policy.stats.decisions == 10 and policy.stats.plans == 400
+    assert 0.0 < policy.stats.cpu_seconds_per_decision < 10.0
 
 
 def test_warm_start_is_the_shifted_plan_and_resets():
@@ -291,3 +292,33 @@ def test_mppi_update_is_the_weighted_perturbation():
     want = u0 + np.einsum("np,nphd->nhd", w, cand - u0[:, None])
     np.testing.assert_allclose(plan.actions, want, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(plan.expected_return, np.sum(w * score, axis=1), rtol=1e-12)
+
+
+def test_cem_elite_moments_are_numpys():
+    """The elites' mean and standard deviation, bit for bit those of ``np.mean``/``np.std``."""
+    from statrl_drake.planning.cem import _mean_std
+
+    rng = np.random.default_rng(0)
+    for shape in ((1, 50, 10, 2), (3, 7, 4, 1), (2, 1, 3, 3)):
+        x = rng.normal(size=shape) * 10.0 ** rng.uniform(-3, 3) + rng.uniform(-5, 5)
+        mean, std = _mean_std(x)
+        np.testing.assert_array_equal(mean, x.mean(axis=1))
+        np.testing.assert_array_equal(std, x.std(axis=1))
+
+
+def test_cem_finds_the_optimum_of_a_known_quadratic():
+    """Returns ``-|a - c|^2`` summed over the horizon, optimum ``c`` inside the box: CEM's
+    plan converges to ``c``, to within its standard-deviation floor."""
+    c = np.array([0.3, -0.6])
+
+    class Quadratic:
+        action_low, action_high = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+
+        def returns(self, states, actions, gamma, rng):
+            return -np.sum((actions - c) ** 2, axis=(1, 2))
+
+    planner = CEMPlanner([-1.0, -1.0], [1.0, 1.0], horizon=4, population=200, elites=20,
+                         iterations=15, min_std=1e-4)  # fmt: skip
+    plan = planner.plan(Quadratic(), np.zeros((2, 1)), np.random.default_rng(0))
+    np.testing.assert_allclose(plan.actions, np.broadcast_to(c, plan.actions.shape), atol=1e-3)
+    assert np.all(plan.expected_return <= 0.0) and np.all(plan.expected_return > -1e-5)

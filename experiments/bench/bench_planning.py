@@ -1,7 +1,9 @@
-"""Receding-horizon CEM on the 2-joint humanoid's learned LSCDE model: decisions per second.
+"""Receding-horizon CEM on the 2-joint humanoid's learned LSCDE model: CPU per decision,
+against the planner of an earlier commit, split into model draws, reward and the planner.
 
 Run ``python -m statrl_drake.experiments.bench.bench_planning [--budget N] [--decisions D]
-[--population P] [--horizon H] [--iterations I] [--sigma S --lam L]``.
+[--rounds R] [--population P] [--horizon H] [--iterations I] [--sigma S --lam L]
+[--baseline COMMIT] [--episode T]``.
 
 Real data: ``N`` random trajectories (default 50, Figure 10.9's budget; ``T = 100``) of
 the noisy 2-joint task, targets within 60 degrees (``planning_reach``'s default), and
@@ -9,48 +11,141 @@ LSCDE with 500 centres fitted to their transitions (``(sigma, lam)`` by 5-fold C
 both ``--sigma`` and ``--lam`` are given). Then ``D`` decisions (default 20) of CEM with
 population 500, horizon 10, 3 iterations and one model sample per candidate (15,000
 model steps a decision), from states of the real budget, warm-started as a
-receding-horizon controller is:
+receding-horizon controller is, on the same model object by:
 
-- ``numpy``: the model as :class:`~statrl_drake.model_based.ModelEnv`
+- ``baseline``: the package's planners as they were at ``COMMIT`` (default ``9307dd5``,
+  before the planners' overhead was cut), loaded from git into a module of their own;
+- ``numpy``: today's planners on the model as a :class:`~statrl_drake.model_based.ModelEnv`
   (:class:`~statrl_drake.planning.ModelEnvReturns`);
-- ``drake``: the model as the stochastic Drake plant
+- ``drake``: today's planners on the model as the stochastic Drake plant
   (:class:`~statrl_drake.planning.DrakePlantReturns`, one ModelPlant of batch 500 stepped
-  by a Simulator), which must give the same plans bit for bit (checked).
+  by a Simulator).
 
-Target: 20 decisions per second on the numpy path (real time for the task's 0.05 s
-decision period) on this 2-core machine. Prints wall and CPU seconds per decision and the
-split between model draws and the rest; the machine is shared (check ``uptime``).
+All three must plan the same, bit for bit (checked). ``R`` rounds (default 3) alternate
+baseline and numpy; the speed-up is the median over the rounds of baseline CPU time over
+numpy CPU time (one BLAS thread). The split of a decision into model draws (the LSCDE
+``sample`` calls), reward (the task's ``r(s, a, s')`` calls) and the planner itself (the
+rest: noise, candidates, elite refits, buffers and checks) comes from one more,
+instrumented pass of each. Last, the closed loop: one real episode of ``T`` decisions
+(default 20, 1 s) of the noisy robot under each planner from the task's start state,
+its discounted return (gamma 0.9) beside its CPU time per decision (the same plans give
+the same episode).
+
+Target: numpy >= 4x faster per decision than the baseline in the same run. The model
+draws bound what the planner can gain: both paths make the same LSCDE ``sample`` calls,
+so with a reward and a planner that cost nothing the speed-up would be the baseline's
+decision over the draws alone; the script prints that bound beside the measured one.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
+import subprocess
+import sys
 import time
+import types
 
 import numpy as np
 from threadpoolctl import threadpool_limits
+
+BASELINE = "9307dd5"
+"""The commit whose planners are timed as the baseline (before their overhead was cut)."""
+
+
+def load_planning(commit: str) -> types.ModuleType:
+    """``statrl_drake.planning``'s ``models``, ``base``, ``cem`` and ``mppi`` at ``commit``,
+    read from git and imported as the package ``_planning_<commit>`` (their imports of each
+    other rewritten to it; everything else they import is today's package)."""
+    name = f"_planning_{commit}"
+    if name in sys.modules:
+        return sys.modules[name]
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    package = types.ModuleType(name)
+    package.__path__ = []
+    sys.modules[name] = package
+    for part in ("models", "base", "cem", "mppi"):
+        where = f"{commit}:statrl_drake/planning/{part}.py"
+        shown = subprocess.run(["git", "-C", root, "show", where], capture_output=True, text=True)
+        if shown.returncode:
+            raise SystemExit(f"cannot read {where} from git in {root}: {shown.stderr.strip()}")
+        source = shown.stdout
+        module = types.ModuleType(f"{name}.{part}")
+        module.__file__ = f"<{commit}:statrl_drake/planning/{part}.py>"
+        sys.modules[module.__name__] = module
+        code = source.replace("statrl_drake.planning.", f"{name}.")
+        exec(compile(code, module.__file__, "exec"), module.__dict__)
+        setattr(package, part, module)
+    return package
+
+
+class Timers:
+    """CPU seconds spent in the model's ``sample`` and the env's reward, when on."""
+
+    def __init__(self, model, model_env) -> None:
+        self.on = False
+        self.draws = self.reward = 0.0
+        sample, reward_fn = model.sample, model_env.reward_fn
+
+        def timed_sample(x, rng):
+            if not self.on:
+                return sample(x, rng)
+            t = time.process_time()
+            out = sample(x, rng)
+            self.draws += time.process_time() - t
+            return out
+
+        def timed_reward(s, a, nxt):
+            if not self.on:
+                return reward_fn(s, a, nxt)
+            t = time.process_time()
+            out = reward_fn(s, a, nxt)
+            self.reward += time.process_time() - t
+            return out
+
+        model.sample = timed_sample
+        model_env.reward_fn = timed_reward
+
+    def reset(self, on: bool) -> None:
+        self.on, self.draws, self.reward = on, 0.0, 0.0
+
+
+def decisions(planner, returns, starts, seed: int = 2) -> tuple[float, np.ndarray]:
+    """CPU seconds per decision and the plans of warm-started decisions from ``starts``."""
+    rng, warm, out = np.random.default_rng(seed), None, []
+    cpu = time.process_time()
+    for s in starts:
+        plan = planner.plan(returns, s[None, :], rng, init=warm)
+        warm = planner.shift(plan.actions)
+        out.append(plan.actions)
+    return (time.process_time() - cpu) / len(starts), np.concatenate(out)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--budget", type=int, default=50)
     parser.add_argument("--decisions", type=int, default=20)
+    parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--population", type=int, default=500)
     parser.add_argument("--horizon", type=int, default=10)
     parser.add_argument("--iterations", type=int, default=3)
     parser.add_argument("--sigma", type=float, help="LSCDE width; with --lam, skips the CV")
     parser.add_argument("--lam", type=float, help="LSCDE ridge parameter")
+    parser.add_argument("--baseline", default=BASELINE, help="commit of the baseline planners")
+    parser.add_argument("--episode", type=int, default=20, help="decisions of the closed loop")
     args = parser.parse_args()
 
     from statrl_drake.experiments import _humanoid10
     from statrl_drake.experiments.planning_reach import Config
 
+    import statrl_drake.planning as today
     from statrl_drake.density import LSCDE
     from statrl_drake.model_based import collect_transitions
-    from statrl_drake.planning import CEMPlanner, DrakePlantReturns, ModelEnvReturns
+    from statrl_drake.planning import RecedingHorizonPolicy
 
-    print(f"machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}")
+    print(f"machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; one BLAS thread")
+    old = load_planning(args.baseline)
     env = _humanoid10.task_env("humanoid_2dof_noisy")
     config = Config(budget=args.budget)
     real = _humanoid10.collect_random(env, config, np.random.default_rng(0))
@@ -62,48 +157,68 @@ def main() -> None:
         f"LSCDE fit to {len(X)} transitions, 500 centres ({model.active_.size} active), "
         f"sigma {model.sigma_:.3g}, lam {model.lam_:.3g}: {time.perf_counter() - start:.1f} s"
     )
-    planner = CEMPlanner(
-        env.action_low, env.action_high, horizon=args.horizon, population=args.population,
-        elites=max(1, args.population // 10), iterations=args.iterations, gamma=0.9,
-    )  # fmt: skip
     model_env = env.model_env(model)
+    timers = Timers(model, model_env)
     states = real.states[:, :-1].reshape(-1, env.observation_dim)
     starts = states[np.random.default_rng(1).choice(len(states), args.decisions)]
+    settings = dict(
+        horizon=args.horizon, population=args.population, elites=max(1, args.population // 10),
+        iterations=args.iterations, gamma=0.9,
+    )  # fmt: skip
 
-    drawn = [0.0]
-    original = model.sample
+    def cem(module):
+        return module.CEMPlanner(env.action_low, env.action_high, **settings)
 
-    def timed_sample(x, rng):
-        t = time.perf_counter()
-        out = original(x, rng)
-        drawn[0] += time.perf_counter() - t
-        return out
-
-    model.sample = timed_sample
+    planners = {
+        "baseline": (cem(old.cem), old.models.ModelEnvReturns(model_env)),
+        "numpy": (cem(today), today.ModelEnvReturns(model_env)),
+        "drake": (cem(today), today.DrakePlantReturns(model_env, env.control_period)),
+    }
+    times: dict[str, list[float]] = {name: [] for name in planners}
     plans = {}
-    for name, returns in (("numpy", ModelEnvReturns(model_env)),
-                          ("drake", DrakePlantReturns(model_env, env.control_period))):  # fmt: skip
-        rng = np.random.default_rng(2)
-        warm, out = None, []
-        drawn[0] = 0.0
-        with threadpool_limits(1):
-            wall, cpu = time.perf_counter(), time.process_time()
-            for s in starts:
-                plan = planner.plan(returns, s[None, :], rng, init=warm)
-                warm = planner.shift(plan.actions)
-                out.append(plan.actions)
-            wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        plans[name] = np.concatenate(out)
-        d = args.decisions
-        print(
-            f"{name:6s} path: {wall / d * 1e3:7.1f} ms/decision wall ({d / wall:5.1f} "
-            f"decisions/s; target 20), {cpu / d * 1e3:7.1f} ms CPU; model draws "
-            f"{drawn[0] / wall:.0%} of the wall time"
-        )
-    same = np.array_equal(plans["numpy"], plans["drake"])
-    print(f"numpy and drake plans identical: {same}")
+    with threadpool_limits(1):
+        for r in range(args.rounds):
+            for name in ("baseline", "numpy") if r else planners:
+                cpu, plans[name] = decisions(*planners[name], starts)
+                times[name].append(cpu)
+            done = ", ".join(f"{k} {v[-1] * 1e3:.1f}" for k, v in times.items() if len(v) > r)
+            print(f"round {r + 1}: {done} ms CPU per decision")
+        split = {}
+        for name, (planner, returns) in planners.items():
+            timers.reset(True)
+            cpu, _ = decisions(planner, returns, starts)
+            split[name] = (cpu, timers.draws / len(starts), timers.reward / len(starts))
+            timers.reset(False)
+    same = all(np.array_equal(plans["baseline"], plans[k]) for k in ("numpy", "drake"))
+    print(f"\nbaseline ({args.baseline}), numpy and drake plans identical: {same}")
     if not same:
-        raise SystemExit("the two paths planned differently")
+        raise SystemExit("the planners planned differently")
+    print(f"per decision (population {args.population}, horizon {args.horizon}, "
+          f"{args.iterations} iterations), CPU ms, median of the rounds:")  # fmt: skip
+    for name, (cpu, draws, reward) in split.items():
+        med = statistics.median(times[name]) * 1e3
+        print(f"  {name:8s} {med:7.1f} ms  [instrumented pass {cpu * 1e3:.1f}: model draws "
+              f"{draws * 1e3:.1f} ({draws / cpu:.0%}), reward {reward * 1e3:.1f} "
+              f"({reward / cpu:.0%}), planner {(cpu - draws - reward) * 1e3:.1f} "
+              f"({(cpu - draws - reward) / cpu:.0%})]")  # fmt: skip
+    ratio = statistics.median(b / n for b, n in zip(times["baseline"], times["numpy"], strict=True))
+    bound = split["baseline"][0] / split["numpy"][1]
+    print(
+        f"numpy faster than the baseline: {ratio:.2f}x (target >= 4x); the model draws alone "
+        f"(the same LSCDE sample calls on both) bound any planner change to {bound:.2f}x"
+    )
+
+    print(f"\nclosed loop: {args.episode} decisions of the real noisy robot per planner")
+    for name in ("baseline", "numpy"):
+        planner, returns = planners[name]
+        policy = RecedingHorizonPolicy(planner, returns)
+        with threadpool_limits(1):
+            episode = env.rollout(policy, 1, args.episode, np.random.default_rng(3))
+        print(
+            f"  {name:8s} real return {episode.returns(0.9)[0]:7.3f}, model's estimate "
+            f"{np.mean(policy.stats.expected_returns):7.3f}, "
+            f"{policy.stats.cpu_seconds_per_decision * 1e3:.1f} ms CPU per decision"
+        )
 
 
 if __name__ == "__main__":

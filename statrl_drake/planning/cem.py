@@ -86,9 +86,21 @@ class CEMPlanner(SequencePlanner):
             self.clip(cand, out=cand)
             score = self.scores(model, states, cand, rng)
             best = np.argsort(-score, axis=1, kind="stable")[:, : self.elites]
-            elite = cand[rows, best]  # (N, E, H, da)
-            mean = keep * mean + (1.0 - keep) * elite.mean(axis=1)
-            std = np.maximum(keep * std + (1.0 - keep) * elite.std(axis=1), floor)
+            elite_mean, elite_std = _mean_std(cand[rows, best])  # over (N, E, H, da)'s E
+            if keep:
+                elite_mean = keep * mean + (1.0 - keep) * elite_mean
+                elite_std = keep * std + (1.0 - keep) * elite_std
+            mean, std = elite_mean, np.maximum(elite_std, floor)
             value = score[rows, best].mean(axis=1)
         calls = n * self.population * self.n_samples * self.iterations
         return Plan(self.clip(mean), value, calls)
+
+
+def _mean_std(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``x.mean(axis=1)`` and ``x.std(axis=1)`` with the operations numpy uses for them (the
+    same numbers), sharing the mean and skipping their Python wrappers."""
+    n = x.shape[1]
+    mean = x.sum(axis=1) / n
+    dev = x - mean[:, None]
+    np.multiply(dev, dev, out=dev)
+    return mean, np.sqrt(dev.sum(axis=1) / n)

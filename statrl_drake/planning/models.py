@@ -19,6 +19,7 @@ model is :meth:`OpenLoopModel.returns`: ``M`` start states and ``M`` action sequ
 
 from __future__ import annotations
 
+import functools
 from typing import Protocol
 
 import numpy as np
@@ -107,11 +108,28 @@ class BoxClip:
         return np.minimum(out, self._high(x.shape), out=out)
 
 
+def _records(x: np.ndarray) -> np.ndarray:
+    """``x (..., d)`` as an array ``(...)`` of records of its last axis (numpy's void dtype).
+
+    Copying records moves one element per row where copying ``x`` runs an inner loop of
+    ``d`` elements per row: twice as fast for the actions of a horizon (``d = 2``). The
+    last axis must be contiguous.
+    """
+    return x.view(np.dtype((np.void, x.shape[-1] * x.itemsize)))[..., 0]
+
+
+@functools.lru_cache(maxsize=16)
+def _powers(gamma: float, horizon: int) -> np.ndarray:
+    powers = gamma ** np.arange(horizon)
+    powers.flags.writeable = False
+    return powers
+
+
 def _discounted(rewards: np.ndarray, gamma: float) -> np.ndarray:
     """``(M,)`` returns ``sum_t gamma^t r_t`` of ``rewards (M, H)``."""
     if not np.isfinite(rewards).all():
         raise ValueError("the model's rewards contain NaN or inf")
-    return rewards @ (gamma ** np.arange(rewards.shape[1]))
+    return rewards @ _powers(float(gamma), rewards.shape[1])
 
 
 class ModelEnvReturns:
@@ -148,7 +166,8 @@ class ModelEnvReturns:
         ds = s.shape[1]
         rows = self._buffer((horizon + 1, m, ds + da))
         acts = rows[:-1, :, ds:]
-        acts[...] = (self._action_box(a) if self._action_box.active else a).transpose(1, 0, 2)
+        clipped = self._action_box(a) if self._action_box.active else np.ascontiguousarray(a)
+        _records(acts)[...] = _records(clipped).T
         rows[0, :, :ds] = s
         for t in range(horizon):
             rows[t + 1, :, :ds] = self._next_states(env.model.sample(rows[t], rng), (m, ds))

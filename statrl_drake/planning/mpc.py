@@ -34,12 +34,18 @@ class PlannerStats:
     """Start states planned for."""
     seconds: float = 0.0
     """Wall time spent planning."""
+    cpu_seconds: float = 0.0
+    """CPU time of this process spent planning (``time.process_time``)."""
     expected_returns: list = field(default_factory=list)
     """The planner's model estimate of each plan's return, in order."""
 
     @property
     def seconds_per_decision(self) -> float:
         return self.seconds / self.decisions if self.decisions else float("nan")
+
+    @property
+    def cpu_seconds_per_decision(self) -> float:
+        return self.cpu_seconds / self.decisions if self.decisions else float("nan")
 
 
 class RecedingHorizonPolicy:
@@ -101,9 +107,10 @@ class RecedingHorizonPolicy:
         if rng is not self._rng or self._warm is None or self._warm.shape[0] != s.shape[0]:
             self._warm = None
         self._rng = rng
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         plan = self.planner.plan(self.model, s, rng, init=self._warm)
         self.stats.seconds += time.perf_counter() - start
+        self.stats.cpu_seconds += time.process_time() - cpu
         self.stats.decisions += 1
         self.stats.plans += s.shape[0]
         self.stats.expected_returns.extend(plan.expected_return.tolist())

@@ -97,7 +97,12 @@ def softmax_weights(logw: np.ndarray) -> np.ndarray:
     """
     top = logw.max(axis=1, keepdims=True)
     is_top = logw == top
+    terms = np.exp(logw - top)
+    terms[is_top] = 0.0  # exp(-inf): scipy sets the maximal terms to -inf
+    rest = terms.sum(axis=1, keepdims=True)
     count = is_top.sum(axis=1, keepdims=True, dtype=logw.dtype)
-    rest = np.exp(np.where(is_top, -np.inf, logw) - top).sum(axis=1, keepdims=True)
-    rest = np.where(rest == 0, rest, rest / count)
-    return np.exp(logw - (np.log1p(rest) + np.log(count) + top))
+    if np.any(count > 1):
+        rest = np.where(rest == 0, rest, rest / count)
+        return np.exp(logw - (np.log1p(rest) + np.log(count) + top))
+    # one maximum per row: rest / 1 = rest and log1p(rest) + log(1) = log1p(rest) exactly
+    return np.exp(logw - (np.log1p(rest) + top))
