@@ -20,8 +20,6 @@ Returns are the sum of the two axes' discounted returns (``gamma`` 0.99, ``T`` 2
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from statrl_drake.drake.ball_balancing import (
@@ -29,8 +27,9 @@ from statrl_drake.drake.ball_balancing import (
     CENTER_SETS,
     BallBalancing,
     book_policy,
-    load_ball_scenario,
+    with_options,
 )
+from statrl_drake.drake.scenario import load_scenario
 from statrl_drake.features import GaussianKernel
 from statrl_drake.policies import DeterministicLinearPolicy
 from statrl_drake.search.rwr import IndependentPolicies, rwr
@@ -50,11 +49,9 @@ _NU = {"niw": 0.0, "piw": 1.0, "rrr": "iwcv", "rwr": 0.0}
 def make_env(config) -> BallBalancing:
     """The task with the config's target interpolation (``book`` or ``continuous``) and, if
     the config has one, its ``pitch_axis_sign`` (orientation of ``x_pitch``)."""
-    scenario = load_ball_scenario()
-    sign = float(getattr(config, "pitch_axis_sign", scenario.pitch_axis_sign))
-    return BallBalancing(
-        dataclasses.replace(scenario, interpolation=config.interpolation, pitch_axis_sign=sign)
-    )
+    scenario = load_scenario("ball_balancing")
+    sign = float(getattr(config, "pitch_axis_sign", scenario.ball_on_tray.pitch_axis_sign))
+    return BallBalancing(with_options(scenario, config.interpolation, sign))
 
 
 def _centers(config) -> str:

@@ -291,7 +291,7 @@ def draw_arena(ax, scenario) -> None:
     """The arena's walls and obstacles as a floor plan (metres)."""
     from matplotlib.patches import Circle, Polygon, Rectangle
 
-    a = scenario.arena
+    a = scenario.plant.arena
     lx, ly, t = a.size[0], a.size[1], a.wall_thickness
     ax.add_patch(Rectangle((-lx / 2 - t, -ly / 2 - t), lx + 2 * t, ly + 2 * t, color="0.45"))
     ax.add_patch(Rectangle((-lx / 2, -ly / 2), lx, ly, color="white"))

@@ -45,7 +45,7 @@ class Config(_khepera.KheperaConfig):
 
 def coverage(task, poses: np.ndarray, cell: float) -> tuple[float, int]:
     """Fraction of the free cells (centre collision-free for the robot) the poses visit."""
-    lx, ly = task.scenario.arena.size
+    lx, ly = task.arena.size
     nx, ny = int(np.ceil(lx / cell)), int(np.ceil(ly / cell))
     cx = -lx / 2 + cell * (np.arange(nx) + 0.5)
     cy = -ly / 2 + cell * (np.arange(ny) + 0.5)

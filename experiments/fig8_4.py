@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from statrl_drake.drake.ball_balancing import BallBalancing, load_ball_scenario
+from statrl_drake.drake.ball_balancing import BallBalancing, with_options
+from statrl_drake.drake.scenario import load_scenario
 
 NAME = "fig8_4"
 REPRODUCES = "Figure 8.4: desired vs actual wrist trajectory under a random policy (PD at 2 ms)"
@@ -55,7 +56,7 @@ def run_trial(config: Config, seed: int) -> dict:
     targets = config.sigma * rng.standard_normal((config.horizon, 2))
     out = {"targets": targets.tolist()}
     for mode in MODES:
-        env = BallBalancing(dataclasses.replace(load_ball_scenario(), interpolation=mode))
+        env = BallBalancing(with_options(load_scenario("ball_balancing"), interpolation=mode))
         _, _, info = env.simulate_targets(targets)
         err = info.joints[:, :2] - info.desired[:, :2]
         out[mode] = {

@@ -119,7 +119,7 @@ class Config:
     ``continuous`` (``a_{t-1} + u adot_t``); see :mod:`statrl_drake.drake.ball_balancing`."""
     pitch_axis_sign: float = 1.0
     """Orientation of ``x_pitch`` (1: tray +x, -1: tray -x, the roll axis' convention);
-    see :attr:`statrl_drake.drake.ball_balancing.BallBalancingScenario.pitch_axis_sign`."""
+    see :attr:`statrl_drake.drake.scenario.BallOnTraySpec.pitch_axis_sign`."""
     kernel_centers: str = "printed"
     """The 9 kernel centres: ``printed`` (§8.3 as printed) or ``grid`` (the 3 x 3 grid it
     nearly is); see :data:`statrl_drake.drake.ball_balancing.GRID_CENTERS`."""

@@ -10,6 +10,7 @@ description: >-
   0.2 s by one policy per tray axis, tracked by a PD controller at 2 ms; the other five
   joints are fixed. Reward exp(-(5 x'^2 + xdot'^2 + a^2) / (2 (0.24/2)^2)) per axis.
 source: Sugiyama (2015), Statistical Reinforcement Learning, section 8.3
+task: ball_balancing
 plant:
   kind: multibody
   directives:
@@ -45,17 +46,30 @@ actuators:
 - {joint: elbow_pitch, pd: {kp: 1000.0, kd: 40.0}}
 control_period: 0.2
 horizon: 20
-tray_radius: 0.24
-ball_start: [-0.05, 0.05]
-gravity_compensation: true
+# Target angles [rad] relative to the nominal pose (tray level), passed as they are (the
+# URDF's joint limits of +-1.5 rad stop the arm); the box is their range for random actions
+# and Gymnasium's action space.
+actions:
+  kind: box
+  low: [-1.5, -1.5]
+  high: [1.5, 1.5]
+  clip: false
+# The observation (x_roll, xdot_roll, x_pitch, xdot_pitch): the ball in the tray's frame.
+ball_on_tray:
+  tray_frame: tray
+  ball_body: ball
+  ball_radius: 0.02
+  tray_radius: 0.24
+  ball_start: [-0.05, 0.05]
+  # Orientation of x_pitch: 1 along the tray's +x axis (a positive elbow angle rolls the
+  # ball toward +x_pitch, a positive wrist angle toward -x_roll); -1 gives both axes the
+  # roll axis' convention.
+  pitch_axis_sign: 1.0
+  gravity_compensation: true
 # The book's a_t + u adot_t as printed; "continuous" is a_{t-1} + u adot_t.
-interpolation: book
-# Orientation of x_pitch: 1 along the tray's +x axis (a positive elbow angle rolls the
-# ball toward +x_pitch, a positive wrist angle toward -x_roll); -1 gives both axes the
-# roll axis' convention.
-pitch_axis_sign: 1.0
+target_interpolator:
+  interpolation: book
+# Per axis exp(-(wp x'^2 + wv xdot'^2 + wa a^2) / (2 width^2)), 0 from the fall on.
 reward:
-  position_weight: 5.0
-  velocity_weight: 1.0
-  action_weight: 1.0
-  width: 0.12
+  name: ball_on_tray
+  params: {position_weight: 5.0, velocity_weight: 1.0, action_weight: 1.0, width: 0.12}

@@ -2,21 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
 from statrl_drake.drake.ball_balancing import (
-    BALL_RADIUS,
     BallBalancing,
-    BallRewardSpec,
     ball_reward,
     book_policy,
-    load_ball_scenario,
+    with_options,
 )
-from statrl_drake.drake.scenario import ScenarioError
+from statrl_drake.drake.scenario import ScenarioError, load_scenario, systems_dir
+
+BALL_RADIUS = load_scenario("ball_balancing").ball_on_tray.ball_radius
+BOOK_REWARD = {"position_weight": 5.0, "velocity_weight": 1.0, "action_weight": 1.0, "width": 0.12}
 
 G = 9.81
 
@@ -81,7 +80,7 @@ def test_a_tilted_tray_accelerates_the_ball_downhill(env, axis):
 
 
 def test_pitch_axis_sign_flips_the_pitch_observation_only():
-    flipped = BallBalancing(dataclasses.replace(load_ball_scenario(), pitch_axis_sign=-1.0))
+    flipped = BallBalancing(with_options(load_scenario("ball_balancing"), pitch_axis_sign=-1.0))
     targets = np.zeros((4, 2))
     targets[1:] = 0.05
     x0 = _ball_at(flipped, 0.0, 0.0)
@@ -135,33 +134,40 @@ def _logp(policy, episodes):
 def test_reward_is_the_books_formula():
     obs = np.array([0.1, -0.2, 0.0, 0.3])
     a = np.array([0.05, -0.1])
-    r = ball_reward(obs, a, BallRewardSpec())
+    r = ball_reward(obs, a, BOOK_REWARD)
     expected_roll = np.exp(-(5 * 0.01 + 0.04 + 0.0025) / (2 * 0.12**2))
     expected_pitch = np.exp(-(0.0 + 0.09 + 0.01) / (2 * 0.12**2))
     np.testing.assert_allclose(r, [expected_roll, expected_pitch])
 
 
 def test_bad_scenarios_raise(tmp_path):
-    text = (load_ball_scenario.__globals__["systems_dir"]() / "ball_balancing.yaml").read_text()
+    text = (systems_dir() / "ball_balancing.yaml").read_text()
     bad = tmp_path / "bad.yaml"
     bad.write_text(text.replace("interpolation: book", "interpolation: cubic"))
-    with pytest.raises(ScenarioError, match="interpolation"):
-        load_ball_scenario(bad)
+    with pytest.raises(ScenarioError, match="target_interpolator.interpolation"):
+        load_scenario(bad)
     bad.write_text(text.replace("pitch_axis_sign: 1.0", "pitch_axis_sign: 0.5"))
-    with pytest.raises(ScenarioError, match="pitch_axis_sign"):
-        load_ball_scenario(bad)
+    with pytest.raises(ScenarioError, match="ball_on_tray.pitch_axis_sign"):
+        load_scenario(bad)
     bad.write_text(text + "\nunknown_key: 1\n")
-    with pytest.raises(ScenarioError):
-        load_ball_scenario(bad)
+    with pytest.raises(ScenarioError, match="unknown_key"):
+        load_scenario(bad)
+    bad.write_text(text.replace("position_weight: 5.0, ", ""))
+    with pytest.raises(ScenarioError, match="reward"):
+        BallBalancing(bad)
+    with pytest.raises(ScenarioError, match="is run by its task|make_env"):
+        from statrl_drake.drake.env import DrakeEnv
+
+        DrakeEnv(systems_dir() / "ball_balancing.yaml")
     with pytest.raises(ValueError, match="targets"):
-        BallBalancing(dataclasses.replace(load_ball_scenario())).simulate_targets(np.zeros((3, 3)))
+        BallBalancing().simulate_targets(np.zeros((3, 3)))
 
 
 def test_gym_env_steps_like_the_diagram(env):
     pytest.importorskip("gymnasium")
-    from statrl_drake.drake.ball_balancing import make_ball_gym_env
+    from statrl_drake.drake.gym import make_gym_env
 
-    gym_env = make_ball_gym_env(max_episode_steps=5)
+    gym_env = make_gym_env("ball_balancing", max_episode_steps=5)
     obs, _ = gym_env.reset(seed=7)
     x0 = env.sample_initial_state(np.random.default_rng(7))
     targets = np.array([[0.02, -0.01]] * 5)
@@ -170,7 +176,7 @@ def test_gym_env_steps_like_the_diagram(env):
     for k in range(5):
         obs, reward, terminated, truncated, _ = gym_env.step(targets[k])
         np.testing.assert_allclose(obs, states[k + 1], atol=1e-9)
-        expected = ball_reward(states[k + 1], targets[k], BallRewardSpec()).sum()
+        expected = ball_reward(states[k + 1], targets[k], BOOK_REWARD).sum()
         assert reward == pytest.approx(expected)
     assert truncated and not terminated
     with pytest.raises(ValueError, match="action"):

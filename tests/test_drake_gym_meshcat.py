@@ -24,11 +24,18 @@ def _random_policy(env):
 @pytest.mark.parametrize("name", list(TASKS))
 def test_gym_env_passes_check_env(name):
     """Every registered task: check_env passes (its only remarks are the unbounded velocity
-    entries), with the task's action space."""
+    entries), with the task's action space; a task whose class says it has no control loop
+    is refused with that reason."""
     from gymnasium.utils.env_checker import check_env
 
     from statrl_drake.drake.gym import make_gym_env
+    from statrl_drake.drake.registry import RobotTask
 
+    cls = TASKS[name]
+    if issubclass(cls, RobotTask) and not cls.gym_control_loop:
+        with pytest.raises(ValueError, match="no Gymnasium control loop"):
+            make_gym_env(name)
+        return
     env = make_gym_env(name, max_episode_steps=None)
     check_env(env, skip_render_check=True)
     task = make_env(name)

@@ -5,13 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from statrl_drake.drake.khepera import (
-    KheperaNavigation,
-    load_khepera_scenario,
-    make_khepera_gym_env,
-    sensor_reading,
-)
-from statrl_drake.drake.scenario import ScenarioError
+from statrl_drake.drake.khepera import KheperaNavigation, sensor_reading
+from statrl_drake.drake.scenario import ScenarioError, load_scenario, systems_dir
 from statrl_drake.features.graph import GeodesicGaussianKernel, GraphNotConnectedError
 from statrl_drake.policies import UniformPolicy
 
@@ -24,8 +19,8 @@ def quiet():
 
 def _facing_east_wall(task, gap: float, yaw: float = 0.0) -> np.ndarray:
     """A pose facing the east wall (x = +0.4) with its rim ``gap`` from it, at y = 0."""
-    half = task.scenario.arena.size[0] / 2
-    return np.array([half - task.scenario.robot.body_radius - gap, 0.0, yaw])
+    half = task.arena.size[0] / 2
+    return np.array([half - task.robot.body_radius - gap, 0.0, yaw])
 
 
 def test_sensor_reads_1023_touching_and_0_in_open_space(quiet):
@@ -43,7 +38,7 @@ def test_reading_falls_monotonically_with_distance(quiet):
     front = np.array([quiet.sense(_facing_east_wall(quiet, g, yaw))[2] for g in gaps])
     assert np.all(np.diff(front) <= 0)
     assert front[0] == 1023 and front[-1] == 0 and front[len(gaps) // 2] > 0
-    spec = quiet.scenario.sensors
+    spec = quiet.sensors
     d = np.linspace(0, 2 * spec.range, 50)
     assert np.all(np.diff(sensor_reading(d, spec)) <= 0)
 
@@ -53,7 +48,7 @@ def test_ray_distance_is_the_distance_along_the_ray(quiet):
     gap = 0.01
     pose = _facing_east_wall(quiet, gap)
     d = quiet.ray_distances(pose)
-    r = quiet.scenario.robot.body_radius
+    r = quiet.robot.body_radius
     expected_front = (gap + r - r * math.cos(math.radians(10))) / math.cos(math.radians(10))
     expected_45 = (gap + r - r * math.cos(math.radians(45))) / math.cos(math.radians(45))
     assert d[2] == pytest.approx(expected_front, abs=2e-4)
@@ -64,13 +59,13 @@ def test_ray_distance_is_the_distance_along_the_ray(quiet):
 def test_forward_moves_by_the_commanded_wheel_speed(quiet):
     pose = np.array([0.0, 0.0, 0.7])
     step = quiet.step(pose, 0, None)
-    v = 10 * quiet.scenario.robot.pulse_length / 0.01  # 10 pulses per 10 ms
+    v = 10 * quiet.robot.pulse_length / 0.01  # 10 pulses per 10 ms
     dist = v * quiet.control_period
     assert not step.collided and step.reward == 1.0
     np.testing.assert_allclose(step.pose[:2], dist * np.array([math.cos(0.7), math.sin(0.7)]))
     assert step.pose[2] == pytest.approx(0.7)
     turn = quiet.step(pose, 2, None)  # left rotation, wheels (-5, +5)
-    w = 2 * 5 * quiet.scenario.robot.pulse_length / 0.01 / quiet.scenario.robot.wheel_base
+    w = 2 * 5 * quiet.robot.pulse_length / 0.01 / quiet.robot.wheel_base
     np.testing.assert_allclose(turn.pose, [0.0, 0.0, 0.7 + w * quiet.control_period], atol=1e-12)
     assert turn.reward == 0.0
 
@@ -99,20 +94,28 @@ def test_rollouts_are_deterministic_per_seed():
 
 
 def test_bad_scenario_values_name_the_field(tmp_path):
-    text = (load_khepera_scenario.__globals__["systems_dir"]() / "khepera_train.yaml").read_text()
+    text = (systems_dir() / "khepera_train.yaml").read_text()
     bad = tmp_path / "bad.yaml"
     bad.write_text(text.replace("shape: cylinder", "shape: cone"))
-    with pytest.raises(ScenarioError, match=r"obstacles\[2\]\.shape"):
-        load_khepera_scenario(bad)
+    with pytest.raises(ScenarioError, match=r"plant\.arena\.obstacles\[2\]\.shape"):
+        load_scenario(bad)
     bad.write_text(text.replace("start: [0.0, 0.0, 90.0]", "start: [0.2, -0.15, 0.0]"))
-    with pytest.raises(ScenarioError, match="start"):
+    with pytest.raises(ScenarioError, match=r"differential_drive\.start"):
         KheperaNavigation(bad)
+    bad.write_text(text.replace("collision: -2.0", "colision: -2.0"))
+    with pytest.raises(ScenarioError, match="reward.params"):
+        KheperaNavigation(bad)
+    bad.write_text(text.replace("  - [5.0, -5.0]\n", "  - [5.0]\n"))
+    with pytest.raises(ScenarioError, match=r"actions\.values\[3\]"):
+        load_scenario(bad)
 
 
 def test_gymnasium_env_checker_passes():
     from gymnasium.utils.env_checker import check_env
 
-    env = make_khepera_gym_env("khepera_test", fixed_start=True, terminate_on_collision=True)
+    from statrl_drake.drake.gym import make_gym_env
+
+    env = make_gym_env("khepera_test", fixed_start=True, terminate_on_collision=True)
     check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=3)
     assert env.observation_space.contains(obs)

@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from statrl_drake.drake.scenario import systems_dir
+from statrl_drake.drake.scenario import load_scenario, systems_dir
 from statrl_drake.drake.tasks import make_env
 
 gymnasium = pytest.importorskip("gymnasium")
@@ -17,10 +17,6 @@ from statrl_drake.drake.gym import make_gym_env  # noqa: E402
 from statrl_drake.rollout import FunctionSampler  # noqa: E402
 
 SCENARIOS = sorted(path.stem for path in systems_dir().glob("*.yaml"))
-NOT_CONTROL_TASKS = {
-    "two_joint_arm": "a kinematic grid task (5-degree moves decided by collision queries), "
-    "not a simulated control task with a Gymnasium env",
-}
 
 
 @pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value")
@@ -29,22 +25,26 @@ NOT_CONTROL_TASKS = {
 def test_every_scenario_passes_check_env(name):
     from gymnasium.utils.env_checker import check_env
 
-    if name in NOT_CONTROL_TASKS:
-        pytest.skip(NOT_CONTROL_TASKS[name])
-    if name == "ball_balancing":
-        # its own bridge (the diagram has one policy per tray axis); stepping it is tested
-        # against the diagram in test_ball_balancing.py
-        from statrl_drake.drake.ball_balancing import make_ball_gym_env
+    from statrl_drake.drake.registry import RobotTask, task_class
 
-        check_env(make_ball_gym_env(max_episode_steps=None), skip_render_check=True)
+    scenario = load_scenario(name)
+    if scenario.grid is not None:  # the arm's table of moves: no control loop to step
+        from statrl_drake.drake.arm import TwoJointArm
+        from statrl_drake.drake.scenario import ScenarioError
+
+        assert not TwoJointArm.gym_control_loop
+        with pytest.raises(ScenarioError, match="run it as its task"):
+            make_gym_env(name)
         return
-    if name.startswith("khepera"):
-        # the navigation arenas have their own bridge (discrete moves, sensor observations)
-        from statrl_drake.drake.khepera import make_khepera_gym_env
-
-        check_env(make_khepera_gym_env(name, max_episode_steps=None), skip_render_check=True)
+    cls = task_class(scenario)
+    if issubclass(cls, RobotTask) and not cls.gym_control_loop:
+        with pytest.raises(ValueError, match="no Gymnasium control loop"):
+            make_gym_env(name)
         return
     env = make_gym_env(name, max_episode_steps=None)
+    if issubclass(cls, RobotTask):  # its own bridge, stepped against its diagram elsewhere
+        check_env(env, skip_render_check=True)
+        return
     check_env(env, skip_render_check=True)
     env.reset(seed=0)
     for _ in range(3):

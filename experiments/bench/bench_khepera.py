@@ -40,10 +40,10 @@ def timed(fn, repeats: int = 1):
 
 def bench_sensors(task: KheperaNavigation, n: int) -> None:
     rng = np.random.default_rng(0)
-    half = task.scenario.arena.size[0] / 2
+    half = task.arena.size[0] / 2
     cases = {
         "open space": np.array([0.0, 0.0, 0.3]),
-        "facing a wall": np.array([half - task.scenario.robot.body_radius - 0.01, 0.0, 0.0]),
+        "facing a wall": np.array([half - task.robot.body_radius - 0.01, 0.0, 0.0]),
     }
     for name, pose in cases.items():
         _, wall, cpu = timed(lambda p=pose: [task.sense(p, rng) for _ in range(n)])

@@ -31,6 +31,9 @@ stands for the end of the episode (as in :class:`~statrl_drake.envs.maze.GridMaz
 **Start state.** Uniform over the non-goal states (the book draws a random start for each
 series of random moves); ``start`` is the fixed start ``A`` of figs. 3.6-3.9.
 
+**Gymnasium.** None: the task is a table of moves computed at construction
+(``gym_control_loop = False``).
+
 **Source.** Sugiyama (2015), *Statistical Reinforcement Learning*, §3.3.1. The book's
 figure 3.5 is missing; link lengths, the obstacle and the object are our choice (see the
 URDFs). Its graph has 1,605 nodes and 16 goal states; this one's sizes are ``n_states``
@@ -42,91 +45,53 @@ from __future__ import annotations
 import math
 import os
 from collections import deque
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 from statrl_drake.data import Episodes, as_action_indices
-from statrl_drake.drake.scenario import models_package_xml, systems_dir
+from statrl_drake.drake.plant import check_inertias, populate_plant
+from statrl_drake.drake.registry import Replay, RobotTask
+from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.features.base import as_state_batch
 
-__all__ = ["ARM_ACTIONS", "TwoJointArm", "load_arm_scenario"]
+__all__ = ["ARM_ACTIONS", "TwoJointArm"]
 
 ARM_ACTIONS = ("shoulder+", "shoulder-", "elbow+", "elbow-")
 _DELTAS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])
 
-_REQUIRED = ("directives", "robot_model", "joints", "grid", "edge_step_deg", "touch", "gamma")
+
+def _scenario_of(scenario) -> Scenario:
+    """The task's scenario: a :class:`Scenario` with a ``grid`` section, a name in
+    ``systems/`` or a path."""
+    s = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if isinstance(scenario, Scenario):
+        s.validate(s.origin)
+    if s.grid is None:
+        raise ScenarioError(f"{s.origin}: grid: the arm task needs one")
+    return s
 
 
-def load_arm_scenario(scenario: str | os.PathLike | dict = "two_joint_arm") -> dict:
-    """The arm scenario as a dict: a name in ``systems/``, a YAML path, or a dict."""
-    if isinstance(scenario, dict):
-        data = dict(scenario)
-    else:
-        path = Path(scenario)
-        if not path.suffix:
-            path = systems_dir() / f"{scenario}.yaml"
-        data = yaml.safe_load(path.read_text())
-    missing = [k for k in _REQUIRED if k not in data]
-    if missing:
-        raise ValueError(f"arm scenario lacks {missing}")
-    grid = data["grid"]
-    if not grid.get("step_deg", 0) > 0:
-        raise ValueError("grid.step_deg must be positive")
-    for joint in data["joints"]:
-        lo, hi = grid[joint]
-        if not hi > lo:
-            raise ValueError(f"grid.{joint} must be [first, last] with last > first")
-    if not 0 <= float(data["gamma"]) < 1:
-        raise ValueError("gamma must be in [0, 1)")
-    return data
+def _robot_diagram(scenario: Scenario):
+    """A ``RobotDiagram`` (what the collision checker needs) of the scenario's models."""
+    from pydrake.planning import RobotDiagramBuilder
+
+    builder = RobotDiagramBuilder(time_step=0.0)
+    populate_plant(builder.plant(), scenario, builder.parser())
+    builder.plant().Finalize()
+    check_inertias(builder.plant(), scenario.origin)
+    return builder.Build()
 
 
-def build_arm_diagram(scenario: dict, meshcat=None):
-    """``(builder_or_diagram, plant, scene_graph)``: the scenario's models, finalised.
-
-    Without ``meshcat`` a ``RobotDiagram`` (what the collision checker needs); with it a
-    plain diagram with a MeshcatVisualizer for recordings.
-    """
-    from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
-
-    directives = LoadModelDirectivesFromString(
-        yaml.safe_dump({"directives": scenario["directives"]})
-    )
-    if meshcat is None:
-        from pydrake.planning import RobotDiagramBuilder
-
-        builder = RobotDiagramBuilder(time_step=0.0)
-        parser = builder.parser()
-        parser.package_map().AddPackageXml(str(models_package_xml()))
-        ProcessModelDirectives(directives, builder.plant(), parser)
-        builder.plant().Finalize()
-        return builder.Build()
-    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
-    from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-    from pydrake.systems.framework import DiagramBuilder
-
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(models_package_xml()))
-    ProcessModelDirectives(directives, plant, parser)
-    plant.Finalize()
-    visualizer = MeshcatVisualizer.AddToBuilder(
-        builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=0.1)
-    )
-    return builder.Build(), plant, visualizer
-
-
-class TwoJointArm:
+# Not in TASKS yet: the tests over TASKS compare each task's reward on plant states, which
+# a table of grid moves does not have (see the class's gym_control_loop).
+class TwoJointArm(RobotTask):
     """The arm task of §3.3.1 (see the module docstring).
 
     Parameters
     ----------
     scenario:
-        Name in ``systems/`` (default ``"two_joint_arm"``), a YAML path, or a dict.
+        Name in ``systems/`` (default ``"two_joint_arm"``), a YAML path, or a
+        :class:`~statrl_drake.drake.scenario.Scenario` with a ``grid`` section.
 
     Attributes
     ----------
@@ -145,39 +110,51 @@ class TwoJointArm:
     grid_shape, n_states, n_actions, gamma.
     """
 
-    def __init__(self, scenario: str | os.PathLike | dict = "two_joint_arm") -> None:
+    scenario_name = "two_joint_arm"
+    discrete = True
+    gym_control_loop = False
+    """A table of moves computed at construction: nothing to step in a simulator."""
+    reward_unavailable_reason = None
+    """Its reward is a function of ``(s, a, s')``: :meth:`reward`."""
+
+    def __init__(self, scenario: str | os.PathLike | Scenario | None = None) -> None:
         from pydrake.planning import SceneGraphCollisionChecker
 
-        sc = load_arm_scenario(scenario)
+        sc = _scenario_of(self.scenario_name if scenario is None else scenario)
         self.scenario = sc
-        self.gamma = float(sc["gamma"])
-        self.step_deg = float(sc["grid"]["step_deg"])
-        joints = list(sc["joints"])
+        grid = sc.grid
+        self.gamma = 0.9 if sc.gamma is None else float(sc.gamma)
+        self.step_deg = float(grid.step_deg)
+        joints = [j.joint for j in grid.joints]
         axes = []
-        for joint in joints:
-            lo, hi = (float(v) for v in sc["grid"][joint])
+        for joint in grid.joints:
+            lo, hi = (float(v) for v in joint.range_deg)
             n = int(round((hi - lo) / self.step_deg)) + 1
             axes.append(lo + self.step_deg * np.arange(n))
         self.axes = axes
         self.grid_shape = (axes[0].size, axes[1].size)
-        diagram = build_arm_diagram(sc)
+        diagram = _robot_diagram(sc)
         plant = diagram.plant()
-        arm = plant.GetModelInstanceByName(sc["robot_model"])
-        checker = SceneGraphCollisionChecker(
-            model=diagram,
-            robot_model_instances=[arm],
-            edge_step_size=math.radians(float(sc["edge_step_deg"])),
-            env_collision_padding=0.0,
-            self_collision_padding=0.0,
-        )
+        try:
+            arm = plant.GetModelInstanceByName(grid.model_instance)
+            checker = SceneGraphCollisionChecker(
+                model=diagram,
+                robot_model_instances=[arm],
+                edge_step_size=math.radians(float(grid.edge_step_deg)),
+                env_collision_padding=0.0,
+                self_collision_padding=0.0,
+            )
+            plant = checker.plant()
+            touch = grid.touch
+            obj = plant.GetBodyByName(touch.object_body)
+            plant.GetBodyByName(touch.robot_body)
+            self._joint_q = [plant.GetJointByName(j, arm).position_start() for j in joints]
+        except RuntimeError as err:
+            raise ScenarioError(f"{sc.origin}: grid: {err}") from err
         self._checker = checker
-        plant = checker.plant()
-        touch = sc["touch"]
-        obj = plant.GetBodyByName(touch["object_body"])
         for body_index in plant.GetBodyIndices(arm):
             checker.SetCollisionFilteredBetween(plant.get_body(body_index), obj, True)
         self._plant = plant
-        self._joint_q = [plant.GetJointByName(j, arm).position_start() for j in joints]
         self._nq = plant.num_positions()
 
         # 1. Collision-free grid points.
@@ -198,10 +175,15 @@ class TwoJointArm:
         edge_free = np.array(checker.CheckEdgesCollisionFree(edges), dtype=bool)
         ok = {(int(a), int(b)) for (a, b), f in zip(pairs, edge_free, strict=True) if f}
         # 3. Moves per grid point, then the component reachable from the start.
-        start_deg = np.asarray(sc.get("start_deg", grid_deg[np.flatnonzero(free)[0]]), float)
+        if not free.any():
+            raise ScenarioError(f"{sc.origin}: grid: no grid point is free of collisions")
+        first_free = grid_deg[np.flatnonzero(free)[0]]
+        start_deg = np.asarray(grid.start_deg if grid.start_deg else first_free, dtype=float)
         start_flat = self._flat_index(start_deg[None, :])[0]
         if start_flat < 0 or not free[start_flat]:
-            raise ValueError(f"start_deg {start_deg.tolist()} is not a free grid point")
+            raise ScenarioError(
+                f"{sc.origin}: grid.start_deg: {start_deg.tolist()} is not a free grid point"
+            )
         idx2 = np.stack(np.unravel_index(np.arange(n1 * n2), (n1, n2)), axis=1)
         nxt_flat = np.tile(np.arange(n1 * n2)[:, None], (1, 4))
         collision = np.zeros((n1 * n2, 4), dtype=bool)
@@ -235,9 +217,12 @@ class TwoJointArm:
         self.start = int(self._grid_to_state[start_flat])
         # 4. Goal states: the hand touches the object.
         self.goal_distance = self._touch_distances(self.states_deg, touch)
-        goal = self.goal_distance <= float(touch["distance"])
+        goal = self.goal_distance <= float(touch.distance)
         if not goal.any():
-            raise ValueError("no reachable state touches the object; move it or the obstacle")
+            raise ScenarioError(
+                f"{sc.origin}: grid.touch: no reachable state touches the object; move it or "
+                "the obstacle"
+            )
         self.goal_indices = np.flatnonzero(goal)
         nxt = self._grid_to_state[nxt_flat[keep]]
         nxt[goal] = np.arange(self.n_states)[goal][:, None]
@@ -265,12 +250,17 @@ class TwoJointArm:
         )  # fmt: skip
         return np.where(on, i * n2 + j, -1)
 
-    def _touch_distances(self, deg: np.ndarray, touch: dict) -> np.ndarray:
+    def _touch_distances(self, deg: np.ndarray, touch) -> np.ndarray:
         plant = self._plant
         ctx = self._checker.model().CreateDefaultContext()
         plant_ctx = plant.GetMyMutableContextFromRoot(ctx)
-        ids_a = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(touch["robot_body"]))
-        ids_b = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(touch["object_body"]))
+        ids_a = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(touch.robot_body))
+        ids_b = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(touch.object_body))
+        if not ids_a or not ids_b:
+            raise ScenarioError(
+                f"{self.scenario.origin}: grid.touch: robot_body and object_body need "
+                "collision geometry"
+            )
         out = np.empty(deg.shape[0])
         for k, q in enumerate(self._q(deg)):
             plant.SetPositions(plant_ctx, q)
@@ -381,35 +371,60 @@ class TwoJointArm:
             out.append(k)
         return np.asarray(out)
 
+    # ------------------------------------------------------------ the Env protocol
+    @property
+    def state_dim(self) -> int:
+        return 2
+
+    observation_dim = state_dim
+    action_dim = 1
+
+    @property
+    def horizon(self) -> int:
+        return int(self.scenario.horizon)
+
+    @property
+    def control_period(self) -> float:
+        return float(self.scenario.control_period)
+
+    def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``(n, 2)`` start states (degrees), uniform over the non-goal states."""
+        return self.states_deg[rng.choice(self.n_states, size=int(n), p=self.initial)]
+
+    def reward(self, states, actions, next_states) -> np.ndarray:
+        """``r(s, a, s')``: 1 for a move from a non-goal state into a goal state, else 0."""
+        idx, nxt = self.state_index(states), self.state_index(next_states)
+        return (self._goal[nxt] & ~self._goal[idx]).astype(float)
+
     # ------------------------------------------------------------ recording
+    def replay(self, policy, seed: int = 0, horizon=None, params=None, frame_period=None):
+        """One episode of ``policy`` from the start ``A`` (``np.random.default_rng(seed)``)
+        as a :class:`~statrl_drake.drake.registry.Replay` of its joint angles."""
+        if params is not None:
+            import copy
+
+            policy = copy.deepcopy(policy)
+            policy.params = np.asarray(params, dtype=float)
+        horizon = self.horizon if horizon is None else int(horizon)
+        start = self.states_deg[self.start][None, :]
+        episode = self.rollout(policy, 1, horizon, np.random.default_rng(seed), start)
+        return self.replay_of(episode.states[0])
+
+    def replay_of(self, states_deg: np.ndarray, period: float = 0.1) -> Replay:
+        """The :class:`~statrl_drake.drake.registry.Replay` of joint angles ``(K, 2)``
+        degrees, one per ``period``, in Meshcat's 2-D view of the arm's plane."""
+        q = self._q(as_state_batch(states_deg, 2))
+
+        def view(meshcat) -> None:
+            meshcat.Set2dRenderMode(xmin=-1.1, xmax=1.1, ymin=-0.7, ymax=1.1)
+
+        return Replay(period * np.arange(q.shape[0]), q, self.scenario, 0.1, view=view)
+
     def record(self, states_deg: np.ndarray, path: str | os.PathLike, period: float = 0.1):
         """A Meshcat HTML replay of a sequence of joint angles ``(K, 2)`` degrees."""
-        import gc
+        from statrl_drake.drake.meshcat import save_replay
 
-        from pydrake.geometry import Meshcat, MeshcatParams
-
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        meshcat = Meshcat(MeshcatParams(host="localhost"))
-        try:
-            diagram, plant, visualizer = build_arm_diagram(self.scenario, meshcat)
-            meshcat.Set2dRenderMode(xmin=-1.1, xmax=1.1, ymin=-0.7, ymax=1.1)
-            context = diagram.CreateDefaultContext()
-            plant_ctx = plant.GetMyMutableContextFromRoot(context)
-            visualizer.StartRecording(set_transforms_while_recording=False)
-            for k, q in enumerate(self._q(as_state_batch(states_deg, 2))):
-                context.SetTime(k * period)
-                plant.SetPositions(plant_ctx, q)
-                diagram.ForcedPublish(context)
-            visualizer.StopRecording()
-            visualizer.PublishRecording()
-            html = meshcat.StaticHtml()
-            del visualizer, diagram, context, plant_ctx, plant
-        finally:
-            del meshcat
-            gc.collect()
-        out.write_text(html)
-        return out
+        return save_replay(self.replay_of(states_deg, period), path)
 
     def __repr__(self) -> str:
         return (

@@ -37,17 +37,13 @@ commands -0.068 rad with the ball at rest at the centre and -0.16 rad at x = -0.
 to roll the ball off within about a second (see :mod:`statrl_drake.experiments.fig8_5`).
 """
 
-# No "from __future__ import annotations": pydrake's yaml_load_typed reads the dataclass
-# field types at run time.
 import copy
-import gc
 import os
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -57,14 +53,8 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, 
 
 from statrl_drake.data import Episodes
 from statrl_drake.drake.plant import add_plant
-from statrl_drake.drake.scenario import (
-    Actuator,
-    PlantSpec,
-    Scenario,
-    ScenarioError,
-    _check_keys,
-    systems_dir,
-)
+from statrl_drake.drake.registry import Replay, RobotTask, register_task
+from statrl_drake.drake.scenario import INTERPOLATIONS, Scenario, ScenarioError, load_scenario
 from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.features import GaussianKernel
 from statrl_drake.policies import GaussianLinearPolicy, IndependentPolicies
@@ -74,16 +64,14 @@ __all__ = [
     "BOOK_CENTERS",
     "BOOK_MU",
     "BallBalancing",
-    "BallBalancingScenario",
     "BallOnTrayObserver",
-    "BallRewardSpec",
     "CENTER_SETS",
     "GRID_CENTERS",
+    "REWARD_PARAMS",
     "TargetInterpolator",
     "ball_reward",
     "book_policy",
-    "load_ball_scenario",
-    "make_ball_gym_env",
+    "with_options",
 ]
 
 BOOK_CENTERS = np.array(
@@ -106,104 +94,61 @@ CENTER_SETS = {"printed": BOOK_CENTERS, "grid": GRID_CENTERS}
 BOOK_MU = np.array([-0.5, -0.5, 0.0, -0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
 """The book's initial mean parameters ``mu_1`` (§8.3); ``sigma_1 = 0.1``."""
 
-INTERPOLATIONS = ("book", "continuous")
-
 OBSERVATION_NAMES = ("x_roll", "xdot_roll", "x_pitch", "xdot_pitch")
 
-
-# ------------------------------------------------------------------ scenario
-@dataclass
-class BallRewardSpec:
-    """``r = exp(-(wp x'^2 + wv xdot'^2 + wa a^2) / (2 width^2))`` per axis (§8.3)."""
-
-    position_weight: float = 5.0
-    velocity_weight: float = 1.0
-    action_weight: float = 1.0
-    width: float = 0.12
-    """The book's ``0.24 / 2``."""
+REWARD_NAME = "ball_on_tray"
+"""The reward this task computes (``reward.name`` of its scenario)."""
+REWARD_PARAMS = ("position_weight", "velocity_weight", "action_weight", "width")
+"""``reward.params`` of ``ball_on_tray``: ``r = exp(-(wp x'^2 + wv xdot'^2 + wa a^2) /
+(2 width^2))`` per axis (§8.3; ``width`` is the book's ``0.24 / 2``)."""
 
 
-@dataclass
-class BallBalancingScenario:
-    """``systems/ball_balancing.yaml``: the plant, the two PD actuators, the task constants."""
-
-    name: str = "ball_balancing"
-    description: str = ""
-    source: str = ""
-    plant: PlantSpec = field(default_factory=PlantSpec)
-    actuators: list[Actuator] = field(default_factory=list)
-    """Roll joint (wrist) first, then pitch joint (elbow); both with PD gains."""
-    control_period: float = 0.2
-    horizon: int = 20
-    tray_radius: float = 0.24
-    """A ball whose centre is farther from the tray's centre than this has fallen off."""
-    ball_start: list[float] = field(default_factory=lambda: [-0.05, 0.05])
-    """``[low, high]`` of the uniform start position of the ball on each tray axis [m]."""
-    gravity_compensation: bool = True
-    interpolation: str = "book"
-    """``book``: ``a_t + u adot_t`` as printed (continuous for ramps, a jump of the second
-    difference at each decision otherwise); ``continuous``: ``a_{t-1} + u adot_t``, the
-    piecewise-linear path that reaches ``a_t`` one period later."""
-    pitch_axis_sign: float = 1.0
-    """Orientation of the pitch subsystem's ``x``: ``+1`` along the tray's +x axis, ``-1``
-    along -x. The book does not orient its axes. On the roll axis a positive wrist angle
-    accelerates the ball toward negative ``x_roll``; with ``+1`` a positive elbow angle
-    accelerates it toward positive ``x_pitch``, so the book's single ``mu_1`` (negative
-    actions for a ball on the negative side) pushes the ball back toward the centre on the
-    roll axis and away from it on the pitch axis. ``-1`` gives both subsystems the roll
-    axis' convention. The default stays ``+1``: with the book's ``mu_1`` and ``sigma_1`` the
-    ball leaves the tray within about 1 s under either orientation (10 episodes each, both
-    interpolations: returns 1.2-3.2 of 36.4 for ``-1`` against 1.6-2.5 for ``+1``), and one
-    6-update NIW run is no evidence either way."""
-    reward: BallRewardSpec = field(default_factory=BallRewardSpec)
-
-    def plant_scenario(self) -> Scenario:
-        """The generic :class:`~statrl_drake.drake.scenario.Scenario` that builds the plant."""
-        return Scenario(
-            name=self.name,
-            plant=self.plant,
-            actuators=self.actuators,
-            control_period=self.control_period,
-            horizon=self.horizon,
+def _scenario_of(scenario) -> Scenario:
+    """The task's scenario (a :class:`Scenario`, a name in ``systems/`` or a path), with the
+    ``ball_on_tray`` and ``target_interpolator`` sections and this task's reward."""
+    s = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if isinstance(scenario, Scenario):
+        s.validate(s.origin)
+    if s.ball_on_tray is None:
+        raise ScenarioError(f"{s.origin}: ball_on_tray: the ball-balancing task needs one")
+    if s.reward.name != REWARD_NAME or set(s.reward.params) != set(REWARD_PARAMS):
+        raise ScenarioError(
+            f"{s.origin}: reward: this task computes {REWARD_NAME!r} with params "
+            f"{', '.join(REWARD_PARAMS)}; got {s.reward.name!r} with {sorted(s.reward.params)}"
         )
-
-
-def load_ball_scenario(path: str | os.PathLike | None = None) -> BallBalancingScenario:
-    """Load ``systems/ball_balancing.yaml`` (or ``path``); :class:`ScenarioError` names the
-    field of a bad value."""
-    p = Path(path) if path is not None else systems_dir() / "ball_balancing.yaml"
-    if not p.is_file():
-        raise ScenarioError(f"scenario file {str(p)!r} does not exist")
-    text = p.read_text()
-    _check_keys(yaml.safe_load(text), BallBalancingScenario, "", str(p))
-    s = yaml_load_typed(schema=BallBalancingScenario, data=text)
-    if len(s.actuators) != 2 or any(a.pd is None for a in s.actuators):
-        raise ScenarioError(f"{p}: actuators: need exactly two joints with pd gains")
-    if not (s.tray_radius > 0 and s.control_period > 0 and s.horizon >= 1):
-        raise ScenarioError(f"{p}: tray_radius, control_period and horizon must be positive")
-    if s.plant.time_step <= 0:
-        raise ScenarioError(f"{p}: plant.time_step: the task needs a discrete plant (> 0)")
-    steps = s.control_period / s.plant.time_step
-    if abs(steps - round(steps)) > 1e-9 * steps:
-        raise ScenarioError(f"{p}: control_period is not a multiple of plant.time_step")
-    if s.interpolation not in INTERPOLATIONS:
-        raise ScenarioError(f"{p}: interpolation must be one of {INTERPOLATIONS}")
-    if s.pitch_axis_sign not in (1.0, -1.0):
-        raise ScenarioError(f"{p}: pitch_axis_sign must be 1 or -1, got {s.pitch_axis_sign}")
-    lo, hi = s.ball_start
-    if not (-s.tray_radius < lo <= hi < s.tray_radius):
-        raise ScenarioError(f"{p}: ball_start must lie on the tray, got {s.ball_start}")
+    if not s.reward.params["width"] > 0:
+        raise ScenarioError(f"{s.origin}: reward.params.width: must be positive")
     return s
 
 
-def ball_reward(next_obs: np.ndarray, actions: np.ndarray, spec: BallRewardSpec) -> np.ndarray:
+def with_options(
+    scenario: Scenario, interpolation: str | None = None, pitch_axis_sign: float | None = None
+) -> Scenario:
+    """A copy of ``scenario`` with another target interpolation or ``x_pitch`` orientation."""
+    out = copy.deepcopy(scenario)
+    if interpolation is not None:
+        out.target_interpolator.interpolation = interpolation
+    if pitch_axis_sign is not None:
+        out.ball_on_tray.pitch_axis_sign = float(pitch_axis_sign)
+    out._origin = scenario.origin
+    return out.validate(scenario.origin)
+
+
+def ball_reward(
+    next_obs: np.ndarray, actions: np.ndarray, params: Mapping[str, float]
+) -> np.ndarray:
     """Per-axis rewards ``(..., 2)`` of the next observations ``(..., 4)`` and actions
-    ``(..., 2)``: ``exp(-(5 x'^2 + xdot'^2 + a^2) / (2 * 0.12^2))`` (§8.3)."""
+    ``(..., 2)``: ``exp(-(5 x'^2 + xdot'^2 + a^2) / (2 * 0.12^2))`` (§8.3) with the
+    scenario's ``reward.params`` (:data:`REWARD_PARAMS`)."""
     o = np.asarray(next_obs, dtype=float)
     a = np.asarray(actions, dtype=float)
     x, v = o[..., 0::2], o[..., 1::2]
-    q = spec.position_weight * x**2 + spec.velocity_weight * v**2 + spec.action_weight * a**2
-    return np.exp(-q / (2.0 * spec.width**2))
+    q = (
+        params["position_weight"] * x**2
+        + params["velocity_weight"] * v**2
+        + params["action_weight"] * a**2
+    )
+    return np.exp(-q / (2.0 * params["width"] ** 2))
 
 
 def book_policy(
@@ -228,7 +173,7 @@ class BallOnTrayObserver(LeafSystem):
     position in the tray frame (origin at the centre of the top surface) along the tray's
     y axis (roll) and x axis (pitch), and its velocity relative to the tray, expressed in
     the tray frame; the pitch components are multiplied by ``pitch_sign``
-    (:attr:`BallBalancingScenario.pitch_axis_sign`). Evaluated only at decisions, in Python,
+    (``ball_on_tray.pitch_axis_sign`` of the scenario). Evaluated only at decisions, in Python,
     on a private plant context.
     """
 
@@ -272,7 +217,7 @@ class TargetInterpolator(LeafSystem):
     plant's 2 ms step from the decision instant runs in the same discrete phase and so reads
     the previous segment at ``u = period``: the PD law is applied at ``u = 0.002, 0.004,
     ..., 0.2`` of each cycle, the book's own list. ``mode="continuous"`` starts the segment
-    at ``a_{t-1}`` instead (see :attr:`BallBalancingScenario.interpolation`).
+    at ``a_{t-1}`` instead (``target_interpolator.interpolation`` of the scenario).
     """
 
     def __init__(self, size: int, period: float, mode: str = "book") -> None:
@@ -340,15 +285,17 @@ class BallRollout:
     plant_states: np.ndarray
 
 
-class BallBalancing:
+@register_task("ball_balancing")
+class BallBalancing(RobotTask):
     """Ball balancing with a 7-DOF arm, a Drake diagram (book §8.3, Fig. 8.3).
 
     **Observation.** ``(x_roll, xdot_roll, x_pitch, xdot_pitch)`` [m, m/s]: the ball in the
     tray frame along its y (roll) and x (pitch) axes, and its velocity relative to the tray.
 
     **Action.** Target angles ``(a_roll, a_pitch)`` [rad] of the wrist roll and the elbow
-    pitch, relative to the nominal pose (tray level), every 0.2 s; unbounded (the URDF's
-    joint limits of +-1.5 rad stop the arm).
+    pitch, relative to the nominal pose (tray level), every 0.2 s, passed as they are (the
+    URDF's joint limits of +-1.5 rad stop the arm); the scenario's ``actions`` box
+    (``clip: false``) spans the joint limits for random actions and Gymnasium.
 
     **Dynamics.** The module docstring's diagram: interpolated targets tracked by PD control
     at 2 ms with gravity compensation at the nominal pose; the ball rolls on the tray under
@@ -372,20 +319,26 @@ class BallBalancing:
     Parameters
     ----------
     scenario:
-        A :class:`BallBalancingScenario` or the path of its YAML (default: the book's).
+        A :class:`~statrl_drake.drake.scenario.Scenario` with the ``ball_on_tray`` and
+        ``target_interpolator`` sections, or the path of its YAML (default: the book's,
+        ``systems/ball_balancing.yaml``).
     trace_period:
         Sampling period [s] of the fine trajectory log (:class:`BallRollout`).
     """
 
+    scenario_name = "ball_balancing"
+    discrete = False
+    n_actions = None
+    reward_unavailable_reason = (
+        "its reward is 0 from the first step the ball is off the tray on, whichever state "
+        "the ball is in later: a function of the episode so far, not of (s, a, s')"
+    )
+
     def __init__(
-        self,
-        scenario: BallBalancingScenario | str | os.PathLike | None = None,
-        trace_period: float = 0.01,
+        self, scenario: Scenario | str | os.PathLike | None = None, trace_period: float = 0.01
     ) -> None:
-        if isinstance(scenario, BallBalancingScenario):
-            self.scenario = scenario
-        else:
-            self.scenario = load_ball_scenario(scenario)
+        self.scenario = _scenario_of(self.scenario_name if scenario is None else scenario)
+        self.tray = self.scenario.ball_on_tray
         self.trace_period = float(trace_period)
         self._diagrams: dict[int, dict] = {}
         self._built = self._built_for(book_policy())
@@ -409,9 +362,24 @@ class BallBalancing:
         return self.scenario.horizon
 
     observation_dim = 4
+    state_dim = 4
     action_dim = 2
-    discrete = False
     observed_names = OBSERVATION_NAMES
+
+    @property
+    def action_low(self) -> np.ndarray:
+        """``(2,)`` lower corner of the target angles (``actions.low``)."""
+        return np.asarray(self.scenario.actions.low, dtype=float)
+
+    @property
+    def action_high(self) -> np.ndarray:
+        """``(2,)`` upper corner of the target angles (``actions.high``)."""
+        return np.asarray(self.scenario.actions.high, dtype=float)
+
+    def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``(n, 4)`` observations of start states (the ball at rest on the tray)."""
+        observe = self._built["observer"].observe
+        return np.array([observe(self.sample_initial_state(rng)) for _ in range(int(n))])
 
     # ----------------------------------------------------------- diagram
     def _build(self, policy) -> dict:
@@ -419,17 +387,24 @@ class BallBalancing:
         diagram input ``action`` and the observer's output as ``observation`` (Gymnasium)."""
         s = self.scenario
         builder = DiagramBuilder()
-        handle = add_plant(builder, s.plant_scenario())
+        handle = add_plant(builder, s)
         plant = handle.plant
-        tray = plant.GetFrameByName("tray")
-        ball_body = plant.GetBodyByName("ball")
+        try:
+            tray = plant.GetFrameByName(self.tray.tray_frame)
+            ball_body = plant.GetBodyByName(self.tray.ball_body)
+        except RuntimeError as err:
+            raise ScenarioError(f"{s.origin}: ball_on_tray: {err}") from err
+        if not ball_body.is_floating_base_body():
+            raise ScenarioError(f"{s.origin}: ball_on_tray.ball_body: {self.tray.ball_body!r} "
+                                "is not a free body")  # fmt: skip
         observer = builder.AddNamedSystem(
             "ball_observer",
-            BallOnTrayObserver(plant, tray, ball_body.body_frame(), s.pitch_axis_sign),
+            BallOnTrayObserver(plant, tray, ball_body.body_frame(), self.tray.pitch_axis_sign),
         )
         builder.Connect(plant.get_state_output_port(), observer.get_input_port())
         interp = builder.AddNamedSystem(
-            "interpolator", TargetInterpolator(2, s.control_period, s.interpolation)
+            "interpolator",
+            TargetInterpolator(2, s.control_period, s.target_interpolator.interpolation),
         )
         policy_system = None
         if policy is None:
@@ -437,7 +412,13 @@ class BallBalancing:
             builder.ExportOutput(observer.get_output_port(), "observation")
         else:
             policy_system = builder.AddNamedSystem(
-                "policy", PolicySystem(policy, 4, s.control_period, action_dim=2)
+                "policy",
+                PolicySystem(
+                    policy,
+                    4,
+                    s.control_period,
+                    action_dim=2,
+                ),
             )
             builder.Connect(observer.get_output_port(), policy_system.get_input_port())
             builder.Connect(policy_system.GetOutputPort("command"), interp.get_input_port())
@@ -484,15 +465,16 @@ class BallBalancing:
         """Actuation that cancels gravity on the driven joints at the nominal pose, the
         ball's weight at the tray's centre included (the nominal load)."""
         u = np.zeros(handle.layout.n_actuation)
-        if not self.scenario.gravity_compensation:
+        if not self.tray.gravity_compensation:
             return u
         context = plant.CreateDefaultContext()
         tau_g = np.array(plant.CalcGravityGeneralizedForces(context))  # on v; ball's own too
-        ball = plant.GetBodyByName("ball")
+        ball = plant.GetBodyByName(self.tray.ball_body)
         weight = ball.default_mass() * np.asarray(plant.gravity_field().gravity_vector())
         # The weight acts on the tray at the contact point, the centre of its surface.
         jac = plant.CalcJacobianTranslationalVelocity(
-            context, JacobianWrtVariable.kV, plant.GetFrameByName("tray"), np.zeros(3),
+            context, JacobianWrtVariable.kV, plant.GetFrameByName(self.tray.tray_frame),
+            np.zeros(3),
             plant.world_frame(), plant.world_frame(),
         )  # fmt: skip
         tau_g = tau_g + jac.T @ weight
@@ -508,12 +490,12 @@ class BallBalancing:
         b = self._built
         plant = b["plant"]
         context = plant.CreateDefaultContext()
-        lo, hi = self.scenario.ball_start
+        lo, hi = self.tray.ball_start
         x_roll, x_pitch = rng.uniform(lo, hi), rng.uniform(lo, hi)
         X_WT = b["tray"].CalcPoseInWorld(context)
-        x_tray = self.scenario.pitch_axis_sign * x_pitch
+        x_tray = self.tray.pitch_axis_sign * x_pitch
         plant.SetFreeBodyPose(
-            context, b["ball"], X_WT @ RigidTransform([x_tray, x_roll, BALL_RADIUS])
+            context, b["ball"], X_WT @ RigidTransform([x_tray, x_roll, self.tray.ball_radius])
         )
         plant.SetFreeBodySpatialVelocity(context, b["ball"], SpatialVelocity(np.zeros(6)))
         return np.array(plant.GetPositionsAndVelocities(context))
@@ -562,7 +544,7 @@ class BallBalancing:
         plant, ball = b["plant"], b["ball"]
         x = np.asarray(plant.GetPositionsAndVelocities(plant_context))
         p, _ = b["observer"].ball_in_tray(x)
-        if np.hypot(p[0], p[1]) <= self.scenario.tray_radius:
+        if np.hypot(p[0], p[1]) <= self.tray.tray_radius:
             return False
         q0, v0 = ball.floating_positions_start(), ball.floating_velocities_start_in_v()
         quat = x[q0 : q0 + 4]
@@ -626,7 +608,7 @@ class BallBalancing:
 
     def _info(self, states: np.ndarray, trace: bool) -> BallRollout:
         b = self._built
-        off = np.hypot(states[1:, 0], states[1:, 2]) > self.scenario.tray_radius
+        off = np.hypot(states[1:, 0], states[1:, 2]) > self.tray.tray_radius
         fell_at = int(np.argmax(off)) if off.any() else -1
         if not trace:
             empty = np.zeros((0, 4))
@@ -638,7 +620,7 @@ class BallBalancing:
         return BallRollout(fell_at, times, x[:, b["joint_index"]], desired, ball, x)
 
     def _masked_rewards(self, states, actions, infos) -> np.ndarray:
-        r = np.moveaxis(ball_reward(states[:, 1:], actions, self.scenario.reward), -1, 0)
+        r = np.moveaxis(ball_reward(states[:, 1:], actions, self.scenario.reward.params), -1, 0)
         for n, info in enumerate(infos):
             if info.fell_at >= 0:
                 r[:, n, info.fell_at :] = 0.0
@@ -647,8 +629,8 @@ class BallBalancing:
     def subsystem_rewards(self, episodes: Episodes) -> np.ndarray:
         """``(2, N, T)``: each axis' own reward (roll, pitch), 0 from a fall on."""
         s, a = episodes.states, np.asarray(episodes.actions)
-        off = np.hypot(s[:, 1:, 0], s[:, 1:, 2]) > self.scenario.tray_radius
-        r = np.moveaxis(ball_reward(s[:, 1:], a, self.scenario.reward), -1, 0)
+        off = np.hypot(s[:, 1:, 0], s[:, 1:, 2]) > self.tray.tray_radius
+        r = np.moveaxis(ball_reward(s[:, 1:], a, self.scenario.reward.params), -1, 0)
         fallen = np.cumsum(off, axis=1) > 0
         return np.where(fallen[None], 0.0, r)
 
@@ -664,49 +646,92 @@ class BallBalancing:
         states, actions, _ = self._run(policy, rng, targets.shape[0], x0)
         return states, actions, self._info(states, trace=True)
 
-    def record(self, policy, path, seed: int = 0, params=None) -> Path:
-        """Meshcat HTML of one episode of ``policy`` (``params``: a fixed parameter vector)."""
-        from pydrake.geometry import (
-            Meshcat,
-            MeshcatParams,
-            MeshcatVisualizer,
-            MeshcatVisualizerParams,
+    # ----------------------------------------------------------- Gymnasium
+    def gym_env(self, gym):
+        """The task as a ``gymnasium.Env`` through ``pydrake.gym.DrakeGymEnv`` (``gym``: the
+        gymnasium module; :func:`statrl_drake.drake.gym.make_gym_env` adds the time limit).
+
+        Action: the target angles ``(a_roll, a_pitch)`` of one decision (the scenario's
+        ``actions`` box); observation: ``(x_roll, xdot_roll, x_pitch, xdot_pitch)``;
+        reward: the sum of the two axes' rewards of :func:`ball_reward`; ``terminated``
+        when the ball leaves the tray. Decision ``k`` ends at ``k * 0.2`` s (see
+        :mod:`statrl_drake.drake.gym` on ``DrakeGymEnv``'s own step).
+        """
+        from pydrake.gym import DrakeGymEnv
+
+        task = self
+        b = task._build(None)
+        period, radius = task.control_period, task.tray.tray_radius
+        diagram, simulator = b["diagram"], b["simulator"]
+        stream = {"rng": np.random.default_rng()}
+        last = {}
+
+        def reward(system, context) -> float:
+            obs = np.asarray(b["observer"].get_output_port().Eval(
+                b["observer"].GetMyContextFromRoot(context)), dtype=float)  # fmt: skip
+            if np.hypot(obs[0], obs[2]) > radius:
+                return 0.0
+            return float(ball_reward(obs, last["action"], task.scenario.reward.params).sum())
+
+        def reset_handler(sim, context, seed) -> None:
+            if seed is not None:
+                stream["rng"] = np.random.default_rng(seed)
+            x0 = task.sample_initial_state(stream["rng"])
+            context.SetTime(0.0)
+            b["plant"].SetPositionsAndVelocities(
+                b["plant"].GetMyMutableContextFromRoot(context), x0
+            )
+            b["interp"].reset(context, x0[b["joint_index"][:2]])
+            sim.Initialize()
+
+        class BallGymEnv(DrakeGymEnv):
+            """``DrakeGymEnv`` whose decision ``k`` ends at ``k * period``; ends on a fall."""
+
+            def step(self, action):
+                a = np.asarray(action, dtype=float).reshape(-1)
+                if a.shape != (2,) or not np.all(np.isfinite(a)):
+                    raise ValueError(f"action must be 2 finite target angles, got {action!r}")
+                context = self.simulator.get_mutable_context()
+                k = round(context.get_time() / period) + 1
+                self.action_port.FixValue(context, a)
+                last["action"] = a
+                self.simulator.AdvanceTo(k * period)
+                obs = self.observation_port.Eval(context)
+                fell = bool(np.hypot(obs[0], obs[2]) > radius)
+                return obs, self.reward(diagram, context), fell, False, {}
+
+        inf = np.full(4, np.inf)
+        return BallGymEnv(
+            simulator=simulator,
+            time_step=period,
+            action_space=gym.spaces.Box(task.action_low, task.action_high, dtype=np.float64),
+            observation_space=gym.spaces.Box(-inf, inf, dtype=np.float64),
+            reward=reward,
+            action_port_id="action",
+            observation_port_id="observation",
+            reset_handler=reset_handler,
         )
 
+    def replay(self, policy, seed: int = 0, horizon=None, params=None, frame_period=None):
+        """One episode of ``policy`` (``params``: a fixed parameter vector) as a
+        :class:`~statrl_drake.drake.registry.Replay` of its plant states at ``trace_period``
+        (``frame_period`` is the trace's; the episode is ``rollout``'s episode 0 of
+        ``np.random.default_rng(seed)``)."""
         sampler = None if params is None else FunctionSampler(lambda rng: np.asarray(params))
         rng = np.random.default_rng(seed)
-        _, infos = self.rollout_with_info(policy, 1, None, rng, sampler, trace=True)
+        _, infos = self.rollout_with_info(policy, 1, horizon, rng, sampler, trace=True)
         info = infos[0]
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        meshcat = Meshcat(MeshcatParams(host="localhost"))
-        try:
-            builder = DiagramBuilder()
-            handle = add_plant(builder, self.scenario.plant_scenario())
-            vis_params = MeshcatVisualizerParams(publish_period=self.trace_period)
-            vis = MeshcatVisualizer.AddToBuilder(builder, handle.scene_graph, meshcat, vis_params)
-            diagram = builder.Build()
-            context = diagram.CreateDefaultContext()
-            plant_context = handle.plant.GetMyMutableContextFromRoot(context)
-            vis.StartRecording(set_transforms_while_recording=False)
-            for t, x in zip(info.times, info.plant_states, strict=True):
-                context.SetTime(float(t))
-                handle.plant.SetPositionsAndVelocities(plant_context, x)
-                diagram.ForcedPublish(context)
-            vis.StopRecording()
-            vis.PublishRecording()
-            out.write_text(meshcat.StaticHtml())
-        finally:
-            del meshcat
-            gc.collect()
-        return out
+        return Replay(info.times, info.plant_states, self.scenario, self.trace_period)
+
+    def record(self, policy, path, seed: int = 0, params=None) -> Path:
+        """Meshcat HTML of one episode of ``policy`` (as
+        :func:`~statrl_drake.drake.meshcat.record` records it)."""
+        from statrl_drake.drake.meshcat import save_replay
+
+        return save_replay(self.replay(policy, seed, None, params), path)
 
     def __repr__(self) -> str:
         return f"BallBalancing(T={self.horizon}, period={self.control_period})"
-
-
-BALL_RADIUS = 0.02
-"""Radius of ``models/urdf/tray_ball.urdf``'s sphere [m]."""
 
 
 class _ScriptedTargets:
@@ -726,77 +751,3 @@ class _ScriptedTargets:
         k = min(self._k, self.targets.shape[0] - 1)
         self._k += 1
         return self.targets[k][None, :]
-
-
-def make_ball_gym_env(
-    scenario: BallBalancingScenario | str | os.PathLike | None = None,
-    max_episode_steps: int | None = -1,
-):
-    """The ball-balancing task as a ``gymnasium.Env`` through ``pydrake.gym.DrakeGymEnv``.
-
-    Action: the target angles ``(a_roll, a_pitch)`` of one decision (unbounded ``Box``);
-    observation: ``(x_roll, xdot_roll, x_pitch, xdot_pitch)``; reward: the sum of the two
-    axes' rewards of :func:`ball_reward`; ``terminated`` when the ball leaves the tray.
-    Decision ``k`` ends at ``k * 0.2`` s (see :mod:`statrl_drake.drake.gym` on
-    ``DrakeGymEnv``'s own step). ``max_episode_steps=-1`` truncates at the horizon,
-    ``None`` returns the env without a time limit. Needs the optional ``gymnasium``.
-    """
-    from pydrake.gym import DrakeGymEnv
-
-    from statrl_drake.drake.gym import _import_gymnasium
-
-    gym = _import_gymnasium()
-    task = BallBalancing(scenario)
-    b = task._build(None)
-    period, radius = task.control_period, task.scenario.tray_radius
-    diagram, simulator = b["diagram"], b["simulator"]
-    stream = {"rng": np.random.default_rng()}
-    last = {}
-
-    def reward(system, context) -> float:
-        obs = np.asarray(b["observer"].get_output_port().Eval(
-            b["observer"].GetMyContextFromRoot(context)), dtype=float)  # fmt: skip
-        if np.hypot(obs[0], obs[2]) > radius:
-            return 0.0
-        return float(ball_reward(obs, last["action"], task.scenario.reward).sum())
-
-    def reset_handler(sim, context, seed) -> None:
-        if seed is not None:
-            stream["rng"] = np.random.default_rng(seed)
-        x0 = task.sample_initial_state(stream["rng"])
-        context.SetTime(0.0)
-        b["plant"].SetPositionsAndVelocities(b["plant"].GetMyMutableContextFromRoot(context), x0)
-        b["interp"].reset(context, x0[b["joint_index"][:2]])
-        sim.Initialize()
-
-    class BallGymEnv(DrakeGymEnv):
-        """``DrakeGymEnv`` whose decision ``k`` ends at ``k * period``; ends on a fall."""
-
-        def step(self, action):
-            a = np.asarray(action, dtype=float).reshape(-1)
-            if a.shape != (2,) or not np.all(np.isfinite(a)):
-                raise ValueError(f"action must be 2 finite target angles, got {action!r}")
-            context = self.simulator.get_mutable_context()
-            k = round(context.get_time() / period) + 1
-            self.action_port.FixValue(context, a)
-            last["action"] = a
-            self.simulator.AdvanceTo(k * period)
-            obs = self.observation_port.Eval(context)
-            fell = bool(np.hypot(obs[0], obs[2]) > radius)
-            return obs, self.reward(diagram, context), fell, False, {}
-
-    inf = np.full(4, np.inf)
-    env = BallGymEnv(
-        simulator=simulator,
-        time_step=period,
-        action_space=gym.spaces.Box(-np.inf, np.inf, (2,), dtype=np.float64),
-        observation_space=gym.spaces.Box(-inf, inf, dtype=np.float64),
-        reward=reward,
-        action_port_id="action",
-        observation_port_id="observation",
-        reset_handler=reset_handler,
-    )
-    if max_episode_steps is None:
-        return env
-    steps = task.horizon if max_episode_steps == -1 else int(max_episode_steps)
-    return gym.wrappers.TimeLimit(env, max_episode_steps=steps)

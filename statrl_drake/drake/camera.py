@@ -57,6 +57,10 @@ class Detection:
 class AcrobotCamera:
     """Render the acrobot, detect its end effector, and estimate its height (§6.3).
 
+    The camera's settings are the scenario's ``camera`` section
+    (:class:`~statrl_drake.drake.scenario.CameraSpec`; its defaults where the scenario has
+    none); an argument given here overrides the section's value.
+
     Parameters
     ----------
     width, height:
@@ -76,14 +80,24 @@ class AcrobotCamera:
 
     def __init__(
         self,
-        width: int = 160,
-        height: int = 120,
-        fov_y: float = 0.75,
-        distance: float = 2.0,
-        pixel_noise: float = 12.0,
-        glare_prob: float = 0.05,
+        width: int | None = None,
+        height: int | None = None,
+        fov_y: float | None = None,
+        distance: float | None = None,
+        pixel_noise: float | None = None,
+        glare_prob: float | None = None,
         scenario="acrobot",
     ) -> None:
+        from statrl_drake.drake.scenario import CameraSpec, load_scenario
+
+        s = load_scenario(scenario) if isinstance(scenario, str) else scenario
+        spec = s.camera if s.camera is not None else CameraSpec()
+        given = {"width": width, "height": height, "fov_y": fov_y, "distance": distance,
+                 "pixel_noise": pixel_noise, "glare_prob": glare_prob}  # fmt: skip
+        values = {k: getattr(spec, k) if v is None else v for k, v in given.items()}
+        width, height = values["width"], values["height"]
+        fov_y, distance = values["fov_y"], values["distance"]
+        pixel_noise, glare_prob = values["pixel_noise"], values["glare_prob"]
         if width < 16 or height < 16:
             raise ValueError(f"image must be at least 16 x 16 pixels, got {width} x {height}")
         if not (0.0 < fov_y < np.pi):
@@ -97,7 +111,7 @@ class AcrobotCamera:
         self.width, self.height = int(width), int(height)
         self.fov_y, self.distance = float(fov_y), float(distance)
         self.pixel_noise, self.glare_prob = float(pixel_noise), float(glare_prob)
-        self._build(scenario)
+        self._build(s)
 
     # ------------------------------------------------------------------ diagram
     def _build(self, scenario) -> None:
@@ -114,10 +128,9 @@ class AcrobotCamera:
         from pydrake.systems.framework import DiagramBuilder
         from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
-        from statrl_drake.drake.env import add_plant
-        from statrl_drake.drake.scenario import load_scenario
+        from statrl_drake.drake.plant import add_plant
 
-        s = load_scenario(scenario) if isinstance(scenario, str) else scenario
+        s = scenario
         params = dict(s.reward.params)
         self.bar_height = float(params.get("bar_height", 1.2))
         self._link1 = float(params.get("link1", 0.3))

@@ -1,4 +1,11 @@
-"""Every Drake task as a Gymnasium environment, through ``pydrake.gym.DrakeGymEnv``.
+"""Every Drake task as a Gymnasium environment: :func:`make_gym_env`, the one factory.
+
+A task run by the rollout engine (a :class:`~statrl_drake.drake.env.DrakeEnv`) becomes a
+``pydrake.gym.DrakeGymEnv`` as described below; a registered
+:class:`~statrl_drake.drake.registry.RobotTask` builds its own env through its ``gym_env``
+method (the Khepera steps its kinematic moves, ball balancing its own diagram), and one
+whose class says ``gym_control_loop = False`` (the arm's table of moves) has none. The
+time limit is applied here for all of them.
 
 ``make_gym_env("cartpole")`` builds the task's plant with an action input (an index for a
 discrete action set, a vector for a box) and its observation output, wired by
@@ -45,6 +52,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from statrl_drake.drake.diagram import ACTION_INPUT, add_task
 from statrl_drake.drake.env import DrakeEnv, fresh_integrator
+from statrl_drake.drake.registry import TASKS, RobotTask, task_class
 from statrl_drake.drake.scenario import Scenario, load_scenario
 
 __all__ = ["make_gym_env"]
@@ -62,10 +70,11 @@ def _import_gymnasium():
 
 
 def make_gym_env(
-    task: str | os.PathLike | Scenario | DrakeEnv,
+    task: str | os.PathLike | Scenario | DrakeEnv | RobotTask,
     *,
     max_episode_steps: int | None = -1,
     render_mode: str | None = None,
+    **options,
 ):
     """A ``gymnasium.Env`` of a Drake task.
 
@@ -73,14 +82,18 @@ def make_gym_env(
     ----------
     task:
         A task name (a key of :data:`~statrl_drake.drake.tasks.TASKS`: ``cartpole``,
-        ``humanoid_2dof``, ...), a scenario file, a :class:`Scenario` (a scenario named like
-        a task gets that task's class, e.g. the humanoid reaching reward), or a
-        :class:`DrakeEnv` (its scenario and reward are used).
+        ``humanoid_2dof``, ``khepera``, ``ball_balancing``, ...), a scenario file or name in
+        ``systems/``, a :class:`Scenario` (run by its ``task``, or the task named like it,
+        e.g. the humanoid reaching reward), or a task object (its scenario and reward are
+        used).
     max_episode_steps:
         Truncate after this many steps; ``-1`` (default) uses the scenario's horizon,
         ``None`` returns the bare ``DrakeGymEnv`` without a time limit.
     render_mode:
         Passed to ``DrakeGymEnv`` (``None``: no rendering).
+    options:
+        Options of a :class:`~statrl_drake.drake.registry.RobotTask`'s ``gym_env`` (the
+        Khepera's ``fixed_start``, ``terminate_on_collision``); none for a DrakeEnv.
 
     Returns
     -------
@@ -92,12 +105,34 @@ def make_gym_env(
     ------
     ValueError
         From ``step``, for an action that is not finite, not an index of the action set,
-        or of the wrong shape.
+        or of the wrong shape; at once, for a task without a Gymnasium control loop.
     """
     gym = _import_gymnasium()
+    env = _task_env(task)
+    if isinstance(env, RobotTask):
+        if not env.gym_control_loop:
+            raise ValueError(
+                f"{env.name}: {type(env).__name__} has no Gymnasium control loop "
+                "(gym_control_loop is False)"
+            )
+        return _time_limited(gym, env.gym_env(gym, **options), env.horizon, max_episode_steps)
+    if options:
+        raise TypeError(f"make_gym_env: {env.name} takes no options, got {sorted(options)}")
+    return _time_limited(gym, _drake_gym_env(gym, env, render_mode), env.horizon,
+                         max_episode_steps)  # fmt: skip
+
+
+def _time_limited(gym, env, horizon: int, max_episode_steps: int | None):
+    if max_episode_steps is None:
+        return env
+    steps = horizon if max_episode_steps == -1 else int(max_episode_steps)
+    return gym.wrappers.TimeLimit(env, max_episode_steps=steps)
+
+
+def _drake_gym_env(gym, env: DrakeEnv, render_mode):
+    """The ``DrakeGymEnv`` of a task run by the rollout engine (see the module docstring)."""
     from pydrake.gym import DrakeGymEnv
 
-    env = _task_env(task)
     scenario = env.scenario
     builder = DiagramBuilder()
     parts = add_task(builder, env, ACTION_INPUT, observation=True)
@@ -180,23 +215,21 @@ def make_gym_env(
         render_mode=render_mode,
         reset_handler=reset_handler,
     )
-    if max_episode_steps is None:
-        return gym_env
-    steps = scenario.horizon if max_episode_steps == -1 else int(max_episode_steps)
-    return gym.wrappers.TimeLimit(gym_env, max_episode_steps=steps)
+    return gym_env
 
 
-def _task_env(task) -> DrakeEnv:
-    """The env of ``task``; a scenario named like a task of :data:`TASKS` gets its class
-    (whose rewards may need more than a plain :class:`DrakeEnv` computes)."""
-    from statrl_drake.drake.tasks import TASKS
+def _task_env(task) -> DrakeEnv | RobotTask:
+    """The env of ``task``; a scenario gets the class that runs it
+    (:func:`~statrl_drake.drake.registry.task_class`: its ``task``, or the task named like
+    it, whose rewards may need more than a plain :class:`DrakeEnv` computes)."""
+    import statrl_drake.drake.tasks  # noqa: F401 - registers the tasks
 
-    if isinstance(task, DrakeEnv):
+    if isinstance(task, DrakeEnv | RobotTask):
         return task
     if isinstance(task, str) and task in TASKS:
         return TASKS[task]()
     scenario = task if isinstance(task, Scenario) else load_scenario(task)
-    return TASKS.get(scenario.name, DrakeEnv)(scenario)
+    return task_class(scenario)(scenario)
 
 
 def _checked_action(env: DrakeEnv, action) -> np.ndarray | int:

@@ -53,191 +53,56 @@ the sensors' cross talk and their dependence on the obstacle's colour and angle.
 
 The dynamics are kinematic (the Khepera's wheels are velocity controlled), so an episode sets
 the plant's positions move by move instead of running a physics simulator; the diagram is
-built once and its context reused. :func:`make_khepera_gym_env` exposes the task to
-Gymnasium.
+built once and its context reused. ``make_gym_env("khepera")``
+(:func:`statrl_drake.drake.gym.make_gym_env`) exposes the task to Gymnasium, and
+``record(task, policy, path)`` (:func:`statrl_drake.drake.meshcat.record`) records an
+episode.
 """
 
-# No "from __future__ import annotations": pydrake's yaml_load_typed reads the dataclass
-# field types at run time.
-import gc
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_load_typed
-from pydrake.geometry import Box, Cylinder, Role
-from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
-from pydrake.multibody.tree import PlanarJoint
+from pydrake.geometry import Role
 from pydrake.systems.framework import DiagramBuilder
 
 from statrl_drake.data import Episodes, as_action_indices
-from statrl_drake.drake.scenario import (
-    ScenarioError,
-    _check_keys,
-    models_package_xml,
-    systems_dir,
-)
+from statrl_drake.drake.plant import add_plant
+from statrl_drake.drake.registry import RobotTask, register_task
+from statrl_drake.drake.scenario import InfraredSpec, Scenario, ScenarioError, load_scenario
 
-__all__ = [
-    "ACTION_NAMES",
-    "KheperaNavigation",
-    "KheperaScenario",
-    "KheperaStep",
-    "load_khepera_scenario",
-    "make_khepera_gym_env",
-    "sensor_reading",
-]
+__all__ = ["ACTION_NAMES", "KheperaNavigation", "KheperaStep", "sensor_reading"]
 
 ACTION_NAMES = ("forward", "backward", "left", "right")
 FORWARD = 0
+REWARD_NAME = "forward_without_collision"
+"""The reward this task computes (``reward.name`` of its scenarios)."""
 _HIT_TOL = 1e-4
 """Sphere tracing stops this close to a surface (m)."""
 _MAX_MARCH = 64
 """Iteration cap of one ray's sphere tracing."""
 
 
-# ------------------------------------------------------------------ scenario
-@dataclass
-class Obstacle:
-    """A vertical prism standing on the floor: ``box`` (``size = [lx, ly]``, rotated by
-    ``yaw_deg`` about its centre) or ``cylinder`` (``size = [radius]``)."""
-
-    shape: str = "box"
-    center: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    size: list[float] = field(default_factory=lambda: [0.1, 0.1])
-    yaw_deg: float = 0.0
-
-
-@dataclass
-class ArenaSpec:
-    """A rectangular room ``size = [x, y]`` (interior, centred at the origin), walled."""
-
-    size: list[float] = field(default_factory=lambda: [0.8, 0.8])
-    wall_thickness: float = 0.02
-    wall_height: float = 0.05
-    obstacles: list[Obstacle] = field(default_factory=list)
-
-
-@dataclass
-class RobotSpec:
-    body_radius: float = 0.0275
-    wheel_base: float = 0.053
-    pulse_length: float = 8.0e-5
-    """Distance one wheel-encoder pulse moves the wheel (m)."""
-    control_period: float = 0.2
-
-
-@dataclass
-class SensorSpec:
-    angles_deg: list[float] = field(default_factory=list)
-    height: float = 0.018
-    range: float = 0.05
-    exponent: float = 2.0
-    max_value: float = 1023.0
-    noise: float = 40.0
-
-
-@dataclass
-class KheperaActionSpec:
-    names: list[str] = field(default_factory=list)
-    wheel_speeds: list[list[float]] = field(default_factory=list)
-    """``[left, right]`` wheel speeds per action, pulses per 10 ms."""
-    wheel_noise: float = 0.1
-    heading_noise: float = 0.03
-
-
-@dataclass
-class KheperaRewardSpec:
-    forward: float = 1.0
-    collision: float = -2.0
-
-
-@dataclass
-class KheperaScenario:
-    """``systems/khepera_*.yaml``: the arena, the robot, its sensors, actions and reward."""
-
-    name: str = "khepera"
-    description: str = ""
-    source: str = ""
-    robot_model: str = "package://statrl_drake_models/khepera.urdf"
-    arena: ArenaSpec = field(default_factory=ArenaSpec)
-    start: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    """Fixed start pose ``[x, y, yaw_deg]``."""
-    robot: RobotSpec = field(default_factory=RobotSpec)
-    sensors: SensorSpec = field(default_factory=SensorSpec)
-    actions: KheperaActionSpec = field(default_factory=KheperaActionSpec)
-    reward: KheperaRewardSpec = field(default_factory=KheperaRewardSpec)
-    gamma: float = 0.9
-    horizon: int = 100
-
-
-def load_khepera_scenario(
-    scenario: "str | os.PathLike | KheperaScenario" = "khepera_train",
-) -> KheperaScenario:
-    """A scenario by name in ``systems/`` (``"khepera_train"``, ``"khepera_test"``), by path,
-    or as given; :class:`ScenarioError` names the field of a bad value."""
-    if isinstance(scenario, KheperaScenario):
-        s, origin = scenario, scenario.name
-    else:
-        p = Path(scenario)
-        if not p.suffix:
-            p = systems_dir() / f"{scenario}.yaml"
-        if not p.is_file():
-            raise ScenarioError(f"scenario file {str(p)!r} does not exist")
-        text = p.read_text()
-        _check_keys(yaml.safe_load(text), KheperaScenario, "", str(p))
-        s, origin = yaml_load_typed(schema=KheperaScenario, data=text), str(p)
-    _validate(s, origin)
+def _scenario_of(scenario) -> Scenario:
+    """The task's scenario: a :class:`Scenario`, a name in ``systems/`` or a path; it must
+    have the sections of a differential-drive robot in an arena and this task's reward."""
+    s = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if isinstance(scenario, Scenario):
+        s.validate(s.origin)
+    if s.differential_drive is None:
+        raise ScenarioError(f"{s.origin}: differential_drive: the Khepera task needs one")
+    if s.reward.name != REWARD_NAME:
+        raise ScenarioError(f"{s.origin}: reward.name: this task computes {REWARD_NAME!r}, "
+                            f"got {s.reward.name!r}")  # fmt: skip
+    if set(s.reward.params) != {"forward", "collision"}:
+        raise ScenarioError(f"{s.origin}: reward.params: {REWARD_NAME} takes forward and "
+                            f"collision, got {sorted(s.reward.params)}")  # fmt: skip
     return s
 
 
-def _validate(s: KheperaScenario, origin: str) -> None:
-    def fail(where: str, message: str):
-        raise ScenarioError(f"{origin}: {where}: {message}")
-
-    if len(s.arena.size) != 2 or min(s.arena.size) <= 0:
-        fail("arena.size", f"need [x, y] > 0, got {s.arena.size}")
-    if not (s.arena.wall_thickness > 0 and s.arena.wall_height > 0):
-        fail("arena", "wall_thickness and wall_height must be positive")
-    for k, ob in enumerate(s.arena.obstacles):
-        if ob.shape not in ("box", "cylinder"):
-            fail(f"arena.obstacles[{k}].shape", f"must be 'box' or 'cylinder', got {ob.shape!r}")
-        want = 2 if ob.shape == "box" else 1
-        if len(ob.size) != want or min(ob.size) <= 0:
-            fail(f"arena.obstacles[{k}].size", f"need {want} positive values, got {ob.size}")
-        if len(ob.center) != 2:
-            fail(f"arena.obstacles[{k}].center", f"need [x, y], got {ob.center}")
-    if len(s.start) != 3:
-        fail("start", f"need [x, y, yaw_deg], got {s.start}")
-    r = s.robot
-    if not (r.body_radius > 0 and r.wheel_base > 0 and r.pulse_length > 0):
-        fail("robot", "body_radius, wheel_base and pulse_length must be positive")
-    if not r.control_period > 0:
-        fail("robot.control_period", f"must be positive, got {r.control_period}")
-    se = s.sensors
-    if len(se.angles_deg) < 1:
-        fail("sensors.angles_deg", "need at least one sensor")
-    if not (se.range > 0 and se.exponent > 0 and se.max_value > 0 and se.noise >= 0):
-        fail("sensors", "range, exponent, max_value must be positive and noise >= 0")
-    a = s.actions
-    if len(a.wheel_speeds) < 1 or any(len(w) != 2 for w in a.wheel_speeds):
-        fail("actions.wheel_speeds", "need a [left, right] pair per action")
-    if a.names and len(a.names) != len(a.wheel_speeds):
-        fail("actions.names", f"{len(a.names)} names for {len(a.wheel_speeds)} actions")
-    if a.wheel_noise < 0 or a.heading_noise < 0:
-        fail("actions", "wheel_noise and heading_noise must be >= 0")
-    if not 0 <= s.gamma < 1:
-        fail("gamma", f"must be in [0, 1), got {s.gamma}")
-    if s.horizon < 1:
-        fail("horizon", f"must be >= 1, got {s.horizon}")
-
-
-def sensor_reading(distance: np.ndarray, spec: SensorSpec) -> np.ndarray:
+def sensor_reading(distance: np.ndarray, spec: InfraredSpec) -> np.ndarray:
     """Noise-free reading of obstacles at ``distance`` along the rays (``inf``: none):
     ``max_value (1 - d / range)^exponent`` inside the range, 0 beyond."""
     d = np.asarray(distance, dtype=float)
@@ -255,68 +120,69 @@ class KheperaStep:
 
 
 # ------------------------------------------------------------------ the task
-class KheperaNavigation:
+@register_task("khepera")
+class KheperaNavigation(RobotTask):
     """The navigation task of §3.3.2 in one arena (see the module docstring).
 
     Parameters
     ----------
     scenario:
         ``"khepera_train"`` (default), ``"khepera_test"``, a YAML path or a
-        :class:`KheperaScenario`.
+        :class:`~statrl_drake.drake.scenario.Scenario` with the sections
+        ``differential_drive``, ``infrared`` and ``plant.arena``.
     sensor_noise, wheel_noise:
         ``False`` switches that noise off (for tests).
 
     Attributes
     ----------
-    n_actions, state_dim, gamma, horizon, control_period, start_pose.
+    n_actions, state_dim, gamma, horizon, control_period, start_pose; ``arena``,
+    ``robot`` and ``sensors``: the scenario's ``plant.arena``, ``differential_drive`` and
+    ``infrared`` sections.
     """
+
+    scenario_name = "khepera_train"
+    discrete = True
+    reward_unavailable_reason = (
+        "its reward is -2 for a move that collided (the robot stays where it was), which the "
+        "infrared readings before and after the move do not determine"
+    )
 
     def __init__(
         self,
-        scenario: "str | os.PathLike | KheperaScenario" = "khepera_train",
+        scenario: "str | os.PathLike | Scenario | None" = None,
         sensor_noise: bool = True,
         wheel_noise: bool = True,
     ) -> None:
-        self.scenario = load_khepera_scenario(scenario)
+        self.scenario = _scenario_of(self.scenario_name if scenario is None else scenario)
         s = self.scenario
+        self.arena, self.robot, self.sensors = s.plant.arena, s.differential_drive, s.infrared
         self.sensor_noise = bool(sensor_noise)
         self.wheel_noise = bool(wheel_noise)
-        self.n_actions = len(s.actions.wheel_speeds)
-        self.state_dim = len(s.sensors.angles_deg)
-        self.gamma = float(s.gamma)
+        self.n_actions = len(s.actions.values)
+        self.state_dim = len(self.sensors.angles_deg)
+        self.gamma = 0.9 if s.gamma is None else float(s.gamma)
         self.horizon = int(s.horizon)
-        self.control_period = float(s.robot.control_period)
-        self.start_pose = np.array([s.start[0], s.start[1], math.radians(s.start[2])])
-        speeds = np.asarray(s.actions.wheel_speeds, dtype=float)
-        self.wheel_velocities = speeds * s.robot.pulse_length / 0.01  # (n_actions, 2) m/s
-        angles = np.radians(np.asarray(s.sensors.angles_deg, dtype=float))
+        self.control_period = float(s.control_period)
+        start = self.robot.start
+        self.start_pose = np.array([start[0], start[1], math.radians(start[2])])
+        speeds = np.asarray(s.actions.values, dtype=float)
+        self.wheel_velocities = speeds * self.robot.pulse_length / 0.01  # (n_actions, 2) m/s
+        angles = np.radians(np.asarray(self.sensors.angles_deg, dtype=float))
         self.sensor_angles = angles
-        self._built = self._build(None)
+        self._built = self._build()
         if self.collides(self.start_pose):
-            raise ScenarioError(f"{s.name}: start: the pose {s.start} collides with the arena")
+            raise ScenarioError(
+                f"{s.origin}: differential_drive.start: the pose {start} collides with the arena"
+            )
 
     # ------------------------------------------------------------ diagram
-    def _build(self, meshcat):
-        """Plant + SceneGraph (+ a MeshcatVisualizer), finalised and built; one context."""
-        s = self.scenario
+    def _build(self):
+        """The scenario's plant (:func:`~statrl_drake.drake.plant.add_plant`: the robot on its
+        planar joint, the arena's walls and obstacles) + SceneGraph, built; one context."""
         builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-        parser = Parser(plant)
-        parser.package_map().AddPackageXml(str(models_package_xml()))
-        (robot,) = parser.AddModels(url=s.robot_model)
-        body = plant.GetBodyByName("base_link", robot)
-        plant.AddJoint(
-            PlanarJoint("khepera_planar", plant.world_frame(), body.body_frame(), np.zeros(3))
-        )
-        self._add_arena(plant)
-        plant.Finalize()
-        vis = None
-        if meshcat is not None:
-            from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
-
-            vis = MeshcatVisualizer.AddToBuilder(
-                builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1e9)
-            )
+        handle = add_plant(builder, self.scenario)
+        plant, scene_graph = handle.plant, handle.scene_graph
+        body = plant.GetJointByName(self.robot.joint).child_body()
         diagram = builder.Build()
         context = diagram.CreateDefaultContext()
         plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -334,43 +200,7 @@ class KheperaNavigation:
             "sg_context": sg_context,
             "query_port": scene_graph.get_query_output_port(),
             "own": own,
-            "visualizer": vis,
         }
-
-    def _add_arena(self, plant) -> None:
-        a = self.scenario.arena
-        world = plant.world_body()
-        friction = CoulombFriction(0.5, 0.5)
-        h = a.wall_height
-        lx, ly, t = a.size[0], a.size[1], a.wall_thickness
-        walls = [
-            ((0.0, ly / 2 + t / 2), (lx + 2 * t, t)),
-            ((0.0, -ly / 2 - t / 2), (lx + 2 * t, t)),
-            ((lx / 2 + t / 2, 0.0), (t, ly)),
-            ((-lx / 2 - t / 2, 0.0), (t, ly)),
-        ]
-        grey, dark = np.array([0.55, 0.55, 0.58, 1.0]), np.array([0.25, 0.25, 0.3, 1.0])
-        for k, ((x, y), (sx, sy)) in enumerate(walls):
-            pose = RigidTransform([x, y, h / 2])
-            shape = Box(sx, sy, h)
-            plant.RegisterCollisionGeometry(world, pose, shape, f"wall_{k}", friction)
-            plant.RegisterVisualGeometry(world, pose, shape, f"wall_{k}_visual", grey)
-        for k, ob in enumerate(a.obstacles):
-            pose = RigidTransform(
-                RollPitchYaw(0.0, 0.0, math.radians(ob.yaw_deg)),
-                [ob.center[0], ob.center[1], h / 2],
-            )
-            shape = Box(ob.size[0], ob.size[1], h) if ob.shape == "box" else Cylinder(ob.size[0], h)
-            plant.RegisterCollisionGeometry(world, pose, shape, f"obstacle_{k}", friction)
-            plant.RegisterVisualGeometry(world, pose, shape, f"obstacle_{k}_visual", dark)
-        floor = RigidTransform([0.0, 0.0, -0.0025])
-        plant.RegisterVisualGeometry(
-            world,
-            floor,
-            Box(lx + 2 * t, ly + 2 * t, 0.005),
-            "floor",
-            np.array([0.93, 0.92, 0.88, 1.0]),
-        )
 
     def _query(self, pose: np.ndarray):
         b = self._built
@@ -392,10 +222,10 @@ class KheperaNavigation:
 
     def ray_distances(self, pose: np.ndarray) -> np.ndarray:
         """Distance along each sensor's ray to the first obstacle (``inf`` beyond range)."""
-        se = self.scenario.sensors
+        se = self.sensors
         x, y, yaw = (float(v) for v in pose)
         query = self._query(pose)
-        radius = self.scenario.robot.body_radius
+        radius = self.robot.body_radius
         out = np.full(self.state_dim, math.inf)
         centre = np.array([x, y, se.height])
         if self._nearest(query, centre, radius + se.range) == math.inf:
@@ -419,28 +249,28 @@ class KheperaNavigation:
     def sense(self, pose: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         """The eight sensor values at ``pose`` (noise from ``rng`` if sensor noise is on)."""
         d = self.ray_distances(pose)
-        v = sensor_reading(d, self.scenario.sensors)
+        v = sensor_reading(d, self.sensors)
         hit = np.isfinite(d)
         if self.sensor_noise and rng is not None and hit.any():
-            v[hit] = v[hit] + self.scenario.sensors.noise * rng.standard_normal(int(hit.sum()))
-        return np.clip(np.rint(v), 0.0, self.scenario.sensors.max_value)
+            v[hit] = v[hit] + self.sensors.noise * rng.standard_normal(int(hit.sum()))
+        return np.clip(np.rint(v), 0.0, self.sensors.max_value)
 
     # ------------------------------------------------------------ dynamics
     def drive(self, pose: np.ndarray, action: int, rng: np.random.Generator | None) -> np.ndarray:
         """The pose after one control period of ``action``, ignoring obstacles."""
         vl, vr = self.wheel_velocities[int(action)]
-        ac = self.scenario.actions
+        drive = self.robot
         heading_noise = 0.0
         if self.wheel_noise and rng is not None:
-            slip = 1.0 + ac.wheel_noise * rng.standard_normal(2)
+            slip = 1.0 + drive.wheel_noise * rng.standard_normal(2)
             vl, vr = vl * slip[0], vr * slip[1]
-            heading_noise = ac.heading_noise * rng.standard_normal()
+            heading_noise = drive.heading_noise * rng.standard_normal()
         return self._arc(pose, vl, vr, heading_noise)
 
     def _arc(self, pose, vl: float, vr: float, heading_noise: float = 0.0, frac: float = 1.0):
         x, y, yaw = (float(v) for v in pose)
         dt = self.control_period * frac
-        v, w = 0.5 * (vl + vr), (vr - vl) / self.scenario.robot.wheel_base
+        v, w = 0.5 * (vl + vr), (vr - vl) / self.robot.wheel_base
         if abs(w * dt) < 1e-9:
             x, y = x + v * dt * math.cos(yaw), y + v * dt * math.sin(yaw)
         else:
@@ -460,16 +290,16 @@ class KheperaNavigation:
         mid = 0.5 * (pose + end)
         mid[2] = pose[2] + 0.5 * math.remainder(end[2] - pose[2], 2 * math.pi)
         collided = self.collides(end) or self.collides(mid)
-        rw = self.scenario.reward
+        rw = self.scenario.reward.params
         if collided:
-            return KheperaStep(pose.copy(), True, float(rw.collision))
-        return KheperaStep(end, False, float(rw.forward) if a == FORWARD else 0.0)
+            return KheperaStep(pose.copy(), True, float(rw["collision"]))
+        return KheperaStep(end, False, float(rw["forward"]) if a == FORWARD else 0.0)
 
     # ------------------------------------------------------------ episodes
     def sample_start(self, rng: np.random.Generator, max_tries: int = 10_000) -> np.ndarray:
         """A uniformly random collision-free pose in the arena (rejection sampling)."""
-        lx, ly = self.scenario.arena.size
-        r = self.scenario.robot.body_radius
+        lx, ly = self.arena.size
+        r = self.robot.body_radius
         for _ in range(int(max_tries)):
             pose = np.array(
                 [
@@ -539,96 +369,112 @@ class KheperaNavigation:
             logp = np.asarray(policy.log_prob(flat, actions.reshape(-1))).reshape(actions.shape)
         return Episodes(states, actions, rewards, logp_behavior=logp, n_actions=self.n_actions)
 
+    def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``(n, 8)`` sensor readings at ``n`` random free poses (each pose, then its
+        reading's noise, drawn with ``rng``)."""
+        return np.array([self.sense(self.sample_start(rng), rng) for _ in range(int(n))])
+
+    @property
+    def observation_dim(self) -> int:
+        return self.state_dim
+
+    @property
+    def state_low(self) -> np.ndarray:
+        return np.zeros(self.state_dim)
+
+    @property
+    def state_high(self) -> np.ndarray:
+        return np.full(self.state_dim, float(self.sensors.max_value))
+
     # ------------------------------------------------------------ Meshcat
-    def record(self, poses: np.ndarray, path, period: float | None = None) -> Path:
-        """Meshcat HTML (``Meshcat.StaticHtml()``) replaying the poses ``(T, 3)``."""
-        from pydrake.geometry import Meshcat, MeshcatParams
+    def replay(self, policy, seed: int = 0, horizon=None, params=None, frame_period=None):
+        """One episode of ``policy`` from a random free pose (``np.random.default_rng(seed)``),
+        as a :class:`~statrl_drake.drake.registry.Replay` of its poses."""
+        if params is not None:
+            policy = _with_params(policy, params)
+        horizon = self.horizon if horizon is None else int(horizon)
+        poses = self.run(policy, horizon, np.random.default_rng(seed))["poses"]
+        return self.replay_of(poses)
+
+    def replay_of(self, poses: np.ndarray, period: float | None = None):
+        """The :class:`~statrl_drake.drake.registry.Replay` of poses ``(T, 3)``, one per
+        ``period`` (default: the control period), seen from above the arena."""
+        from statrl_drake.drake.registry import Replay
 
         poses = np.asarray(poses, dtype=float)
         if poses.ndim != 2 or poses.shape[1] != 3 or not np.all(np.isfinite(poses)):
             raise ValueError(f"poses has shape {poses.shape}, expected finite (T, 3)")
         period = self.control_period if period is None else float(period)
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        meshcat = Meshcat(MeshcatParams(host="localhost"))
-        try:
-            b = self._build(meshcat)
-            vis = b["visualizer"]
-            vis.StartRecording(set_transforms_while_recording=False)
-            for k, pose in enumerate(poses):
-                b["context"].SetTime(k * period)
-                b["plant"].SetPositions(b["plant_context"], pose)
-                b["diagram"].ForcedPublish(b["context"])
-            vis.StopRecording()
-            vis.PublishRecording()
-            lx, ly = self.scenario.arena.size
+        lx, ly = self.arena.size
+
+        def view(meshcat) -> None:
             meshcat.SetProperty("/Grid", "visible", False)
             meshcat.SetProperty("/Axes", "visible", False)
             meshcat.SetCameraPose([0.0, -0.35 * ly, 1.1 * max(lx, ly)], [0.0, 0.0, 0.0])
-            out.write_text(meshcat.StaticHtml())
-        finally:
-            del meshcat
-            gc.collect()
-        return out
+
+        times = period * np.arange(poses.shape[0])
+        return Replay(times, poses, self.scenario, publish_period=period, view=view)
+
+    def record(self, poses: np.ndarray, path, period: float | None = None) -> Path:
+        """Meshcat HTML (``Meshcat.StaticHtml()``) replaying the poses ``(T, 3)``."""
+        from statrl_drake.drake.meshcat import save_replay
+
+        return save_replay(self.replay_of(poses, period), path)
+
+    # ------------------------------------------------------------ Gymnasium
+    def gym_env(self, gym, fixed_start: bool = False, terminate_on_collision: bool = False):
+        """The navigation task as a ``gymnasium.Env`` (``gym``: the gymnasium module);
+        :func:`statrl_drake.drake.gym.make_gym_env` adds the time limit.
+
+        Observation: ``Box(0, 1023, (8,), float64)``, the sensor values; action:
+        ``Discrete(4)`` (forward, backward, left, right); reward as in the task.
+        ``reset(seed=...)`` starts at a random free pose (``fixed_start``: the scenario's
+        start); ``terminated`` at a collision when ``terminate_on_collision``. ``info`` holds
+        the pose and whether the move collided.
+        """
+        task = self
+        high = task.sensors.max_value
+
+        class KheperaGymEnv(gym.Env):
+            """The Khepera task of §3.3.2 for Gymnasium (see :meth:`KheperaNavigation.gym_env`)."""
+
+            metadata = {"render_modes": []}
+
+            def __init__(self) -> None:
+                self.task = task
+                self.observation_space = gym.spaces.Box(
+                    0.0, high, (task.state_dim,), dtype=np.float64
+                )
+                self.action_space = gym.spaces.Discrete(task.n_actions)
+                self._pose = task.start_pose.copy()
+
+            def reset(self, *, seed=None, options=None):
+                super().reset(seed=seed)
+                rng = self.np_random
+                self._pose = task.start_pose.copy() if fixed_start else task.sample_start(rng)
+                return task.sense(self._pose, rng), {"pose": self._pose.copy()}
+
+            def step(self, action):
+                if not self.action_space.contains(action):
+                    raise ValueError(
+                        f"action must be in Discrete({task.n_actions}), got {action!r}"
+                    )
+                step = task.step(self._pose, int(action), self.np_random)
+                self._pose = step.pose
+                obs = task.sense(self._pose, self.np_random)
+                info = {"pose": self._pose.copy(), "collided": step.collided}
+                done = bool(terminate_on_collision and step.collided)
+                return obs, step.reward, done, False, info
+
+        return KheperaGymEnv()
 
     def __repr__(self) -> str:
         return f"KheperaNavigation({self.scenario.name!r})"
 
 
-# ------------------------------------------------------------------ Gymnasium
-def make_khepera_gym_env(
-    scenario: "str | os.PathLike | KheperaScenario" = "khepera_train",
-    max_episode_steps: int | None = -1,
-    fixed_start: bool = False,
-    terminate_on_collision: bool = False,
-):
-    """The navigation task as a ``gymnasium.Env`` (needs the optional ``gymnasium``).
+def _with_params(policy, params):
+    import copy
 
-    Observation: ``Box(0, 1023, (8,), float64)``, the sensor values; action: ``Discrete(4)``
-    (forward, backward, left, right); reward as in the task. ``reset(seed=...)`` starts at a
-    random free pose (``fixed_start``: the scenario's start); ``terminated`` at a collision
-    when ``terminate_on_collision``. ``max_episode_steps=-1`` truncates at the scenario's
-    horizon, ``None`` returns the env without a time limit. ``info`` holds the pose and
-    whether the move collided.
-    """
-    try:
-        import gymnasium as gym
-    except ImportError as error:  # pragma: no cover - gymnasium is a test dependency
-        raise ImportError(
-            "make_khepera_gym_env needs gymnasium: pip install 'statrl_drake[gym]'"
-        ) from error
-
-    task = KheperaNavigation(scenario)
-    high = task.scenario.sensors.max_value
-
-    class KheperaGymEnv(gym.Env):
-        """The Khepera task of §3.3.2 for Gymnasium (see :func:`make_khepera_gym_env`)."""
-
-        metadata = {"render_modes": []}
-
-        def __init__(self) -> None:
-            self.task = task
-            self.observation_space = gym.spaces.Box(0.0, high, (task.state_dim,), dtype=np.float64)
-            self.action_space = gym.spaces.Discrete(task.n_actions)
-            self._pose = task.start_pose.copy()
-
-        def reset(self, *, seed=None, options=None):
-            super().reset(seed=seed)
-            rng = self.np_random
-            self._pose = task.start_pose.copy() if fixed_start else task.sample_start(rng)
-            return task.sense(self._pose, rng), {"pose": self._pose.copy()}
-
-        def step(self, action):
-            if not self.action_space.contains(action):
-                raise ValueError(f"action must be in Discrete({task.n_actions}), got {action!r}")
-            step = task.step(self._pose, int(action), self.np_random)
-            self._pose = step.pose
-            obs = task.sense(self._pose, self.np_random)
-            info = {"pose": self._pose.copy(), "collided": step.collided}
-            return obs, step.reward, bool(terminate_on_collision and step.collided), False, info
-
-    env = KheperaGymEnv()
-    if max_episode_steps is None:
-        return env
-    steps = task.horizon if max_episode_steps == -1 else int(max_episode_steps)
-    return gym.wrappers.TimeLimit(env, max_episode_steps=steps)
+    policy = copy.deepcopy(policy)
+    policy.params = np.asarray(params, dtype=float)
+    return policy

@@ -1,8 +1,12 @@
 """Record one episode with Drake's Meshcat and save it as a self-contained HTML file.
 
-:func:`record` opens a Meshcat server bound to ``localhost`` only, runs one episode, and
-records it: for MultibodyPlant tasks the plant states logged at ``frame_period`` are
-replayed through a :class:`~pydrake.geometry.MeshcatVisualizer` recording (a task whose
+:func:`record` is the one recorder of every registered task. It opens a Meshcat server
+bound to ``localhost`` only, runs one episode, and records it: for MultibodyPlant tasks the
+episode is a :class:`~statrl_drake.drake.registry.Replay` (the plant states or positions of
+its frames: logged at ``frame_period`` by the rollout engine, or given by a
+:class:`~statrl_drake.drake.registry.RobotTask`'s ``replay``, e.g. the Khepera's poses),
+replayed through a :class:`~pydrake.geometry.MeshcatVisualizer` recording of the
+scenario's plant (:func:`save_replay`; a task whose
 ``recording_scroll_joint`` names an unbounded slider, the cart-pole's track, is drawn with
 that joint at 0 and tick marks scrolling under it by its travel, so that the robot stays in
 view: the cart travels hundreds of metres in an episode); the mountain car,
@@ -38,11 +42,12 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
-from statrl_drake.drake.diagram import add_task
 from statrl_drake.drake.env import DrakeEnv
+from statrl_drake.drake.plant import add_plant
+from statrl_drake.drake.registry import Replay, RobotTask
 from statrl_drake.rollout import FunctionSampler
 
-__all__ = ["record", "external_script_urls", "embedded_commands"]
+__all__ = ["record", "save_replay", "external_script_urls", "embedded_commands"]
 
 _SCRIPT_SRC = re.compile(r"<script[^>]*\bsrc\s*=\s*[\"']([^\"']+)[\"']", re.IGNORECASE)
 _MODULE_IMPORT = re.compile(r"\bimport\s*(?:[^'\"()]*?\bfrom\s*)?[\"'](https?://[^\"']+)[\"']")
@@ -75,7 +80,7 @@ def embedded_commands(html: str) -> list[bytes]:
 
 
 def record(
-    env: DrakeEnv,
+    env: DrakeEnv | RobotTask,
     policy,
     path: str | os.PathLike,
     seed: int = 0,
@@ -89,7 +94,8 @@ def record(
     Parameters
     ----------
     env:
-        A :class:`DrakeEnv` (its scenario is used; the env itself is not modified).
+        A :class:`DrakeEnv` (its scenario is used; the env itself is not modified) or a
+        registered :class:`~statrl_drake.drake.registry.RobotTask` (its ``replay``).
     policy:
         The policy to run (its current ``params``, or ``params`` if given).
     path:
@@ -109,61 +115,101 @@ def record(
     pathlib.Path
         The written file.
     """
+    if isinstance(env, RobotTask):
+        return save_replay(env.replay(policy, seed, horizon, params, frame_period), path)
+    sampler = None if params is None else FunctionSampler(lambda rng: np.asarray(params))
+    if env.scenario.plant.kind == "multibody":
+        replay = _engine_replay(env, policy, seed, horizon, sampler, frame_period)
+        return save_replay(replay, path)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    sampler = None if params is None else FunctionSampler(lambda rng: np.asarray(params))
     meshcat = Meshcat(MeshcatParams(host="localhost"))
     try:
-        if env.scenario.plant.kind == "multibody":
-            html = _record_multibody(env, policy, meshcat, seed, horizon, sampler, frame_period)
-        else:
-            html = _record_mountain_car(env, policy, meshcat, seed, horizon, sampler)
+        html = _record_mountain_car(env, policy, meshcat, seed, horizon, sampler)
     finally:
-        # The server thread and its port live as long as the Meshcat object; every diagram
-        # that referenced it was local to the helpers above.
+        # The server thread and its port live as long as the Meshcat object.
         del meshcat
         gc.collect()
     out.write_text(html)
     return out
 
 
-def _record_multibody(env, policy, meshcat, seed, horizon, sampler, frame_period) -> str:
-    # Simulate in an env with a fine state log, then replay the frames through a diagram of
-    # C++ systems only (plant, scene graph, MeshcatVisualizer): a diagram with Python
-    # systems is never freed by pydrake, and would keep the Meshcat server (and its port)
-    # alive.
-    # The same class as env, so that a task's own reward and checks apply.
+def save_replay(replay: Replay, path: str | os.PathLike) -> Path:
+    """Replay an episode's frames through a MeshcatVisualizer recording of its scenario's
+    plant and write the page (``Meshcat.StaticHtml()``) to ``path``."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    meshcat = Meshcat(MeshcatParams(host="localhost"))
+    try:
+        html = _replay_html(replay, meshcat)
+    finally:
+        # The server thread and its port live as long as the Meshcat object; the diagram
+        # that referenced it was local to _replay_html.
+        del meshcat
+        gc.collect()
+    out.write_text(html)
+    return out
+
+
+def _replay_html(replay: Replay, meshcat) -> str:
+    # A diagram of C++ systems only (plant, scene graph, MeshcatVisualizer): a diagram with
+    # Python systems is never freed by pydrake, and would keep the Meshcat server (and its
+    # port) alive.
+    builder = DiagramBuilder()
+    handle = add_plant(builder, replay.scenario)
+    params = MeshcatVisualizerParams(publish_period=replay.publish_period)
+    visualizer = MeshcatVisualizer.AddToBuilder(builder, handle.scene_graph, meshcat, params)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant = handle.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    states = np.asarray(replay.states, dtype=float)
+    full = states.shape[1] == plant.num_positions() + plant.num_velocities()
+    if not full and states.shape[1] != plant.num_positions():
+        raise ValueError(
+            f"replay states have {states.shape[1]} columns, expected {plant.num_positions()} "
+            f"positions or {handle.n_state} plant states"
+        )
+    if replay.view is not None:
+        replay.view(meshcat)
+    visualizer.StartRecording(set_transforms_while_recording=False)
+    for k, (t, x) in enumerate(zip(replay.times, states, strict=True)):
+        context.SetTime(float(t))
+        if full:
+            plant.SetPositionsAndVelocities(plant_context, x)
+        else:
+            plant.SetPositions(plant_context, x)
+        diagram.ForcedPublish(context)
+        if replay.on_frame is not None:
+            replay.on_frame(meshcat, k, float(t))
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    return meshcat.StaticHtml()
+
+
+def _engine_replay(env, policy, seed, horizon, sampler, frame_period) -> Replay:
+    """The rollout engine's episode at ``frame_period`` (in an env of the same class, so that
+    a task's own reward and checks apply)."""
     recorder = type(env)(env.scenario, frame_period=frame_period)
     _, info = recorder.rollout_with_info(
         policy, 1, horizon, np.random.default_rng(seed), param_sampler=sampler
     )
     times, states = info.frames[0]
-    builder = DiagramBuilder()
-    handle = add_task(builder, env).handle
-    params = MeshcatVisualizerParams(publish_period=frame_period)
-    visualizer = MeshcatVisualizer.AddToBuilder(builder, handle.scene_graph, meshcat, params)
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    plant_context = handle.plant.GetMyMutableContextFromRoot(context)
-    scroll = getattr(env, "recording_scroll_joint", None)  # a task's (tasks.py); else None
-    if scroll is not None:
-        # An unbounded track: the cart would leave the fixed view within a second. Draw it
-        # in place and scroll tick marks under it by its travel instead.
-        states = np.array(states, dtype=float)
-        travel = states[:, env._probe.position_index[scroll]].copy()
-        states[:, env._probe.position_index[scroll]] = 0.0
-        _add_track(meshcat)
-    visualizer.StartRecording(set_transforms_while_recording=False)
-    for k, (t, x) in enumerate(zip(times, states, strict=True)):
-        context.SetTime(float(t))
-        handle.plant.SetPositionsAndVelocities(plant_context, x)
-        diagram.ForcedPublish(context)
-        if scroll is not None:
-            offset = -math.fmod(float(travel[k]), _TICK_SPACING)
-            meshcat.SetTransform("/track/ticks", RigidTransform([offset, 0.0, 0.0]), float(t))
-    visualizer.StopRecording()
-    visualizer.PublishRecording()
-    return meshcat.StaticHtml()
+    scroll = getattr(env, "recording_scroll_joint", None)  # a ScenarioTask's; else None
+    if scroll is None:
+        return Replay(times, states, env.scenario, frame_period)
+    # An unbounded track: the cart would leave the fixed view within a second. Draw it in
+    # place and scroll tick marks under it by its travel instead.
+    states = np.array(states, dtype=float)
+    column = env._probe.position_index[scroll]
+    travel = states[:, column].copy()
+    states[:, column] = 0.0
+
+    def on_frame(meshcat, k: int, t: float) -> None:
+        offset = -math.fmod(float(travel[k]), _TICK_SPACING)
+        meshcat.SetTransform("/track/ticks", RigidTransform([offset, 0.0, 0.0]), t)
+
+    return Replay(times, states, env.scenario, frame_period, view=_add_track, on_frame=on_frame)
 
 
 _TICK_SPACING = 0.5  # metres between the track's tick marks

@@ -19,18 +19,32 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.geometry import Box, Cylinder
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import ModelDirectives, Parser, ProcessModelDirectives
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
-from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import BodyIndex, PlanarJoint, PrismaticJoint, RevoluteJoint
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 
 from statrl_drake.drake.rewards import REWARDS, get_reward
-from statrl_drake.drake.scenario import Scenario, ScenarioError, package_map
+from statrl_drake.drake.scenario import ArenaSpec, Scenario, ScenarioError, package_map
 from statrl_drake.drake.systems import ActuationLayout, MountainCarSystem, Observer
 from statrl_drake.envs.classic import MountainCarParams
 
-__all__ = ["PlantHandle", "StateBounds", "add_plant", "make_observer", "scenario_reward"]
+__all__ = [
+    "PlantHandle",
+    "StateBounds",
+    "add_arena",
+    "add_plant",
+    "make_observer",
+    "populate_plant",
+    "scenario_reward",
+]
 
 
 @dataclass
@@ -78,18 +92,92 @@ class PlantHandle:
         return np.array(self.state_port.Eval(self.system.GetMyContextFromRoot(root_context)))
 
 
+def populate_plant(plant: MultibodyPlant, s: Scenario, parser: Parser | None = None) -> None:
+    """Add the scenario's models (``plant.directives``), planar joints and arena to an
+    unfinalised ``plant`` and set its gravity (e.g. a ``RobotDiagramBuilder``'s plant, whose
+    ``parser`` is given)."""
+    parser = Parser(plant) if parser is None else parser
+    parser.package_map().AddMap(package_map())
+    try:
+        ProcessModelDirectives(ModelDirectives(directives=s.plant.directives), parser)
+    except Exception as err:  # noqa: BLE001 - Drake's parser raises several kinds
+        raise ScenarioError(f"{s.origin}: plant.directives: {err}") from err
+    plant.mutable_gravity_field().set_gravity_vector(np.asarray(s.plant.gravity, dtype=float))
+    for i, spec in enumerate(s.plant.planar_joints):
+        if not plant.HasBodyNamed(spec.body):
+            raise ScenarioError(
+                f"{s.origin}: plant.planar_joints[{i}].body: no body {spec.body!r} in the model"
+            )
+        try:
+            body = plant.GetBodyByName(spec.body)
+            plant.AddJoint(
+                PlanarJoint(spec.name, plant.world_frame(), body.body_frame(), np.zeros(3))
+            )
+        except RuntimeError as err:
+            raise ScenarioError(f"{s.origin}: plant.planar_joints[{i}]: {err}") from err
+    if s.plant.arena is not None:
+        add_arena(plant, s.plant.arena)
+
+
+def add_arena(plant: MultibodyPlant, a: ArenaSpec) -> None:
+    """Register the arena's four walls, its obstacles (collision and visual geometry, friction
+    0.5) and a visual floor on the world body of ``plant``."""
+    world = plant.world_body()
+    friction = CoulombFriction(0.5, 0.5)
+    h = a.wall_height
+    lx, ly, t = a.size[0], a.size[1], a.wall_thickness
+    walls = [
+        ((0.0, ly / 2 + t / 2), (lx + 2 * t, t)),
+        ((0.0, -ly / 2 - t / 2), (lx + 2 * t, t)),
+        ((lx / 2 + t / 2, 0.0), (t, ly)),
+        ((-lx / 2 - t / 2, 0.0), (t, ly)),
+    ]
+    grey, dark = np.array([0.55, 0.55, 0.58, 1.0]), np.array([0.25, 0.25, 0.3, 1.0])
+    for k, ((x, y), (sx, sy)) in enumerate(walls):
+        pose = RigidTransform([x, y, h / 2])
+        shape = Box(sx, sy, h)
+        plant.RegisterCollisionGeometry(world, pose, shape, f"wall_{k}", friction)
+        plant.RegisterVisualGeometry(world, pose, shape, f"wall_{k}_visual", grey)
+    for k, ob in enumerate(a.obstacles):
+        pose = RigidTransform(
+            RollPitchYaw(0.0, 0.0, math.radians(ob.yaw_deg)),
+            [ob.center[0], ob.center[1], h / 2],
+        )
+        shape = Box(ob.size[0], ob.size[1], h) if ob.shape == "box" else Cylinder(ob.size[0], h)
+        plant.RegisterCollisionGeometry(world, pose, shape, f"obstacle_{k}", friction)
+        plant.RegisterVisualGeometry(world, pose, shape, f"obstacle_{k}_visual", dark)
+    floor = RigidTransform([0.0, 0.0, -0.0025])
+    plant.RegisterVisualGeometry(
+        world, floor, Box(lx + 2 * t, ly + 2 * t, 0.005), "floor", np.array([0.93, 0.92, 0.88, 1.0])
+    )
+
+
+def check_inertias(plant: MultibodyPlant, origin: str) -> None:
+    """Every body's mass and inertia, read off the finalised ``plant``: finite and physically
+    valid, and a positive mass for every body that moves (a body welded to the world may be
+    massless). A ``ScenarioError`` names the body and its model file's URDF value."""
+    for i in range(1, plant.num_bodies()):
+        body = plant.get_body(BodyIndex(i))
+        mass = body.default_mass()
+        inertia = body.default_spatial_inertia()
+        moves = not plant.IsAnchored(body)
+        where = f"{origin}: plant.directives: body {body.name()!r}"
+        if not (math.isfinite(mass) and mass >= 0) or (moves and mass <= 0):
+            need = "a positive mass (it moves)" if moves else "a mass >= 0"
+            raise ScenarioError(f"{where} has mass {mass}; it needs {need}")
+        if not inertia.IsPhysicallyValid():
+            raise ScenarioError(
+                f"{where}: its inertia is not physically valid (a negative or non-finite moment, "
+                f"or moments that break the triangle inequality): {inertia}"
+            )
+
+
 def _add_multibody(builder: DiagramBuilder, s: Scenario) -> PlantHandle:
     config = MultibodyPlantConfig(
         time_step=s.plant.time_step, use_sampled_output_ports=s.plant.use_sampled_output_ports
     )
     plant, scene_graph = AddMultibodyPlant(config, builder)
-    parser = Parser(plant)
-    parser.package_map().AddMap(package_map())
-    try:
-        ProcessModelDirectives(ModelDirectives(directives=s.plant.directives), parser)
-    except RuntimeError as err:
-        raise ScenarioError(f"{s.origin}: plant.directives: {err}") from err
-    plant.mutable_gravity_field().set_gravity_vector(np.asarray(s.plant.gravity, dtype=float))
+    populate_plant(plant, s)
     joints = {}
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)
@@ -138,6 +226,7 @@ def _add_multibody(builder: DiagramBuilder, s: Scenario) -> PlantHandle:
             joint = joints[name]
             joint.set_default_damping(joint.default_damping() + float(kd))
     plant.Finalize()
+    check_inertias(plant, s.origin)
     nq, nv = plant.num_positions(), plant.num_velocities()
     pos = {n: joints[n].position_start() for n in one_dof}
     vel = {n: nq + joints[n].velocity_start() for n in one_dof}
@@ -285,7 +374,16 @@ def scenario_reward(s: Scenario) -> Callable:
 
 
 def make_observer(s: Scenario, handle: PlantHandle) -> Observer:
-    """The scenario's observation map over the plant state of ``handle``."""
+    """The scenario's observation map over the plant state of ``handle``.
+
+    A scenario whose observation comes from a section (``infrared``, ``ball_on_tray``,
+    ``grid``) has none here: a ``ScenarioError`` names the task that computes it."""
+    if s.observation_section is not None:
+        task = s.task or s.name
+        raise ScenarioError(
+            f"{s.origin}: its observation comes from {s.observation_section}, which the "
+            f"rollout engine does not compute; run it as its task (make_env({task!r}))"
+        )
     index, scale, wrap, limits = [], [], [], []
     for entry in s.observation:
         limits.append(entry.bounds if entry.bounds else [-np.inf, np.inf])

@@ -1,11 +1,16 @@
 """The registry of the Drake robot tasks: each task registers itself where it is defined.
 
 A task is a :class:`~statrl_drake.drake.env.DrakeEnv` subclass built on one scenario file,
-registered with :func:`register_task`::
+or a :class:`RobotTask` (a task whose scenario has a section the rollout engine does not
+run: a kinematic robot, an observer of its own), registered with :func:`register_task`::
 
     @register_task("cartpole")
     class CartPoleSwingUp(ScenarioTask):
         ...
+
+What a task cannot do is said by its class, for the code and the tests that go over
+:data:`TASKS`: :attr:`RobotTask.gym_control_loop` (``False``: no Gymnasium env),
+``reward_unavailable`` (why it has no reward on observations, or ``None``).
 
 :data:`TASKS` (name -> class) is derived from the registrations, so every registered task
 is listed by :func:`statrl_drake.drake.make_env` and covered by the tests that go over
@@ -17,14 +22,111 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
 
 from statrl_drake.drake.env import DrakeEnv
-from statrl_drake.drake.scenario import Scenario, load_scenario
+from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 
-__all__ = ["TASKS", "ScenarioTask", "register_task", "unregister_task"]
+__all__ = [
+    "TASKS",
+    "Replay",
+    "RobotTask",
+    "ScenarioTask",
+    "register_task",
+    "task_class",
+    "unregister_task",
+]
 
-TASKS: dict[str, type[DrakeEnv]] = {}
-"""Task name -> its :class:`DrakeEnv` class, in registration order."""
+TASKS: dict[str, type] = {}
+"""Task name -> its class (a :class:`DrakeEnv` or a :class:`RobotTask`), in registration
+order."""
+
+
+@dataclass
+class Replay:
+    """One episode as a Meshcat recording replays it (:func:`statrl_drake.drake.meshcat.record`).
+
+    Attributes
+    ----------
+    times:
+        ``(F,)`` times of the frames [s].
+    states:
+        ``(F, nx)`` plant states ``[q; v]`` or ``(F, nq)`` positions of the scenario's plant.
+    scenario:
+        The scenario whose plant (:func:`~statrl_drake.drake.plant.add_plant`) is drawn.
+    publish_period:
+        The visualiser's period [s].
+    view:
+        Optional ``view(meshcat)``: camera, 2-D mode, grid (called before the frames).
+    on_frame:
+        Optional ``on_frame(meshcat, k, t)`` after frame ``k`` at time ``t`` (a scrolling
+        track's tick marks).
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    scenario: Scenario
+    publish_period: float
+    view: Callable | None = None
+    on_frame: Callable | None = None
+
+
+class RobotTask:
+    """A registered task that its own class runs, not the rollout engine: a scenario with a
+    kinematic section (``differential_drive``, ``grid``) or an observer of its own
+    (``ball_on_tray``). It offers the Env protocol's rollout and spaces, and says what it
+    cannot do.
+
+    Subclasses set :attr:`scenario_name`, :attr:`reward_unavailable_reason`,
+    :attr:`gym_control_loop`, and implement ``rollout``, :meth:`sample_initial_states`,
+    :meth:`gym_env` (when it has a control loop) and :meth:`replay`.
+    """
+
+    scenario_name: str = ""
+    gym_control_loop: bool = True
+    """Whether the task steps as a Gymnasium env (:meth:`gym_env`); ``False`` for a task
+    with no control loop to step (a table of moves)."""
+    reward_unavailable_reason: str | None = None
+    """Why the task has no reward ``r(s, a, s')`` on observations (``None``: it has one)."""
+    scenario: Scenario
+
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
+    @property
+    def reward_unavailable(self) -> str | None:
+        """As :attr:`DrakeEnv.reward_unavailable <statrl_drake.drake.env.DrakeEnv>`: why this
+        task has no reward on observations, or ``None``."""
+        if self.reward_unavailable_reason is None:
+            return None
+        return (
+            f"{self.scenario.origin}: {type(self).__name__}: "
+            f"{self.reward_unavailable_reason}; this task has no reward r(s, a, s') on "
+            "observations, so it cannot be learned with a transition model"
+        )
+
+    def reward(self, states, actions, next_states) -> np.ndarray:
+        """The reward on observations; a :class:`ScenarioError` saying why there is none."""
+        raise ScenarioError(self.reward_unavailable or f"{type(self).__name__}.reward")
+
+    def model_env(self, model):
+        """A learned model's env needs :meth:`reward`; see :attr:`reward_unavailable`."""
+        raise ScenarioError(self.reward_unavailable or f"{type(self).__name__}.model_env")
+
+    def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``(n, ds)`` observations of start states."""
+        raise NotImplementedError
+
+    def gym_env(self, max_episode_steps: int | None = -1):
+        """The task as a ``gymnasium.Env`` (:func:`statrl_drake.drake.gym.make_gym_env`)."""
+        raise NotImplementedError(f"{type(self).__name__} has no Gymnasium control loop")
+
+    def replay(self, policy, seed: int, horizon: int | None, params, frame_period: float) -> Replay:
+        """One episode of ``policy`` for a Meshcat recording."""
+        raise NotImplementedError
 
 
 class ScenarioTask(DrakeEnv):
@@ -41,8 +143,9 @@ class ScenarioTask(DrakeEnv):
         )
 
 
-def register_task(name: str) -> Callable[[type[DrakeEnv]], type[DrakeEnv]]:
-    """Class decorator: add a :class:`DrakeEnv` subclass to :data:`TASKS` under ``name``.
+def register_task(name: str) -> Callable[[type], type]:
+    """Class decorator: add a :class:`DrakeEnv` or :class:`RobotTask` subclass to
+    :data:`TASKS` under ``name``.
 
     Its ``scenario_name`` defaults to ``name``; a name already taken by another class is a
     ``ValueError``.
@@ -50,9 +153,11 @@ def register_task(name: str) -> Callable[[type[DrakeEnv]], type[DrakeEnv]]:
     if not isinstance(name, str) or not name:
         raise ValueError(f"a task name must be a non-empty string, got {name!r}")
 
-    def decorate(cls: type[DrakeEnv]) -> type[DrakeEnv]:
-        if not (isinstance(cls, type) and issubclass(cls, DrakeEnv)):
-            raise TypeError(f"register_task({name!r}) needs a DrakeEnv subclass, got {cls!r}")
+    def decorate(cls: type) -> type:
+        if not (isinstance(cls, type) and issubclass(cls, DrakeEnv | RobotTask)):
+            raise TypeError(
+                f"register_task({name!r}) needs a DrakeEnv or RobotTask subclass, got {cls!r}"
+            )
         known = TASKS.get(name)
         if known is not None and known.__qualname__ != cls.__qualname__:
             raise ValueError(f"task {name!r} is already registered by {known.__qualname__}")
@@ -67,3 +172,16 @@ def register_task(name: str) -> Callable[[type[DrakeEnv]], type[DrakeEnv]]:
 def unregister_task(name: str) -> None:
     """Remove ``name`` from :data:`TASKS` (for tests and plug-ins)."""
     TASKS.pop(name, None)
+
+
+def task_class(scenario: Scenario) -> type:
+    """The class that runs ``scenario``: its ``task`` (a key of :data:`TASKS`), else the task
+    named like the scenario, else the rollout engine :class:`DrakeEnv`."""
+    if scenario.task:
+        if scenario.task not in TASKS:
+            raise ScenarioError(
+                f"{scenario.origin}: task: unknown task {scenario.task!r}; registered: "
+                f"{sorted(TASKS)}"
+            )
+        return TASKS[scenario.task]
+    return TASKS.get(scenario.name, DrakeEnv)

@@ -21,14 +21,38 @@ A scenario says everything needed to build and run a task's diagram:
 - ``horizon``: the episode length in control steps;
 - ``limits`` (optional): the simulator steps an episode may take per control period, and
   boxes the plant's coordinates must stay in; an episode that exceeds either ends the
-  rollout with :class:`~statrl_drake.drake.env.SimulationDiverged`.
+  rollout with :class:`~statrl_drake.drake.env.SimulationDiverged`;
+- ``gamma`` (optional): the discount of the task's experiments;
+- ``task`` (optional): the registered task class that runs the scenario
+  (:data:`~statrl_drake.drake.registry.TASKS`), when it needs more than the rollout engine.
+
+Optional sections add what a task needs beyond joints, actuators and a registered reward;
+each is ``None`` (absent) unless the file has it:
+
+- ``plant.arena``: a walled room with obstacles on the world body (collision and visual
+  geometry), and ``plant.planar_joints``: a body moving in the floor plane ``(x, y, yaw)``;
+- ``differential_drive`` and ``infrared``: a kinematic wheeled robot whose actions are wheel
+  speeds and whose observation is its infrared sensors (the Khepera of §3.3.2);
+- ``ball_on_tray`` and ``target_interpolator``: the observation of a ball in a tray's frame
+  and the interpolation of target angles between decisions (the ball balancing of §8.3);
+- ``camera``: an RGB camera on the scene, an observer of the plant (the acrobot of §6.3);
+- ``grid``: a kinematic task on a grid of joint angles whose moves are checked for collisions
+  (the two-joint arm of §3.3.1).
+
+A scenario with ``differential_drive``, ``ball_on_tray`` or ``grid`` takes its observation
+(and, for the kinematic ones, its dynamics) from that section, so it has no ``observation``
+entries; it is run by its ``task``, not by a plain
+:class:`~statrl_drake.drake.env.DrakeEnv`.
 
 Loading checks the YAML against the schema (unknown keys and values of the wrong type are
 reported with their full path, inside Drake's own types too) and the values against each
 other (sizes, ranges, enumerations); the checks that need the model (joint names, model
 files) and the reward registry (the reward's name and parameters) run when the plant is
-built (:func:`statrl_drake.drake.env.DrakeEnv`). Every error is a :class:`ScenarioError`
-that names the file (:attr:`Scenario.origin`) and the field.
+built (:func:`statrl_drake.drake.env.DrakeEnv`): the physical validity of every body's
+mass and inertia among them. Every error is a :class:`ScenarioError` that names the file
+(:attr:`Scenario.origin`) and the field. Sizes are bounded so that no file can ask for an
+endless episode or an unbounded allocation: :data:`MAX_FILE_BYTES`, :data:`MAX_DEPTH`,
+:data:`MAX_HORIZON`, :data:`MAX_STEPS_PER_PERIOD`, :data:`MAX_GRID_POINTS`.
 """
 
 import copy
@@ -45,6 +69,11 @@ from pydrake.multibody.parsing import ModelDirective, PackageMap
 from pydrake.systems.analysis import SimulatorConfig
 
 __all__ = [
+    "MAX_DEPTH",
+    "MAX_FILE_BYTES",
+    "MAX_GRID_POINTS",
+    "MAX_HORIZON",
+    "MAX_STEPS_PER_PERIOD",
     "ScenarioError",
     "PdGains",
     "Actuator",
@@ -57,6 +86,17 @@ __all__ = [
     "PlantSpec",
     "StateBound",
     "Limits",
+    "ArenaObstacle",
+    "ArenaSpec",
+    "PlanarJointSpec",
+    "DifferentialDriveSpec",
+    "InfraredSpec",
+    "BallOnTraySpec",
+    "TargetInterpolatorSpec",
+    "CameraSpec",
+    "GridJoint",
+    "TouchSpec",
+    "GridSpec",
     "Scenario",
     "load_scenario",
     "models_package_xml",
@@ -77,12 +117,27 @@ def _data_dir(name: str) -> Path:
     return inside if inside.is_dir() else _PACKAGE_DIR.parent / name
 
 
+MAX_FILE_BYTES = 1 << 20
+"""The largest scenario file read (1 MiB; the book's are under 5 kB)."""
+MAX_DEPTH = 64
+"""The deepest nesting of mappings and lists a scenario file may have (the schema's is 8)."""
+MAX_HORIZON = 100_000
+"""The longest episode a scenario may ask for, in control steps (the book's longest is 300;
+at the rollout engine's speed 100,000 steps of the humanoid take minutes, not weeks)."""
+MAX_STEPS_PER_PERIOD = 1_000_000
+"""The most simulator steps a control period may take: ``limits.max_steps_per_period`` and,
+for a discrete plant, ``control_period / plant.time_step`` are bounded by it."""
+MAX_GRID_POINTS = 1_000_000
+"""The most joint-angle grid points of a ``grid`` task (the book's arm has 2,145)."""
+
 QUANTITIES = ("position", "velocity")
 WRAPS = ("none", "zero_to_two_pi", "minus_pi_to_pi")
 UNITS = ("rad", "deg", "m")
 PLANT_KINDS = ("multibody", "mountain_car")
 PD_DAMPINGS = ("controller", "joint")
 ACTION_KINDS = ("discrete", "box")
+OBSTACLE_SHAPES = ("box", "cylinder")
+INTERPOLATIONS = ("book", "continuous")
 
 
 class ScenarioError(ValueError):
@@ -200,6 +255,12 @@ class ActionSpec:
     noise_std: list[float] = field(default_factory=list)
     """Standard deviation of Gaussian noise added to each actuator command; empty = none.
     Part of the action: the recorded action includes it (exploration noise)."""
+    names: list[str] = field(default_factory=list)
+    """Optional names of the discrete actions (one per entry of ``values``)."""
+    clip: bool = True
+    """Box: whether the command is clipped into the box (the rollout engine always clips).
+    ``false`` (a task of its own, ``ball_on_tray``) passes the policy's action as it is;
+    the box is then the range random actions and Gymnasium's action space span."""
     actuator_noise: list[NoiseComponent] = field(default_factory=list)
     """A Gaussian mixture drawn independently for every actuator at every decision and added
     to the command after the policy's action is recorded: a disturbance of the plant (the
@@ -219,10 +280,49 @@ class JointInitial:
 
 @dataclass
 class RewardSpec:
-    """A reward function from the registry of :mod:`statrl_drake.drake.tasks`."""
+    """A reward function from the registry of :mod:`statrl_drake.drake.rewards` (or, for a
+    task that computes its own reward, the reward that task names)."""
 
     name: str = ""
     params: dict[str, float] = field(default_factory=dict)
+    """Keyword arguments of the reward; every value finite. A parameter whose name ends in
+    ``_index`` (``observation_index``, ``theta1_index``) is an index into the observation."""
+
+
+@dataclass
+class ArenaObstacle:
+    """A vertical prism standing on the floor: ``box`` (``size = [lx, ly]``, rotated by
+    ``yaw_deg`` about its centre) or ``cylinder`` (``size = [radius]``)."""
+
+    shape: str = "box"
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    """``[x, y]`` of its centre [m]."""
+    size: list[float] = field(default_factory=lambda: [0.1, 0.1])
+    yaw_deg: float = 0.0
+
+
+@dataclass
+class ArenaSpec:
+    """A rectangular room ``size = [x, y]`` (interior, centred at the origin), walled, with
+    obstacles: collision and visual geometry on the plant's world body."""
+
+    size: list[float] = field(default_factory=lambda: [0.8, 0.8])
+    """Interior ``[x, y]`` [m]."""
+    wall_thickness: float = 0.02
+    wall_height: float = 0.05
+    """Height of the walls and the obstacles [m]."""
+    obstacles: list[ArenaObstacle] = field(default_factory=list)
+
+
+@dataclass
+class PlanarJointSpec:
+    """A ``PlanarJoint`` ``(x, y, yaw)`` from the world to a body of the model: a robot
+    moving on the floor (its three coordinates are not 1-dof joints)."""
+
+    name: str = ""
+    """Name of the joint."""
+    body: str = ""
+    """The body it moves (its frame), e.g. a mobile robot's ``base_link``."""
 
 
 @dataclass
@@ -254,6 +354,10 @@ class PlantSpec:
     stiff, strongly damped PD joints stable at large time steps."""
     params: dict[str, float] = field(default_factory=dict)
     """Parameters of a non-multibody plant (``mountain_car``: MountainCarParams fields)."""
+    planar_joints: list[PlanarJointSpec] = field(default_factory=list)
+    """Bodies moving in the floor plane (multibody plants)."""
+    arena: ArenaSpec | None = None
+    """A walled arena with obstacles on the world body (multibody plants)."""
 
 
 @dataclass
@@ -287,6 +391,138 @@ class Limits:
 
 
 @dataclass
+class DifferentialDriveSpec:
+    """A kinematic two-wheeled robot on a ``plant.planar_joints`` joint: each action is a
+    pair ``[left, right]`` of wheel speeds (``actions.values``, encoder pulses per 10 ms),
+    integrated exactly along the arc for one control period, with wheel slip and heading
+    noise. A move whose end pose or midpoint collides with the arena is refused. The
+    task's ``reward`` is ``forward_without_collision`` with ``params`` ``forward`` (a
+    forward move, action 0, that did not collide) and ``collision``."""
+
+    joint: str = ""
+    """The planar joint the robot moves on (``plant.planar_joints[].name``)."""
+    body_radius: float = 0.0275
+    """Radius of the robot's body [m]; its rim carries the sensors."""
+    wheel_base: float = 0.053
+    """Distance between the wheels [m]."""
+    pulse_length: float = 8.0e-5
+    """Distance one wheel-encoder pulse moves the wheel [m]."""
+    wheel_noise: float = 0.1
+    """Relative Gaussian noise on each wheel's speed per move (slip)."""
+    heading_noise: float = 0.03
+    """Gaussian noise on the heading per move [rad]."""
+    start: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Fixed start pose ``[x, y, yaw_deg]`` (episodes start at random free poses unless
+    asked to start here)."""
+
+
+@dataclass
+class InfraredSpec:
+    """Infrared distance sensors on the rim of a ``differential_drive`` robot: the
+    observation. A reading is ``max_value (1 - d / range)^exponent`` for an obstacle at
+    distance ``d`` along the sensor's ray (0 beyond the range), plus Gaussian ``noise``
+    when the ray hits, rounded and clipped to ``[0, max_value]``."""
+
+    angles_deg: list[float] = field(default_factory=list)
+    """Direction of each sensor's ray from the heading [deg], in observation order."""
+    height: float = 0.018
+    """Height of the rays above the floor [m]."""
+    range: float = 0.05
+    exponent: float = 2.0
+    max_value: float = 1023.0
+    noise: float = 40.0
+
+
+@dataclass
+class BallOnTraySpec:
+    """The observation of a free ball on a tray: ``(x_roll, xdot_roll, x_pitch,
+    xdot_pitch)``, its position and velocity in the tray's frame along the tray's y (roll)
+    and x (pitch) axes; the start state places it at rest on the tray."""
+
+    tray_frame: str = "tray"
+    """The frame of the tray (origin at the centre of its top surface)."""
+    ball_body: str = "ball"
+    """The free body of the ball."""
+    ball_radius: float = 0.02
+    """Radius of the ball's sphere [m] (the start state sets it on the surface)."""
+    tray_radius: float = 0.24
+    """A ball whose centre is farther from the tray's centre than this has fallen off."""
+    ball_start: list[float] = field(default_factory=lambda: [-0.05, 0.05])
+    """``[low, high]`` of the uniform start position of the ball on each tray axis [m]."""
+    pitch_axis_sign: float = 1.0
+    """Orientation of ``x_pitch``: ``+1`` along the tray's +x axis, ``-1`` along -x (see
+    :class:`~statrl_drake.drake.ball_balancing.BallBalancing`)."""
+    gravity_compensation: bool = True
+    """Add the constant torque that cancels gravity on the actuated joints at the nominal
+    pose, the ball's weight at the tray's centre included."""
+
+
+@dataclass
+class TargetInterpolatorSpec:
+    """Target angles interpolated between decisions and tracked by the actuators' PD gains
+    (the book's §8.3): ``book`` gives ``a_t + u adot_t``, ``continuous`` gives
+    ``a_{t-1} + u adot_t``, with ``adot_t = (a_t - a_{t-1}) / control_period``."""
+
+    interpolation: str = "book"
+
+
+@dataclass
+class CameraSpec:
+    """An RGB camera looking along the world's +y axis at the plane of motion, and the
+    detector of a red end effector in its images (§6.3)."""
+
+    width: int = 160
+    height: int = 120
+    """Image size [pixels]."""
+    fov_y: float = 0.75
+    """Vertical field of view [rad]."""
+    distance: float = 2.0
+    """Camera to the plane of motion [m]."""
+    pixel_noise: float = 12.0
+    """Standard deviation of the per-pixel Gaussian noise (0-255 scale)."""
+    glare_prob: float = 0.05
+    """Probability per frame of a red glare blob."""
+
+
+@dataclass
+class GridJoint:
+    """One joint of a ``grid`` task and its range on the grid [deg]."""
+
+    joint: str = ""
+    range_deg: list[float] = field(default_factory=list)
+    """``[first, last]`` grid angle [deg], ``last > first``."""
+
+
+@dataclass
+class TouchSpec:
+    """The goal of a ``grid`` task: a robot body within ``distance`` of an object body."""
+
+    robot_body: str = ""
+    object_body: str = ""
+    distance: float = 0.0
+    """Largest signed distance [m] that counts as touching (the object is left out of the
+    motion's collision checks, so the robot may press into it)."""
+
+
+@dataclass
+class GridSpec:
+    """A kinematic task on a grid of joint angles (the arm of §3.3.1): an action moves one
+    joint by one grid step up or down; a move leaving the grid or whose swept motion
+    collides is refused; reward 1 for a move that touches the object."""
+
+    model_instance: str = ""
+    """The robot's model instance (``plant.directives``' ``add_model`` name)."""
+    joints: list[GridJoint] = field(default_factory=list)
+    step_deg: float = 5.0
+    """Grid step [deg]."""
+    edge_step_deg: float = 1.0
+    """The collision checker tests configurations this far apart along a move [deg]."""
+    touch: TouchSpec = field(default_factory=TouchSpec)
+    start_deg: list[float] = field(default_factory=list)
+    """Fixed start ``A`` (one angle per joint, a grid point); empty: the first free one."""
+
+
+@dataclass
 class Scenario:
     """A robot task; see the module docstring. Load with :func:`load_scenario`."""
 
@@ -305,6 +541,17 @@ class Scenario:
     limits: Limits = field(default_factory=Limits)
     source: str = ""
     """Where the task comes from (book section)."""
+    gamma: float | None = None
+    """The discount of the task's experiments, in ``[0, 1)`` (``None``: theirs to choose)."""
+    task: str = ""
+    """The registered task (a key of :data:`~statrl_drake.drake.registry.TASKS`) that runs
+    this scenario; empty: the task named like the scenario, else the rollout engine."""
+    differential_drive: DifferentialDriveSpec | None = None
+    infrared: InfraredSpec | None = None
+    ball_on_tray: BallOnTraySpec | None = None
+    target_interpolator: TargetInterpolatorSpec | None = None
+    camera: CameraSpec | None = None
+    grid: GridSpec | None = None
 
     # ----------------------------------------------------------- derived sizes
     @property
@@ -318,6 +565,24 @@ class Scenario:
     @property
     def n_actions(self) -> int | None:
         return len(self.actions.values) if self.actions.kind == "discrete" else None
+
+    @property
+    def observation_section(self) -> str | None:
+        """The section that makes the observation instead of ``observation`` entries
+        (``infrared``, ``ball_on_tray``, ``grid``), or ``None``."""
+        if self.differential_drive is not None:
+            return "infrared"
+        if self.ball_on_tray is not None:
+            return "ball_on_tray"
+        if self.grid is not None:
+            return "grid"
+        return None
+
+    @property
+    def kinematic(self) -> bool:
+        """Whether the task is kinematic (``differential_drive``, ``grid``): its dynamics are
+        not a simulated plant, so it has no actuators and no simulator."""
+        return self.differential_drive is not None or self.grid is not None
 
     @property
     def origin(self) -> str:
@@ -340,8 +605,9 @@ class Scenario:
         return out
 
     def validate(self, origin: str = "<scenario>") -> "Scenario":
-        """Check the values against each other; raise :class:`ScenarioError` naming the field."""
-        _validate(self, origin)
+        """Check the values against each other; raise :class:`ScenarioError` naming the field
+        (and the file the scenario was loaded from, else ``origin``)."""
+        _validate(self, self.__dict__.get("_origin") or origin)
         return self
 
 
@@ -405,6 +671,8 @@ def _check_keys(data, schema, where: str, origin: str) -> None:
             raise ScenarioError(f"{origin}: {where}: expected a mapping, got {data!r}")
         _, value_type = typing.get_args(schema)
         for key, value in data.items():
+            if not isinstance(key, str):
+                raise ScenarioError(f"{origin}: {where}: keys must be strings, got {key!r}")
             _check_keys(value, value_type, f"{where}.{key}", origin)
         return
     hints = _schema_fields(schema)
@@ -415,10 +683,25 @@ def _check_keys(data, schema, where: str, origin: str) -> None:
         raise ScenarioError(f"{origin}: {where or 'the file'} must be a mapping, got {data!r}")
     for key, value in data.items():
         path = f"{where}.{key}" if where else str(key)
-        if key not in hints:
+        if not isinstance(key, str) or key not in hints:
             known = ", ".join(hints)
             raise ScenarioError(f"{origin}: unknown field {path!r} (known here: {known})")
         _check_keys(value, hints[key], path, origin)
+
+
+def _depth(data, limit: int) -> int:
+    """Nesting depth of parsed YAML, counted without recursion, up to ``limit + 1``."""
+    deepest, stack = 0, [(data, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if not isinstance(node, dict | list):
+            continue
+        deepest = max(deepest, depth)
+        if deepest > limit:
+            return deepest
+        children = node.values() if isinstance(node, dict) else node
+        stack.extend((child, depth + 1) for child in children)
+    return deepest
 
 
 def load_scenario(path: str | os.PathLike) -> Scenario:
@@ -429,8 +712,9 @@ def load_scenario(path: str | os.PathLike) -> Scenario:
     Raises
     ------
     ScenarioError
-        For a missing file, YAML that does not fit the schema, or inconsistent values; the
-        message names the file and the field.
+        For a missing, oversized (:data:`MAX_FILE_BYTES`) or too deeply nested
+        (:data:`MAX_DEPTH`) file, YAML that does not fit the schema, or inconsistent values;
+        the message names the file and the field.
     """
     p = Path(path)
     if not p.suffix and not p.exists():
@@ -438,17 +722,27 @@ def load_scenario(path: str | os.PathLike) -> Scenario:
     if not p.is_file():
         raise ScenarioError(f"scenario file {str(path)!r} does not exist")
     origin = str(p)
-    text = p.read_text()
+    size = p.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ScenarioError(
+            f"{origin}: {size} bytes, more than a scenario may have ({MAX_FILE_BYTES})"
+        )
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ScenarioError(f"{origin}: cannot be read as UTF-8 text: {err}") from err
     try:
         raw = yaml.safe_load(text)
-    except yaml.YAMLError as err:
+    except (yaml.YAMLError, RecursionError) as err:
         raise ScenarioError(f"{origin}: not valid YAML: {err}") from err
     if raw is None:
         raise ScenarioError(f"{origin}: the file is empty; a scenario is a YAML mapping")
+    if _depth(raw, MAX_DEPTH) > MAX_DEPTH:
+        raise ScenarioError(f"{origin}: nested deeper than {MAX_DEPTH} levels")
     _check_keys(raw, Scenario, "", origin)
     try:
         scenario = yaml_load_typed(schema=Scenario, data=text)
-    except (RuntimeError, ValueError, TypeError) as err:
+    except Exception as err:  # noqa: BLE001 - Drake's parser raises several kinds
         raise ScenarioError(f"{origin}: {err}") from err
     scenario._origin = origin
     return scenario.validate(origin)
@@ -467,7 +761,7 @@ def _validate(s: Scenario, origin: str) -> None:
     _validate_plant(s.plant, origin)
     if not (_finite(s.control_period) and s.control_period > 0):
         _fail(origin, "control_period", f"must be a positive duration, got {s.control_period}")
-    if s.plant.kind == "multibody" and s.plant.time_step > 0:
+    if s.plant.kind == "multibody" and s.plant.time_step > 0 and not s.kinematic:
         steps = s.control_period / s.plant.time_step
         if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
             _fail(
@@ -475,10 +769,70 @@ def _validate(s: Scenario, origin: str) -> None:
                 "control_period",
                 f"{s.control_period} is not a multiple of plant.time_step {s.plant.time_step}",
             )
-    if int(s.horizon) != s.horizon or s.horizon < 1:
+        if steps > MAX_STEPS_PER_PERIOD:
+            _fail(origin, "plant.time_step", f"{steps:.3g} plant steps per control period, "
+                  f"more than {MAX_STEPS_PER_PERIOD}")  # fmt: skip
+    if isinstance(s.horizon, bool) or int(s.horizon) != s.horizon or s.horizon < 1:
         _fail(origin, "horizon", f"must be a positive integer, got {s.horizon}")
-    if not s.actuators:
+    if s.horizon > MAX_HORIZON:
+        _fail(origin, "horizon", f"{s.horizon} control steps, more than the maximum {MAX_HORIZON}")
+    if s.gamma is not None and not (_finite(s.gamma) and 0 <= s.gamma < 1):
+        _fail(origin, "gamma", f"must be in [0, 1), got {s.gamma}")
+    _validate_sections(s, origin)
+    if s.kinematic:
+        for name in ("actuators", "held_joints", "observation", "initial_state"):
+            if getattr(s, name):
+                _fail(origin, name, f"a kinematic task ({_kinematic_section(s)}) has none")
+    elif not s.actuators:
         _fail(origin, "actuators", "at least one actuated joint is needed")
+    _validate_joint_entries(s, origin)
+    if s.observation_section is not None and s.observation:
+        _fail(origin, "observation", f"the observation comes from {s.observation_section}")
+    if not s.observation and s.observation_section is None:
+        _fail(origin, "observation", "at least one observed quantity is needed")
+    for i, obs in enumerate(s.observation):
+        where = f"observation[{i}]"
+        if not obs.joint:
+            _fail(origin, f"{where}.joint", "is empty")
+        if obs.quantity not in QUANTITIES:
+            _fail(origin, f"{where}.quantity", f"{obs.quantity!r} is not one of {QUANTITIES}")
+        if obs.units not in UNITS:
+            _fail(origin, f"{where}.units", f"{obs.units!r} is not one of {UNITS}")
+        if obs.wrap not in WRAPS:
+            _fail(origin, f"{where}.wrap", f"{obs.wrap!r} is not one of {WRAPS}")
+        if obs.wrap != "none" and (obs.quantity != "position" or obs.units == "m"):
+            _fail(origin, f"{where}.wrap", "only angle positions can be wrapped")
+        if obs.bounds and (
+            len(obs.bounds) != 2
+            or not all(_finite(v) for v in obs.bounds)
+            or obs.bounds[0] >= obs.bounds[1]
+        ):
+            _fail(
+                origin, f"{where}.bounds", f"must be [low, high] with low < high, got {obs.bounds}"
+            )
+    if s.grid is None:
+        n_commands = 2 if s.differential_drive is not None else len(s.actuators)
+        _validate_actions(s.actions, n_commands, origin)
+    for i, init in enumerate(s.initial_state):
+        for name in ("position", "velocity"):
+            lo_hi = getattr(init, name)
+            where = f"initial_state[{i}].{name}"
+            if len(lo_hi) != 2 or not all(_finite(v) for v in lo_hi):
+                _fail(origin, where, f"must be [low, high] (two finite numbers), got {lo_hi}")
+            if lo_hi[0] > lo_hi[1]:
+                _fail(origin, where, f"low {lo_hi[0]} is above high {lo_hi[1]}")
+        if not init.joint:
+            _fail(origin, f"initial_state[{i}].joint", "is empty")
+    _validate_reward(s, origin)
+    _validate_simulator(s.simulator, origin)
+    _validate_limits(s.limits, origin)
+
+
+def _kinematic_section(s: Scenario) -> str:
+    return "differential_drive" if s.differential_drive is not None else "grid"
+
+
+def _validate_joint_entries(s: Scenario, origin: str) -> None:
     seen: set[str] = set()
     for i, act in enumerate(s.actuators):
         if not act.joint:
@@ -512,50 +866,49 @@ def _validate(s: Scenario, origin: str) -> None:
             _fail(origin, f"held_joints[{i}].joint", f"{held.joint!r} is in plant.fixed_joints")
     if s.held_joints and s.plant.kind != "multibody":
         _fail(origin, "held_joints", "only a multibody plant has joints to hold")
-    if not s.observation:
-        _fail(origin, "observation", "at least one observed quantity is needed")
-    for i, obs in enumerate(s.observation):
-        where = f"observation[{i}]"
-        if not obs.joint:
-            _fail(origin, f"{where}.joint", "is empty")
-        if obs.quantity not in QUANTITIES:
-            _fail(origin, f"{where}.quantity", f"{obs.quantity!r} is not one of {QUANTITIES}")
-        if obs.units not in UNITS:
-            _fail(origin, f"{where}.units", f"{obs.units!r} is not one of {UNITS}")
-        if obs.wrap not in WRAPS:
-            _fail(origin, f"{where}.wrap", f"{obs.wrap!r} is not one of {WRAPS}")
-        if obs.wrap != "none" and (obs.quantity != "position" or obs.units == "m"):
-            _fail(origin, f"{where}.wrap", "only angle positions can be wrapped")
-        if obs.bounds and (
-            len(obs.bounds) != 2
-            or not all(_finite(v) for v in obs.bounds)
-            or obs.bounds[0] >= obs.bounds[1]
-        ):
-            _fail(
-                origin, f"{where}.bounds", f"must be [low, high] with low < high, got {obs.bounds}"
-            )
-    _validate_actions(s.actions, len(s.actuators), origin)
-    for i, init in enumerate(s.initial_state):
-        for name in ("position", "velocity"):
-            lo_hi = getattr(init, name)
-            where = f"initial_state[{i}].{name}"
-            if len(lo_hi) != 2 or not all(_finite(v) for v in lo_hi):
-                _fail(origin, where, f"must be [low, high] (two finite numbers), got {lo_hi}")
-            if lo_hi[0] > lo_hi[1]:
-                _fail(origin, where, f"low {lo_hi[0]} is above high {lo_hi[1]}")
-        if not init.joint:
-            _fail(origin, f"initial_state[{i}].joint", "is empty")
+
+
+def _validate_reward(s: Scenario, origin: str) -> None:
+    if s.grid is not None:
+        return  # the grid task's reward is its touch section
     if not s.reward.name:
         _fail(origin, "reward.name", "is empty")
-    if s.simulator.max_step_size <= 0 or s.simulator.accuracy <= 0:
-        _fail(origin, "simulator", "max_step_size and accuracy must be positive")
-    _validate_limits(s.limits, origin)
+    n_obs = len(s.observation) if s.observation_section is None else None
+    for key, value in s.reward.params.items():
+        where = f"reward.params.{key}"
+        if not _finite(value):
+            _fail(origin, where, f"must be a finite number, got {value!r}")
+        if key.endswith("_index") and n_obs is not None:
+            if value != int(value) or not 0 <= value < n_obs:
+                _fail(origin, where, f"{value!r} is not an index of the observation "
+                      f"({n_obs} entries: 0 to {n_obs - 1})")  # fmt: skip
+
+
+def _validate_simulator(sim: SimulatorConfig, origin: str) -> None:
+    from pydrake.systems.analysis import GetIntegrationSchemes
+
+    schemes = tuple(GetIntegrationSchemes())
+    if sim.integration_scheme not in schemes:
+        _fail(origin, "simulator.integration_scheme",
+              f"{sim.integration_scheme!r} is not one of {schemes}")  # fmt: skip
+    for name in ("max_step_size", "accuracy"):
+        value = getattr(sim, name)
+        if not (_finite(value) and value > 0):
+            _fail(origin, f"simulator.{name}", f"must be a positive number, got {value}")
+    if not (_finite(sim.target_realtime_rate) and sim.target_realtime_rate >= 0):
+        _fail(origin, "simulator.target_realtime_rate",
+              f"must be >= 0, got {sim.target_realtime_rate}")  # fmt: skip
 
 
 def _validate_limits(limits: Limits, origin: str) -> None:
     steps = limits.max_steps_per_period
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        _fail(origin, "limits.max_steps_per_period", f"must be an integer >= 1, got {steps!r}")
+    if (
+        isinstance(steps, bool)
+        or not isinstance(steps, int)
+        or not 1 <= steps <= MAX_STEPS_PER_PERIOD
+    ):
+        _fail(origin, "limits.max_steps_per_period",
+              f"must be an integer in [1, {MAX_STEPS_PER_PERIOD}], got {steps!r}")  # fmt: skip
     for i, bound in enumerate(limits.state_bounds):
         where = f"limits.state_bounds[{i}]"
         if not bound.joint:
@@ -584,6 +937,16 @@ def _validate_plant(plant: PlantSpec, origin: str) -> None:
     for joint, damping in plant.joint_damping.items():
         if not (_finite(damping) and damping >= 0):
             _fail(origin, f"plant.joint_damping.{joint}", f"must be >= 0, got {damping}")
+    if plant.kind != "multibody" and (plant.planar_joints or plant.arena is not None):
+        _fail(origin, "plant", "planar_joints and arena need a multibody plant")
+    names = [j.name for j in plant.planar_joints]
+    for i, joint in enumerate(plant.planar_joints):
+        if not joint.name or not joint.body:
+            _fail(origin, f"plant.planar_joints[{i}]", "needs a name and a body")
+        if names.count(joint.name) > 1:
+            _fail(origin, f"plant.planar_joints[{i}].name", f"{joint.name!r} is listed twice")
+    if plant.arena is not None:
+        _validate_arena(plant.arena, origin)
     if plant.kind == "multibody":
         if not plant.directives:
             _fail(origin, "plant.directives", "a multibody plant needs model directives")
@@ -594,6 +957,147 @@ def _validate_plant(plant: PlantSpec, origin: str) -> None:
                     resolve_model_file(directive.add_model.file, packages)
                 except FileNotFoundError as err:
                     _fail(origin, f"plant.directives[{i}].add_model.file", str(err))
+
+
+def _positive(origin: str, where: str, value, upper: float = math.inf) -> None:
+    if not (_finite(value) and 0 < value <= upper):
+        bound = "" if upper == math.inf else f" and at most {upper:g}"
+        _fail(origin, where, f"must be a positive number{bound}, got {value!r}")
+
+
+def _validate_arena(a: ArenaSpec, origin: str) -> None:
+    if len(a.size) != 2:
+        _fail(origin, "plant.arena.size", f"need [x, y], got {a.size}")
+    for k, v in enumerate(a.size):
+        _positive(origin, f"plant.arena.size[{k}]", v, 1e3)
+    _positive(origin, "plant.arena.wall_thickness", a.wall_thickness, 1e3)
+    _positive(origin, "plant.arena.wall_height", a.wall_height, 1e3)
+    for k, ob in enumerate(a.obstacles):
+        where = f"plant.arena.obstacles[{k}]"
+        if ob.shape not in OBSTACLE_SHAPES:
+            _fail(origin, f"{where}.shape", f"must be one of {OBSTACLE_SHAPES}, got {ob.shape!r}")
+        want = 2 if ob.shape == "box" else 1
+        if len(ob.size) != want:
+            _fail(origin, f"{where}.size", f"need {want} positive values, got {ob.size}")
+        for v in ob.size:
+            _positive(origin, f"{where}.size", v, 1e3)
+        if len(ob.center) != 2 or not all(_finite(v) and abs(v) <= 1e3 for v in ob.center):
+            _fail(origin, f"{where}.center", f"need [x, y], finite, got {ob.center}")
+        if not _finite(ob.yaw_deg):
+            _fail(origin, f"{where}.yaw_deg", f"must be finite, got {ob.yaw_deg}")
+
+
+def _validate_sections(s: Scenario, origin: str) -> None:
+    """The optional sections: each one's values, and the sections a task needs together."""
+    kinds = [n for n in ("differential_drive", "ball_on_tray", "grid") if getattr(s, n)]
+    if len(kinds) > 1:
+        _fail(origin, kinds[1], f"a scenario is one task; it already has {kinds[0]}")
+    drive = s.differential_drive
+    if drive is not None:
+        where = "differential_drive"
+        if s.infrared is None:
+            _fail(origin, "infrared", "a differential_drive robot observes its infrared sensors")
+        if s.plant.arena is None:
+            _fail(origin, "plant.arena", "a differential_drive robot moves in an arena")
+        if drive.joint not in [j.name for j in s.plant.planar_joints]:
+            _fail(origin, f"{where}.joint", f"{drive.joint!r} is not in plant.planar_joints")
+        for name in ("body_radius", "wheel_base", "pulse_length"):
+            _positive(origin, f"{where}.{name}", getattr(drive, name), 1e3)
+        for name in ("wheel_noise", "heading_noise"):
+            value = getattr(drive, name)
+            if not (_finite(value) and 0 <= value <= 1e3):
+                _fail(origin, f"{where}.{name}", f"must be >= 0, got {value!r}")
+        if len(drive.start) != 3 or not all(_finite(v) for v in drive.start):
+            _fail(origin, f"{where}.start", f"need [x, y, yaw_deg], finite, got {drive.start}")
+        if s.actions.kind != "discrete":
+            _fail(origin, "actions.kind", "a differential_drive robot has discrete actions")
+    elif s.infrared is not None:
+        _fail(origin, "infrared", "infrared sensors sit on a differential_drive robot")
+    ir = s.infrared
+    if ir is not None:
+        if not 1 <= len(ir.angles_deg) <= 1024:
+            _fail(origin, "infrared.angles_deg", "need between 1 and 1024 sensors")
+        if not all(_finite(v) for v in ir.angles_deg):
+            _fail(origin, "infrared.angles_deg", f"must be finite, got {ir.angles_deg}")
+        for name in ("range", "exponent", "max_value"):
+            _positive(origin, f"infrared.{name}", getattr(ir, name), 1e6)
+        if not (_finite(ir.noise) and ir.noise >= 0):
+            _fail(origin, "infrared.noise", f"must be >= 0, got {ir.noise!r}")
+        if not _finite(ir.height):
+            _fail(origin, "infrared.height", f"must be finite, got {ir.height!r}")
+    tray = s.ball_on_tray
+    if tray is not None:
+        where = "ball_on_tray"
+        if len(s.actuators) != 2 or any(a.pd is None for a in s.actuators):
+            _fail(origin, "actuators", "ball_on_tray needs exactly two joints with pd gains")
+        if not (s.plant.time_step > 0):
+            _fail(origin, "plant.time_step", "ball_on_tray needs a discrete plant (> 0)")
+        if s.target_interpolator is None:
+            _fail(origin, "target_interpolator", "ball_on_tray tracks interpolated targets")
+        _positive(origin, f"{where}.tray_radius", tray.tray_radius, 1e3)
+        _positive(origin, f"{where}.ball_radius", tray.ball_radius, 1e3)
+        if tray.pitch_axis_sign not in (1.0, -1.0):
+            _fail(
+                origin, f"{where}.pitch_axis_sign", f"must be 1 or -1, got {tray.pitch_axis_sign}"
+            )
+        b = tray.ball_start
+        if len(b) != 2 or not (-tray.tray_radius < b[0] <= b[1] < tray.tray_radius):
+            _fail(origin, f"{where}.ball_start", f"must be [low, high] on the tray, got {b}")
+    elif s.target_interpolator is not None:
+        _fail(origin, "target_interpolator", "is used with ball_on_tray")
+    if not s.actions.clip and tray is None:
+        _fail(origin, "actions.clip", "the rollout engine clips every box action (true)")
+    if s.target_interpolator is not None:
+        mode = s.target_interpolator.interpolation
+        if mode not in INTERPOLATIONS:
+            _fail(origin, "target_interpolator.interpolation",
+                  f"{mode!r} is not one of {INTERPOLATIONS}")  # fmt: skip
+    cam = s.camera
+    if cam is not None:
+        for name in ("width", "height"):
+            value = getattr(cam, name)
+            if not 16 <= value <= 4096:
+                _fail(origin, f"camera.{name}", f"must be 16 to 4096 pixels, got {value}")
+        if not (_finite(cam.fov_y) and 0 < cam.fov_y < math.pi):
+            _fail(origin, "camera.fov_y", f"must be in (0, pi), got {cam.fov_y}")
+        if not (_finite(cam.distance) and 0.2 < cam.distance <= 1e3):
+            _fail(origin, "camera.distance", f"must be > 0.2 m, got {cam.distance}")
+        if not (_finite(cam.pixel_noise) and cam.pixel_noise >= 0):
+            _fail(origin, "camera.pixel_noise", f"must be >= 0, got {cam.pixel_noise}")
+        if not (_finite(cam.glare_prob) and 0 <= cam.glare_prob <= 1):
+            _fail(origin, "camera.glare_prob", f"must be in [0, 1], got {cam.glare_prob}")
+    if s.grid is not None:
+        _validate_grid(s.grid, origin)
+
+
+def _validate_grid(g: GridSpec, origin: str) -> None:
+    if not g.model_instance:
+        _fail(origin, "grid.model_instance", "is empty")
+    if len(g.joints) != 2:
+        _fail(origin, "grid.joints", f"a grid task moves two joints, got {len(g.joints)}")
+    _positive(origin, "grid.step_deg", g.step_deg, 360.0)
+    points = 1.0
+    for i, joint in enumerate(g.joints):
+        where = f"grid.joints[{i}]"
+        if not joint.joint:
+            _fail(origin, f"{where}.joint", "is empty")
+        r = joint.range_deg
+        if len(r) != 2 or not all(_finite(v) for v in r) or not r[1] > r[0]:
+            _fail(origin, f"{where}.range_deg", f"must be [first, last] with last > first, got {r}")
+        points *= (r[1] - r[0]) / g.step_deg + 1
+    if points > MAX_GRID_POINTS:
+        _fail(origin, "grid", f"{points:.3g} grid points, more than {MAX_GRID_POINTS}")
+    _positive(origin, "grid.edge_step_deg", g.edge_step_deg, 360.0)
+    if g.step_deg / g.edge_step_deg > 1000:
+        _fail(origin, "grid.edge_step_deg", f"{g.edge_step_deg} checks a move of "
+              f"{g.step_deg} deg more than 1000 times")  # fmt: skip
+    if not (g.touch.robot_body and g.touch.object_body):
+        _fail(origin, "grid.touch", "needs robot_body and object_body")
+    if not _finite(g.touch.distance):
+        _fail(origin, "grid.touch.distance", f"must be finite, got {g.touch.distance}")
+    if g.start_deg and (len(g.start_deg) != len(g.joints)
+                        or not all(_finite(v) for v in g.start_deg)):  # fmt: skip
+        _fail(origin, "grid.start_deg", f"need one finite angle per joint, got {g.start_deg}")
 
 
 def _validate_actions(a: ActionSpec, n_act: int, origin: str) -> None:
@@ -616,8 +1120,14 @@ def _validate_actions(a: ActionSpec, n_act: int, origin: str) -> None:
             bound = getattr(a, name)
             if len(bound) != n_act:
                 _fail(origin, f"actions.{name}", f"has {len(bound)} entries, expected {n_act}")
+        if any(math.isnan(v) for v in a.low + a.high):
+            _fail(origin, "actions", f"low {a.low} and high {a.high} must be numbers, not NaN")
         if any(lo > hi for lo, hi in zip(a.low, a.high, strict=True)):
             _fail(origin, "actions", f"low {a.low} exceeds high {a.high}")
+    if not a.clip and a.kind != "box":
+        _fail(origin, "actions.clip", "only a box action space is clipped")
+    if a.names and (a.kind != "discrete" or len(a.names) != len(a.values)):
+        _fail(origin, "actions.names", f"{len(a.names)} names for {len(a.values)} actions")
     if a.noise_std:
         if len(a.noise_std) != n_act:
             _fail(origin, "actions.noise_std", f"has {len(a.noise_std)} entries, expected {n_act}")
