@@ -161,3 +161,87 @@ def test_own_robot_quick_on_a_scenario_written_in_a_temporary_directory(tmp_path
 def test_the_test_suites_own_task_is_registered():
     assert "test_pydrake_pendulum" in TASKS
     assert make_env("test_pydrake_pendulum").name == "pydrake_pendulum"
+
+
+def _pendulum_policies(env):
+    from statrl_drake.features import ConstantFeature, FeatureConcat, LinearStateFeatures
+    from statrl_drake.policies import GaussianLinearPolicy
+
+    features = FeatureConcat([LinearStateFeatures(env.state_dim), ConstantFeature()])
+    return features, GaussianLinearPolicy(features, env.action_dim, sigma=0.5)
+
+
+def test_the_model_free_learners_run_on_a_users_scenario():
+    """REINFORCE, RWR and PGPE on pydrake's pendulum from its scenario file alone, and LSPI
+    on the same robot with a discrete action set written into the scenario."""
+    from statrl_drake.features import (
+        ConstantFeature,
+        FeatureConcat,
+        GaussianKernel,
+        StateActionCopy,
+    )
+    from statrl_drake.policies import DeterministicLinearPolicy
+    from statrl_drake.search import pgpe, reinforce
+    from statrl_drake.search.rwr import rwr
+    from statrl_drake.value import policy_iteration
+
+    env = DrakeEnv(EXAMPLES / "pydrake_pendulum.yaml")
+    features, gaussian = _pendulum_policies(env)
+    common = dict(n_iterations=2, n_episodes=3, horizon=5, gamma=0.9,
+                  rng=np.random.default_rng(0), test_episodes=1)  # fmt: skip
+    positive = load_scenario(EXAMPLES / "pydrake_pendulum.yaml")
+    positive.reward.params["shift"] = 1.0  # RWR's EM bound needs rewards >= 0 (§8.1)
+    for result in (
+        reinforce(env, gaussian, learning_rate=0.1, **common),
+        rwr(DrakeEnv(positive), gaussian, nu=1.0, **common),
+        pgpe(
+            env,
+            DeterministicLinearPolicy(features, 1),
+            GaussianPrior(np.zeros(3), 0.5),
+            learning_rate=0.1,
+            **common,
+        ),  # fmt: skip
+    ):
+        assert result.n_iterations == 2 and np.all(np.isfinite(result.test_returns))
+    scenario = load_scenario(EXAMPLES / "pydrake_pendulum.yaml")
+    scenario.actions.kind, scenario.actions.values = "discrete", [[-2.5], [0.0], [2.5]]
+    discrete = DrakeEnv(scenario)
+    data = discrete.rollout(UniformPolicy(3), 4, 10, np.random.default_rng(1))
+    centres = np.array([[a, b] for a in (1.0, 3.0, 5.0) for b in (-2.0, 2.0)])
+    basis = StateActionCopy(FeatureConcat([GaussianKernel(centres, 1.5), ConstantFeature()]), 3)
+    result = policy_iteration(basis, 0.9, episodes=data, max_iterations=2)
+    actions = result.policy.sample(data.states[:, 0], np.random.default_rng(2))
+    assert actions.shape == (4,) and set(actions.tolist()) <= {0, 1, 2}
+
+
+def test_the_planner_system_drives_a_users_robot_in_a_diagram():
+    """PlannerSystem (the planner as a LeafSystem) drives the robot of a scenario file in a
+    diagram of one's own: the task's plant with an action input, the planner on a learned
+    model between its observation and that input."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from statrl_drake.drake.diagram import ACTION_INPUT, add_task
+    from statrl_drake.model_based import collect_transitions
+    from statrl_drake.planning.mpc import PlannerSystem
+
+    env = DrakeEnv(EXAMPLES / "pydrake_pendulum.yaml")
+    real = env.rollout(_random(env), 2, 10, np.random.default_rng(0))
+    model = LSCDE(n_centers=10, random_state=0).fit(*collect_transitions(real))
+    planner = CEMPlanner(env.action_low, env.action_high, horizon=2, population=6, elites=2,
+                         iterations=1)  # fmt: skip
+    builder = DiagramBuilder()
+    parts = add_task(builder, env, ACTION_INPUT, observation=True)
+    system = builder.AddSystem(PlannerSystem(planner, env.model_env(model),
+                                             observation_size=env.state_dim,
+                                             control_period=env.control_period))  # fmt: skip
+    builder.Connect(parts.observation, system.get_input_port())
+    builder.Connect(system.get_output_port(), parts.driver.get_input_port())
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    parts.handle.set_state(context, env.sample_initial_plant_state(np.random.default_rng(3)))
+    system.rng = np.random.default_rng(4)
+    simulator.AdvanceTo(4.5 * env.control_period)
+    _, _, commands = system.record()
+    assert len(commands) == 5 and system.stats.decisions == 5
+    assert np.all((commands >= env.action_low) & (commands <= env.action_high))

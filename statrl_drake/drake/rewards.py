@@ -189,12 +189,16 @@ def get_reward(name: str, params: Mapping[str, float]) -> Callable[[StepData], n
 
 
 @register_reward("cos_angle")
-def cos_angle(data: StepData, observation_index: float = 0, offset: float = 0.0) -> np.ndarray:
-    """``cos(phi' - offset)`` of the observed angle [rad] at ``observation_index``: the
-    pendulum's §4.5.1 (``offset = 0``: 1 at ``phi = 0``); ``offset = pi`` rewards the
-    angle ``pi`` (upright, for a pendulum whose zero hangs down)."""
+def cos_angle(
+    data: StepData, observation_index: float = 0, offset: float = 0.0, shift: float = 0.0
+) -> np.ndarray:
+    """``cos(phi' - offset) + shift`` of the observed angle [rad] at ``observation_index``:
+    the pendulum's §4.5.1 (``offset = 0``: 1 at ``phi = 0``); ``offset = pi`` rewards the
+    angle ``pi`` (upright, for a pendulum whose zero hangs down); ``shift = 1`` makes the
+    reward non-negative, as RWR's EM bound needs (§8.1)."""
     phi = data.observations[..., int(observation_index)]
-    return np.cos(phi - offset) if offset else np.cos(phi)
+    r = np.cos(phi - offset) if offset else np.cos(phi)
+    return r + shift if shift else r
 
 
 def _indexed(params: Mapping[str, float], prefix: str, size: int, where: str) -> dict[int, float]:
