@@ -403,7 +403,11 @@ class Episodes:
         return cls(**state)
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write a compressed ``.npz`` (plain arrays, no pickle)."""
+        """Write a compressed ``.npz`` (plain arrays, no pickle), atomically: it is written
+        beside ``path`` and renamed over it, so a kill or a full disk mid-write leaves the
+        previous file whole."""
+        from statrl_drake._files import save_npz
+
         arrays = {
             "format_version": np.array(_FORMAT_VERSION),
             "states": self.states,
@@ -415,7 +419,7 @@ class Episodes:
             value = getattr(self, name)
             if value is not None:
                 arrays[name] = value
-        np.savez_compressed(path, **arrays)
+        save_npz(path, arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Episodes:
@@ -427,10 +431,13 @@ class Episodes:
             If ``path`` does not exist.
         EpisodesFileError
             If the file is not such an archive: damaged (a bad checksum or compressed
-            stream), a plain ``.npy``, metadata that is not an integer scalar
-            (``format_version``, ``n_actions``), arrays that are not numeric, or episodes
-            that fail validation.
+            stream), a plain ``.npy``, an array header that declares more data than the
+            file holds, metadata that is not an integer scalar (``format_version``,
+            ``n_actions``), arrays that are not numeric, or episodes that fail validation.
         """
+        from statrl_drake._files import check_npz_sizes
+
+        check_npz_sizes(path, EpisodesFileError)
         data = read_npz(path, EpisodesFileError, "Episodes", "Episodes.save")
         missing = {"format_version", "states", "actions", "rewards", "n_actions"} - set(data)
         if missing:

@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from statrl_drake._files import check_npz_sizes, loads_json, save_npz
 from statrl_drake.data import Episodes, EpisodesFileError, read_npz
 
 __all__ = [
@@ -289,7 +290,14 @@ class _Decoder:
             return cls._from_state(state)
         except _StateError:
             raise
-        except (ValueError, TypeError, KeyError, AttributeError) as err:
+        except (
+            ValueError,
+            TypeError,
+            KeyError,
+            AttributeError,
+            ArithmeticError,
+            LookupError,
+        ) as err:
             text = f"{err.args[0]!r} is missing" if isinstance(err, KeyError) else str(err)
             raise _StateError(f"invalid {name}: {text}") from err
 
@@ -307,7 +315,7 @@ def _generator(value: dict, where: str) -> np.random.Generator:
     bits = getattr(np.random, value["$rng"])()
     try:
         bits.state = value["state"]
-    except (TypeError, ValueError, KeyError) as err:
+    except (TypeError, ValueError, KeyError, OverflowError) as err:
         raise _StateError(f"{where}: invalid {value['$rng']} state") from err
     return np.random.Generator(bits)
 
@@ -351,7 +359,7 @@ def save(obj, path: str | os.PathLike) -> None:
     meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "class": root["$class"]}
     meta["state"] = root["state"]
     text = json.dumps(meta, allow_nan=False, separators=(",", ":"))
-    np.savez_compressed(path, **{METADATA: np.array(text)}, **encoder.arrays)
+    save_npz(path, {METADATA: np.array(text), **encoder.arrays})
 
 
 def load(path: str | os.PathLike, expected: type | None = None):
@@ -381,6 +389,7 @@ def load(path: str | os.PathLike, expected: type | None = None):
     >>> GaussianPrior.load(path).tau
     array([2.])
     """
+    check_npz_sizes(path, ModelFileError)
     arrays = read_npz(path, ModelFileError, "statrl_drake", "statrl_drake.io.save")
     if METADATA not in arrays and {"format_version", "states", "actions"} <= set(arrays):
         try:
@@ -403,7 +412,7 @@ def _metadata(path, arrays: Mapping[str, np.ndarray]) -> dict:
     if raw.shape != () or raw.dtype.kind != "U":
         raise ModelFileError(f"{path}: {METADATA} must be a JSON string, got dtype {raw.dtype}")
     try:
-        meta = json.loads(str(raw))
+        meta = loads_json(str(raw))
     except ValueError as err:
         raise ModelFileError(f"{path}: {METADATA} is not valid JSON: {err}") from err
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
