@@ -26,10 +26,13 @@ exactly once per job, whatever happens to the others.
 ``RayBackend(address=None)``
     Each trial a Ray task asking for one CPU, on the cluster at ``address`` (``"HOST:PORT"``
     of its head node, ``"auto"`` for the one started with ``ray start`` on this machine,
-    ``"ray://HOST:10001"`` through Ray Client). Without an address: the cluster in the
-    environment variable ``RAY_ADDRESS`` if it is set, else a new local cluster started for
-    the run and shut down after it. That local cluster uses every core of this machine and
-    listens on 127.0.0.1 only, unless the environment already says otherwise
+    ``"ray://HOST:10001"`` through Ray Client). A ``HOST:PORT`` address is tried with a plain
+    TCP connection first (``connect_timeout`` seconds, 10 by default), and Ray's own attempts
+    to reach the head are bounded by the same timeout, so an unreachable cluster is one
+    :class:`BackendError` within seconds instead of minutes of retries. Without an address:
+    the cluster in the environment variable ``RAY_ADDRESS`` if it is set, else a new local
+    cluster started for the run and shut down after it. That local cluster uses every core of
+    this machine and listens on 127.0.0.1 only, unless the environment already says otherwise
     (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER``) or Ray was imported earlier. If this process is
     already connected to Ray (``ray.init`` was called), that connection is used as it is and
     left open. ``ray.init`` turns SIGTERM into a plain exit; the handler the caller had is put
@@ -52,9 +55,11 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import math
 import multiprocessing
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -387,15 +392,31 @@ class RayBackend(Backend):
     init_options : dict, optional
         More keyword arguments for ``ray.init`` (e.g. ``{"num_cpus": 2}`` for the local
         cluster, or a ``runtime_env``).
+    connect_timeout : float
+        Seconds to wait for a cluster at ``address`` to answer (a TCP connection to
+        ``HOST:PORT``, then each of Ray's attempts to reach its head) before
+        :class:`BackendError`.
     """
 
     name = "ray"
 
-    def __init__(self, address: str | None = None, init_options: dict | None = None) -> None:
+    def __init__(
+        self,
+        address: str | None = None,
+        init_options: dict | None = None,
+        connect_timeout: float = 10.0,
+    ) -> None:
         if address is not None and (not isinstance(address, str) or not address.strip()):
             raise ValueError(f"address must be a non-empty str or None, got {address!r}")
+        if (
+            isinstance(connect_timeout, bool)
+            or not isinstance(connect_timeout, (int, float))
+            or not 0 < connect_timeout < math.inf
+        ):
+            raise ValueError(f"connect_timeout must be a positive number, got {connect_timeout!r}")
         self.address = address
         self.init_options = dict(init_options or {})
+        self.connect_timeout = float(connect_timeout)
         self._depth = 0
         self._owned = False
 
@@ -411,11 +432,14 @@ class RayBackend(Backend):
                 options.setdefault("_node_ip_address", "127.0.0.1")
             main = threading.current_thread() is threading.main_thread()
             sigterm = signal.getsignal(signal.SIGTERM) if main else None
+            where = "a new local cluster" if address == "local" else address
+            if address != "local":
+                _probe(address, self.connect_timeout)
             try:
-                ray.init(address=address, **options)
+                with _bounded_connect(address != "local", self.connect_timeout):
+                    ray.init(address=address, **options)
             except (ConnectionError, ValueError, RuntimeError) as err:
-                where = "a new local cluster" if address == "local" else address
-                raise BackendError(f"cannot connect to Ray at {where}: {err}") from err
+                raise BackendError(f"cannot connect to Ray at {where}: {_first_line(err)}") from err
             finally:
                 if main and sigterm is not None:  # ray.init makes SIGTERM a sys.exit
                     signal.signal(signal.SIGTERM, sigterm)
@@ -472,6 +496,53 @@ class RayBackend(Backend):
             if sink is not None:
                 with contextlib.suppress(Exception):
                     ray.kill(sink)
+
+
+def _probe(address: str, timeout: float) -> None:
+    """:class:`BackendError` unless ``HOST:PORT`` (or ``ray://HOST:PORT``) accepts a TCP
+    connection within ``timeout`` seconds; other forms (``"auto"``) are left to Ray."""
+    target = address.removeprefix("ray://")
+    host, sep, port = target.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        return
+    host = host.strip("[]")  # [::1]:6379
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except TimeoutError:
+        raise BackendError(
+            f"cannot connect to Ray at {address}: no answer within {timeout:g} s"
+        ) from None
+    except OSError as err:
+        raise BackendError(f"cannot connect to Ray at {address}: {err.strerror or err}") from None
+
+
+_CONNECT_SETTINGS = ("RAY_py_gcs_connect_timeout_s", "RAY_gcs_server_port_wait_time_s")
+"""Ray's settings for how long a driver tries to reach a cluster's head (each attempt's
+timeout, the number of attempts); by default about two minutes for an address that answers
+TCP but is not a Ray head."""
+
+
+@contextlib.contextmanager
+def _bounded_connect(remote: bool, timeout: float) -> Iterator[None]:
+    """Bound Ray's attempts to reach a remote head to one of ``timeout`` seconds, unless the
+    environment already sets them; the environment is restored afterwards."""
+    if not remote:
+        yield
+        return
+    values = {_CONNECT_SETTINGS[0]: str(max(1, math.ceil(timeout))), _CONNECT_SETTINGS[1]: "1"}
+    added = [key for key in values if key not in os.environ]
+    os.environ.update({key: values[key] for key in added})
+    try:
+        yield
+    finally:
+        for key in added:
+            os.environ.pop(key, None)
+
+
+def _first_line(error: BaseException) -> str:
+    """An exception's message on one line (Ray's connection errors span several)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    return lines[0] if lines else type(error).__name__
 
 
 def _ray_outcome(ray: Any, ref: Any) -> Any:

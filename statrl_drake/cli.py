@@ -6,13 +6,15 @@
     statrl run NAME [--quick] [--trials K] [--seed S] [--out DIR] [--workers W] [--fresh]
                     [--backend {serial,process,ray}] [--address ADDR]
                     [--set FIELD=VALUE ...] [--no-progress]
-    statrl record RUN_DIR [--trial I] [--out FILE.html]
-    statrl show RUN_DIR
+    statrl record RUN_DIR [--trial I] [--out FILE.html] [--experiment MODULE]
+    statrl show RUN_DIR [--experiment MODULE]
 
 ``record`` writes a Meshcat HTML recording of trial ``I``'s learned policy (default 0) on its
 robot, from the stored trial, without rerunning anything (experiments with a ``record``
 hook, see :mod:`statrl_drake.runs`); ``show`` prints the run's summary as a table (final
-means ± standard errors per method, the book's claims and their verdicts).
+means ± standard errors per method, the book's claims and their verdicts). Both import only
+a registered experiment, or the module ``--experiment`` names: never one a run's
+``config.json`` names (a run directory is data).
 
 ``--backend`` says where the trials run (:mod:`statrl_drake.backends`): ``serial`` (the
 default for one worker), ``process`` (a pool of ``--workers`` processes, the default for more)
@@ -53,22 +55,31 @@ USAGE_ERROR = 2
 TRIAL_FAILED = 1
 INTERRUPTED = 128 + signal.SIGINT
 TERMINATED = 128 + signal.SIGTERM
+BROKEN_PIPE = 128 + getattr(signal, "SIGPIPE", 13)
 
 
 class _Terminated(KeyboardInterrupt):
     """SIGTERM, raised where the main thread is, to take Ctrl-C's path out of the run."""
 
 
+_SIGTERM_SEEN = threading.Event()
+"""Set by the SIGTERM handler: code that catches the :class:`_Terminated` it raises and
+raises a plain ``KeyboardInterrupt`` instead (Ray's ``ray.wait`` does) does not turn a
+SIGTERM into a Ctrl-C."""
+
+
 @contextlib.contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
     """Turn SIGTERM into :class:`_Terminated` for the duration (main thread only); a second
     SIGTERM kills at once (the workers die with this process)."""
+    _SIGTERM_SEEN.clear()
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def handler(signum, frame):
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        _SIGTERM_SEEN.set()
         raise _Terminated
 
     previous = signal.signal(signal.SIGTERM, handler)
@@ -163,12 +174,24 @@ def build_parser() -> argparse.ArgumentParser:
     show = commands.add_parser("show", help="print a finished run's summary as a table")
     show.set_defaults(handler=_show)
     show.add_argument("run_dir", type=pathlib.Path, metavar="RUN_DIR", help="a run's --out")
+    for command in (record, show):
+        command.add_argument(
+            "--experiment",
+            metavar="MODULE",
+            help="the run's experiment, if it is not registered (a dotted module path you "
+            "trust; by default only registered experiments are imported)",
+        )
     return parser
 
 
 def _error(message: str, code: int = USAGE_ERROR) -> int:
     print(f"statrl: error: {message}", file=sys.stderr)
     return code
+
+
+def _warn(warnings: Sequence[str]) -> None:
+    for warning in warnings:
+        print(f"statrl: warning: {warning}", file=sys.stderr)
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -239,7 +262,7 @@ def _run(args: argparse.Namespace) -> int:
     except runner.TrialError as error:
         return _error(str(error), TRIAL_FAILED)
     except KeyboardInterrupt as error:
-        terminated = isinstance(error, _Terminated)
+        terminated = isinstance(error, _Terminated) or _SIGTERM_SEEN.is_set()
         print(
             f"\nstatrl: {'terminated (SIGTERM)' if terminated else 'interrupted'}; finished "
             f"trials are kept in {out_dir}, rerun to resume",
@@ -255,7 +278,8 @@ def _record(args: argparse.Namespace) -> int:
     from statrl_drake import runs
 
     try:
-        run = runs.load_run(args.run_dir)
+        run = runs.load_run(args.run_dir, args.experiment)
+        _warn(run.warnings)
         paths = runs.record_trial(run, args.trial, args.out)
     except (runs.RunDirError, runs.NoRecordHookError) as error:
         return _error(str(error))
@@ -270,9 +294,10 @@ def _show(args: argparse.Namespace) -> int:
     from statrl_drake import runs
 
     try:
-        run = runs.load_run(args.run_dir)
+        run = runs.load_run(args.run_dir, args.experiment)
     except runs.RunDirError as error:
         return _error(str(error))
+    _warn(run.warnings)
     if run.summary is None:
         finished = f"{len(run.trials)} of {run.config.n_trials} trials finished"
         return _error(f"{args.run_dir} has no summary.json yet ({finished}); rerun to finish it")
@@ -295,7 +320,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exit_:
         return exit_.code if isinstance(exit_.code, int) else USAGE_ERROR
-    return args.handler(args)
+    try:
+        code = args.handler(args)
+        sys.stdout.flush()  # here, not at exit, so that a reader that has gone is seen
+        return code
+    except BrokenPipeError:
+        return _reader_gone()
+
+
+def _reader_gone() -> int:
+    """The reader of stdout has gone (``statrl list | head -1``): end quietly, as a tool
+    killed by SIGPIPE does, instead of a traceback; stdout is pointed at /dev/null so that
+    flushing it at exit raises nothing either."""
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    return BROKEN_PIPE
 
 
 if __name__ == "__main__":

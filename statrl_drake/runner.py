@@ -93,9 +93,12 @@ before it reads ``trials.jsonl`` until its last figure or artifact is in place, 
 a temporary file beside them and renamed over them, figures and artifacts staged (see
 ``plot``): a kill at any moment leaves each output old or new, never truncated.
 
-The config is checked (every field a JSON value, no NaN or infinity: :class:`ConfigError`)
-before ``out_dir`` is created; an ``out_dir`` that is a file or cannot be created or written
-raises :class:`OutputDirError` before any trial runs.
+The config is checked (:func:`statrl_drake.configs.check_config`: every field a JSON value
+of its default's type, finite, of its default's sign or in the range its ``Config`` declares
+in ``RANGES``, ``n_trials`` in ``[1, MAX_TRIALS]``: :class:`ConfigError`) before ``out_dir``
+is created, by :func:`run_trials` before any trial runs and by
+:func:`statrl_drake.runs.load_run` on a stored config; an ``out_dir`` that is a file or
+cannot be created or written raises :class:`OutputDirError` before any trial runs.
 
 Backends
 --------
@@ -125,7 +128,6 @@ A trial that raises records nothing; the other trials still run and are kept, th
 
 from __future__ import annotations
 
-import ast
 import contextlib
 import dataclasses
 import functools
@@ -149,6 +151,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
+from statrl_drake._files import loads_json, write_atomic
 from statrl_drake.backends import (
     BACKENDS,
     Backend,
@@ -157,6 +160,12 @@ from statrl_drake.backends import (
     SerialBackend,
     die_with_parent,
     make_backend,
+)
+from statrl_drake.configs import (
+    MAX_TRIALS,
+    ConfigError,
+    apply_overrides,
+    check_config,
 )
 
 try:  # POSIX only; elsewhere runs are simply not locked.
@@ -167,6 +176,7 @@ except ImportError:  # pragma: no cover
 __all__ = [
     "BACKENDS",
     "CONFIG_FILE",
+    "MAX_TRIALS",
     "PROGRESS_INTERVAL",
     "SUMMARY_FILE",
     "TRIALS_FILE",
@@ -179,6 +189,8 @@ __all__ = [
     "TrialError",
     "TrialFailure",
     "TrialsFileError",
+    "apply_overrides",
+    "check_config",
     "complete_config_fields",
     "config_hash",
     "config_to_dict",
@@ -226,10 +238,6 @@ class TrialsFileError(ValueError):
 
 class OutputDirError(OSError):
     """``out_dir`` cannot be used: it is a file, or it cannot be created or written."""
-
-
-class ConfigError(ValueError):
-    """A config field or override is not a value the config can hold (e.g. infinity)."""
 
 
 @dataclass(frozen=True)
@@ -429,28 +437,15 @@ def complete_config_fields(stored: Mapping[str, Any], config_class: type) -> dic
     return completed
 
 
-_UMASK = os.umask(0)
-os.umask(_UMASK)  # read once, at import: the mode new files get
-
-
 def _write_json(path: pathlib.Path, value: Any) -> None:
     """Write ``value`` as indented JSON with sorted keys, atomically."""
     _write_atomic(path, (_dumps(value, indent=2) + "\n").encode())
 
 
 def _write_atomic(path: pathlib.Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, make it durable, rename it over
-    ``path``: a kill at any moment leaves the old file or the new one, never a part."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private; a plain open would not
-        with os.fdopen(fd, "wb") as handle:
-            _durable_write(handle, data)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    """Write ``data`` beside ``path``, make it durable, rename it over ``path``: a kill or a
+    full disk at any moment leaves the old file or the new one, never a part."""
+    write_atomic(path, lambda handle: handle.write(data))
 
 
 # --------------------------------------------------------------------------- trials.jsonl
@@ -501,33 +496,33 @@ def read_trials(path: os.PathLike | str, *, repair: bool = False) -> dict[int, d
     return records
 
 
-class _NonFiniteInRecord(ValueError):
-    """A stored record holds NaN or Infinity, which the runner never writes."""
-
-
-def _reject_constant(name: str) -> None:
-    raise _NonFiniteInRecord(f"it holds {name}, which the runner never writes")
-
-
 def _parse_record(raw: bytes) -> tuple[dict | None, str]:
-    """``(record, "")``, or ``(None, what is wrong)``."""
+    """``(record, "")``, or ``(None, what is wrong)``: not JSON, not UTF-8, NaN or Infinity
+    (which the runner never writes), nesting deeper than ``MAX_JSON_DEPTH``, a field
+    missing."""
     try:
-        record = json.loads(raw, parse_constant=_reject_constant)
-    except UnicodeDecodeError:
-        return None, "not UTF-8 text"
-    except _NonFiniteInRecord as err:
-        return None, str(err)
-    except ValueError:
+        record = loads_json(raw)
+    except json.JSONDecodeError:
         return None, "not valid JSON"
+    except ValueError as err:
+        return None, str(err)
     ok = (
         isinstance(record, dict)
-        and isinstance(record.get("index"), int)
-        and record["index"] >= 0
-        and isinstance(record.get("seed"), int)
+        and _is_plain_int(record.get("index"), 0, MAX_TRIALS)
+        and _is_plain_int(record.get("seed"), 0, 2**32)
         and isinstance(record.get("config_hash"), str)
         and isinstance(record.get("result"), dict)
+        and isinstance(record.get("seconds", 0.0), int | float)
+        and not isinstance(record.get("seconds", 0.0), bool)
     )
-    return (record, "") if ok else (None, "lacks index, seed, config_hash or result")
+    if ok:
+        return record, ""
+    return None, "lacks index, seed, config_hash or result, or one of them is out of range"
+
+
+def _is_plain_int(value: Any, low: int, high: int) -> bool:
+    """An int (not a bool) in ``[low, high)``."""
+    return isinstance(value, int) and not isinstance(value, bool) and low <= value < high
 
 
 def _handle_bad_line(
@@ -755,6 +750,8 @@ def run_trials(
     TrialError
         After every trial has run, if any raised; it names each failed index and seed.
     """
+    if dataclasses.is_dataclass(config) and not isinstance(config, type):
+        check_config(config)  # the check run_experiment and load_run make
     indices = list(range(len(seeds))) if indices is None else list(indices)
     if len(indices) != len(seeds):
         raise ValueError(f"indices has {len(indices)} entries, expected {len(seeds)} like seeds")
@@ -854,52 +851,6 @@ def experiment_name(module: ModuleType) -> str:
     return str(getattr(module, "NAME", module.__name__.rsplit(".", 1)[-1]))
 
 
-def apply_overrides(config: Any, overrides: dict[str, Any]) -> Any:
-    """``dataclasses.replace(config, **overrides)`` with checks: each key must be a field,
-    and a value is converted to the type of the field's current value (an int field takes
-    ``"3"`` or ``3``, a tuple field a list); anything else, and a value JSON cannot hold
-    (infinity, NaN), is a :class:`ConfigError` (a ``ValueError``) naming it."""
-    fields = {f.name for f in dataclasses.fields(config)}
-    changes = {}
-    for key, value in overrides.items():
-        if key not in fields:
-            raise ConfigError(
-                f"{type(config).__name__} has no field {key!r}; fields: {', '.join(sorted(fields))}"
-            )
-        current = getattr(config, key)
-        if isinstance(value, str) and not isinstance(current, str):
-            try:
-                value = ast.literal_eval(value)
-            except (ValueError, SyntaxError) as err:
-                if not isinstance(current, tuple):
-                    raise ConfigError(f"{key}={value!r}: not a Python literal") from err
-                value = [v.strip() for v in value.split(",") if v.strip()]  # a,b,c
-        if isinstance(current, bool) or current is None:
-            ok = current is None or isinstance(value, bool)
-        elif isinstance(current, int):
-            ok = isinstance(value, int) and not isinstance(value, bool)
-        elif isinstance(current, float):
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-            value = float(value) if ok else value
-        elif isinstance(current, tuple):
-            ok = isinstance(value, (list, tuple))
-            value = tuple(value) if ok else value
-        else:
-            ok = isinstance(value, type(current))
-        if not ok:
-            raise ConfigError(f"{key}={value!r}: expected a value like the default {current!r}")
-        try:
-            to_json_value(value, key)
-        except ValueError as err:
-            raise ConfigError(
-                f"{key}={overrides[key]!r}: not finite (a config holds finite numbers only)"
-            ) from err
-        except TypeError as err:
-            raise ConfigError(f"{key}={overrides[key]!r}: {err}") from err
-        changes[key] = value
-    return dataclasses.replace(config, **changes)
-
-
 def _make_config(
     module: ModuleType,
     config: Any,
@@ -923,7 +874,7 @@ def _make_config(
         config = dataclasses.replace(config, n_trials=int(n_trials))
     if not hasattr(config, "n_trials"):
         raise TypeError(f"{module.__name__}.Config has no n_trials field; pass n_trials")
-    _check_int("config.n_trials", config.n_trials, minimum=1)
+    check_config(config)  # the check load_run and run_trials make too
     return config
 
 

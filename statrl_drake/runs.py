@@ -6,6 +6,14 @@ A run directory (written by :func:`statrl_drake.runner.run_experiment`) holds
 results and the summary, without running anything; ``statrl record`` and ``statrl show``
 are built on it.
 
+A run directory is data: someone may hand it to you. So :func:`load_run` imports only a
+registered experiment (:data:`statrl_drake.experiments.EXPERIMENTS` and the names added
+with :func:`statrl_drake.experiments.register`) or the experiment its caller names
+(``experiment=``, ``statrl show RUN_DIR --experiment MODULE``), never a module that
+``config.json`` names; and it checks every file it reads (bounded JSON, the stored config
+against its ``Config``'s field types and ranges, see :mod:`statrl_drake.configs`), so a
+damaged or hostile directory is one :class:`RunDirError`.
+
 The recording hook
 ------------------
 An experiment that records its learned policy defines
@@ -23,7 +31,6 @@ or not at all.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import pathlib
@@ -32,7 +39,8 @@ from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
 
-from statrl_drake import runner
+from statrl_drake import configs, runner
+from statrl_drake._files import loads_json
 
 __all__ = [
     "NoRecordHookError",
@@ -72,6 +80,9 @@ class StoredRun:
         ``summary.json``, or ``None`` before the run has finished.
     root_seed : int
     quick : bool
+    warnings : tuple of str
+        What looks wrong but does not stop reading the run, e.g. a ``summary.json`` written
+        by another experiment or config than ``config.json`` (``statrl show`` prints them).
     """
 
     out_dir: pathlib.Path
@@ -82,6 +93,7 @@ class StoredRun:
     summary: dict | None
     root_seed: int
     quick: bool
+    warnings: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -95,15 +107,25 @@ class StoredRun:
         return self.trials[self.indices.index(index)]
 
 
-def load_run(out_dir: str | os.PathLike) -> StoredRun:
+def load_run(out_dir: str | os.PathLike, experiment: str | ModuleType | None = None) -> StoredRun:
     """Read a run directory: its config (as the experiment's ``Config``), trials, summary.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        The run's directory.
+    experiment : str or module, optional
+        The experiment the run belongs to (a registered name, a dotted module path or the
+        module). Without it, the experiment ``config.json`` names is used only if it is
+        registered: a run directory never decides which code is imported.
 
     Raises
     ------
     RunDirError
         One line naming the problem: no ``config.json``, one that is not the runner's, an
-        experiment module that cannot be imported, a stored field its ``Config`` no
-        longer has, or a damaged ``trials.jsonl`` or ``summary.json``.
+        experiment that is not registered (and not given) or cannot be imported, a run of
+        another experiment than ``experiment``, a stored field its ``Config`` no longer has
+        or a value it cannot hold, or a damaged ``trials.jsonl`` or ``summary.json``.
 
     Examples
     --------
@@ -120,19 +142,29 @@ def load_run(out_dir: str | os.PathLike) -> StoredRun:
     stored = _read_json(config_path, "the run's config")
     if not isinstance(stored, dict) or not isinstance(stored.get("config"), dict):
         raise RunDirError(f"{config_path} is not a run's config.json (no 'config' object)")
-    module = _module(config_path, stored)
+    module = _module(config_path, stored, experiment)
     config = _config(config_path, module, stored["config"])
+    root_seed, quick = _run_settings(config_path, stored)
     try:
         records = runner.read_trials(out_dir / runner.TRIALS_FILE)
     except runner.TrialsFileError as err:
         raise RunDirError(str(err)) from err
     name = runner.experiment_name(module)
-    hashes = {runner.config_hash(name, config), runner._fields_hash(name, stored["config"])}
+    digest = runner.config_hash(name, config)
+    hashes = {digest, runner._fields_hash(name, stored["config"])}
     indices = sorted(
         i for i, r in records.items() if i < config.n_trials and r["config_hash"] in hashes
     )
     summary_path = out_dir / runner.SUMMARY_FILE
-    summary = _read_json(summary_path, "the summary") if summary_path.exists() else None
+    summary, warnings = None, ()
+    if summary_path.exists():
+        summary = _read_json(summary_path, "the summary")
+        if not isinstance(summary, dict):
+            raise RunDirError(
+                f"{summary_path} is not a run's summary: it holds a {type(summary).__name__}, "
+                "not an object"
+            )
+        warnings = _summary_warnings(summary_path, summary, name, hashes, digest)
     return StoredRun(
         out_dir=out_dir,
         module=module,
@@ -140,8 +172,9 @@ def load_run(out_dir: str | os.PathLike) -> StoredRun:
         trials=[records[i]["result"] for i in indices],
         indices=indices,
         summary=summary,
-        root_seed=int(stored.get("root_seed", 0)),
-        quick=bool(stored.get("quick", False)),
+        root_seed=root_seed,
+        quick=quick,
+        warnings=warnings,
     )
 
 
@@ -149,57 +182,89 @@ def _read_json(path: pathlib.Path, what: str) -> Any:
     if not path.exists():
         raise RunDirError(f"{path.parent} is not a run directory: it has no {path.name}")
     try:
-        return json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as err:
+        return loads_json(path.read_bytes())
+    except (OSError, ValueError) as err:
         raise RunDirError(f"{path} is not readable as {what}: {err}") from err
 
 
-def _module(config_path: pathlib.Path, stored: dict) -> ModuleType:
-    """The run's experiment: its registered name if it has one (so runs stored before the
-    experiments moved into ``statrl_drake.experiments``, whose ``module`` reads
-    ``experiments.<name>``, still load), else its stored module path."""
+def _module(
+    config_path: pathlib.Path, stored: dict, experiment: str | ModuleType | None
+) -> ModuleType:
+    """The run's experiment: the one the caller names, else the registered experiment
+    ``config.json`` names, by its name or by its module path (runs stored before the
+    experiments moved into ``statrl_drake.experiments`` read ``experiments.<name>`` there,
+    and are found by their name)."""
     from statrl_drake import experiments
 
     name, path = stored.get("experiment"), stored.get("module")
-    if isinstance(name, str) and name in experiments.names():
-        path = name
-    elif not isinstance(path, str):
-        path = name
-    if not isinstance(path, str):
-        raise RunDirError(f"{config_path} names no experiment module")
+    if experiment is None:
+        registered = {experiments.module_path(n): n for n in experiments.names()}
+        if isinstance(name, str) and name in experiments.names():
+            experiment = name
+        elif isinstance(path, str) and path in registered:
+            experiment = registered[path]
+        else:
+            raise RunDirError(
+                f"{config_path} names the experiment {name!r} (module {path!r}), which is not "
+                "registered, so it cannot be loaded: a run directory does not choose the code "
+                "statrl imports; name the experiment yourself if you trust it (statrl "
+                "show/record RUN_DIR --experiment MODULE, load_run(dir, experiment=MODULE))"
+            )
     try:
-        return runner.load_experiment(path)
+        module = runner.load_experiment(experiment)
     except (ImportError, LookupError, runner.ExperimentProtocolError) as err:
-        raise RunDirError(f"{config_path}: experiment {path!r} cannot be loaded: {err}") from err
+        raise RunDirError(
+            f"{config_path}: experiment {experiment!r} cannot be loaded: {err}"
+        ) from err
+    if isinstance(name, str) and name != runner.experiment_name(module):
+        raise RunDirError(
+            f"{config_path} is a run of {name!r}, not of {runner.experiment_name(module)!r}"
+        )
+    return module
+
+
+def _run_settings(config_path: pathlib.Path, stored: dict) -> tuple[int, bool]:
+    """``root_seed`` and ``quick`` as stored: a non-negative int and a bool."""
+    root_seed, quick = stored.get("root_seed", 0), stored.get("quick", False)
+    if isinstance(root_seed, bool) or not isinstance(root_seed, int) or root_seed < 0:
+        raise RunDirError(f"{config_path}: root_seed is {root_seed!r}, expected an int >= 0")
+    if not isinstance(quick, bool):
+        raise RunDirError(f"{config_path}: quick is {quick!r}, expected true or false")
+    return root_seed, quick
 
 
 def _config(config_path: pathlib.Path, module: ModuleType, fields: dict):
     cls = module.Config
-    known = {f.name: f for f in dataclasses.fields(cls)}
-    gone = sorted(set(fields) - set(known))
+    known = {f.name for f in dataclasses.fields(cls)}
+    gone = sorted(set(fields) - known)
     if gone:
         raise RunDirError(
             f"{config_path} has fields {module.__name__}.Config no longer has: {', '.join(gone)}"
         )
-    completed = runner.complete_config_fields(fields, cls)
-    defaults = cls() if all(_has_default(f) for f in known.values()) else None
-    values = {}
-    for key, value in completed.items():
-        template = getattr(defaults, key, None)
-        values[key] = _as_tuples(value) if isinstance(template, tuple) else value
     try:
-        return cls(**values)
+        values = configs.coerce_fields(cls, runner.complete_config_fields(fields, cls))
+        config = cls(**values)
+        configs.check_config(config)  # the check the CLI and the runner make
     except (TypeError, ValueError) as err:
         raise RunDirError(f"{config_path}: not a {module.__name__}.Config: {err}") from err
+    return config
 
 
-def _has_default(f: dataclasses.Field) -> bool:
-    return f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
-
-
-def _as_tuples(value: Any) -> Any:
-    """JSON lists back to the tuples a Config field holds (nested ones included)."""
-    return tuple(_as_tuples(v) for v in value) if isinstance(value, list) else value
+def _summary_warnings(
+    path: pathlib.Path, summary: dict, name: str, hashes: set[str], digest: str
+) -> tuple[str, ...]:
+    """A warning if ``summary.json`` was not written for the run ``config.json`` holds."""
+    meta = summary.get("meta")
+    if not isinstance(meta, dict):
+        return (f"{path} has no run metadata ('meta'): it may not be this run's summary",)
+    experiment, stamp = meta.get("experiment"), meta.get("config_hash")
+    if experiment != name or stamp not in hashes:
+        return (
+            f"{path} was written by a run of {experiment!r} (config {stamp}), but "
+            f"config.json holds a run of {name!r} (config {digest}): the summary is not "
+            "this run's",
+        )
+    return ()
 
 
 # ------------------------------------------------------------------ recording
@@ -230,7 +295,16 @@ def record_trial(
     path.parent.mkdir(parents=True, exist_ok=True)
 
     def write(staging: pathlib.Path) -> list:
-        return hook(run.config, trial, run.summary, staging / path.name)
+        try:
+            return hook(run.config, trial, run.summary, staging / path.name)
+        except (KeyError, IndexError, TypeError, ValueError, AttributeError) as err:
+            # The stored result is data too: one that lacks what the hook replays is not a
+            # readable trial of this experiment.
+            what = f"{err.args[0]!r} is missing" if isinstance(err, KeyError) else str(err)
+            raise RunDirError(
+                f"{run.out_dir}: trial {index}'s stored result cannot be replayed by "
+                f"{run.name}'s record hook ({type(err).__name__}: {what})"
+            ) from err
 
     return runner._write_outputs(write, "record", (), path.parent)
 
@@ -300,9 +374,9 @@ def _finals(summary: Mapping) -> list[tuple[str, float, float | None]]:
     means, ses = summary.get("final_mean"), summary.get("final_se")
     if isinstance(means, Mapping):
         ses = ses if isinstance(ses, Mapping) else {}
-        return [(k, v, ses.get(k)) for k, v in means.items() if _is_number(v)]
+        return [(k, v, _number_or_none(ses.get(k))) for k, v in means.items() if _is_number(v)]
     rows = [
-        (key, value["final_mean"], value.get("final_se"))
+        (key, value["final_mean"], _number_or_none(value.get("final_se")))
         for key, value in summary.items()
         if isinstance(value, Mapping) and _is_number(value.get("final_mean"))
     ]
@@ -345,7 +419,7 @@ def _tests(claims: Any, indent: str = "  ") -> list[str]:
     for claim in claims:
         if not (isinstance(claim, Mapping) and "claim" in claim and "verdict" in claim):
             continue
-        line = f"{indent}{claim['verdict']:<16} {claim['claim']}"
+        line = f"{indent}{claim['verdict']!s:<16} {claim['claim']}"
         if _is_number(claim.get("mean_difference")):
             line += f"  (difference {_number(claim['mean_difference'])}"
             if _is_number(claim.get("se_difference")):
@@ -355,7 +429,7 @@ def _tests(claims: Any, indent: str = "  ") -> list[str]:
             runs = claim.get("n_runs")
             if isinstance(runs, list):  # unpaired: the two groups' sizes
                 runs = " + ".join(str(n) for n in runs)
-            line += f", {runs} runs)"
+            line += f", {runs} runs)" if runs is not None else ")"
         lines.append(line)
         lines += _tests(claim.get("comparisons"), indent + "    ")
     return lines
@@ -372,6 +446,10 @@ def _checks(claims: Any, where: str) -> list[str]:
         elif isinstance(value, Mapping):
             lines += _checks(value, f"{where}{key}.")
     return lines
+
+
+def _number_or_none(value: Any) -> float | None:
+    return value if _is_number(value) else None
 
 
 def _is_number(value: Any) -> bool:

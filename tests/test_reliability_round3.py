@@ -1,0 +1,376 @@
+"""`statrl` and the runner on run directories that are data, values checked once, and the
+ways a run can end: every probe is one line on stderr and exit 2, nothing created."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import json
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from statrl_drake import configs, experiments, runner, runs
+from statrl_drake.cli import main
+
+TESTS_DIR = pathlib.Path(__file__).resolve().parent
+
+
+@pytest.fixture
+def toy(monkeypatch: pytest.MonkeyPatch):
+    monkeypatch.syspath_prepend(str(TESTS_DIR))
+    monkeypatch.delenv("STATRL_TOY_FAIL_SEEDS", raising=False)
+    monkeypatch.setattr(experiments, "_EXTRA", {})
+    experiments.register("toy", "_toy_experiment")
+    return importlib.import_module("_toy_experiment")
+
+
+@pytest.fixture
+def toy_run(toy, tmp_path) -> pathlib.Path:
+    out = tmp_path / "toy"
+    runner.run_experiment(toy, out_dir=out, quick=True, progress=False)
+    return out
+
+
+def _one_error_line(capsys) -> str:
+    err = [line for line in capsys.readouterr().err.strip().splitlines()]
+    err = [line for line in err if not line.startswith("INFO:drake")]
+    assert len(err) == 1 and err[0].startswith("statrl: error: "), err
+    return err[0]
+
+
+def _edit_json(path: pathlib.Path, edit) -> None:
+    value = json.loads(path.read_text())
+    path.write_text(json.dumps(edit(value)))
+
+
+# ------------------------------------------------------------ run directories are data
+_MARKED_EXPERIMENT = textwrap.dedent(
+    """
+    import dataclasses, pathlib
+    pathlib.Path({marker!r}).write_text("imported")
+    NAME = "toy"
+
+    @dataclasses.dataclass
+    class Config:
+        n_trials: int = 2
+        n_draws: int = 1
+        sleep: float = 0.0
+        side_log: str = ""
+        nan_seeds: tuple = ()
+
+    def run_trial(config, seed):
+        return {{}}
+
+    def summarize(config, trials):
+        return {{}}
+
+    def plot(config, trials, summary, out_dir):
+        return []
+    """
+)
+
+
+@pytest.mark.parametrize("command", ["show", "record"])
+def test_show_and_record_never_import_the_module_a_config_json_names(
+    toy_run, tmp_path, monkeypatch, capsys, command
+):
+    marker = tmp_path / "imported.txt"
+    package = f"planted_{command}"  # a package of its own per test: sys.modules keeps them
+    (tmp_path / package).mkdir()
+    (tmp_path / package / "__init__.py").write_text("")
+    (tmp_path / package / "experiment.py").write_text(_MARKED_EXPERIMENT.format(marker=str(marker)))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = f"{package}.experiment"
+    _edit_json(toy_run / runner.CONFIG_FILE, lambda c: dict(c, experiment="planted", module=module))
+    assert main([command, str(toy_run)]) == 2
+    line = _one_error_line(capsys)
+    assert f"names the experiment 'planted' (module '{module}'), which is not" in line
+    assert "--experiment MODULE" in line
+    assert not marker.exists() and module not in sys.modules
+    # The user may name it on the command line: then it is imported (and checked).
+    assert main([command, str(toy_run), "--experiment", module]) == 2
+    assert marker.exists()
+    assert "is a run of 'planted', not of 'toy'" in _one_error_line(capsys)
+
+
+def test_a_config_json_naming_a_registered_experiment_by_module_path_still_loads(toy_run):
+    _edit_json(toy_run / runner.CONFIG_FILE, lambda c: dict(c, experiment=None))
+    run = runs.load_run(toy_run)
+    assert run.name == "toy" and run.indices == [0, 1]
+
+
+def test_load_run_takes_the_experiment_its_caller_names(toy, toy_run, monkeypatch):
+    monkeypatch.setattr(experiments, "_EXTRA", {})  # no longer registered
+    with pytest.raises(runs.RunDirError, match="not registered"):
+        runs.load_run(toy_run)
+    run = runs.load_run(toy_run, experiment=toy)
+    assert run.module is toy and len(run.trials) == 2 and run.config == toy.Config().quick()
+
+
+def _set_field(name, value):
+    def edit(stored):
+        stored["config"][name] = value
+        return stored
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (_set_field("n_trials", "two"), "n_trials='two': expected an int"),
+        (_set_field("n_trials", 0), r"n_trials=0: expected an int in \[1, 100000\]"),
+        (_set_field("n_draws", -1), "n_draws=-1: expected an int >= 0"),
+        (_set_field("n_draws", 2.5), "n_draws=2.5: expected an int"),
+        (_set_field("sleep", "fast"), "sleep='fast': expected a number"),
+        (lambda c: dict(c, root_seed="abc"), "root_seed is 'abc', expected an int >= 0"),
+        (lambda c: dict(c, quick="yes"), "quick is 'yes', expected true or false"),
+        (lambda c: [c], "not a run's config.json"),
+    ],
+)
+def test_a_config_json_with_a_value_its_config_cannot_hold_is_one_line(
+    toy_run, capsys, edit, message
+):
+    _edit_json(toy_run / runner.CONFIG_FILE, edit)
+    with pytest.raises(runs.RunDirError, match=message):
+        runs.load_run(toy_run)
+    assert main(["show", str(toy_run)]) == 2
+    assert "config.json" in _one_error_line(capsys)
+
+
+def test_nan_in_a_config_json_is_one_line(toy_run, capsys):
+    path = toy_run / runner.CONFIG_FILE
+    path.write_text(path.read_text().replace('"sleep": 0.0', '"sleep": NaN'))
+    assert main(["show", str(toy_run)]) == 2
+    assert "it holds NaN" in _one_error_line(capsys)
+
+
+def test_a_summary_that_is_a_list_is_one_line_and_null_claims_are_printed(toy_run, capsys):
+    summary_path = toy_run / runner.SUMMARY_FILE
+    good = summary_path.read_text()
+    summary_path.write_text("[1, 2]")
+    assert main(["show", str(toy_run)]) == 2
+    assert "summary.json is not a run's summary: it holds a list" in _one_error_line(capsys)
+    summary = json.loads(good)
+    summary["claims"] = [{"claim": None, "verdict": None, "mean_difference": None}]
+    summary["final_mean"], summary["final_se"] = {"a": 1.0}, {"a": "?"}
+    summary_path.write_text(json.dumps(summary))
+    assert main(["show", str(toy_run)]) == 0
+    out = capsys.readouterr().out
+    assert "  None             None" in out and "  a  1\n" in out
+
+
+def test_a_summary_of_another_run_is_shown_with_a_warning(toy_run, tmp_path, capsys):
+    other = tmp_path / "other"
+    runner.run_experiment("fig1_8", quick=True, out_dir=other, progress=False)
+    shutil.copy(other / runner.SUMMARY_FILE, toy_run / runner.SUMMARY_FILE)
+    assert main(["show", str(toy_run)]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith("fig1_8: 1 trial")
+    (warning,) = captured.err.strip().splitlines()
+    assert warning.startswith("statrl: warning: ") and "written by a run of 'fig1_8'" in warning
+    assert "config.json holds a run of 'toy'" in warning
+
+
+def test_a_stored_trial_that_lacks_what_record_replays_is_one_line(tmp_path, capsys):
+    """A run directory written by hand, never run: the hook gets a result without its keys."""
+    from statrl_drake.experiments import classic_lspi
+
+    config = classic_lspi.Config().quick()
+    digest = runner.config_hash("classic_lspi", config)
+    stored = {"experiment": "classic_lspi", "module": classic_lspi.__name__, "quick": True,
+              "config": runner.config_to_dict(config), "config_hash": digest}  # fmt: skip
+    (tmp_path / runner.CONFIG_FILE).write_text(json.dumps(stored))
+    record = {"index": 0, "seed": runner.trial_seeds(0, 1)[0], "config_hash": digest,
+              "seconds": 1.0, "result": {"unexpected": 1}}  # fmt: skip
+    (tmp_path / runner.TRIALS_FILE).write_text(json.dumps(record) + "\n")
+    assert main(["record", str(tmp_path)]) == 2
+    line = _one_error_line(capsys)
+    assert "trial 0's stored result cannot be replayed by classic_lspi's record hook" in line
+    assert "KeyError: 'pendulum' is missing" in line
+    assert not list(tmp_path.glob("*.html")) and not list(tmp_path.glob(".staging-*"))
+
+
+# ------------------------------------------------------------ nested and oversized input
+_DEEP = "[" * 100_000 + "]" * 100_000
+
+
+def test_a_trials_line_nested_100000_deep_is_one_line_for_show_and_run(toy_run, capsys):
+    path = toy_run / runner.TRIALS_FILE
+    path.write_text(_DEEP + "\n" + path.read_text())
+    before = path.read_bytes()
+    assert main(["show", str(toy_run)]) == 2
+    assert "line 1 is not a valid trial record (it is nested 100000 deep" in _one_error_line(capsys)
+    assert main(["run", "toy", "--quick", "--out", str(toy_run), "--no-progress"]) == 2
+    assert "nested 100000 deep" in _one_error_line(capsys)
+    assert path.read_bytes() == before
+
+
+def test_a_config_json_nested_100000_deep_is_one_line(toy_run, capsys):
+    (toy_run / runner.CONFIG_FILE).write_text(_DEEP)
+    assert main(["show", str(toy_run)]) == 2
+    assert "config.json is not readable as the run's config: it is nested 100000" in (
+        _one_error_line(capsys)
+    )
+
+
+@pytest.mark.parametrize(
+    "record",
+    [
+        {"index": True, "seed": 1, "config_hash": "x", "result": {}},
+        {"index": 10**30, "seed": 1, "config_hash": "x", "result": {}},
+        {"index": 0, "seed": -1, "config_hash": "x", "result": {}},
+        {"index": 0, "seed": 1, "config_hash": "x", "result": {}, "seconds": "slow"},
+    ],
+)
+def test_a_trial_record_with_an_out_of_range_field_is_damage(toy_run, capsys, record):
+    path = toy_run / runner.TRIALS_FILE
+    path.write_text(json.dumps(record) + "\n" + path.read_text())
+    assert main(["show", str(toy_run)]) == 2
+    assert "line 1 is not a valid trial record" in _one_error_line(capsys)
+
+
+# ------------------------------------------------------------ values checked when parsed
+@pytest.mark.parametrize(
+    "setting, message",
+    [
+        ("n_trials=0", r"n_trials=0: expected an int in \[1, 100000\]"),
+        ("nus=[0.0, nan]", r"nus='\[0.0, nan\]': not finite"),
+        ("nus=0.5,inf", r"nus='0.5,inf': not finite"),
+        ("n_episodes=[]", r"n_episodes=\(\): expected a non-empty sequence"),
+        ("n_episodes=[10, 'x']", r"n_episodes\[1\]='x': expected an int"),
+        ("sigma=-1", r"sigma=-1.0: expected a number >= 0"),
+        ("sigma=True", r"sigma=True: expected a number"),
+    ],
+)
+def test_a_bad_set_value_is_refused_when_parsed_and_creates_nothing(
+    tmp_path, capsys, setting, message
+):
+    out = tmp_path / "run"
+    argv = ["run", "fig4_3", "--quick", "--set", setting, "--out", str(out), "--no-progress"]
+    assert main(argv) == 2
+    assert __import__("re").search(message, _one_error_line(capsys))
+    assert not out.exists()
+
+
+def test_set_reads_comma_lists_of_numbers_and_names(toy):
+    config = configs.apply_overrides(toy.Config(), {"nan_seeds": "3, 4"})
+    assert config.nan_seeds == (3, 4)
+
+
+@dataclasses.dataclass
+class _Declared:
+    RANGES = {"gamma": "(0, 1]", "widths": "> 0", "solver": ("a", "b"), "sign": "any"}
+    n_trials: int = 3
+    gamma: float = 0.9
+    widths: tuple = (0.5, 1.0)
+    solver: str = "a"
+    sign: float = 1.0
+    offset: float = 0.0
+    grid: tuple = ((1, 2), (3, 4))
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"gamma": 0.0}, r"gamma=0.0: expected a number in \(0, 1\]"),
+        ({"widths": (0.5, 0.0)}, r"widths\[1\]=0.0: expected a number > 0"),
+        ({"solver": "c"}, "solver='c': expected one of 'a', 'b'"),
+        ({"grid": ((1, 2), (3, -4))}, r"grid\[1\]\[1\]=-4: expected an int >= 0"),
+        ({"grid": ((1, 2), (3, 4.5))}, r"grid\[1\]\[1\]=4.5: expected an int"),
+        ({"n_trials": 10**6}, r"n_trials=1000000: expected an int in \[1, 100000\]"),
+    ],
+)
+def test_check_config_reads_types_signs_and_declared_ranges(change, message):
+    assert configs.check_config(_Declared()) is None
+    assert configs.check_config(_Declared(sign=-1.0, offset=-2.5, gamma=1.0)) is None
+    with pytest.raises(configs.ConfigError, match=message):
+        configs.check_config(dataclasses.replace(_Declared(), **change))
+
+
+def test_a_ranges_entry_that_is_not_a_field_or_not_a_range_is_the_experiments_error():
+    @dataclasses.dataclass
+    class Typo:
+        RANGES = {"gama": "(0, 1]"}
+        gamma: float = 0.9
+
+    @dataclasses.dataclass
+    class Unreadable:
+        RANGES = {"gamma": "between 0 and 1"}
+        gamma: float = 0.9
+
+    with pytest.raises(configs.ConfigRangesError, match="names fields it does not have: gama"):
+        configs.check_config(Typo())
+    with pytest.raises(configs.ConfigRangesError, match="'between 0 and 1' cannot be read"):
+        configs.check_config(Unreadable())
+
+
+def test_run_trials_and_load_run_make_the_same_check(toy, toy_run):
+    bad = dataclasses.replace(toy.Config(), n_draws=-2)
+    with pytest.raises(configs.ConfigError, match="n_draws=-2: expected an int >= 0"):
+        runner.run_trials(toy.run_trial, bad, [1, 2], progress=False)
+    _edit_json(toy_run / runner.CONFIG_FILE, _set_field("n_draws", -2))
+    with pytest.raises(runs.RunDirError, match="n_draws=-2: expected an int >= 0"):
+        runs.load_run(toy_run)
+
+
+def test_every_experiments_default_and_quick_config_passes_the_check():
+    for name in experiments.names():
+        module = experiments.load(name)
+        for config in (module.Config(), module.Config().quick()):
+            configs.check_config(config)
+
+
+def test_a_billion_trials_is_refused_before_anything_runs(toy, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "toy", "--trials", "1000000000", "--out", str(out), "--no-progress"]) == 2
+    assert "n_trials=1000000000: expected an int in [1, 100000]" in _one_error_line(capsys)
+    assert not out.exists()
+
+
+# ------------------------------------------------------------ how a run ends
+def test_a_sigterm_that_comes_back_as_a_plain_keyboard_interrupt_exits_143(
+    toy, tmp_path, monkeypatch, capsys
+):
+    """Ray's ``ray.wait`` catches the exception the SIGTERM handler raises and raises a plain
+    KeyboardInterrupt; the exit code still says SIGTERM."""
+
+    def run_experiment(*args, **kwargs):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+        except KeyboardInterrupt:
+            raise KeyboardInterrupt from None
+
+    monkeypatch.setattr(runner, "run_experiment", run_experiment)
+    assert main(["run", "toy", "--out", str(tmp_path / "run"), "--no-progress"]) == 143
+    assert "terminated (SIGTERM)" in capsys.readouterr().err
+
+
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
+    """``statrl list | head -1`` and the like: the reader is gone before statrl writes (``true``
+    exits at once); statrl prints no BrokenPipeError and exits as a tool killed by SIGPIPE."""
+    runner.run_experiment("fig1_8", quick=True, out_dir=tmp_path, progress=False)
+    process = subprocess.run(
+        f"{sys.executable} -m statrl_drake.cli show {tmp_path}; echo $? >&2",
+        shell=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert process.stderr.strip() == "0"  # nothing but the exit code, whole output read
+    process = subprocess.run(
+        f"{sys.executable} -m statrl_drake.cli show {tmp_path} | true; echo $PIPESTATUS >&2",
+        shell=True,
+        executable="/bin/bash",
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert process.stderr.strip() == str(128 + signal.SIGPIPE)
