@@ -95,3 +95,86 @@ def test_joint_errors_name_the_file(tmp_path, old, new, field):
 def test_mountain_car_plant_errors_name_the_file(tmp_path):
     path = _variant(tmp_path, "mass: 0.2", "mas: 0.2", name="mountain_car")
     assert "plant.params" in _message(DrakeEnv, path)
+
+
+# ------------------------------------------------- values checked at load, not at rollout
+@pytest.mark.parametrize(
+    "old, new, field",
+    [
+        ("params: {observation_index: 0}", "params: {observation_index: 99}",
+         "reward.params.observation_index"),
+        ("params: {observation_index: 0}", "params: {observation_index: .nan}",
+         "reward.params.observation_index"),
+        ("params: {observation_index: 0}", "params: {observation_index: 0.5}",
+         "reward.params.observation_index"),
+        ("integration_scheme: runge_kutta3", "integration_scheme: bogus",
+         "simulator.integration_scheme"),
+        ("accuracy: 1.0e-4", "accuracy: .nan", "simulator.accuracy"),
+        ("horizon: 100", "horizon: 100000000000000000000", "horizon"),
+    ],
+)  # fmt: skip
+def test_a_value_that_would_fail_the_first_rollout_is_refused_at_load(tmp_path, old, new, field):
+    message = _message(load_scenario, _variant(tmp_path, old, new))
+    assert field in message, message
+
+
+def test_the_horizon_bound_is_documented_and_enforced(tmp_path):
+    from statrl_drake.drake.scenario import MAX_HORIZON
+
+    ok = _variant(tmp_path, "horizon: 100", f"horizon: {MAX_HORIZON}")
+    assert load_scenario(ok).horizon == MAX_HORIZON
+    message = _message(
+        load_scenario, _variant(tmp_path, "horizon: 100", f"horizon: {MAX_HORIZON + 1}")
+    )
+    assert f"maximum {MAX_HORIZON}" in message
+
+
+_PENDULUM = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "pydrake_pendulum.yaml"
+
+
+_ARM_LINK = '<link name="arm">'
+
+
+def _pendulum_with(tmp_path: Path, old: str, new: str) -> Path:
+    """The pydrake pendulum scenario on a copy of its URDF with ``old`` replaced by ``new``
+    in the swinging link (``arm``)."""
+    from statrl_drake.drake.scenario import resolve_model_file
+
+    uri = "package://drake/examples/pendulum/Pendulum.urdf"
+    urdf = resolve_model_file(uri).read_text()
+    head, link, tail = urdf.partition(_ARM_LINK)
+    assert link and old in tail, f"test setup: {old!r} not in the pendulum's arm link"
+    model = tmp_path / "pendulum.urdf"
+    model.write_text(head + link + tail.replace(old, new, 1))
+    text = _PENDULUM.read_text()
+    assert uri in text
+    path = tmp_path / "bad_pendulum.yaml"
+    path.write_text(text.replace(uri, f"file://{model}"))
+    return path
+
+
+@pytest.mark.parametrize(
+    "old, new, expected",
+    [
+        ('<mass value="0.5"/>', '<mass value="0"/>', "mass 0"),
+        ('<mass value="0.5"/>', '<mass value="-1"/>', "mass"),
+    ],
+)
+def test_a_moving_body_without_positive_mass_is_refused_when_the_plant_is_built(
+    tmp_path, old, new, expected
+):
+    path = _pendulum_with(tmp_path, old, new)
+    message = _message(DrakeEnv, path)
+    assert expected in message and "plant.directives" in message, message
+
+
+def test_a_physically_invalid_inertia_is_refused_when_the_plant_is_built(tmp_path):
+    from statrl_drake.drake.scenario import resolve_model_file
+
+    urdf = resolve_model_file("package://drake/examples/pendulum/Pendulum.urdf").read_text()
+    start = urdf.index("<inertia ", urdf.index(_ARM_LINK))
+    end = urdf.index("/>", start) + 2
+    bad = '<inertia ixx="-1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+    path = _pendulum_with(tmp_path, urdf[start:end], bad)
+    message = _message(DrakeEnv, path)
+    assert "plant.directives" in message and ("inertia" in message or "mass" in message), message

@@ -98,6 +98,9 @@ def populate_plant(plant: MultibodyPlant, s: Scenario, parser: Parser | None = N
     ``parser`` is given)."""
     parser = Parser(plant) if parser is None else parser
     parser.package_map().AddMap(package_map())
+    # A model's warnings are errors: Drake would otherwise replace an invalid mass or inertia
+    # by a default one and go on with a warning.
+    parser.SetStrictParsing()
     try:
         ProcessModelDirectives(ModelDirectives(directives=s.plant.directives), parser)
     except Exception as err:  # noqa: BLE001 - Drake's parser raises several kinds
