@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from statrl_drake.drake.env import DrakeEnv
@@ -178,3 +179,64 @@ def test_a_physically_invalid_inertia_is_refused_when_the_plant_is_built(tmp_pat
     path = _pendulum_with(tmp_path, urdf[start:end], bad)
     message = _message(DrakeEnv, path)
     assert "plant.directives" in message and ("inertia" in message or "mass" in message), message
+
+
+# ----------------------------------------------------------------------- the fuzz test
+def _mutations(rng, data):
+    """One random mutation of parsed YAML ``data`` (in place): a leaf's type or value, a
+    deleted key, deep nesting or a large size."""
+    paths = []
+
+    def walk(node, where):
+        items = node.items() if isinstance(node, dict) else enumerate(node)
+        for key, value in items:
+            paths.append((node, key))
+            if isinstance(value, dict | list) and len(where) < 12:
+                walk(value, where + (key,))
+
+    walk(data, ())
+    node, key = paths[rng.integers(len(paths))]
+    deep = 0
+    for _ in range(int(rng.integers(70, 200))):
+        deep = [deep]
+    choices = [
+        float("nan"), float("inf"), -1, 0, 1e300, 10**30, -1e-300, "x", "", True, None, [], {},
+        [0.0] * 20_000, deep, {"nested": {"a": [1, {"b": None}]}}, [[float("nan")]],
+    ]  # fmt: skip
+    if isinstance(node, dict) and rng.random() < 0.2:
+        del node[key]
+    else:
+        node[key] = choices[rng.integers(len(choices))]
+
+
+def test_random_mutations_of_every_real_scenario_give_only_scenario_errors(tmp_path):
+    """A small seeded loop: every systems/*.yaml, mutated (types, NaN, nesting, sizes,
+    deleted keys, truncated text), fed to load_scenario and to the class that runs it."""
+    import yaml
+
+    from statrl_drake.drake.registry import task_class
+
+    rng = np.random.default_rng(29)
+    files = sorted(systems_dir().glob("*.yaml"))
+    outcomes = {"refused": 0, "accepted": 0}
+    for round_ in range(2):
+        for source in files:
+            text = source.read_text()
+            if round_ == 1:  # truncated text
+                mutated = text[: int(rng.integers(1, len(text)))]
+            else:
+                data = yaml.safe_load(text)
+                for _ in range(int(rng.integers(1, 3))):
+                    _mutations(rng, data)
+                mutated = yaml.safe_dump(data, width=10**6)
+            path = tmp_path / f"{source.stem}_{round_}.yaml"
+            path.write_text(mutated)
+            try:
+                scenario = load_scenario(path)
+                if scenario.grid is None:  # the arm's table takes seconds to build
+                    task_class(scenario)(scenario)
+                outcomes["accepted"] += 1
+            except ScenarioError as err:
+                assert str(path) in str(err) or source.stem in str(err), err
+                outcomes["refused"] += 1
+    assert outcomes["refused"] > outcomes["accepted"] > 0 or outcomes["refused"] > 0, outcomes

@@ -951,7 +951,15 @@ def _validate_plant(plant: PlantSpec, origin: str) -> None:
         if not plant.directives:
             _fail(origin, "plant.directives", "a multibody plant needs model directives")
         packages = package_map()
+        kinds = ("add_model", "add_model_instance", "add_frame", "add_weld",
+                 "add_collision_filter_group", "add_directives")  # fmt: skip
         for i, directive in enumerate(plant.directives):
+            given = [k for k in kinds if getattr(directive, k) is not None]
+            if len(given) != 1:
+                # Drake's ProcessModelDirectives crashes the process on an empty directive.
+                _fail(
+                    origin, f"plant.directives[{i}]", f"needs exactly one of {kinds}, got {given}"
+                )
             if directive.add_model is not None:
                 try:
                     resolve_model_file(directive.add_model.file, packages)
