@@ -233,7 +233,8 @@ def test_random_mutations_of_every_real_scenario_give_only_scenario_errors(tmp_p
             path.write_text(mutated)
             try:
                 scenario = load_scenario(path)
-                if scenario.grid is None:  # the arm's table takes seconds to build
+                # building every accepted one takes a minute: a seeded quarter of them
+                if scenario.grid is None and rng.random() < 0.25:
                     task_class(scenario)(scenario)
                 outcomes["accepted"] += 1
             except ScenarioError as err:
