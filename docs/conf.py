@@ -82,7 +82,7 @@ sphinx_gallery_conf = {
     "within_subsection_order": "FileNameSortKey",
     "image_scrapers": ("matplotlib", "recording_scraper.scrape"),
     "download_all_examples": False,
-    "remove_config_comments": True,
+    "remove_config_comments": False,
     "abort_on_example_error": True,  # an example that raises fails the build
     "show_memory": False,
     "min_reported_time": 1,
@@ -99,7 +99,7 @@ html_theme_options = {
     "navigation_with_keys": False,
     "collapse_navigation": True,  # a sidebar of 500 API pages on every page is slow to build
     # gallery pages give the width to their code; the rest show their contents on the right
-    "secondary_sidebar_items": {"**": ["page-toc"], "auto_examples/*": []},
+    "secondary_sidebar_items": {"auto_examples/*": []},
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
 }

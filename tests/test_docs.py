@@ -70,9 +70,8 @@ def test_the_pages_and_the_gallery_are_built(built: pathlib.Path) -> None:
     assert examples, "the gallery has no examples"
     for name in examples:
         page = (built / "auto_examples" / f"{name}.html").read_text()
-        assert "sphx-glr-single-img" in page or "sphx-glr-multi-img" in page, (
-            f"{name} shows no figure"
-        )
+        shown = ("sphx-glr-single-img", "sphx-glr-multi-img", "meshcat-recording")
+        assert any(mark in page for mark in shown), f"{name} shows no figure or recording"
     # The Drake example's Meshcat recording is copied beside the pages and embedded.
     cartpole = (built / "auto_examples" / "plot_03_cartpole_recording.html").read_text()
     assert '<iframe src="../recordings/cartpole_swingup.html"' in cartpole
