@@ -6,6 +6,7 @@ description: >-
   whose swept arm would hit the obstacle is refused; reward +1 when the hand touches the
   object (section 3.3.1).
 source: Sugiyama (2015), Statistical Reinforcement Learning, section 3.3.1
+task: two_joint_arm
 plant:
   kind: multibody
   directives:

@@ -41,7 +41,17 @@ def _flat(env, episodes):
 
 @pytest.mark.parametrize("name", list(TASKS))
 def test_the_reward_on_observations_is_the_engines(name):
+    from statrl_drake.drake.registry import RobotTask
+
     env = make_env(name)
+    if isinstance(env, RobotTask) and env.reward_unavailable is None:
+        # a task its own class runs (the arm's table of moves): its reward on observations
+        # is the rollout's, and there is no plant state to compare on
+        episodes = env.rollout(_random(env), 3, 10, np.random.default_rng(4))
+        r = env.reward(*_flat(env, episodes)).reshape(episodes.rewards.shape)
+        np.testing.assert_allclose(r, episodes.rewards, rtol=0, atol=1e-9)
+        assert env.sample_initial_states(4, np.random.default_rng(1)).shape[0] == 4
+        return
     if env.reward_unavailable is not None:
         with pytest.raises(ScenarioError, match="cannot be learned with a transition model"):
             env.reward(*_flat(env, env.rollout(_random(env), 1, 2, np.random.default_rng(0))))

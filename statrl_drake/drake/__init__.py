@@ -36,10 +36,6 @@ from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.drake.tasks import TASKS, Acrobot, CartPoleSwingUp, MountainCar, make_env
 
-# The tasks their own classes run (kinematic, or with an observer of their own) register
-# themselves on import, beside the rollout engine's tasks of statrl_drake.drake.tasks.
-from statrl_drake.drake import arm, ball_balancing, khepera  # noqa: E402, F401  isort: skip
-
 __all__ = [
     "BatchedPolicySystem",
     "DrakeEnv",

@@ -50,7 +50,7 @@ import numpy as np
 
 from statrl_drake.data import Episodes, as_action_indices
 from statrl_drake.drake.plant import check_inertias, populate_plant
-from statrl_drake.drake.registry import Replay, RobotTask
+from statrl_drake.drake.registry import Replay, RobotTask, register_task
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.features.base import as_state_batch
 
@@ -82,8 +82,7 @@ def _robot_diagram(scenario: Scenario):
     return builder.Build()
 
 
-# Not in TASKS yet: the tests over TASKS compare each task's reward on plant states, which
-# a table of grid moves does not have (see the class's gym_control_loop).
+@register_task("two_joint_arm")
 class TwoJointArm(RobotTask):
     """The arm task of §3.3.1 (see the module docstring).
 

@@ -352,21 +352,21 @@ class HumanoidReach(DrakeEnv):
         s = self.scenario
         if s.reward.name not in _REACH_REWARDS:
             raise ScenarioError(
-                f"{s.name}: reward.name: a humanoid reaching task needs one of "
+                f"{s.origin}: reward.name: a humanoid reaching task needs one of "
                 f"{_REACH_REWARDS}, got {s.reward.name!r}"
             )
         missing = [
             j for j in JOINTS if j not in self._probe.position_index and j not in self._fixed
         ]
         if missing:
-            raise ScenarioError(f"{s.name}: the plant lacks the CB-i joints {missing}")
+            raise ScenarioError(f"{s.origin}: the plant lacks the CB-i joints {missing}")
         self._command_joints = self.command_joints
         if any(a.pd is None for a in s.actuators):
-            raise ScenarioError(f"{s.name}: actuators: every humanoid joint needs PD gains")
+            raise ScenarioError(f"{s.origin}: actuators: every humanoid joint needs PD gains")
         shown = _weld_translation(s, "target::target")
         if shown is not None and not np.allclose(shown, self.target, atol=1e-9):
             raise ScenarioError(
-                f"{s.name}: the target ball is welded at {shown.tolist()}, but the reward's "
+                f"{s.origin}: the target ball is welded at {shown.tolist()}, but the reward's "
                 f"target is {self.target.tolist()}"
             )
 

@@ -190,3 +190,8 @@ def make_env(name: str, **kwargs) -> DrakeEnv:
     if name not in TASKS:
         raise ValueError(f"unknown Drake task {name!r}; available: {sorted(TASKS)}")
     return TASKS[name](**kwargs)
+
+
+# The tasks their own classes run (kinematic, or with an observer of their own) register
+# themselves where they are defined; importing them here makes TASKS complete.
+from statrl_drake.drake import arm, ball_balancing, khepera  # noqa: E402, F401  isort: skip
