@@ -38,6 +38,7 @@ TIMING_KEYS = frozenset(
         "metadata",
         "machine",
         "blas",
+        "ggk_over_ogk",  # fig3_14: a ratio of the two methods' CPU times
     }
 )
 
