@@ -18,10 +18,22 @@ array([[-1.]])
 from __future__ import annotations
 
 import importlib
+import os as _os
 
 from statrl_drake.data import Episodes
 
 __version__ = "0.2.0"
+
+# A source checkout put on sys.path (``PYTHONPATH=CHECKOUT``, e.g. a frozen copy of a commit)
+# rather than installed: its top-level experiments/, models/ and systems/ folders are this
+# package's subpackages of those names, as an install (editable or not) maps them. Without
+# this, such a checkout would import the experiments of whichever copy is installed.
+_checkout = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+if _os.path.isfile(_os.path.join(_checkout, "pyproject.toml")) and _os.path.isfile(
+    _os.path.join(_checkout, "experiments", "__init__.py")
+):
+    __path__.append(_checkout)
+del _checkout
 
 _LAZY: dict[str, str] = {
     # features and policies
