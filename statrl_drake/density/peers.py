@@ -14,6 +14,12 @@ bandwidths (in log space, so far queries keep finite weights; a test checks it a
 statsmodels' ``pdf``) because Table 11.1's criterion needs ``∫ p-hat(y|x)^2 dy``, which
 for this mixture is closed form.
 
+The scaled distances ``sum_k ((x_k - x_ik) / h_k)^2`` are computed from the differences,
+as statsmodels does, not as ``|u|^2 + |c|^2 - 2 u.c``: likelihood cross-validation puts the
+bandwidth of a discrete or near-constant input at statsmodels' floor of ``1e-10``, where
+``u = x / h`` is about ``1e10`` and the expanded form's rounding error (``~1e4``) swamps
+the distance between tied values (0), so the weights would be wrong.
+
 Cost of ``cv_ml``: each likelihood evaluation is ``O(n^2 (d_x + d_y))`` and Nelder-Mead
 takes hundreds of them per bandwidth vector, so it grows quickly with ``n`` and the
 dimension (measured timings are in :mod:`statrl_drake.experiments.table11_1`'s docstring).
@@ -25,20 +31,21 @@ import time
 import warnings
 
 import numpy as np
+from scipy.special import logsumexp
 
 from statrl_drake.density.base import DensityMixin
 from statrl_drake.density.lscde import (
     _check_fitted,
     check_x,
     check_xy,
-    log_mixture_density,
     log_mixture_weights,
-    mixture_criterion,
     sample_categorical,
     standardiser,
 )
 
 __all__ = ["StatsmodelsConditionalKDE"]
+
+_LOG_2PI = np.log(2.0 * np.pi)
 
 
 class StatsmodelsConditionalKDE(DensityMixin):
@@ -108,23 +115,28 @@ class StatsmodelsConditionalKDE(DensityMixin):
     def _log_weights(self, X) -> np.ndarray:
         _check_fitted(self, "x_train_")
         X = check_x(X, self.x_train_.shape[1])
-        u = (X - self.x_mean_) / self.x_scale_ / self.bw_x_
-        c = self.x_train_ / self.bw_x_
-        d2 = (u**2).sum(1)[:, None] + (c**2).sum(1)[None, :] - 2.0 * u @ c.T
-        return log_mixture_weights(-0.5 * np.maximum(d2, 0.0), np.zeros(len(c)))
+        xs = (X - self.x_mean_) / self.x_scale_
+        d2 = scaled_sq_dist(xs, self.x_train_, self.bw_x_, relative=True)
+        return log_mixture_weights(-0.5 * d2, np.zeros(len(self.x_train_)))
 
     def _scaled_y(self, Y, n: int) -> np.ndarray:
         Y = check_x(Y, self.y_train_.shape[1], name="Y")
         if Y.shape[0] != n:
             raise ValueError(f"Y has {Y.shape[0]} rows, expected {n} to match X")
-        return (Y - self.y_mean_) / self.y_scale_ / self.bw_y_
+        return (Y - self.y_mean_) / self.y_scale_
+
+    def _log_kernel_y(self, ys: np.ndarray) -> np.ndarray:
+        """``log N(ys_i; y_l, diag(h_y^2))`` in standardised units, ``(n, n_train)``."""
+        d2 = scaled_sq_dist(ys, self.y_train_, self.bw_y_)
+        dy = self.y_train_.shape[1]
+        return -0.5 * d2 - (0.5 * dy * _LOG_2PI + np.sum(np.log(self.bw_y_)))
 
     def log_density(self, X, Y) -> np.ndarray:
         """``log p-hat(y_i | x_i)`` in the original units of ``Y``, shape ``(n,)``."""
         log_w = self._log_weights(X)
-        v = self._scaled_y(Y, log_w.shape[0])
-        jac = np.sum(np.log(self.bw_y_)) + np.sum(np.log(self.y_scale_))
-        return log_mixture_density(log_w, self.y_train_ / self.bw_y_, v, 1.0) - jac
+        ys = self._scaled_y(Y, log_w.shape[0])
+        log_p = logsumexp(log_w + self._log_kernel_y(ys), axis=1)
+        return log_p - np.sum(np.log(self.y_scale_))
 
     def score_samples(self, X, Y) -> np.ndarray:
         """Alias of :meth:`log_density`."""
@@ -134,12 +146,19 @@ class StatsmodelsConditionalKDE(DensityMixin):
         """Table 11.1's held-out error ``1/2 mean ∫p-hat^2 dy - mean p-hat(y_i|x_i)``.
 
         Closed form, original units, lower is better (see :meth:`LSCDE.cde_error`; what
-        :meth:`score` used to return).
+        :meth:`score` used to return). For the Gaussian mixture,
+        ``∫ p-hat(y|x)^2 dy = w^T G w`` with ``G_ll' = N(y_l; y_l', diag(2 h_y^2))``.
         """
         log_w = self._log_weights(X)
-        v = self._scaled_y(Y, log_w.shape[0])
-        crit = mixture_criterion(log_w, self.y_train_ / self.bw_y_, v, 1.0)
-        return float(crit / np.prod(self.bw_y_) / np.prod(self.y_scale_))
+        ys = self._scaled_y(Y, log_w.shape[0])
+        # G is evaluated at bandwidth sqrt(2) h_y: distances at h_y, halved
+        d2 = scaled_sq_dist(self.y_train_, self.y_train_, self.bw_y_)
+        dy = self.y_train_.shape[1]
+        log_g = -0.25 * d2 - (0.5 * dy * np.log(4.0 * np.pi) + np.sum(np.log(self.bw_y_)))
+        w = np.exp(log_w)
+        sq_int = np.einsum("il,il->i", w @ np.exp(log_g), w)
+        dens = np.exp(logsumexp(log_w + self._log_kernel_y(ys), axis=1))
+        return float((0.5 * sq_int.mean() - dens.mean()) / np.prod(self.y_scale_))
 
     def sample(self, X, rng=None) -> np.ndarray:
         """Draw a training sample by its weight, then ``y = y_i + h_y eps``; ``(n, d_y)``."""
@@ -148,3 +167,32 @@ class StatsmodelsConditionalKDE(DensityMixin):
         y = self.y_train_[sample_categorical(log_w, rng)]
         ys = y + self.bw_y_ * rng.standard_normal(y.shape)
         return self.y_mean_ + self.y_scale_ * ys
+
+
+def scaled_sq_dist(A, B, scale, relative: bool = False, max_elements: int = 2**22) -> np.ndarray:
+    """``sum_k ((a_ik - b_jk) / scale_k)^2`` from the differences, shape ``(n, m)``.
+
+    Exact where the expanded ``|a/s|^2 + |b/s|^2 - 2 (a/s).(b/s)`` is not: with a tiny
+    ``scale_k`` both squared norms are huge and their rounding error swamps the distance
+    between equal or close coordinates. Rows of ``A`` are taken in blocks so that the
+    ``(rows, m, d)`` difference tensor holds at most about ``max_elements`` numbers.
+
+    With ``relative=True`` each coordinate's term has its minimum over ``B`` subtracted
+    (per row of ``A``) before the sum: the result differs from the distances by a constant
+    per row, which cancels in row-normalised kernel weights, and a coordinate on which all
+    of ``B`` agree (a constant input) contributes exactly 0 instead of a term so large
+    (``1e30`` for a query off a column scaled by ``1e-15``) that it absorbs the others.
+    """
+    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+    scale = np.asarray(scale, dtype=float)
+    n, m, d = A.shape[0], B.shape[0], A.shape[1]
+    out = np.empty((n, m))
+    rows = max(1, max_elements // max(1, m * d))
+    for start in range(0, n, rows):
+        diff = A[start : start + rows, None, :] - B[None, :, :]
+        diff /= scale
+        np.square(diff, out=diff)
+        if relative:
+            diff -= diff.min(axis=1, keepdims=True)
+        np.sum(diff, axis=2, out=out[start : start + rows])
+    return out
