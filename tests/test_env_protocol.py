@@ -8,6 +8,9 @@ import numpy as np
 import pytest
 
 from statrl_drake.drake import DrakeEnv, ModelDiagram, RolloutPool
+from statrl_drake.drake.arm import TwoJointArm
+from statrl_drake.drake.ball_balancing import BallBalancing
+from statrl_drake.drake.khepera import KheperaNavigation
 from statrl_drake.envs import chain_walk_ch5
 from statrl_drake.envs.classic import BookMountainCar, BookPendulum
 from statrl_drake.envs.continuous_chain import ContinuousChainWalk
@@ -19,7 +22,8 @@ from statrl_drake.policies import GaussianPrior
 from statrl_drake.sumie.env import BrushEnv
 
 ENVS = [TabularMDP, BookPendulum, BookMountainCar, ContinuousChainWalk, LinearQuadraticTask,
-        LinearToyTask, ModelEnv, DrakeEnv, ModelDiagram, RolloutPool, BrushEnv]  # fmt: skip
+        LinearToyTask, ModelEnv, DrakeEnv, ModelDiagram, RolloutPool, BrushEnv, TwoJointArm,
+        BallBalancing, KheperaNavigation]  # fmt: skip
 
 
 @pytest.mark.parametrize("cls", ENVS, ids=lambda c: c.__name__)
@@ -50,3 +54,50 @@ def test_start_states_and_per_episode_parameters_on_a_tabular_task():
     episodes = mdp.rollout(IndexPolicy(), 4, 3, np.random.default_rng(1), param_sampler=prior)
     assert episodes.policy_params.shape == (4, 1)
     assert np.all(episodes.actions == 0)
+
+
+class _ParamIndexPolicy:
+    """Acts with its parameter: action ``round(theta_0) mod n_actions`` everywhere."""
+
+    discrete = True
+
+    def __init__(self, n_actions):
+        self.n_actions, self.params = n_actions, np.zeros(1)
+
+    def sample(self, states, rng):
+        return np.full(len(states), int(round(self.params[0])) % self.n_actions)
+
+    def sample_with_params(self, states, params):
+        return np.round(params[:, 0]).astype(int) % self.n_actions
+
+
+@pytest.mark.parametrize("task", [TwoJointArm, KheperaNavigation], ids=lambda c: c.__name__)
+def test_robot_tasks_draw_per_episode_parameters(task):
+    env = task()
+
+    class Fixed:  # every episode's parameter is 3
+        def sample(self, n, rng):
+            return np.full((n, 1), 3.0)
+
+    episodes = env.rollout(
+        _ParamIndexPolicy(4), 3, 4, np.random.default_rng(0), param_sampler=Fixed()
+    )
+    assert episodes.policy_params.shape == (3, 1)
+    assert np.all(episodes.actions == 3)
+
+
+def test_robot_tasks_name_what_initial_states_cannot_be():
+    with pytest.raises(ValueError, match="sensor reading"):
+        KheperaNavigation().rollout(
+            _ParamIndexPolicy(4), 1, 2, np.random.default_rng(0), initial_states=np.zeros((1, 8))
+        )
+    with pytest.raises(ValueError, match="plant state"):
+        BallBalancing().rollout(
+            None, 1, 2, np.random.default_rng(0), initial_states=np.zeros((1, 4))
+        )
+    arm = TwoJointArm()
+    start = arm.states_deg[5]
+    episodes = arm.rollout(
+        _ParamIndexPolicy(4), 2, 3, np.random.default_rng(0), initial_states=start
+    )
+    np.testing.assert_array_equal(episodes.states[:, 0], [start, start])

@@ -53,6 +53,7 @@ from statrl_drake.drake.plant import check_inertias, populate_plant
 from statrl_drake.drake.registry import Replay, RobotTask, register_task
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.features.base import as_state_batch
+from statrl_drake.rollout import episode_params
 
 __all__ = ["ARM_ACTIONS", "TwoJointArm"]
 
@@ -327,9 +328,17 @@ class TwoJointArm(RobotTask):
         n_episodes: int,
         horizon: int,
         rng: np.random.Generator,
+        *,
         initial_states: np.ndarray | None = None,
+        param_sampler=None,
     ) -> Episodes:
-        """``n_episodes`` of ``horizon`` moves, batched (states in degrees)."""
+        """``n_episodes`` of ``horizon`` moves, batched (states in degrees).
+
+        ``initial_states`` (joint angles in degrees, ``(2,)`` or ``(n_episodes, 2)``, each
+        snapped to its grid cell) replace the start distribution; ``param_sampler`` draws a
+        parameter vector per episode (before the moves), which the policy acts with through
+        ``sample_with_params``, recorded as ``policy_params``.
+        """
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy Generator")
         n, t_max = int(n_episodes), int(horizon)
@@ -341,13 +350,15 @@ class TwoJointArm(RobotTask):
         else:
             s0 = np.asarray(initial_states, dtype=float).reshape(-1, 2)
             idx[:, 0] = np.broadcast_to(self.state_index(s0), (n,))
+        thetas = episode_params(policy, param_sampler, n, rng)
         actions = np.empty((n, t_max), dtype=np.int64)
         for t in range(t_max):
-            a = policy.sample(self.states_deg[idx[:, t]], rng)
+            s = self.states_deg[idx[:, t]]
+            a = policy.sample(s, rng) if thetas is None else policy.sample_with_params(s, thetas)
             actions[:, t] = as_action_indices(a, n, 4, "policy.sample")
             idx[:, t + 1] = self.next_index[idx[:, t], actions[:, t]]
         rewards = self.rewards[idx[:, :-1], actions]
-        return Episodes(self.states_deg[idx], actions, rewards, n_actions=4)
+        return Episodes(self.states_deg[idx], actions, rewards, n_actions=4, policy_params=thetas)
 
     def greedy_paths(self, greedy: np.ndarray, max_steps: int = 200) -> np.ndarray:
         """Steps to a goal from every state under the table ``greedy (S,)``; -1 if never."""
@@ -406,7 +417,9 @@ class TwoJointArm(RobotTask):
             policy.params = np.asarray(params, dtype=float)
         horizon = self.horizon if horizon is None else int(horizon)
         start = self.states_deg[self.start][None, :]
-        episode = self.rollout(policy, 1, horizon, np.random.default_rng(seed), start)
+        episode = self.rollout(
+            policy, 1, horizon, np.random.default_rng(seed), initial_states=start
+        )
         return self.replay_of(episode.states[0])
 
     def replay_of(self, states_deg: np.ndarray, period: float = 0.1) -> Replay:

@@ -558,9 +558,32 @@ class BallBalancing(RobotTask):
         plant.SetPositionsAndVelocities(plant_context, x)
         return True
 
-    def rollout(self, policy, n_episodes: int, horizon: int | None, rng, param_sampler=None):
-        """``n_episodes`` episodes of ``policy`` (e.g. :func:`book_policy`) -> Episodes."""
-        return self.rollout_with_info(policy, n_episodes, horizon, rng, param_sampler)[0]
+    def rollout(
+        self,
+        policy,
+        n_episodes: int,
+        horizon: int | None,
+        rng,
+        *,
+        initial_states=None,
+        param_sampler=None,
+    ) -> Episodes:
+        """``n_episodes`` episodes of ``policy`` (e.g. :func:`book_policy`) -> Episodes.
+
+        ``initial_states`` is not supported (a :class:`ValueError` if given): an observation,
+        the ball's position and velocity on the tray, does not determine the plant's state
+        (the arm's joint angles, the ball's height and spin), so start states are drawn by
+        :meth:`sample_initial_state`. ``param_sampler`` as in :meth:`rollout_with_info`.
+        """
+        if initial_states is not None:
+            raise ValueError(
+                "BallBalancing does not start from given observations (the ball's position "
+                "and velocity on the tray do not determine the plant state); its episodes "
+                "start from sample_initial_state"
+            )
+        return self.rollout_with_info(
+            policy, n_episodes, horizon, rng, param_sampler=param_sampler
+        )[0]
 
     def rollout_with_info(
         self,
@@ -568,6 +591,7 @@ class BallBalancing(RobotTask):
         n_episodes: int,
         horizon: int | None,
         rng,
+        *,
         param_sampler=None,
         trace: bool = False,
     ) -> tuple[Episodes, list[BallRollout]]:
@@ -719,7 +743,9 @@ class BallBalancing(RobotTask):
         ``np.random.default_rng(seed)``)."""
         sampler = None if params is None else FunctionSampler(lambda rng: np.asarray(params))
         rng = np.random.default_rng(seed)
-        _, infos = self.rollout_with_info(policy, 1, horizon, rng, sampler, trace=True)
+        _, infos = self.rollout_with_info(
+            policy, 1, horizon, rng, param_sampler=sampler, trace=True
+        )
         info = infos[0]
         return Replay(info.times, info.plant_states, self.scenario, self.trace_period)
 

@@ -59,6 +59,7 @@ built once and its context reused. ``make_gym_env("khepera")``
 episode.
 """
 
+import copy
 import math
 import os
 from dataclasses import dataclass
@@ -72,6 +73,7 @@ from statrl_drake.data import Episodes, as_action_indices
 from statrl_drake.drake.plant import add_plant
 from statrl_drake.drake.registry import RobotTask, register_task
 from statrl_drake.drake.scenario import InfraredSpec, Scenario, ScenarioError, load_scenario
+from statrl_drake.rollout import draw_one
 
 __all__ = ["ACTION_NAMES", "KheperaNavigation", "KheperaStep", "sensor_reading"]
 
@@ -349,25 +351,60 @@ class KheperaNavigation(RobotTask):
             "collided": np.array(hits, dtype=bool),
         }
 
-    def rollout(self, policy, n_episodes: int, horizon: int | None, rng) -> Episodes:
+    def rollout(
+        self,
+        policy,
+        n_episodes: int,
+        horizon: int | None,
+        rng,
+        *,
+        initial_states=None,
+        param_sampler=None,
+    ) -> Episodes:
         """``n_episodes`` episodes of ``horizon`` moves from random free poses -> Episodes.
 
         Episode ``k`` draws from its own child generator (``rng.spawn``), so its samples do
-        not depend on how many episodes are collected. A policy with ``log_prob`` gets its
-        log-probabilities recorded as ``logp_behavior``.
+        not depend on how many episodes are collected: its start pose, then (with
+        ``param_sampler``) the policy's parameter vector for the episode, recorded as
+        ``policy_params``, then its moves. A policy with ``log_prob`` gets its
+        log-probabilities recorded as ``logp_behavior`` (not with ``param_sampler``).
+
+        ``initial_states`` is not supported (a :class:`ValueError` if given): an observation
+        is a noisy sensor reading, which does not determine a pose; :meth:`run` takes a
+        start pose.
         """
+        if initial_states is not None:
+            raise ValueError(
+                "KheperaNavigation does not start from given observations (a sensor reading "
+                "does not determine a pose); run(policy, horizon, rng, start=pose) starts "
+                "from a pose"
+            )
         horizon = self.horizon if horizon is None else int(horizon)
         if int(n_episodes) < 1 or horizon < 1:
             raise ValueError(f"need n_episodes >= 1 and horizon >= 1, got {n_episodes}, {horizon}")
-        runs = [self.run(policy, horizon, child) for child in rng.spawn(int(n_episodes))]
+        runs, thetas = [], []
+        for child in rng.spawn(int(n_episodes)):
+            acting = policy
+            if param_sampler is not None:
+                acting = copy.deepcopy(policy)
+                acting.params = draw_one(param_sampler, child)
+                thetas.append(acting.params)
+            runs.append(self.run(acting, horizon, child))
         states = np.stack([r["states"] for r in runs])
         actions = np.stack([r["actions"] for r in runs])
         rewards = np.stack([r["rewards"] for r in runs])
         logp = None
-        if hasattr(policy, "log_prob"):
+        if hasattr(policy, "log_prob") and param_sampler is None:
             flat = states[:, :-1].reshape(-1, self.state_dim)
             logp = np.asarray(policy.log_prob(flat, actions.reshape(-1))).reshape(actions.shape)
-        return Episodes(states, actions, rewards, logp_behavior=logp, n_actions=self.n_actions)
+        return Episodes(
+            states,
+            actions,
+            rewards,
+            logp_behavior=logp,
+            n_actions=self.n_actions,
+            policy_params=np.array(thetas) if thetas else None,
+        )
 
     def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``(n, 8)`` sensor readings at ``n`` random free poses (each pose, then its
