@@ -77,6 +77,7 @@ CLASSES: dict[str, str] = {
     "EpsNeighbourKDE": "statrl_drake.density.kde",
     "GaussianProcessModel": "statrl_drake.density.gp",
     "LSCDE": "statrl_drake.density.lscde",
+    "BootstrapEnsemble": "statrl_drake.density.ensemble",
     "FixedProjection": "statrl_drake.reduction.composite",
     "ReducedDensity": "statrl_drake.reduction.composite",
     "SCEReducer": "statrl_drake.reduction.reducers",

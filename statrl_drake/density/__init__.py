@@ -10,8 +10,16 @@ model is an estimator with ``X = (s, a)`` and ``Y = s'``.
 """
 
 from statrl_drake.density.base import ParamsMixin, clone
+from statrl_drake.density.ensemble import BootstrapEnsemble
 from statrl_drake.density.gp import GaussianProcessModel
 from statrl_drake.density.kde import EpsNeighbourKDE
 from statrl_drake.density.lscde import LSCDE
 
-__all__ = ["LSCDE", "EpsNeighbourKDE", "GaussianProcessModel", "ParamsMixin", "clone"]
+__all__ = [
+    "LSCDE",
+    "BootstrapEnsemble",
+    "EpsNeighbourKDE",
+    "GaussianProcessModel",
+    "ParamsMixin",
+    "clone",
+]
