@@ -5,9 +5,9 @@
 - :mod:`statrl_drake.experiments._ch11_methods`: the methods {SCE, SMI, no reduction} x
   {LSCDE, eps-KDE} and the outside references, one run on a split (the units of the error
   and how the dimension is chosen are described there);
-- :mod:`statrl_drake.experiments._ch11_ttest`: the book's bold face, a paired t-test;
 - :mod:`statrl_drake.experiments._ch11_report`: the summary over runs, the book's values,
-  the markdown and PNG tables.
+  the markdown and PNG tables;
+- :func:`statrl_drake.experiments.stats.mark_best`: the book's bold face, a paired t-test.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from statrl_drake.experiments._ch11_report import (
     plot_tables,
     summarize_runs,
 )
-from statrl_drake.experiments._ch11_ttest import mark_best
+from statrl_drake.experiments.stats import mark_best
 
 __all__ = [
     "ALL_METHODS",

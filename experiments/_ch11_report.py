@@ -2,7 +2,7 @@
 
 :func:`summarize_runs` turns the runs of
 :func:`statrl_drake.experiments._ch11_methods.evaluate_split` into means, standard errors,
-failures and the marks of :func:`statrl_drake.experiments._ch11_ttest.mark_best`, with the
+failures and the marks of :func:`statrl_drake.experiments.stats.mark_best`, with the
 book's printed values (:data:`BOOK_TABLE_11_1`, :data:`BOOK_TABLE_11_2`) and its claims
 checked on ours; :func:`markdown_tables` and :func:`plot_tables` render them.
 """
@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from statrl_drake.experiments._ch11_methods import ALL_METHODS, REDUCED_METHODS
-from statrl_drake.experiments._ch11_ttest import mark_best
+from statrl_drake.experiments.stats import mark_best, mean_se
 
 METHOD_LABELS = {
     "sce_lscde": "SCE / LSCDE",
@@ -85,9 +85,8 @@ SUMMARY_KEYS = ("error", "error_unit_range", "loglik", "loglik_unit_range", "dim
 
 def _stats(values) -> dict:
     """Mean, standard error (0 for one run) and median over runs."""
-    v = np.asarray(values, dtype=float)
-    se = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0
-    return {"mean": float(v.mean()), "se": se, "median": float(np.median(v)), "n": int(v.size)}
+    mean, se = mean_se(values)
+    return {"mean": mean, "se": se, "median": float(np.median(values)), "n": len(values)}
 
 
 def _succeeded(cell) -> bool:

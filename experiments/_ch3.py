@@ -34,6 +34,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 from statrl_drake.envs.gridworld import two_room_grid
 from statrl_drake.features import GaussianKernel, StateActionCopy
@@ -145,8 +146,6 @@ def grid_trial(config: GridConfig, seed: int, progress=None) -> dict:
 
 
 def grid_summary(config: GridConfig, trials: list[dict]) -> dict:
-    from statrl_drake.experiments import _claims
-
     per = {m: [t["methods"][m] for t in trials] for m in config.methods}
     mse = {m: float(np.mean([c["mse"] for c in cells])) for m, cells in per.items()}
     out = {
@@ -155,9 +154,7 @@ def grid_summary(config: GridConfig, trials: list[dict]) -> dict:
         "mse": mse,
         "mse_median": {m: float(np.median([c["mse"] for c in v])) for m, v in per.items()},
         "mse_se": {
-            m: float(np.std([c["mse"] for c in v], ddof=1) / np.sqrt(len(v)))
-            if len(v) > 1
-            else None
+            m: stats.mean_se([c["mse"] for c in v])[1] if len(v) > 1 else None
             for m, v in per.items()
         },
         "optimal_fraction": {
@@ -171,7 +168,7 @@ def grid_summary(config: GridConfig, trials: list[dict]) -> dict:
     if "ggk" in per and "ogk" in per:
         frac = {m: [c["optimal_fraction"] for c in v] for m, v in per.items()}
         out["claims"] = [
-            _claims.paired(
+            stats.paired(
                 frac["ggk"],
                 frac[m],
                 f"GGK's greedy policy is optimal in more states than {m}",
@@ -182,15 +179,6 @@ def grid_summary(config: GridConfig, trials: list[dict]) -> dict:
             if m != "ggk"
         ]
     return out
-
-
-def pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def grid_image(mdp, values: np.ndarray) -> np.ndarray:
@@ -227,10 +215,7 @@ def show_grid(ax, mdp, values, title, log=False, floor=1e-3, cmap="viridis"):
 
 
 def save(fig, path: pathlib.Path) -> list:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    pyplot().close(fig)
-    return [path]
+    return [stats.save_figure(fig, path, dpi=110)]
 
 
 # ------------------------------------------------------------------ the robot arm (§3.3.1)

@@ -49,8 +49,8 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import _claims
-from statrl_drake.experiments._curves import mean_se
+from statrl_drake.experiments import stats
+from statrl_drake.experiments.stats import mean_se, save_figure
 
 from statrl_drake.value import NU_GRID, IllConditionedWarning
 
@@ -134,7 +134,7 @@ def _per_nu(config, trials, n, key):
 
 def summarize_illustration(config: IllustrationConfig, trials: list[dict]) -> dict:
     """``G`` / ``G_iwcv`` keyed by N then nu; ``G_methods`` keyed by N then NIW/PIW/AIW+IWCV."""
-    from scipy import stats
+    from scipy import stats as scipy_stats
 
     nus = [_nu_key(v) for v in config.nus]
     out: dict = {"n_episodes": list(config.n_episodes), "nus": nus}
@@ -150,12 +150,10 @@ def summarize_illustration(config: IllustrationConfig, trials: list[dict]) -> di
         out["G_iwcv_se"][str(n)] = dict(zip(nus, cv_se.tolist(), strict=True))
         per = _method_values(config, trials, n)
         out["G_methods"][str(n)] = {m: float(np.mean(v)) for m, v in per.items()}
-        out["G_methods_se"][str(n)] = {
-            m: float(mean_se(np.array(v)[:, None])[1][0]) for m, v in per.items()
-        }
+        out["G_methods_se"][str(n)] = {m: mean_se(v)[1] for m, v in per.items()}
         out["nu_iwcv"][str(n)] = float(np.mean([t[str(n)]["nu_iwcv"] for t in trials]))
         if len(nus) > 2:
-            rho, p = stats.spearmanr(g, cv)
+            rho, p = scipy_stats.spearmanr(g, cv)
             out["iwcv_trend"][str(n)] = {"spearman_rho": float(rho), "p_value": float(p)}
     return out
 
@@ -184,7 +182,7 @@ def lower_g(config, trials, n, nu_hi, nu_lo, claim) -> dict | None:
     hi, lo = g_at(config, trials, n, nu_hi), g_at(config, trials, n, nu_lo)
     if hi is None or lo is None:
         return None
-    return _claims.paired(hi, lo, claim, f"G(nu={nu_hi})", f"G(nu={nu_lo})")
+    return stats.paired(hi, lo, claim, f"G(nu={nu_hi})", f"G(nu={nu_lo})")
 
 
 def trend_claim(summary: dict, n) -> dict | None:
@@ -195,14 +193,14 @@ def trend_claim(summary: dict, n) -> dict | None:
     one_sided = p / 2 if rho > 0 else 1 - p / 2
     verdict = (
         "supported"
-        if one_sided < _claims.ALPHA
-        else ("contradicted" if rho < 0 and p / 2 < _claims.ALPHA else "not significant")
+        if one_sided < stats.ALPHA
+        else ("contradicted" if rho < 0 and p / 2 < stats.ALPHA else "not significant")
     )
     return {
         "claim": f"N={n}: mean IWCV follows mean G over nu (Spearman rho > 0)",
         "spearman_rho": rho,
         "p_value": one_sided,
-        "alpha": _claims.ALPHA,
+        "alpha": stats.ALPHA,
         "verdict": verdict,
     }
 
@@ -303,7 +301,7 @@ def curve_claims(methods, trials, label: str, improving: bool = True) -> list[di
     for other in ("nu0", "nu1"):
         if other in methods:
             claims.append(
-                _claims.paired(
+                stats.paired(
                     final["srpi"],
                     final[other],
                     f"{label}: SRPI's final return above {LABELS[other]}'s",
@@ -312,7 +310,7 @@ def curve_claims(methods, trials, label: str, improving: bool = True) -> list[di
                 )
             )
             claims.append(
-                _claims.paired(
+                stats.paired(
                     area["srpi"],
                     area[other],
                     f"{label}: SRPI's mean return over the rounds above "
@@ -326,7 +324,7 @@ def curve_claims(methods, trials, label: str, improving: bool = True) -> list[di
             curves = [t[m]["returns"] for t in trials]
             mid = len(curves[0]) // 2
             claims.append(
-                _claims.paired(
+                stats.paired(
                     [c[-1] for c in curves],
                     [c[mid] for c in curves],
                     f"{label}: {LABELS[m]} improves after the middle round",
@@ -573,15 +571,6 @@ def record_trial(config: DrakeSRPIConfig, trial: dict, path) -> list:
 
 
 # ---------------------------------------------------------------- figures
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_returns(ax, summary_part: dict, methods, title: str, ylabel: str) -> None:
     x = np.array(summary_part["total_episodes"])
     for m in methods:
@@ -620,7 +609,4 @@ def plot_nu(ax, summary_part: dict, title: str) -> None:
 
 
 def save(fig, path: pathlib.Path) -> list:
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    _pyplot().close(fig)
-    return [path]
+    return [save_figure(fig, path)]

@@ -33,8 +33,8 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import _claims
-from statrl_drake.experiments._curves import mean_se
+from statrl_drake.experiments import stats
+from statrl_drake.experiments.stats import mean_se, pyplot
 
 from statrl_drake.value import IllConditionedWarning
 
@@ -131,7 +131,7 @@ def design_trial(config: DesignConfig, seed: int) -> dict:
 def summarize_design(config: DesignConfig, trials: list[dict]) -> dict:
     """``G``/``J`` (and ``_sd``) per evaluation policy and candidate; ``G_quantiles`` per
     policy and method; ``G_methods`` means; ``k_AL`` histogram; trend and AL-vs-PL claims."""
-    from scipy import stats
+    from scipy import stats as scipy_stats
 
     out: dict = {"policies": list(config.policies), "epsilons": list(config.epsilons)}
     for key in ("G", "G_sd", "J", "J_sd", "G_quantiles", "G_methods", "k_AL_counts"):
@@ -155,19 +155,19 @@ def summarize_design(config: DesignConfig, trials: list[dict]) -> dict:
         counts = np.bincount([p["k_AL"] for p in per], minlength=len(config.epsilons) + 1)
         out["k_AL_counts"][letters] = counts[1:].tolist()
         if len(config.epsilons) > 2:
-            rho, p = stats.spearmanr(g.mean(0), j.mean(0))
+            rho, p = scipy_stats.spearmanr(g.mean(0), j.mean(0))
             one_sided = p / 2 if rho > 0 else 1 - p / 2
             claims.append(
                 {
                     "claim": f"{letters}: mean J follows mean G over k (Spearman rho > 0)",
                     "spearman_rho": float(rho),
                     "p_value": float(one_sided),
-                    "alpha": _claims.ALPHA,
-                    "verdict": "supported" if one_sided < _claims.ALPHA else "not significant",
+                    "alpha": stats.ALPHA,
+                    "verdict": "supported" if one_sided < stats.ALPHA else "not significant",
                 }
             )
         claims.append(
-            _claims.paired(
+            stats.paired(
                 values["PL"], values["AL"], f"{letters}: AL's G below PL's", "G_PL", "G_AL"
             )
         )
@@ -296,7 +296,7 @@ def summarize_pi(config, trials: list[dict]) -> dict:
         if {"AL", "PL"} <= set(config.methods):
             al = [t[strategy]["AL"]["returns"][-1] for t in trials]
             pl = [t[strategy]["PL"]["returns"][-1] for t in trials]
-            claim = _claims.paired(
+            claim = stats.paired(
                 al, pl, f"{strategy} N: AL's performance after the last round above PL's",
                 "AL", "PL", alpha=ALPHA,
             )  # fmt: skip
@@ -306,7 +306,7 @@ def summarize_pi(config, trials: list[dict]) -> dict:
         dec = [t["decreasing"][m]["returns"][-1] for t in trials]
         fix = [t["fixed"][m]["returns"][-1] for t in trials]
         out["claims"].append(
-            _claims.paired(
+            stats.paired(
                 dec,
                 fix,
                 f"{m}: decreasing N above fixed N after the last round",
@@ -319,18 +319,9 @@ def summarize_pi(config, trials: list[dict]) -> dict:
 
 
 # ---------------------------------------------------------------- figures
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_pi(summary: dict, title: str, ylabel: str, path) -> list:
     """The book's layout: AL solid, PL dotted, both strategies on one axis."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     colors = {"decreasing": "C0", "fixed": "C3"}
     for strategy in summary["strategies"]:

@@ -26,6 +26,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 from statrl_drake.experiments._curves import plot_curves, summarize_curves
 
 
@@ -248,13 +249,11 @@ def iterations(config) -> list[int]:
 
 def summarize(config, trials: list[dict], claims=()) -> dict:
     """Curves per method, and ``claims``: ``(a, b, text)`` triples "a beats b", each
-    tested on the final returns paired by run (:func:`statrl_drake.experiments._claims.paired`)."""
-    from statrl_drake.experiments import _claims
-
+    tested on the final returns paired by run (:func:`statrl_drake.experiments.stats.paired`)."""
     curves = {m: [t[m] for t in trials] for m in config.methods}
     out = summarize_curves(config.methods, curves, iterations(config))
     out["claims"] = [
-        _claims.paired([t[a][-1] for t in trials], [t[b][-1] for t in trials], text, a, b)
+        stats.paired([t[a][-1] for t in trials], [t[b][-1] for t in trials], text, a, b)
         for a, b, text in claims
         if a in config.methods and b in config.methods
     ]
@@ -315,21 +314,14 @@ def schedule_summary(config: ScheduleConfig, trials: list[dict], book_reading: s
     out["book_best_schedule"] = schedule_label(config.budget, config.budget)
     out["book_reading"] = book_reading
     if out["book_best_schedule"] in labels:
-        from statrl_drake.experiments import _claims
-
         finals = {label: [t[label][-1] for t in trials] for label in labels}
-        out["claims"] = [_claims.best(finals, out["book_best_schedule"], book_reading)]
+        out["claims"] = [stats.best(finals, out["book_best_schedule"], book_reading)]
     return out
 
 
 def schedule_plot(summary: dict, title: str, path: pathlib.Path) -> list:
     """Each schedule's test return against the real trajectories used so far."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.2, 4.0))
+    fig, ax = stats.pyplot().subplots(figsize=(6.2, 4.0))
     for label in summary["schedules"]:
         ax.errorbar(
             summary["trajectories"][label],
@@ -345,10 +337,7 @@ def schedule_plot(summary: dict, title: str, path: pathlib.Path) -> list:
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, title="k x (20 / k)", title_fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    return [stats.save_figure(fig, path)]
 
 
 # ------------------------------------------------------- figures 10.2 and 10.3
@@ -396,25 +385,17 @@ def density_trial(variant: str, config, seed: int) -> dict:
 
 def density_summary(trials: list[dict]) -> dict:
     names = list(trials[0]["loglik"])
-    values = {n: np.array([t["loglik"][n] for t in trials]) for n in names}
+    values = {n: stats.mean_se([t["loglik"][n] for t in trials]) for n in names}
     return {
-        "heldout_loglik_mean": {n: float(v.mean()) for n, v in values.items()},
-        "heldout_loglik_se": {
-            n: float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0
-            for n, v in values.items()
-        },
+        "heldout_loglik_mean": {n: mean for n, (mean, _) in values.items()},
+        "heldout_loglik_se": {n: se for n, (_, se) in values.items()},
     }
 
 
 def density_plot(trials: list[dict], action: float, title: str, path: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     first = trials[0]
     labels = {"true": "true transition", "lscde": "LSCDE", "gp": "GP"}
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharey=True)
+    fig, axes = stats.pyplot().subplots(1, 3, figsize=(12, 3.8), sharey=True)
     extent = [first["s_grid"][0], first["s_grid"][-1], first["y_grid"][0], first["y_grid"][-1]]
     for ax, name in zip(axes, ("true", "lscde", "gp"), strict=True):
         dens = np.array(first["density"][name]).T
@@ -423,7 +404,4 @@ def density_plot(trials: list[dict], action: float, title: str, path: pathlib.Pa
         ax.set_xlabel("s")
     axes[0].set_ylabel("s'")
     fig.suptitle(f"{title}: p(s' | s, a = {action:g}), trial 0")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [path]
+    return [stats.save_figure(fig, path, dpi=110)]

@@ -9,19 +9,12 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-
-
-def mean_se(curves) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and standard error over trials (axis 0) of ``(n_trials, n_points)`` curves;
-    the error is 0 for a single trial."""
-    c = np.asarray(curves, dtype=float)
-    n = c.shape[0]
-    se = c.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.zeros(c.shape[1])
-    return c.mean(axis=0), se
+from statrl_drake.experiments.stats import mean_se, pyplot, save_figure
 
 
 def summarize_curves(methods, curves_by_method: dict, iterations) -> dict:
-    """``curves_by_method[m]`` is ``(n_trials, n_points)``; returns the summary.json entries."""
+    """``curves_by_method[m]`` is ``(n_trials, n_points)``; returns the summary.json entries
+    (mean and standard error: :func:`statrl_drake.experiments.stats.mean_se`)."""
     out: dict = {
         "iterations": list(iterations),
         "methods": list(methods),
@@ -50,12 +43,7 @@ def plot_curves(
     figsize=(6.4, 4.2),
 ) -> list:
     """Mean and standard-error curves of every method in ``summary``; writes ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=figsize)
+    fig, ax = pyplot().subplots(figsize=figsize)
     x = np.array(summary["iterations"])
     for method in summary["methods"]:
         ax.errorbar(
@@ -73,7 +61,4 @@ def plot_curves(
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    return [save_figure(fig, path)]

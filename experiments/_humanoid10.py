@@ -34,7 +34,7 @@ import functools
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments._curves import mean_se
+from statrl_drake.experiments import stats
 
 from statrl_drake.policies import GaussianPrior
 
@@ -315,16 +315,14 @@ def run_trial(task: str, config, seed: int, progress=None) -> dict:
 
 # ------------------------------------------------------------------ summary
 def _mean_se(curves) -> tuple[list, list]:
-    mean, se = mean_se(curves)
+    mean, se = stats.mean_se(curves)
     return mean.tolist(), se.tolist()
 
 
 def summarize_methods(config, trials: list[dict], book: dict, claims=()) -> dict:
     """Curves per method; ``claims`` (``(a, b, text)``: "a ends above b") tested on the
     final real returns paired by run, and for every method whether its final real return
-    is above its start (:mod:`statrl_drake.experiments._claims`)."""
-    from statrl_drake.experiments import _claims
-
+    is above its start (:mod:`statrl_drake.experiments.stats`)."""
     out: dict = {"methods": list(config.methods), "n_trials": len(trials), "book": book}
     for m in config.methods:
         mean, se = _mean_se([t[m]["test_return"] for t in trials])
@@ -348,12 +346,12 @@ def summarize_methods(config, trials: list[dict], book: dict, claims=()) -> dict
     final = {m: [t[m]["test_return"][-1] for t in trials] for m in config.methods}
     start = {m: [t[m]["test_return"][0] for t in trials] for m in config.methods}
     out["claims"] = [
-        _claims.paired(final[a], final[b], text, a, b)
+        stats.paired(final[a], final[b], text, a, b)
         for a, b, text in claims
         if a in final and b in final
     ]
     out["improvement"] = {
-        m: _claims.paired(final[m], start[m], f"{METHOD_LABELS[m]} improves the real return",
+        m: stats.paired(final[m], start[m], f"{METHOD_LABELS[m]} improves the real return",
                           f"{m} final", f"{m} start")
         for m in config.methods
     }  # fmt: skip
@@ -363,12 +361,7 @@ def summarize_methods(config, trials: list[dict], book: dict, claims=()) -> dict
 def plot_methods(config, summary: dict, title: str, path: pathlib.Path) -> list:
     """M-PGPE curves against their updates (bottom axis), IW-PGPE against its updates
     (top axis), as the book's Figures 10.9 and 10.12."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    fig, ax = stats.pyplot().subplots(figsize=(6.4, 5.6))
     top = None
     schedule = f" ({config.iw_k} x {config.budget // config.iw_k})"
     colours = {"m_pgpe_lscde": "C0", "m_pgpe_gp": "C1", "iw_pgpe": "C2"}
@@ -411,10 +404,7 @@ def plot_methods(config, summary: dict, title: str, path: pathlib.Path) -> list:
     handles = [h for a in (ax, top) if a is not None for h in a.get_legend_handles_labels()[0]]
     labels = [lb for a in (ax, top) if a is not None for lb in a.get_legend_handles_labels()[1]]
     ax.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    return [stats.save_figure(fig, path)]
 
 
 # --------------------------------------------------------------- schedules
@@ -448,23 +438,16 @@ def summarize_schedules(config, trials: list[dict], book: dict) -> dict:
     out["best_schedule"] = best
     book_best = book.get("best_schedule")
     if book_best in out["schedules"]:
-        from statrl_drake.experiments import _claims
-
         finals = {
             f"{k}x{config.budget // k}": [t[str(k)]["test_return"][-1] for t in trials]
             for k in config.schedules
         }
-        out["claims"] = [_claims.best(finals, book_best, book["claim"])]
+        out["claims"] = [stats.best(finals, book_best, book["claim"])]
     return out
 
 
 def plot_schedules(config, summary: dict, title: str, path: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = stats.pyplot().subplots(figsize=(6.4, 4.2))
     for name in summary["schedules"]:
         s = summary[name]
         ax.errorbar(
@@ -483,10 +466,7 @@ def plot_schedules(config, summary: dict, title: str, path: pathlib.Path) -> lis
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, title="k x batches")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    return [stats.save_figure(fig, path)]
 
 
 def record_final(task: str, params: list, path: pathlib.Path) -> list:

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
+from statrl_drake.experiments.stats import save_figure
 
 from statrl_drake.features import GaussianKernel, StateActionCopy
 from statrl_drake.features.graph import (
@@ -271,20 +272,8 @@ def learn_policies(config: KheperaConfig, seed: int, n_kernels: int) -> dict:
 
 
 # ------------------------------------------------------------------ plotting helpers
-def pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def save(fig, path) -> list:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    pyplot().close(fig)
-    return [path]
+    return [save_figure(fig, path, dpi=110)]
 
 
 def draw_arena(ax, scenario) -> None:

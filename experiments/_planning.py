@@ -12,6 +12,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 PLANNERS = ("cem", "mppi")
 MODELS = ("lscde", "gp", "exact")
@@ -90,24 +91,16 @@ def plan_test(env, planner, model_env, n_episodes: int, horizon: int, gamma: flo
     }
 
 
-def mean_se(values) -> tuple[float, float]:
-    v = np.asarray(values, dtype=float)
-    se = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0
-    return float(v.mean()), se
-
-
 def summarize(rows: dict[str, list[dict]], claims) -> dict:
     """``rows[key]`` is the per-trial list of ``{"return", ...}`` of one method (key: the
     method, or ``variant/method``). The summary keys of the planning experiments, and the
     claims ``(a, b, text)`` tested with one-sided paired t-tests."""
-    from statrl_drake.experiments import _claims
-
     out: dict = {"methods": list(rows), "returns": {}, "final_mean": {}, "final_se": {},
                  "seconds_per_decision": {}, "model_return": {}}  # fmt: skip
     for key, trials in rows.items():
         r = [t["return"] for t in trials]
         out["returns"][key] = r
-        out["final_mean"][key], out["final_se"][key] = mean_se(r)
+        out["final_mean"][key], out["final_se"][key] = stats.mean_se(r)
         if all("seconds_per_decision" in t for t in trials):
             out["seconds_per_decision"][key] = float(
                 np.mean([t["seconds_per_decision"] for t in trials])
@@ -116,7 +109,7 @@ def summarize(rows: dict[str, list[dict]], claims) -> dict:
             out["model_return"][key] = float(np.mean([t["model_return"] for t in trials]))
     out["n_trials"] = len(next(iter(rows.values()))) if rows else 0
     out["claims"] = [
-        _claims.paired(out["returns"][a], out["returns"][b], text, a, b)
+        stats.paired(out["returns"][a], out["returns"][b], text, a, b)
         for a, b, text in claims
         if a in rows and b in rows
     ]
@@ -125,12 +118,8 @@ def summarize(rows: dict[str, list[dict]], claims) -> dict:
 
 def plot(summary: dict, groups: dict[str, list[str]], title: str, path: pathlib.Path) -> list:
     """Bars of the final mean real return (± s.e.) of every method, one panel per group."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups) + 1, 4.4), squeeze=False)
+    width = 4.2 * len(groups) + 1
+    fig, axes = stats.pyplot().subplots(1, len(groups), figsize=(width, 4.4), squeeze=False)
     for ax, (name, keys) in zip(axes[0], groups.items(), strict=True):
         keys = [k for k in keys if k in summary["final_mean"]]
         labels = [LABELS[k.split("/")[-1]] for k in keys]
@@ -145,7 +134,4 @@ def plot(summary: dict, groups: dict[str, list[str]], title: str, path: pathlib.
         ax.set_title(name, fontsize=10)
         ax.grid(alpha=0.3, axis="x")
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    return [stats.save_figure(fig, path)]

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
+from statrl_drake.experiments.stats import mean_se, pyplot, save_figure
 
 from statrl_drake.density import LSCDE
 from statrl_drake.reduction import ReducedDensity, SCEReducer, SIRReducer, subspace_error
@@ -189,9 +190,8 @@ def _true_sq_integral(dataset: str, x1: np.ndarray) -> float:
 
 
 def _mean_se(values) -> dict:
-    a = np.asarray(values, dtype=float)
-    se = float(a.std(ddof=1) / np.sqrt(a.size)) if a.size > 1 else 0.0
-    return {"mean": float(a.mean()), "se": se}
+    mean, se = mean_se(values)
+    return {"mean": mean, "se": se}
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
@@ -214,14 +214,10 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.colors import PowerNorm
 
     cols = list(config.datasets)
-    fig, axes = plt.subplots(len(cols), 3, figsize=(13.0, 3.8 * len(cols)), squeeze=False)
+    fig, axes = pyplot().subplots(len(cols), 3, figsize=(13.0, 3.8 * len(cols)), squeeze=False)
     for r, dataset in enumerate(cols):
         t0 = trials[0][dataset]
         g1, gy = _grid(config, dataset)
@@ -252,8 +248,4 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     fig.suptitle(
         f"Figure 11.1 (trial 0 shown; errors: mean held-out CDE error over {len(trials)} runs)"
     )
-    fig.tight_layout()
-    path = pathlib.Path(out_dir) / "fig11_1.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [path]
+    return [save_figure(fig, pathlib.Path(out_dir) / "fig11_1.png", dpi=110)]

@@ -28,7 +28,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments._curves import mean_se
+from statrl_drake.experiments.stats import mean_se
 
 from statrl_drake.density import LSCDE, EpsNeighbourKDE
 from statrl_drake.reduction import (

@@ -30,7 +30,7 @@ import pathlib
 import warnings
 
 import numpy as np
-from statrl_drake.experiments import _khepera
+from statrl_drake.experiments import _khepera, stats
 
 NAME = "fig3_12"
 REPRODUCES = "Figure 3.12: Khepera actions at the SOM nodes, GGK vs OGK (100 kernels)"
@@ -132,7 +132,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _khepera.pyplot()
+    plt = stats.pyplot()
     t = trials[0]
     xy = np.asarray(t["nodes"]) @ _khepera.PROJECTION.T
     fig, axes = plt.subplots(1, 3, figsize=(15, 5))

@@ -7,7 +7,7 @@ nodes, LSPI, and 5 tests of 150 greedy moves from the test arena's fixed start, 
 stopped at the first collision. ``summary["exploration"]`` maps each method to the mean
 over runs of the per-run test average, per kernel count in ``n_kernels``; ``claims`` tests
 the book's "GGK significantly above OGK" per kernel count and on the per-run mean over all
-counts (one-sided paired t-tests, :mod:`statrl_drake.experiments._claims`).
+counts (one-sided paired t-tests, :mod:`statrl_drake.experiments.stats`).
 
 Full scale (30 runs): ``statrl run fig3_13 --workers 1``, 54 min (1.1-2.6 min a run on one
 core of a 2-core machine shared with other jobs, load average 6-12).
@@ -37,7 +37,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _khepera
+from statrl_drake.experiments import _khepera, stats
 
 NAME = "fig3_13"
 REPRODUCES = "Figure 3.13: Khepera exploration vs number of kernels, GGK vs OGK (Drake)"
@@ -54,12 +54,10 @@ def _per_run(trials: list[dict], key: str, methods) -> dict:
 
 
 def _se(x: np.ndarray):
-    return (x.std(axis=0, ddof=1) / np.sqrt(len(x))).tolist() if len(x) > 1 else None
+    return stats.mean_se(x)[1].tolist() if len(x) > 1 else None
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
-    from statrl_drake.experiments import _claims
-
     methods = list(config.methods)
     expl = _per_run(trials, "exploration", methods)
     secs = _per_run(trials, "seconds", methods)
@@ -87,12 +85,12 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     if "ggk" in expl and "ogk" in expl:
         g, o = expl["ggk"], expl["ogk"]
         claims = [
-            _claims.paired(g[:, i], o[:, i], f"GGK explores more than OGK with {k} kernels",
+            stats.paired(g[:, i], o[:, i], f"GGK explores more than OGK with {k} kernels",
                            "ggk", "ogk")
             for i, k in enumerate(config.n_kernels)
         ]  # fmt: skip
         claims.append(
-            _claims.paired(g.mean(axis=1), o.mean(axis=1),
+            stats.paired(g.mean(axis=1), o.mean(axis=1),
                            "GGK explores more than OGK (mean over the kernel counts)", "ggk", "ogk")
         )  # fmt: skip
         out["claims"] = claims
@@ -100,7 +98,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _khepera.pyplot()
+    plt = stats.pyplot()
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
     k = summary["n_kernels"]
     for method, style in (("ggk", "o-"), ("ogk", "s--")):

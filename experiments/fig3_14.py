@@ -20,7 +20,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _khepera, fig3_13
+from statrl_drake.experiments import _khepera, fig3_13, stats
 
 NAME = "fig3_14"
 REPRODUCES = "Figure 3.14: Khepera computation time vs number of kernels, GGK vs OGK"
@@ -41,8 +41,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
         "n_runs": len(trials),
         "seconds": {m: v.mean(axis=0).tolist() for m, v in secs.items()},
         "seconds_se": {
-            m: (v.std(axis=0, ddof=1) / np.sqrt(len(v))).tolist() if len(v) > 1 else None
-            for m, v in secs.items()
+            m: stats.mean_se(v)[1].tolist() if len(v) > 1 else None for m, v in secs.items()
         },
         "n_iterations": {
             m: np.mean([t["n_iterations"][m] for t in trials], axis=0).tolist() for m in methods
@@ -57,7 +56,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _khepera.pyplot()
+    plt = stats.pyplot()
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
     k = summary["n_kernels"]
     for method, style in (("ggk", "o-"), ("ogk", "s--")):

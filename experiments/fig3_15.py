@@ -22,7 +22,7 @@ import dataclasses
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _khepera
+from statrl_drake.experiments import _khepera, stats
 
 NAME = "fig3_15"
 REPRODUCES = "Figures 3.15-3.17: Khepera map building and Meshcat recordings, GGK vs OGK"
@@ -87,7 +87,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _khepera.pyplot()
+    plt = stats.pyplot()
     test = _khepera.task(config.test_scenario)
     t = trials[0]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))

@@ -16,7 +16,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import _ch3
+from statrl_drake.experiments import _ch3, stats
 
 from statrl_drake.envs.gridworld import two_room_grid
 from statrl_drake.features import GaussianKernel
@@ -91,7 +91,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch3.pyplot()
+    plt = stats.pyplot()
     mdp = two_room_grid()
     t = trials[0]
     panels = (

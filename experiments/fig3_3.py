@@ -13,7 +13,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _ch3
+from statrl_drake.experiments import _ch3, stats
 
 from statrl_drake.envs.gridworld import two_room_grid
 
@@ -32,7 +32,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch3.pyplot()
+    plt = stats.pyplot()
     mdp = two_room_grid()
     v_star, _, _ = mdp.value_iteration()
     methods = list(config.methods)

@@ -14,7 +14,7 @@ import dataclasses
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _ch3
+from statrl_drake.experiments import _ch3, stats
 
 NAME = "fig3_6"
 REPRODUCES = "Figure 3.6: robot-arm value functions with 10 kernels, GGK vs OGK, paths from A"
@@ -54,7 +54,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch3.pyplot()
+    plt = stats.pyplot()
     arm = _ch3.arm_task()
     t = trials[0]
     methods = list(config.methods)

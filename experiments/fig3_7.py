@@ -15,7 +15,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _ch3
+from statrl_drake.experiments import _ch3, stats
 
 NAME = "fig3_7"
 REPRODUCES = "Figure 3.7: robot-arm success rate vs number of kernels, GGK vs OGK (Drake)"
@@ -28,8 +28,6 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
-    from statrl_drake.experiments import _claims
-
     rates = {m: np.array([t["success_rate"][m] for t in trials]) for m in config.methods}
     out = {
         "n_kernels": list(config.n_kernels),
@@ -37,8 +35,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
         "n_runs": len(trials),
         "success_rate": {m: r.mean(axis=0).tolist() for m, r in rates.items()},
         "success_rate_se": {
-            m: (r.std(axis=0, ddof=1) / np.sqrt(len(r))).tolist() if len(r) > 1 else None
-            for m, r in rates.items()
+            m: stats.mean_se(r)[1].tolist() if len(r) > 1 else None for m, r in rates.items()
         },
         "reaches_from_A": {
             m: np.mean([t["reaches_from_start"][m] for t in trials], axis=0).tolist()
@@ -51,7 +48,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     }
     if "ggk" in rates and "ogk" in rates:
         out["claims"] = [
-            _claims.paired(
+            stats.paired(
                 rates["ggk"][:, i], rates["ogk"][:, i],
                 f"GGK succeeds more often than OGK with {k} kernels", "ggk", "ogk",
             )
@@ -62,7 +59,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch3.pyplot()
+    plt = stats.pyplot()
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
     k = summary["n_kernels"]
     for method, style in (("ggk", "o-"), ("ogk", "s--")):

@@ -12,7 +12,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _ch3, fig3_6
+from statrl_drake.experiments import _ch3, fig3_6, stats
 
 NAME = "fig3_8_9"
 REPRODUCES = "Figures 3.8/3.9: Meshcat recordings of the arm from A under GGK and OGK policies"
@@ -39,7 +39,7 @@ def _poses(arm, deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
     from matplotlib.patches import Circle, Rectangle
 
-    plt = _ch3.pyplot()
+    plt = stats.pyplot()
     arm = _ch3.arm_task()
     t = trials[0]
     fig, axes = plt.subplots(1, 2, figsize=(10, 5))

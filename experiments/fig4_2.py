@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import pathlib
 
-from statrl_drake.experiments import _ch4
+from statrl_drake.experiments import _ch4, stats
 
 NAME = "fig4_2"
 REPRODUCES = "Figure 4.2: true G and 5-fold IWCV estimate vs flattening nu, chain walk, N=10/30/50"
@@ -42,7 +42,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch4._pyplot()
+    plt = stats.pyplot()
     ns = summary["n_episodes"]
     fig, axes = plt.subplots(len(ns), 2, figsize=(9.0, 2.9 * len(ns)), squeeze=False)
     nus = [float(v) for v in summary["nus"]]

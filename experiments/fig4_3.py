@@ -15,7 +15,7 @@ import dataclasses
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _ch4, _claims
+from statrl_drake.experiments import _ch4, stats
 
 NAME = "fig4_3"
 REPRODUCES = "Figure 4.3: true G of NIW, PIW and AIW+IWCV vs number of episodes, chain walk"
@@ -58,19 +58,19 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     for n in config.n_episodes:
         per = _ch4._method_values(config, trials, n)
         negated = {m: (-np.asarray(v)).tolist() for m, v in per.items()}
-        test = _claims.best(negated, "aiw_iwcv", f"N={n}: AIW+IWCV has the lowest G")
+        test = stats.best(negated, "aiw_iwcv", f"N={n}: AIW+IWCV has the lowest G")
         test["best_or_comparable"] = test["verdict"] != "contradicted"
         claims.append(test)
         if n <= 20 and "piw" in per and "niw" in per:
             claims.append(
-                _claims.paired(per["piw"], per["niw"], f"N={n}: PIW's G above NIW's", "piw", "niw")
+                stats.paired(per["piw"], per["niw"], f"N={n}: PIW's G above NIW's", "piw", "niw")
             )
     out["claims"] = claims
     return out
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch4._pyplot()
+    plt = stats.pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     ns = summary["n_episodes"]
     for m in _ch4.G_METHODS:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pathlib
 
-from statrl_drake.experiments import _ch4
+from statrl_drake.experiments import _ch4, stats
 
 NAME = "fig4_4"
 REPRODUCES = "Figure 4.4: SRPI vs nu=0 and nu=1, return vs total episodes, chain walk, N=5/10"
@@ -29,7 +29,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch4._pyplot()
+    plt = stats.pyplot()
     ns = summary["n_per_round"]
     fig, axes = plt.subplots(1, len(ns), figsize=(5.2 * len(ns), 3.9), squeeze=False)
     for ax, n in zip(axes[0], ns, strict=True):

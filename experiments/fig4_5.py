@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pathlib
 
-from statrl_drake.experiments import _ch4, fig4_4
+from statrl_drake.experiments import _ch4, fig4_4, stats
 
 NAME = "fig4_5"
 REPRODUCES = "Figure 4.5: flattening nu chosen by IWCV in SRPI per round, chain walk, N=5/10"
@@ -21,7 +21,7 @@ summarize = fig4_4.summarize
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch4._pyplot()
+    plt = stats.pyplot()
     ns = summary["n_per_round"]
     fig, axes = plt.subplots(1, len(ns), figsize=(5.2 * len(ns), 3.9), squeeze=False)
     for ax, n in zip(axes[0], ns, strict=True):

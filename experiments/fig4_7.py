@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import pathlib
 
-from statrl_drake.experiments import _ch4
+from statrl_drake.experiments import _ch4, stats
 
 NAME = "fig4_7"
 REPRODUCES = "Figure 4.7: SRPI vs nu=0 and nu=1 on the Drake swing-up pendulum; chosen nu; Meshcat"
@@ -38,7 +38,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
 
 
 def plot_task(config, trials, summary, out_dir, name: str, title: str) -> list:
-    plt = _ch4._pyplot()
+    plt = stats.pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10.4, 3.9))
     _ch4.plot_returns(
         axes[0],

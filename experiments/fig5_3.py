@@ -15,7 +15,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _ch5
+from statrl_drake.experiments import _ch5, stats
 
 NAME = "fig5_3"
 REPRODUCES = "Figure 5.3: G and J vs sampling-policy candidate k, chain walk, 3 evaluation policies"
@@ -32,7 +32,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch5._pyplot()
+    plt = stats.pyplot()
     k = np.arange(1, len(summary["epsilons"]) + 1)
     fig, axes = plt.subplots(1, 2, figsize=(10.4, 3.9))
     for ax, key, title in ((axes[0], "G", "true G"), (axes[1], "J", "estimate J")):

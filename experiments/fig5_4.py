@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pathlib
 
-from statrl_drake.experiments import _ch5
+from statrl_drake.experiments import _ch5, stats
 
 NAME = "fig5_4"
 REPRODUCES = "Figure 5.4: box plots of G for AL (argmin J), PL (k = 1) and OPT, chain walk"
@@ -28,14 +28,14 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = _ch5._pyplot()
+    plt = stats.pyplot()
     policies = summary["policies"]
     fig, axes = plt.subplots(1, len(policies), figsize=(3.6 * len(policies), 3.9), squeeze=False)
     for ax, letters in zip(axes[0], policies, strict=True):
-        stats = []
+        boxes = []
         for m in _ch5.G_METHODS:
             q = summary["G_quantiles"][letters][m]
-            stats.append(
+            boxes.append(
                 {
                     "label": m,
                     "whislo": q["5"],
@@ -46,13 +46,9 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
                     "fliers": [],
                 }  # fmt: skip
             )
-        ax.bxp(stats, showfliers=False)
+        ax.bxp(boxes, showfliers=False)
         ax.set_title(letters, fontsize=9)
         ax.set_ylabel("generalisation error G")
         ax.grid(alpha=0.3, axis="y")
     fig.suptitle(f"G of AL, PL and OPT ({len(trials)} trials; whiskers 5 % and 95 %)")
-    fig.tight_layout()
-    path = pathlib.Path(out_dir) / f"{NAME}.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    return [stats.save_figure(fig, pathlib.Path(out_dir) / f"{NAME}.png")]

@@ -102,8 +102,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import _claims
-from statrl_drake.experiments._ch11 import mark_best
+from statrl_drake.experiments import stats
 from statrl_drake.experiments.classic_lspi import features_for, make_env, task_spec
 
 NAME = "fig6_6"
@@ -295,12 +294,9 @@ def summarize(config: Config, trials: list[dict]) -> dict:
         n = len(trials)
         out["returns_sd"][env] = {m: c.std(axis=0, ddof=1 if n > 1 else 0).tolist()
                                   for m, c in curves.items()}  # fmt: skip
-        out["returns_se"][env] = {
-            m: (c.std(axis=0, ddof=1) / np.sqrt(n)).tolist() if n > 1 else [0.0] * c.shape[1]
-            for m, c in curves.items()
-        }
+        out["returns_se"][env] = {m: stats.mean_se(c)[1].tolist() for m, c in curves.items()}
         rounds = next(iter(curves.values())).shape[1]
-        marks = [mark_best({m: -c[:, k] for m, c in curves.items()}) for k in range(rounds)]
+        marks = [stats.mark_best({m: -c[:, k] for m, c in curves.items()}) for k in range(rounds)]
         out["best_or_comparable"][env] = {m: [mk[m] for mk in marks] for m in config.methods}
         last[env] = {m: c[:, -1] for m, c in curves.items()}
         first[env] = {m: c[:, 0] for m, c in curves.items()}
@@ -319,7 +315,7 @@ def _claims_of(config: Config, first: dict, last: dict, updated: dict) -> dict:
     for env in config.envs:
         a, b = last[env]["lapi"], last[env]["lspi"]
         if env == "noise_free":
-            test = _claims.paired(a, b, "without noise LAPI and LSPI end comparable", "lapi",
+            test = stats.paired(a, b, "without noise LAPI and LSPI end comparable", "lapi",
                                   "lspi")  # fmt: skip
             # "Comparable" is two-sided: neither direction significant at 5 % in total.
             p_one = test["p_value"]
@@ -329,13 +325,13 @@ def _claims_of(config: Config, first: dict, last: dict, updated: dict) -> dict:
                 test["p_two_sided"] = float(min(1.0, 2 * min(p_one, 1 - p_one)))
                 higher = "LAPI higher" if test["mean_difference"] > 0 else "LSPI higher"
                 test["verdict_two_sided"] = (
-                    "comparable" if test["p_two_sided"] >= _claims.ALPHA else higher
+                    "comparable" if test["p_two_sided"] >= stats.ALPHA else higher
                 )
         else:
-            test = _claims.paired(a, b, f"{env}: LAPI ends higher than LSPI", "lapi", "lspi")
+            test = stats.paired(a, b, f"{env}: LAPI ends higher than LSPI", "lapi", "lspi")
         claims[f"{env}_lapi_vs_lspi"] = test
         for m in ("lspi", "lapi"):
-            claims[f"{env}_{m}_improves"] = _claims.paired(
+            claims[f"{env}_{m}_improves"] = stats.paired(
                 last[env][m], first[env][m], f"{env}: {m} improves over round 1", m, "first"
             )
     # The outliers' effect on each method: the same method without and with them. The two
@@ -344,14 +340,14 @@ def _claims_of(config: Config, first: dict, last: dict, updated: dict) -> dict:
         if env == "noise_free" or "noise_free" not in config.envs:
             continue
         for m in ("lspi", "lapi"):
-            claims[f"{env}_lowers_{m}"] = _claims.unpaired(
+            claims[f"{env}_lowers_{m}"] = stats.unpaired(
                 last["noise_free"][m],
                 last[env][m],
                 f"the {env} rewards lower {m}'s final return",
                 "noise_free",
                 env,
             )
-            claims[f"{env}_lowers_{m}_over_rounds"] = _claims.unpaired(
+            claims[f"{env}_lowers_{m}_over_rounds"] = stats.unpaired(
                 updated["noise_free"][m], updated[env][m],
                 f"the {env} rewards lower {m}'s mean return over the updated policies",
                 "noise_free", env)  # fmt: skip
@@ -363,15 +359,10 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
 
 
 def plot_curves(summary: dict, path: pathlib.Path, title: str) -> pathlib.Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     envs = summary["envs"]
     labels = {"noise_free": "(a) no noise", "laplacian": "(b) Laplacian noise",
               "camera": "camera-estimated height"}  # fmt: skip
-    fig, axes = plt.subplots(1, len(envs), figsize=(5.0 * len(envs), 3.8), squeeze=False)
+    fig, axes = stats.pyplot().subplots(1, len(envs), figsize=(5.0 * len(envs), 3.8), squeeze=False)
     styles = {"lspi": ("tab:blue", "LSPI"), "lapi": ("tab:red", "LAPI")}
     for ax, env in zip(axes[0], envs, strict=True):
         for m in summary["methods"]:
@@ -391,10 +382,7 @@ def plot_curves(summary: dict, path: pathlib.Path, title: str) -> pathlib.Path:
     task = summary.get("task", "acrobot").replace("_", " ")
     fig.suptitle(f"{title}: {task}, mean and s.d. over {summary['n_runs']} runs\n"
                  "o = best or comparable (paired t-test, 5 %)", fontsize=9)  # fmt: skip
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return stats.save_figure(fig, path)
 
 
 def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:

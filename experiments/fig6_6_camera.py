@@ -37,7 +37,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import fig6_6
+from statrl_drake.experiments import fig6_6, stats
 
 NAME = "fig6_6_camera"
 REPRODUCES = (
@@ -109,11 +109,6 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out_dir = pathlib.Path(out_dir)
     paths = [fig6_6.plot_curves(summary, out_dir / f"{NAME}.png", "Fig. 6.6 (camera rewards)")]
     he = summary["height_error"]
@@ -122,7 +117,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     width = np.diff(bins)
     density = counts / max(counts.sum(), 1) / width
     centers = (bins[:-1] + bins[1:]) / 2
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    fig, ax = stats.pyplot().subplots(figsize=(5.5, 3.6))
     ax.bar(centers, np.where(density > 0, density, np.nan), width=width, alpha=0.6,
            label=f"camera ({he['n']} frames)")  # fmt: skip
     sd = max(he["sd"], 1e-6)
@@ -137,11 +132,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     ax.set_ylabel("density (log)")
     ax.set_title(f"camera height error; |error| > 0.1 m in {he['share_beyond_0.1m']:.1%}")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out_dir / f"{NAME}_height_error.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [*paths, path]
+    return [*paths, stats.save_figure(fig, out_dir / f"{NAME}_height_error.png")]
 
 
 def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:

@@ -76,7 +76,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.special
-from statrl_drake.experiments import _claims
+from statrl_drake.experiments import stats
 from statrl_drake.experiments.classic_lspi import features_for, make_env, task_spec
 
 NAME = "fig6_6_outliers"
@@ -217,9 +217,8 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     diagnostics; ``claims``: LSPI moved more than LAPI (greedy agreement and Q change)."""
     n = len(trials)
 
-    def mean_se(values):
-        v = np.asarray(values, dtype=float)
-        return [float(v.mean()), float(v.std(ddof=1) / np.sqrt(n)) if n > 1 else 0.0]
+    def mean_se(values) -> list[float]:
+        return list(stats.mean_se(values))
 
     out: dict = {"n_runs": n, "methods": list(METHODS), "temperatures": list(config.temperatures)}
     for m in METHODS:
@@ -253,14 +252,14 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     ]
     a = lambda m, k: [t[m][k] for t in trials]  # noqa: E731
     out["claims"] = {
-        "lspi_greedy_actions_move_more": _claims.paired(
+        "lspi_greedy_actions_move_more": stats.paired(
             a("lapi", "greedy_agreement"),
             a("lspi", "greedy_agreement"),
             "outliers change LSPI's greedy actions more than LAPI's",
             "lapi",
             "lspi",
         ),
-        "lspi_q_moves_more": _claims.paired(
+        "lspi_q_moves_more": stats.paired(
             a("lspi", "q_change"),
             a("lapi", "q_change"),
             "outliers move LSPI's Q-function more than LAPI's (relative to its spread)",
@@ -272,13 +271,8 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     path = pathlib.Path(out_dir) / f"{NAME}.png"
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.0, 4.0))
+    fig, (ax1, ax2) = stats.pyplot().subplots(1, 2, figsize=(11.0, 4.0))
     colors = {"lspi": "tab:blue", "lapi": "tab:red"}
     labels = ["greedy actions\nchanged"]
     labels += [f"policy TV\neta = {t:g}" for t in config.temperatures]
@@ -329,7 +323,4 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         f"{100 * d['share_above_1_75'][0]:.2f} % of steps above 1.75 m",
         fontsize=9,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    return [stats.save_figure(fig, path)]

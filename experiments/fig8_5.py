@@ -81,8 +81,8 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import _ch8, _claims
-from statrl_drake.experiments._curves import mean_se
+from statrl_drake.experiments import _ch8, stats
+from statrl_drake.experiments.stats import mean_se
 
 NAME = "fig8_5"
 REPRODUCES = "Figure 8.5: ball balancing with a 7-DOF arm, NIW / PIW / RRR (RWR with sample reuse)"
@@ -149,7 +149,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
 def _best_or_comparable(curves: dict, methods) -> dict:
     """Per iteration: is each method the best mean or not significantly worse (paired t-test
     at 5 %, two-sided) than it."""
-    from scipy import stats
+    from scipy import stats as scipy_stats
 
     n_points = len(next(iter(curves.values()))[0])
     marks = {m: [] for m in methods}
@@ -164,7 +164,7 @@ def _best_or_comparable(curves: dict, methods) -> dict:
             if d.size < 2 or np.all(d == d[0]):
                 marks[m].append(bool(d.size < 2 or d[0] == 0))
                 continue
-            marks[m].append(bool(stats.ttest_rel(values[best], values[m]).pvalue >= 0.05))
+            marks[m].append(bool(scipy_stats.ttest_rel(values[best], values[m]).pvalue >= 0.05))
     return marks
 
 
@@ -197,7 +197,7 @@ def _claims_of(config: Config, curves: dict, book: list[str]) -> list[dict]:
     claims = []
     if "rrr" in book:
         claims.append(
-            _claims.paired(
+            stats.paired(
                 _at(curves, "rrr", k_end),
                 _at(curves, "rrr", 3),
                 f"RRR keeps improving: return after {k_end} updates > after 3",
@@ -206,14 +206,14 @@ def _claims_of(config: Config, curves: dict, book: list[str]) -> list[dict]:
             )  # fmt: skip
         )
     if "niw" in book:
-        test = _claims.paired(_at(curves, "niw", k_end), _at(curves, "niw", 3),
+        test = stats.paired(_at(curves, "niw", k_end), _at(curves, "niw", 3),
                               f"NIW after {k_end} updates > after 3 (the book: it saturates, "
                               "so not supported)", "niw@end", "niw@3")  # fmt: skip
         test["book_expects"] = "not supported"
         claims.append(test)
     if "piw" in book:
         claims.append(
-            _claims.paired(
+            stats.paired(
                 _at(curves, "piw", 4),
                 _at(curves, "piw", 5),
                 "PIW drops at the 5th update: return after 4 > after 5",
@@ -222,7 +222,7 @@ def _claims_of(config: Config, curves: dict, book: list[str]) -> list[dict]:
             )  # fmt: skip
         )
         claims.append(
-            _claims.paired(
+            stats.paired(
                 _at(curves, "piw", 4),
                 _at(curves, "piw", 0),
                 "PIW improves first: return after 4 updates > initial",
@@ -232,7 +232,7 @@ def _claims_of(config: Config, curves: dict, book: list[str]) -> list[dict]:
         )
     if len(book) > 1 and "rrr" in book:
         final = {m: _at(curves, m, k_end) for m in book}
-        claims.append(_claims.best(final, "rrr", f"RRR is the best after {k_end} updates"))
+        claims.append(stats.best(final, "rrr", f"RRR is the best after {k_end} updates"))
     return claims
 
 

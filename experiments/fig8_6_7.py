@@ -23,7 +23,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import _ch8, _claims
+from statrl_drake.experiments import _ch8, stats
 
 NAME = "fig8_6_7"
 REPRODUCES = "Figures 8.6-8.7: wrist, elbow, ball and reward trajectories of NIW and RRR policies"
@@ -106,7 +106,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     niw_roll = [t["niw"]["final_abs_x"][0] for t in trials]
     rrr_roll = [t["rrr"]["final_abs_x"][0] for t in trials]
     out["claims"] = [
-        _claims.paired(
+        stats.paired(
             niw_roll,
             rrr_roll,
             "RRR holds the ball nearer the centre on the roll axis than NIW "
@@ -114,7 +114,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
             "niw",
             "rrr",
         ),  # fmt: skip
-        _claims.paired(
+        stats.paired(
             [t["rrr"]["test_return"] for t in trials],
             [t["niw"]["test_return"] for t in trials],
             "RRR's final policy has the higher test return",

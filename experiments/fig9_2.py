@@ -30,6 +30,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 from statrl_drake.envs.toy import LinearStateFeatures, LinearToyTask
 from statrl_drake.policies import DeterministicLinearPolicy, GaussianLinearPolicy, GaussianPrior
@@ -142,13 +143,12 @@ def run_trial(config: Config, seed: int) -> dict:
 
 def summarize(config: Config, trials: list[dict]) -> dict:
     """Mean and standard error over trials of the variance at every iteration."""
-    n = len(trials)
     variance_mean, variance_se, variance_median, reduction = {}, {}, {}, {}
     for method in METHODS:
         v = np.array([t[method]["variance"] for t in trials])  # (trials, K + 1)
         variance_mean[method] = v.mean(axis=0).tolist()
         variance_median[method] = np.median(v, axis=0).tolist()
-        variance_se[method] = (v.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else 0 * v[0]).tolist()
+        variance_se[method] = stats.mean_se(v)[1].tolist()
     for base in ("REINFORCE", "PGPE"):
         ratio = np.array(variance_mean[base]) / np.array(variance_mean[base + "-OB"])
         reduction[base] = {"mean_over_iterations": float(ratio.mean()), "min": float(ratio.min())}

@@ -30,6 +30,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 from statrl_drake.envs.toy import LinearStateFeatures, LinearToyTask
 from statrl_drake.policies import DeterministicLinearPolicy, GaussianLinearPolicy, GaussianPrior
@@ -129,7 +130,6 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     """Mean and standard error over trials of the final returns, per panel, method and N."""
     env = LinearToyTask(gamma=config.gamma)
     _, j_star = env.optimal_linear_gain(config.horizon)
-    n = len(trials)
     out: dict = {"n_episodes": list(config.n_episodes), "optimal_return": j_star}
     for panel in PANELS:
         out[panel] = {}
@@ -138,7 +138,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
             rm = np.array([t[panel][method]["mean_policy_return"] for t in trials])
             out[panel][method] = {
                 "return_mean": r.mean(axis=0).tolist(),
-                "return_se": (r.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else 0 * r[0]).tolist(),
+                "return_se": stats.mean_se(r)[1].tolist(),
                 "mean_policy_return_mean": rm.mean(axis=0).tolist(),
             }
         ranking = sorted(METHODS, key=lambda m: -np.mean(out[panel][m]["return_mean"]))

@@ -368,18 +368,17 @@ def claims(config: Config) -> list[tuple[str, str, str, str]]:
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
-    from statrl_drake.experiments import _claims
-    from statrl_drake.experiments._curves import mean_se
+    from statrl_drake.experiments import stats
 
     out: dict = {"methods": list(config.methods), "curve_x": {}, "curve_mean": {},
                  "curve_se": {}, "final_mean": {}, "final_se": {}}  # fmt: skip
     for m in config.methods:
-        mean, se = mean_se([t[m]["curve"] for t in trials])
+        mean, se = stats.mean_se([t[m]["curve"] for t in trials])
         out["curve_x"][m] = trials[0][m]["x"]
         out["curve_mean"][m], out["curve_se"][m] = mean.tolist(), se.tolist()
         out["final_mean"][m], out["final_se"][m] = float(mean[-1]), float(se[-1])
     if "m_pgpe" in config.methods:
-        mean, se = mean_se([t["m_pgpe"]["model_curve"] for t in trials])
+        mean, se = stats.mean_se([t["m_pgpe"]["model_curve"] for t in trials])
         out["model_curve_mean"], out["model_curve_se"] = mean.tolist(), se.tolist()
     for m in ("cem", "mppi"):
         if m in config.methods:
@@ -387,9 +386,9 @@ def summarize(config: Config, trials: list[dict]) -> dict:
                 np.mean([np.mean(t[m]["seconds_per_decision"]) for t in trials])
             )
     r = [t["random"] for t in trials]
-    out["random_mean"], out["random_se"] = (float(v[0]) for v in mean_se([[x] for x in r]))
-    ll = [[t["model_heldout_loglik"]] for t in trials]
-    out["model_heldout_loglik_mean"] = float(mean_se(ll)[0][0])
+    out["random_mean"], out["random_se"] = stats.mean_se(r)
+    ll = [t["model_heldout_loglik"] for t in trials]
+    out["model_heldout_loglik_mean"] = float(np.mean(ll))
     out["horizon"] = trials[0]["horizon"]
     out["actions_converted_to_box"] = bool(trials[0]["converted_to_box"])
     out["n_trials"] = len(trials)
@@ -397,7 +396,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
     for m, other, text, kind in claims(config):
         final = [t[m]["curve"][-1] for t in trials]
         base = r if kind == "final" else [t[m]["curve"][0] for t in trials]
-        out["claims"].append(_claims.paired(final, base, text, m, other))
+        out["claims"].append(stats.paired(final, base, text, m, other))
     return out
 
 

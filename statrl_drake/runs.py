@@ -409,7 +409,7 @@ def _curve_ends(summary: Mapping) -> list[tuple[str, float, float | None]]:
 
 
 def _tests(claims: Any, indent: str = "  ") -> list[str]:
-    """One line per claim tested by :mod:`statrl_drake.experiments._claims` (``paired``,
+    """One line per claim tested by :mod:`statrl_drake.experiments.stats` (``paired``,
     ``unpaired`` or ``best``), given as a list or as a mapping of names to claims."""
     if isinstance(claims, Mapping):
         claims = list(claims.values())

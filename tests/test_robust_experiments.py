@@ -81,22 +81,22 @@ def test_fig6_6_summary_keys_marks_and_claims():
 
 def test_unpaired_claim_is_welchs_t_test():
     from scipy import stats
-    from statrl_drake.experiments import _claims
+    from statrl_drake.experiments.stats import unpaired
 
     rng = np.random.default_rng(1)
     a, b = rng.normal(1.0, 1.0, 15), rng.normal(0.0, 3.0, 40)
-    test = _claims.unpaired(a, b, "a > b", "a", "b")
+    test = unpaired(a, b, "a > b", "a", "b")
     ref = stats.ttest_ind(a, b, equal_var=False, alternative="greater")
     assert test["p_value"] == pytest.approx(ref.pvalue, rel=1e-10)
     assert test["t"] == pytest.approx(ref.statistic, rel=1e-10)
     assert test["n_runs"] == [15, 40]
-    assert _claims.unpaired(b, a, "b > a", "b", "a")["verdict"] in (
+    assert unpaired(b, a, "b > a", "b", "a")["verdict"] in (
         "contradicted",
         "not significant",
     )
-    assert _claims.unpaired([1.0], b, "x", "a", "b")["verdict"] == "too few runs"
+    assert unpaired([1.0], b, "x", "a", "b")["verdict"] == "too few runs"
     with pytest.raises(ValueError, match="NaN"):
-        _claims.unpaired([1.0, np.nan], b, "x", "a", "b")
+        unpaired([1.0, np.nan], b, "x", "a", "b")
 
 
 def test_fig6_6_rejects_unknown_envs():
