@@ -255,3 +255,84 @@ def test_policy_iteration_is_importable_from_its_old_modules():
     assert robust.lapi is iteration.lapi
     with pytest.raises(AttributeError):
         lspi.no_such_name  # noqa: B018
+
+
+def _random_batch(seed=3, n=60, horizon=8):
+    """Continuous two-dimensional states, three actions and behaviour log-probabilities."""
+    rng = np.random.default_rng(seed)
+    states = rng.normal(size=(n, horizon + 1, 2))
+    actions = rng.integers(0, 3, size=(n, horizon))
+    rewards = rng.normal(size=(n, horizon))
+    logp = np.full((n, horizon), np.log(1.0 / 3.0))
+    ep = Episodes(states, actions, rewards, n_actions=3, logp_behavior=logp)
+    features = StateActionCopy(GaussianKernel(rng.normal(size=(5, 2)), sigma=0.8), 3)
+    return ep, features, GibbsPolicy(features, rng.normal(size=15), tau=0.5)
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"estimator": "fixed_point"},
+        {"regularizer": "ridge", "lam": 0.1},
+        {"regularizer": "lasso", "lam": 0.01},
+        {"estimator": "fixed_point", "regularizer": "lasso", "lam": 0.01},
+        {"importance": "adaptive", "nu": 0.5},
+        {"importance": "adaptive", "nu": 0.5, "estimator": "fixed_point"},
+        {"pool_same_state_action": False},
+    ],
+)
+def test_fit_q_in_kept_buffers_equals_design_then_solve(options):
+    """fit_q builds phi and psi in buffers kept between calls and scales weighted rows in
+    place: the same bits as bellman_design + solve_q, call after call."""
+    from statrl_drake.value import lspi
+
+    ep, features, policy = _random_batch()
+    design_args = {k: options[k] for k in ("pool_same_state_action", "importance", "nu")
+                   if k in options}  # fmt: skip
+    solve_args = {k: v for k, v in options.items() if k not in design_args}
+    design = bellman_design(ep, features, policy, GAMMA, **design_args)
+    expected = solve_q(design, **solve_args).theta
+    fits = [fit_q(ep, features, policy, GAMMA, **options) for _ in range(3)]
+    kept = [b for pair in lspi._workspace.values() for b in pair]
+    assert kept, "the squared-loss path keeps its buffers"
+    for fit in fits:
+        np.testing.assert_array_equal(fit.theta, expected)
+        assert not any(np.shares_memory(fit.theta, b) for b in kept)
+    # a later call (other data of the same shape) leaves the earlier fits untouched
+    theta0 = fits[0].theta.copy()
+    ep2, _, _ = _random_batch(seed=4)
+    fit_q(ep2, features, policy, GAMMA, **options)
+    np.testing.assert_array_equal(fits[0].theta, theta0)
+
+
+def test_fit_q_from_threads_at_once_gives_each_its_own_answer():
+    """Concurrent calls of one shape never share a kept buffer."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    batches = [_random_batch(seed=s) for s in range(6)]
+    expected = [solve_q(bellman_design(e, f, p, GAMMA)).theta for e, f, p in batches]
+    with ThreadPoolExecutor(4) as pool:
+        for _ in range(5):
+            got = list(pool.map(lambda b: fit_q(b[0], b[1], b[2], GAMMA).theta, batches))
+            for g, e in zip(got, expected, strict=True):
+                np.testing.assert_array_equal(g, e)
+
+
+def test_fit_q_keeps_at_most_its_workspace_budget(monkeypatch):
+    from statrl_drake.value import lspi
+
+    monkeypatch.setattr(lspi, "_WORKSPACE_BYTES", 2 * 60 * 8 * 15 * 8)  # one (480, 15) pair
+    monkeypatch.setattr(lspi, "_workspace", {})
+    ep, features, policy = _random_batch()
+    fit_q(ep, features, policy, GAMMA)
+    assert list(lspi._workspace) == [(480, 15)]
+    short, _, _ = _random_batch(horizon=4)
+    fit_q(short, features, policy, GAMMA)  # the newer shape replaces the older one
+    assert list(lspi._workspace) == [(240, 15)]
+    long, _, _ = _random_batch(horizon=20)  # larger than the budget: allocated per call
+    theta = fit_q(long, features, policy, GAMMA).theta
+    assert list(lspi._workspace) == [(240, 15)]
+    np.testing.assert_array_equal(
+        theta, solve_q(bellman_design(long, features, policy, GAMMA)).theta
+    )

@@ -37,18 +37,27 @@ and a later offline round within 3x of the floor (CPU medians, same run); the pe
 for its first evaluation on its default path and 40 ms CPU on its fastest (precomputed
 features), 18 ms CPU per later iteration on both (load average ~10).
 
-Measured (one BLAS thread, load average ~10, CPU medians): floor 1.11 ms; ``fit_q`` 5.4 ms,
-4.9x the floor (target not met; it was 8-9 ms; about a third is system time, ~1,550 page
-faults per call on this VM, which the warm floor does not pay); one round 4.9 ms; a later
-offline round 2.2 ms, 2.0x the floor (met; 10 ms per round before the batch's features were
-kept across rounds).
+Beside today's ``fit_q`` it times the ``fit_q`` of ``--baseline`` (default ``f35d4a3``, before
+``phi`` and ``psi`` were built in buffers kept between calls), loaded from git, interleaved
+call by call with today's and the floor (after checking the same ``theta``, bit for bit), and
+counts the page faults of a call.
+
+Measured (one BLAS thread, loaded machine, CPU medians, interleaved): floor 4.35 ms;
+``fit_q`` 11.0 ms, 2.5x the floor (met; 380 page faults a call), against f35d4a3's 14.1 ms,
+3.3x the floor (1,553 page faults); in a quieter window 7.2 ms = 2.4x against 9.1 ms = 3.0x.
+A later offline round 4.8 ms, 1.1x the floor (met).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import os
+import resource
+import subprocess
+import sys
 import time
+import types
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -103,6 +112,40 @@ def large_case(repeats: int, seed: int = 0) -> Case:
     return Case("100k x 200", episodes, features, repeats)
 
 
+BASELINE = "f35d4a3"
+"""The commit whose ``fit_q`` is timed beside today's (before phi and psi were built in kept
+buffers)."""
+
+
+def load_lspi(commit: str) -> types.ModuleType:
+    """``statrl_drake.value.lspi`` at ``commit``, read from git and imported as a module of its
+    own (everything it imports is today's package)."""
+    name = f"_lspi_{commit}"
+    if name in sys.modules:
+        return sys.modules[name]
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    where = f"{commit}:statrl_drake/value/lspi.py"
+    shown = subprocess.run(["git", "-C", root, "show", where], capture_output=True, text=True)
+    if shown.returncode:
+        raise SystemExit(f"cannot read {where} from git in {root}: {shown.stderr.strip()}")
+    module = types.ModuleType(name)
+    module.__file__ = f"<{where}>"
+    sys.modules[name] = module
+    exec(compile(shown.stdout, module.__file__, "exec"), module.__dict__)
+    return module
+
+
+def page_faults(fn: Callable[[], object], repeats: int) -> float:
+    """Median minor page faults of one call of ``fn`` (after a warm-up call)."""
+    fn()
+    out = []
+    for _ in range(repeats):
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        fn()
+        out.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+    return float(np.median(out))
+
+
 FLOOR_FACTOR = 3.0
 """fit_q and a later offline round within this factor of the floor (CPU medians)."""
 
@@ -123,6 +166,23 @@ def timings(fn: Callable[[], object], repeats: int, cpu: bool = False) -> np.nda
 def both(fn: Callable[[], object], repeats: int) -> tuple[np.ndarray, np.ndarray]:
     """``(wall, cpu)`` timings of ``fn``."""
     return timings(fn, repeats), timings(fn, repeats, cpu=True)
+
+
+def interleaved(
+    fns: dict[str, Callable[[], object]], repeats: int
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``(wall, cpu)`` timings of each of ``fns``, called in turn ``repeats`` times after one
+    warm-up call each (a load change then moves all of them alike)."""
+    out = {k: (np.empty(repeats), np.empty(repeats)) for k in fns}
+    for fn in fns.values():
+        fn()
+    for r in range(repeats):
+        for k, fn in fns.items():
+            wall, cpu = time.perf_counter(), time.process_time()
+            fn()
+            out[k][1][r] = time.process_time() - cpu
+            out[k][0][r] = time.perf_counter() - wall
+    return out
 
 
 def floor_fn(case: Case, design) -> Callable[[], object]:
@@ -181,12 +241,24 @@ def _fmt(ts) -> str:
     return f"median {1e3 * np.median(ts):8.2f} ms   min {1e3 * np.min(ts):8.2f} ms"
 
 
-def run_case(case: Case) -> dict[str, float]:
+def run_case(case: Case, baseline: types.ModuleType | None = None) -> dict[str, float]:
     rng = np.random.default_rng(1)
     policy = GreedyPolicy(case.features, rng.standard_normal(case.features.n_features))
     ep, features = case.episodes, case.features
-    floor = both(floor_fn(case, lspi.bellman_design(ep, features, policy, GAMMA)), case.repeats)
-    fit = both(lambda: lspi.fit_q(ep, features, policy, GAMMA), case.repeats)
+    fns = {
+        "floor": floor_fn(case, lspi.bellman_design(ep, features, policy, GAMMA)),
+        "fit": lambda: lspi.fit_q(ep, features, policy, GAMMA),
+    }
+    if baseline is not None:
+        old_theta = baseline.fit_q(ep, features, policy, GAMMA).theta
+        if not np.array_equal(old_theta, lspi.fit_q(ep, features, policy, GAMMA).theta):
+            raise SystemExit(f"fit_q's theta differs from {baseline.__name__}'s: not comparable")
+        fns["old"] = lambda: baseline.fit_q(ep, features, policy, GAMMA)
+    timed = interleaved(fns, case.repeats)
+    floor, fit, old = timed["floor"], timed["fit"], timed.get("old")
+    faults = page_faults(fns["fit"], case.repeats)
+    if old is not None:
+        old_faults = page_faults(fns["old"], case.repeats)
     fit_fp = timings(
         lambda: lspi.fit_q(ep, features, policy, GAMMA, estimator="fixed_point"), case.repeats
     )
@@ -210,7 +282,10 @@ def run_case(case: Case) -> dict[str, float]:
         f"{case.repeats} repeats)"
     )
     print(f"    floor: kernels + Gram         {_fmt(floor)}")
-    print(f"    fit_q (bellman_residual)      {_fmt(fit)}")
+    print(f"    fit_q (bellman_residual)      {_fmt(fit)}  ({faults:.0f} page faults)")
+    if old is not None:
+        print(f"    fit_q at {baseline.__name__[6:]:20s} {_fmt(old)}  ({old_faults:.0f} page "
+              f"faults; the same theta, bit for bit)")  # fmt: skip
     print(f"    fit_q (fixed_point, LSTD-Q)   {_fmt(fit_fp)}")
     print(f"    policy_iteration, 1 round     {_fmt(pi_round)}")
     note = "" if n_rounds == 11 else f"  (the run stopped after {n_rounds} rounds: not comparable)"
@@ -225,6 +300,7 @@ def run_case(case: Case) -> dict[str, float]:
     print(f"      {'sum of stages':46s}  {1e3 * total:8.2f} ms")
     return {
         "floor_cpu_median": float(np.median(floor[1])),
+        "baseline_cpu_median": np.nan if old is None else float(np.median(old[1])),
         "fit_q_median": float(np.median(fit[0])),
         "fit_q_min": float(np.min(fit[0])),
         "fit_q_cpu_median": float(np.median(fit[1])),
@@ -242,7 +318,10 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
     parser.add_argument("--repeats-small", type=int, default=30)
     parser.add_argument("--repeats-large", type=int, default=7)
     parser.add_argument("--small-only", action="store_true", help="skip the 100k x 200 case")
+    parser.add_argument("--baseline", default=BASELINE, help="commit of the fit_q timed beside "
+                        "today's ('none' to skip)")  # fmt: skip
     args = parser.parse_args(argv)
+    baseline = None if args.baseline == "none" else load_lspi(args.baseline)
     cases = [small_case(args.repeats_small)]
     if not args.small_only:
         cases.append(large_case(args.repeats_large))
@@ -261,7 +340,7 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
         limit = threadpool_limits(limits=1) if threads == 1 else contextlib.nullcontext()
         with limit:
             for case in cases:
-                results[f"{case.name}, threads {label}"] = run_case(case)
+                results[f"{case.name}, threads {label}"] = run_case(case, baseline)
     for key, res in results.items():
         if key.startswith(cases[0].name):
             med = res["fit_q_median"]
@@ -278,6 +357,12 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
                 print(f"floor target {verdict} ({key}): {name} CPU {1e3 * value:.2f} ms = "
                       f"{ratio:.1f}x the floor's {1e3 * floor:.2f} ms (target "
                       f"{FLOOR_FACTOR:g}x)")  # fmt: skip
+            old = res["baseline_cpu_median"]
+            if np.isfinite(old):
+                print(
+                    f"  fit_q at {args.baseline}: CPU {1e3 * old:.2f} ms = {old / floor:.1f}x "
+                    f"the floor; today's is {old / res['fit_q_cpu_median']:.2f}x faster"
+                )
     return results
 
 

@@ -33,6 +33,8 @@ new episodes with the current policy each round (on-policy, as in the book's exp
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -40,7 +42,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from statrl_drake import importance as iw
-from statrl_drake.data import Episodes
+from statrl_drake.data import Episodes, Transitions, as_action_indices
 from statrl_drake.features.base import StateActionCopy
 from statrl_drake.policies import (
     DiscretePolicy,
@@ -94,13 +96,16 @@ class BellmanDesign:
             self.phi[mask], self.psi[mask], self.rewards[mask], self.episode[mask], w
         )
 
-    @cached_property
+    @property
     def row_scaled(self) -> BellmanDesign:
         """The unweighted design whose rows are scaled by ``sqrt(w)``: every product the
         estimators form (``Psi^T W Psi``, ``Phi^T W Psi``, ``Phi^T W r``, ...) is then a plain
-        one. Itself when there are no weights."""
-        if self.weights is None:
-            return self
+        one. Itself when there are no weights (not cached then: a design holding itself
+        would be a reference cycle, its arrays freed only by the garbage collector)."""
+        return self if self.weights is None else self._scaled
+
+    @cached_property
+    def _scaled(self) -> BellmanDesign:
         sw = np.sqrt(self.weights)
         return BellmanDesign(
             self.phi * sw[:, None], self.psi * sw[:, None], self.rewards * sw, self.episode
@@ -167,17 +172,24 @@ def _groups(keys: np.ndarray) -> _Groups | None:
     rows whose first column takes a repeated value are then sorted on all columns (a stable
     sort of those rows in their original order, so each group's rows stay ascending).
     """
-    if keys.shape[0] < 2:
+    return _groups_of(keys[:, 0], keys.__getitem__)
+
+
+def _groups_of(column: np.ndarray, keys_of: Callable[[np.ndarray], np.ndarray]) -> _Groups | None:
+    """:func:`_groups` from the first key column and ``keys_of(rows)``, the full keys of
+    some rows (only the rows whose first key repeats are ever asked for)."""
+    if column.shape[0] < 2:
         return None
-    first = np.sort(keys[:, 0])
+    first = np.sort(column)
     tied = first[1:] == first[:-1]
     if not tied.any():
         return None
     repeated = np.unique(first[1:][tied])
-    where = np.minimum(np.searchsorted(repeated, keys[:, 0]), repeated.size - 1)
-    cand = np.flatnonzero(repeated[where] == keys[:, 0])
-    sub = np.lexsort(keys[cand].T[::-1])
-    sorted_keys = keys[cand[sub]]
+    where = np.minimum(np.searchsorted(repeated, column), repeated.size - 1)
+    cand = np.flatnonzero(repeated[where] == column)
+    cand_keys = keys_of(cand)
+    sub = np.lexsort(cand_keys.T[::-1])
+    sorted_keys = cand_keys[sub]
     new_group = np.empty(sub.size, dtype=bool)
     new_group[0] = True
     new_group[1:] = np.any(sorted_keys[1:] != sorted_keys[:-1], axis=1)
@@ -223,7 +235,15 @@ class _FixedBatch:
     once and :meth:`design` per round costs only the next-state expectation and ``psi``.
     """
 
-    def __init__(self, episodes: Episodes, features: StateActionCopy, pool: bool = True):
+    def __init__(
+        self,
+        episodes: Episodes,
+        features: StateActionCopy,
+        pool: bool = True,
+        phi_out: np.ndarray | None = None,
+    ):
+        """``phi_out``, an ``(n, B)`` float64 C-contiguous array, receives ``phi(s, a)``
+        (for the copy layout of eq. 3.1; other layouts build their own)."""
         if not episodes.discrete:
             raise ValueError("LSPI needs discrete actions (Episodes with n_actions set)")
         if episodes.n_actions != features.n_actions:
@@ -231,15 +251,32 @@ class _FixedBatch:
                 f"episodes have {episodes.n_actions} actions, features {features.n_actions}"
             )
         self.episodes, self.features = episodes, features
-        self.tr = tr = episodes.transitions()
         n, t = episodes.n_episodes, episodes.horizon
-        phi_all = features.state_features(
-            episodes.states.transpose(1, 0, 2).reshape(n * (t + 1), episodes.state_dim)
+        # Every state s_t, time-major: its first n t rows are the transitions' s_t and its
+        # last n t rows their s_{t+1}, so Episodes.transitions() is these views (the same
+        # arrays, without copying the states twice more).
+        states = episodes.states.transpose(1, 0, 2).reshape(n * (t + 1), episodes.state_dim)
+        actions = episodes.actions.transpose(1, 0, 2).reshape(n * t, episodes.action_dim)[:, 0]
+        self.tr = tr = Transitions(
+            states[: n * t],
+            actions,
+            episodes.rewards.T.reshape(n * t),
+            states[n:],
+            np.tile(np.arange(n), t),
+            np.repeat(np.arange(t), n),
         )
+        phi_all = features.state_features(states)
         self.phi_s, self.phi_next = phi_all[: n * t], phi_all[n:]
-        self.phi = features.from_state_features(self.phi_s, tr.actions)
-        keys = np.column_stack([tr.states, tr.actions.astype(float)])
-        self.groups = _groups(keys) if pool else None
+        if phi_out is not None and _copy_layout(features, "from_state_features"):
+            self.phi = _copy_into(phi_out, self.phi_s, actions, features.n_actions)
+        else:
+            self.phi = features.from_state_features(self.phi_s, actions)
+        self.groups = None
+        if pool:
+            self.groups = _groups_of(
+                tr.states[:, 0],
+                lambda rows: np.column_stack([tr.states[rows], actions[rows].astype(float)]),
+            )
         self._buffer: np.ndarray | None = None
 
     def next_probabilities(self, policy: DiscretePolicy) -> np.ndarray:
@@ -255,11 +292,14 @@ class _FixedBatch:
         nu: float = 1.0,
         probs: np.ndarray | None = None,
         reuse: bool = False,
+        out: np.ndarray | None = None,
     ) -> BellmanDesign:
         """The design for ``policy``; ``probs`` are its :meth:`next_probabilities` if known.
 
         ``reuse`` writes ``psi`` into one buffer kept by the batch (the previous design's
         ``psi`` is overwritten): for a loop that solves each design before the next.
+        ``out``, an ``(n, B)`` float64 C-contiguous array, receives ``psi`` instead (for the
+        copy layout of eq. 3.1).
         """
         if not 0.0 <= gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {gamma}")
@@ -270,9 +310,14 @@ class _FixedBatch:
         # psi = phi - gamma E_pi[phi(s', a')] in one buffer: E in the copy layout (column
         # j m + a is phi_j(s') pi(a | s'), written one action at a time, twice as fast as
         # one broadcast with an inner loop of m), pooled, scaled and subtracted in place.
-        if type(self.features).mix_over_actions is StateActionCopy.mix_over_actions:
-            psi = self._buffer if reuse and self._buffer is not None else np.empty((n, p, m))
-            if reuse:
+        if _copy_layout(self.features, "mix_over_actions"):
+            if out is not None:
+                psi = out.reshape(n, p, m)
+            elif reuse and self._buffer is not None:
+                psi = self._buffer
+            else:
+                psi = np.empty((n, p, m))
+            if reuse and out is None:
                 self._buffer = psi
             for a in range(m):
                 np.multiply(self.phi_next, probs[:, a, None], out=psi[:, :, a])
@@ -285,6 +330,57 @@ class _FixedBatch:
         np.subtract(self.phi, psi, out=psi)
         weights = _row_weights(self.episodes, policy, importance, nu)
         return BellmanDesign(self.phi, psi, self.tr.rewards, self.tr.episode, weights)
+
+
+def _copy_layout(features: StateActionCopy, method: str) -> bool:
+    """Whether ``features`` keeps :class:`StateActionCopy`'s own ``method`` (the copy layout
+    of eq. 3.1, column ``j m + a``), which this module may then compute in place."""
+    return getattr(type(features), method, None) is getattr(StateActionCopy, method)
+
+
+def _copy_into(
+    out: np.ndarray, phi_s: np.ndarray, actions: np.ndarray, n_actions: int
+) -> np.ndarray:
+    """:meth:`StateActionCopy.from_state_features` written into ``out`` ``(n, p m)``."""
+    n, p = phi_s.shape
+    a = as_action_indices(actions, n, n_actions)
+    phi = out.reshape(n, p, n_actions)
+    phi.fill(0.0)
+    phi[np.arange(n), :, a] = phi_s
+    return out
+
+
+_WORKSPACE_BYTES = 64 * 2**20
+"""The most memory :func:`fit_q` keeps between calls: buffers for ``phi`` and ``psi``."""
+_workspace: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+_workspace_lock = threading.Lock()
+
+
+def _take_workspace(n: int, b: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Two ``(n, b)`` buffers for one :func:`fit_q` call, the kept ones if there are, or
+    ``None`` when they would exceed :data:`_WORKSPACE_BYTES`.
+
+    Repeated calls of the same shape (a benchmark, on-policy iteration with a fixed number of
+    episodes, an experiment's trials) would otherwise allocate ``phi`` and ``psi`` afresh
+    each time, and arrays of megabytes come from memory the allocator has just returned to
+    the system (glibc's mmap and trim thresholds): every page faults in again when first
+    written. A buffer is taken out of the cache while in use, so concurrent calls never
+    share one.
+    """
+    if 2 * n * b * 8 > _WORKSPACE_BYTES:
+        return None
+    with _workspace_lock:
+        kept = _workspace.pop((n, b), None)
+    return kept if kept is not None else (np.empty((n, b)), np.empty((n, b)))
+
+
+def _give_workspace(buffers: tuple[np.ndarray, np.ndarray]) -> None:
+    """Keep ``buffers`` for the next call of their shape (the newest shapes first, within
+    :data:`_WORKSPACE_BYTES` in all)."""
+    with _workspace_lock:
+        _workspace[buffers[0].shape] = buffers
+        while sum(2 * v[0].nbytes for v in _workspace.values()) > _WORKSPACE_BYTES:
+            del _workspace[next(iter(_workspace))]
 
 
 def bellman_design(
@@ -480,11 +576,43 @@ def fit_q(
 
     ``importance`` and ``nu`` make it off-policy (§4.2): ``fit_q(..., importance="adaptive",
     nu=0.5)`` is the AIW estimator ``theta-hat_AIW`` of §4.2.3.
+
+    With the squared loss the design never leaves the call, so ``phi`` and ``psi`` are built
+    in buffers the module keeps for the next call of the same shape (at most
+    ``_WORKSPACE_BYTES``, 64 MB, in all; larger designs are allocated per call) and
+    importance weights scale their rows in place. The numbers are those of
+    :func:`bellman_design` and :func:`solve_q`, and the returned fit shares no memory with
+    the buffers.
     """
-    design = bellman_design(
-        episodes, features, policy, gamma, pool_same_state_action, importance, nu
-    )
-    return solve_q(design, estimator, regularizer, lam, loss=loss, loss_params=loss_params)
+    if loss != "squared":  # the loss program gets the design itself
+        design = bellman_design(
+            episodes, features, policy, gamma, pool_same_state_action, importance, nu
+        )
+        return solve_q(design, estimator, regularizer, lam, loss=loss, loss_params=loss_params)
+    # The design does not leave this call, so it is built in kept buffers (see
+    # _take_workspace) and row-scaled in place; they are kept again only after a
+    # successful solve, whose theta is a new array.
+    buffers = None
+    if _copy_layout(features, "from_state_features") and _copy_layout(features, "mix_over_actions"):
+        buffers = _take_workspace(episodes.n_episodes * episodes.horizon, features.n_features)
+    phi_out, psi_out = buffers if buffers is not None else (None, None)
+    batch = _FixedBatch(episodes, features, pool_same_state_action, phi_out=phi_out)
+    design = batch.design(policy, gamma, importance, nu, out=psi_out)
+    if buffers is not None and design.weights is not None:
+        design = _scale_rows_in_place(design)
+    fit = solve_q(design, estimator, regularizer, lam)
+    if buffers is not None:
+        del design, batch
+        _give_workspace(buffers)
+    return fit
+
+
+def _scale_rows_in_place(design: BellmanDesign) -> BellmanDesign:
+    """:attr:`BellmanDesign.row_scaled`, with ``phi`` and ``psi`` scaled in their buffers."""
+    sw = np.sqrt(design.weights)[:, None]
+    np.multiply(design.phi, sw, out=design.phi)
+    np.multiply(design.psi, sw, out=design.psi)
+    return BellmanDesign(design.phi, design.psi, design.rewards * sw[:, 0], design.episode)
 
 
 def improve(
