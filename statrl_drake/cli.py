@@ -107,6 +107,12 @@ def _int_at_least(text: str, minimum: int) -> int:
     return value
 
 
+def _directory(text: str) -> pathlib.Path:
+    if not text.strip():  # pathlib.Path("") is the current directory
+        raise argparse.ArgumentTypeError("expected a directory, got an empty path")
+    return pathlib.Path(text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``statrl``."""
     parser = argparse.ArgumentParser(
@@ -127,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--seed", type=_non_negative_int, default=0, metavar="S", help="root seed (default: 0)"
     )
     run.add_argument(
-        "--out", type=pathlib.Path, metavar="DIR", help="output dir (default: runs/NAME[-quick])"
+        "--out", type=_directory, metavar="DIR", help="output dir (default: runs/NAME[-quick])"
     )
     run.add_argument(
         "--workers",

@@ -80,7 +80,9 @@ Files in ``out_dir``
     and is not a truncated last line raises :class:`TrialsFileError`; the file is not
     touched.
 ``config.json``
-    The experiment, module, full config, config hash, root seed and ``quick`` flag.
+    The experiment, module, full config, config hash, root seed, ``quick`` flag and the
+    ``outputs`` (figures, artifacts) the runs into this directory wrote, which ``--fresh``
+    removes.
 ``summary.json``
     ``summarize``'s dict with sorted keys plus ``"meta"``: experiment, module, n_trials,
     root_seed, quick, config_hash, elapsed_seconds (wall time of this invocation),
@@ -92,6 +94,15 @@ before it reads ``trials.jsonl`` until its last figure or artifact is in place, 
 (``--fresh`` included) never interleave. ``config.json`` and ``summary.json`` are written to
 a temporary file beside them and renamed over them, figures and artifacts staged (see
 ``plot``): a kill at any moment leaves each output old or new, never truncated.
+
+An existing ``out_dir`` is used only if it is empty or a run directory (its
+``config.json`` is a run's); one holding files the runner did not write is refused
+(:class:`OutputDirError`) unless ``fresh=True``, which writes beside them and removes only
+the runner's own files (``trials.jsonl``, ``summary.json``, the listed outputs). A
+``config.json``, ``summary.json`` or ``trials.jsonl`` that is not a run's is never
+overwritten or removed, with ``fresh`` or without. A full disk while a trial's record is
+written cuts the partial line off again and ends the run with :class:`OutputDirError`
+(the trials recorded before are kept; rerun to resume).
 
 The config is checked (:func:`statrl_drake.configs.check_config`: every field a JSON value
 of its default's type, finite, of its default's sign or in the range its ``Config`` declares
@@ -130,6 +141,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import errno
 import functools
 import hashlib
 import inspect
@@ -553,8 +565,24 @@ def _durable_write(handle: Any, data: bytes) -> None:
 
 
 def _append_record(handle: Any, record: dict) -> None:
-    """Append one record as a line and make it durable before returning."""
-    _durable_write(handle, (_dumps(record, separators=(",", ":")) + "\n").encode())
+    """Append one record as a line and make it durable before returning; if the write
+    fails (a full disk), cut what part of the line was written, so the file never holds a
+    partial record, and re-raise.
+
+    ``handle`` is unbuffered (``open(path, "ab", buffering=0)``): no part of a failed line
+    waits in a buffer to be written later.
+    """
+    data = memoryview((_dumps(record, separators=(",", ":")) + "\n").encode())
+    fd = handle.fileno()
+    start = os.fstat(fd).st_size
+    try:
+        while data:
+            data = data[handle.write(data) :]
+        os.fsync(fd)
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.ftruncate(fd, start)
+        raise
 
 
 @contextlib.contextmanager
@@ -1051,6 +1079,8 @@ def run_experiment(
         reached, before ``out_dir`` is created.
     """
     start = time.perf_counter()
+    if not str(out_dir).strip():
+        raise OutputDirError("out_dir is empty; name a directory (--out)")
     module = load_experiment(module_or_name)
     name = experiment_name(module)
     config = _make_config(module, config, quick, n_trials, overrides)
@@ -1102,13 +1132,17 @@ def _run_into(
 ) -> RunResult:
     """:func:`run_experiment` once its arguments are checked."""
     trials_path, summary_path, config_path = _paths(out_dir)
+    _check_out_dir(out_dir, fresh)
     _make_out_dir(out_dir)
     with _exclusive_lock(out_dir):  # held until the last output is in place
         try:
+            _check_out_dir(out_dir, fresh)  # again, now that no other run can change it
             _remove_staging(out_dir)
+            outputs = _noted_outputs(out_dir)
             if fresh:
-                for path in (trials_path, summary_path):
+                for path in (trials_path, summary_path, *outputs):
                     path.unlink(missing_ok=True)
+                outputs = []
             stored = read_trials(trials_path, repair=True)
             equivalent = None
             if any(record["config_hash"] != digest for record in stored.values()):
@@ -1122,18 +1156,17 @@ def _run_into(
                 _restamp_trials(trials_path, equivalent, digest)
                 for record in stored.values():
                     record["config_hash"] = digest
-            _write_json(
-                config_path,
-                {
-                    "experiment": name,
-                    "module": module.__name__,
-                    "config": fields,
-                    "config_hash": digest,
-                    "root_seed": root_seed,
-                    "quick": quick,
-                },
-            )
-            handle = open(trials_path, "ab")  # noqa: SIM115 - closed by _run_missing
+            run_config = {
+                "experiment": name,
+                "module": module.__name__,
+                "config": fields,
+                "config_hash": digest,
+                "root_seed": root_seed,
+                "quick": quick,
+                "outputs": sorted(str(p.relative_to(out_dir)) for p in outputs),
+            }
+            _write_json(config_path, run_config)
+            handle = open(trials_path, "ab", buffering=0)  # noqa: SIM115 - closed by _run_missing
         except OSError as err:
             raise _output_dir_error(out_dir, err) from err
         # Like run_trials: a backend picked from ``workers`` runs a single trial in here.
@@ -1152,13 +1185,20 @@ def _run_into(
             "trial_seconds": round(sum(float(r.get("seconds", 0)) for r in done.values()), 3),
             "version": _version(),
         }
-        summary = _summarize(module, config, trials, meta, start)
-        _write_json(summary_path, summary)
-        figures = _write_outputs(module.plot, "plot", (config, trials, summary), out_dir)
-        extra = getattr(module, "artifacts", None)
-        artifacts = []
-        if extra is not None:
-            artifacts = _write_outputs(extra, "artifacts", (config, trials, summary), out_dir)
+        resumed = len(todo) < len(seeds)
+        with _stored_trial_errors(resumed, trials_path, name, "summarize"):
+            summary = _summarize(module, config, trials, meta, start)
+        with _disk_errors(out_dir):
+            _write_json(summary_path, summary)
+            with _stored_trial_errors(resumed, trials_path, name, "plot"):
+                figures = _write_outputs(module.plot, "plot", (config, trials, summary), out_dir)
+            extra = getattr(module, "artifacts", None)
+            artifacts = []
+            if extra is not None:
+                with _stored_trial_errors(resumed, trials_path, name, "artifacts"):
+                    args = (config, trials, summary)
+                    artifacts = _write_outputs(extra, "artifacts", args, out_dir)
+            _note_outputs(out_dir, run_config, figures + artifacts)
     result = RunResult(
         out_dir, summary, trials, figures, artifacts, trials_path, summary_path, config_path, seeds
     )
@@ -1191,7 +1231,14 @@ def _run_missing(
                 "seconds": round(seconds, 6),
                 "result": result,
             }
-            _append_record(handle, line)
+            try:
+                _append_record(handle, line)
+            except OSError as err:  # a full disk: stop the run, keep what is recorded
+                raise OutputDirError(
+                    f"cannot write to {trials_path}: {err.strerror or err}; trial {index} is "
+                    "not recorded, the trials recorded before it are kept: free space and "
+                    "rerun to resume"
+                ) from err
             # Read back through JSON, so a fresh run hands summarize what a resumed one would.
             done[index] = json.loads(_dumps(line))
 
@@ -1229,9 +1276,173 @@ def _make_out_dir(out_dir: pathlib.Path) -> None:
 
 
 def _remove_staging(out_dir: pathlib.Path) -> None:
-    """Remove staging directories left by a run killed while writing its outputs."""
+    """Remove staging directories left by a run killed while writing its outputs: those
+    holding the runner's mark, and empty ones (killed before the mark); a folder of the
+    user's that happens to share the prefix is left alone."""
     for stale in out_dir.glob(STAGING_PREFIX + "*"):
-        shutil.rmtree(stale, ignore_errors=True)
+        if (stale / STAGING_MARK).is_file():
+            shutil.rmtree(stale, ignore_errors=True)
+        elif stale.is_dir():
+            with contextlib.suppress(OSError):
+                stale.rmdir()  # only if empty
+
+
+@contextlib.contextmanager
+def _stored_trial_errors(
+    resumed: bool, trials_path: pathlib.Path, name: str, what: str
+) -> Iterator[None]:
+    """An error of ``summarize``, ``plot`` or ``artifacts`` on trials read back from
+    ``trials.jsonl`` is :class:`TrialsFileError`: a stored result is data (damaged, edited or
+    written by another version of the experiment). On trials all computed in this run the
+    error is a bug of the experiment's and propagates as it is."""
+    try:
+        yield
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError) as err:
+        if not resumed or isinstance(err, ConfigError | TrialsFileError):
+            raise
+        text = f"{err.args[0]!r} is missing" if isinstance(err, KeyError) else str(err)
+        raise TrialsFileError(
+            f"{trials_path}: {name}'s {what} fails on the trials read back from it "
+            f"({type(err).__name__}: {text}); they may be damaged or written by another "
+            "version of the experiment: rerun with fresh=True (--fresh) to recompute them"
+        ) from err
+
+
+@contextlib.contextmanager
+def _disk_errors(out_dir: pathlib.Path) -> Iterator[None]:
+    """A full disk (or quota) while the outputs are written is :class:`OutputDirError`,
+    one line; the trials are all in ``trials.jsonl`` by then, so a rerun only rewrites the
+    outputs."""
+    try:
+        yield
+    except OutputDirError:
+        raise
+    except OSError as err:
+        if err.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EROFS):
+            raise
+        raise OutputDirError(
+            f"cannot write to out_dir {out_dir}: {err.strerror or err}; every trial is kept "
+            "in trials.jsonl: free space and rerun to write the summary and figures"
+        ) from err
+
+
+# What the runner writes in a run directory besides config.json, trials.jsonl, summary.json
+# and the lock: the outputs it lists in config.json's "outputs" (figures, artifacts: what
+# --fresh removes) and staging directories holding its mark.
+STAGING_MARK = ".statrl-staging"
+
+
+def _noted_outputs(out_dir: pathlib.Path) -> list[pathlib.Path]:
+    """The outputs ``config.json`` lists that are still there: only regular files inside
+    ``out_dir`` other than the run's own files, whatever the list (data too) says."""
+    stored = _read_json_or_none(out_dir / CONFIG_FILE)
+    names = stored.get("outputs") if isinstance(stored, dict) else None
+    if not isinstance(names, list):
+        return []
+    root = out_dir.resolve()
+    found = []
+    for name in names:
+        if not isinstance(name, str) or not name or name in _RUN_FILES:
+            continue
+        relative = pathlib.PurePath(name)
+        path = out_dir / relative
+        if relative.is_absolute() or ".." in relative.parts or path.is_symlink():
+            continue
+        if path.is_file() and path.resolve().is_relative_to(root):
+            found.append(path)
+    return found
+
+
+def _note_outputs(out_dir: pathlib.Path, run_config: dict, paths: Sequence[pathlib.Path]) -> None:
+    """Add the files of ``paths`` that lie in ``out_dir`` to ``config.json``'s outputs."""
+    root = out_dir.resolve()
+    names = set(run_config["outputs"])
+    for path in paths:
+        full = pathlib.Path(path).resolve()
+        if full.is_relative_to(root) and full != root:
+            names.add(str(full.relative_to(root)))
+    if names != set(run_config["outputs"]):
+        run_config["outputs"] = sorted(names)
+        _write_json(out_dir / CONFIG_FILE, run_config)
+
+
+_RUN_FILES = (CONFIG_FILE, TRIALS_FILE, SUMMARY_FILE, LOCK_FILE)
+
+
+def _check_out_dir(out_dir: pathlib.Path, fresh: bool) -> None:
+    """Refuse an ``out_dir`` the runner would overwrite files of the user's in: a
+    ``config.json`` or ``summary.json`` that is not a run's, or, in a directory that is not
+    a run, any file the runner did not write (unless ``fresh``: then the runner writes
+    beside them and removes only its own files)."""
+    try:
+        entries = sorted(out_dir.iterdir()) if out_dir.is_dir() else []
+    except OSError as err:
+        raise _output_dir_error(out_dir, err) from err
+    if not entries:
+        return
+    config_path, summary_path = out_dir / CONFIG_FILE, out_dir / SUMMARY_FILE
+    for path, ours in ((config_path, _is_run_config), (summary_path, _is_run_summary)):
+        if path.exists() and not ours(path):
+            raise OutputDirError(
+                f"{path} was not written by statrl (it is not a run's {path.name}); statrl "
+                "does not overwrite files it did not write: move it, or choose another "
+                "out_dir (--out)"
+            )
+    if config_path.exists():
+        return
+    trials_path = out_dir / TRIALS_FILE
+    foreign = [p.name for p in entries if not _written_by_runner(p, trials_path)]
+    if TRIALS_FILE in foreign:  # a file the runner would append to, or remove with --fresh
+        raise OutputDirError(
+            f"{trials_path} was not written by statrl (it holds no trial records); statrl "
+            "does not overwrite files it did not write: move it, or choose another out_dir "
+            "(--out)"
+        )
+    if foreign and not fresh:
+        shown = ", ".join(foreign[:5])
+        shown += f" and {len(foreign) - 5} more" if len(foreign) > 5 else ""
+        raise OutputDirError(
+            f"out_dir {out_dir} is not a run directory and holds files statrl did not write "
+            f"({shown}); choose a new or empty out_dir (--out), or rerun with fresh=True "
+            "(--fresh) to write beside them (it removes only what statrl writes)"
+        )
+
+
+def _is_run_config(path: pathlib.Path) -> bool:
+    stored = _read_json_or_none(path)
+    return (
+        isinstance(stored, dict)
+        and isinstance(stored.get("config"), dict)
+        and isinstance(stored.get("config_hash"), str)
+        and isinstance(stored.get("experiment"), str)
+    )
+
+
+def _is_run_summary(path: pathlib.Path) -> bool:
+    summary = _read_json_or_none(path)
+    return isinstance(summary, dict) and isinstance(summary.get("meta"), dict)
+
+
+def _read_json_or_none(path: pathlib.Path) -> Any:
+    try:
+        return loads_json(path.read_bytes())
+    except (OSError, ValueError):
+        return None
+
+
+def _written_by_runner(path: pathlib.Path, trials_path: pathlib.Path) -> bool:
+    """Whether a file of a directory without ``config.json`` is one the runner writes."""
+    name = path.name
+    if name in (LOCK_FILE, SUMMARY_FILE):
+        return True  # summary.json was checked to be a run's
+    if path == trials_path:
+        try:
+            return bool(read_trials(trials_path)) or trials_path.stat().st_size == 0
+        except (TrialsFileError, OSError):
+            return False
+    if name.startswith(STAGING_PREFIX) and path.is_dir():
+        return (path / STAGING_MARK).is_file() or not any(path.iterdir())
+    return name.startswith(".") and name.endswith(".tmp")  # an atomic write cut short
 
 
 def _write_outputs(
@@ -1246,10 +1457,12 @@ def _write_outputs(
     """
     staging = pathlib.Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out_dir))
     try:
+        mark = staging / STAGING_MARK
+        mark.touch()  # so that a later run knows this directory is the runner's to remove
         paths = _checked_paths(write(*args, staging), what)
         root = staging.resolve()
         resolved = [path.resolve() for path in paths]
-        for source in sorted(p for p in staging.rglob("*") if not p.is_dir()):
+        for source in sorted(p for p in staging.rglob("*") if not p.is_dir() and p != mark):
             target = out_dir / source.relative_to(staging)
             target.parent.mkdir(parents=True, exist_ok=True)
             os.replace(source, target)

@@ -4,7 +4,9 @@ ways a run can end: every probe is one line on stderr and exit 2, nothing create
 from __future__ import annotations
 
 import dataclasses
+import errno
 import importlib
+import io as pyio
 import json
 import os
 import pathlib
@@ -374,3 +376,176 @@ def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
         timeout=120,
     )
     assert process.stderr.strip() == str(128 + signal.SIGPIPE)
+
+
+# ------------------------------------------------------------ a full disk
+_UNSHARE = shutil.which("unshare")
+
+
+def _can_mount_tmpfs() -> bool:
+    if _UNSHARE is None or not sys.platform.startswith("linux"):
+        return False
+    probe = subprocess.run(
+        [_UNSHARE, "-rm", "sh", "-c", "mount -t tmpfs -o size=64k tmpfs /mnt"],
+        capture_output=True,
+    )
+    return probe.returncode == 0
+
+
+_FULL_DISK = """
+set -e
+mount -t tmpfs -o size=400k tmpfs {mnt}
+head -c 300000 /dev/zero > {mnt}/filler
+set +e
+{python} {script} run toy --trials 8 --set n_draws=1000 --out {mnt}/run --no-progress 2> {log}/err1
+echo "first=$?"
+cp {mnt}/run/trials.jsonl {log}/
+rm {mnt}/filler
+{python} {script} run toy --trials 8 --set n_draws=1000 --out {mnt}/run --no-progress > /dev/null
+echo "second=$?"
+cp {mnt}/run/trials.jsonl {log}/resumed.jsonl
+"""
+
+
+@pytest.mark.skipif(not _can_mount_tmpfs(), reason="needs unshare and a tmpfs mount")
+def test_a_full_disk_mid_run_is_one_line_exit_2_and_no_partial_record(tmp_path):
+    """A real ENOSPC: the run writes into a 400 KB tmpfs (in a user and mount namespace of
+    its own) that a 300 KB file fills before the trials' 20 KB lines do."""
+    script = tmp_path / "run_toy.py"
+    script.write_text(
+        f"import sys\nsys.path.insert(0, {str(TESTS_DIR)!r})\n"
+        "from statrl_drake import experiments\n"
+        'experiments.register("toy", "_toy_experiment")\nfrom statrl_drake.cli import main\n'
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    (tmp_path / "mnt").mkdir()
+    log = tmp_path / "log"
+    log.mkdir()
+    shell = _FULL_DISK.format(mnt=tmp_path / "mnt", python=sys.executable, script=script, log=log)
+    done = subprocess.run(
+        [_UNSHARE, "-rm", "sh", "-c", shell], capture_output=True, text=True, timeout=300
+    )
+    assert "first=2" in done.stdout, done.stdout + done.stderr
+    err = (log / "err1").read_text().strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("statrl: error: cannot write to "), err
+    assert "No space left on device" in err[0] and "rerun to resume" in err[0]
+    data = (log / "trials.jsonl").read_bytes()
+    assert data.endswith(b"\n")
+    kept = [json.loads(line) for line in data.splitlines()]
+    assert 1 <= len(kept) < 8  # some trials were recorded, whole, before the disk filled
+    assert "second=0" in done.stdout, done.stdout + done.stderr
+    resumed = [json.loads(line) for line in (log / "resumed.jsonl").read_bytes().splitlines()]
+    assert resumed[: len(kept)] == kept and sorted(r["index"] for r in resumed) == list(range(8))
+
+
+def test_a_short_write_then_enospc_leaves_no_partial_record(toy, tmp_path, monkeypatch, capsys):
+    """ENOSPC simulated as the kernel gives it: the third record's write is cut short, the
+    next write fails; the part written is cut off again."""
+    real_open = open
+
+    class FillingUp(pyio.FileIO):
+        writes = 0
+
+        def write(self, data):
+            FillingUp.writes += 1
+            if FillingUp.writes == 3:
+                return super().write(bytes(data)[: len(data) // 2])
+            if FillingUp.writes > 3:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            return super().write(data)
+
+    def fake_open(path, mode="r", *args, **kwargs):
+        if pathlib.Path(path).name == runner.TRIALS_FILE and mode == "ab":
+            return FillingUp(path, "ab")
+        return real_open(path, mode, *args, **kwargs)
+
+    monkeypatch.setattr(runner, "open", fake_open, raising=False)
+    out = tmp_path / "run"
+    assert main(["run", "toy", "--out", str(out), "--no-progress"]) == 2
+    line = _one_error_line(capsys)
+    assert "trials.jsonl: No space left on device; trial 2 is not recorded" in line
+    data = (out / runner.TRIALS_FILE).read_bytes()
+    assert data.endswith(b"\n") and len(data.splitlines()) == 2
+    monkeypatch.setattr(runner, "open", real_open, raising=False)
+    assert main(["run", "toy", "--out", str(out), "--no-progress"]) == 0, capsys.readouterr().err
+    assert sorted(runner.read_trials(out / runner.TRIALS_FILE)) == list(range(6))
+
+
+# ------------------------------------------------------------ the user's files
+def test_an_out_dir_with_the_users_config_and_summary_is_refused_even_with_fresh(
+    toy, tmp_path, capsys
+):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "config.json").write_text('{"mine": 1}')
+    (out / "summary.json").write_text('{"my": "notes"}')
+    for extra in ([], ["--fresh"]):
+        assert main(["run", "toy", "--quick", "--out", str(out), "--no-progress", *extra]) == 2
+        assert "config.json was not written by statrl" in _one_error_line(capsys)
+    (out / "config.json").unlink()
+    assert main(["run", "toy", "--quick", "--out", str(out), "--no-progress", "--fresh"]) == 2
+    assert "summary.json was not written by statrl" in _one_error_line(capsys)
+    assert (out / "summary.json").read_text() == '{"my": "notes"}'
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
+
+
+def test_a_directory_that_is_not_a_run_is_refused_unless_fresh_which_keeps_its_files(
+    toy, tmp_path, capsys
+):
+    out = tmp_path / "photos"
+    (out / ".staging-photos").mkdir(parents=True)
+    (out / ".staging-photos" / "a.jpg").write_text("jpeg")
+    (out / "notes.txt").write_text("mine")
+    argv = ["run", "toy", "--quick", "--out", str(out), "--no-progress"]
+    assert main(argv) == 2
+    line = _one_error_line(capsys)
+    assert "is not a run directory and holds files statrl did not write" in line
+    assert ".staging-photos, notes.txt" in line
+    assert sorted(p.name for p in out.iterdir()) == [".staging-photos", "notes.txt"]
+    assert main([*argv, "--fresh"]) == 0
+    assert (out / ".staging-photos" / "a.jpg").read_text() == "jpeg"
+    assert (out / "notes.txt").read_text() == "mine"
+    assert main(argv) == 0  # now a run: it resumes, and leaves the user's files alone
+    assert (out / ".staging-photos" / "a.jpg").exists() and (out / "notes.txt").exists()
+
+
+def test_a_trials_file_that_is_not_the_runners_is_never_removed(toy, tmp_path, capsys):
+    out = tmp_path / "d"
+    out.mkdir()
+    (out / runner.TRIALS_FILE).write_text("my own log\n")
+    argv = ["run", "toy", "--quick", "--out", str(out), "--no-progress", "--fresh"]
+    assert main(argv) == 2
+    assert "trials.jsonl was not written by statrl" in _one_error_line(capsys)
+    assert (out / runner.TRIALS_FILE).read_text() == "my own log\n"
+
+
+def test_an_empty_out_is_refused(toy, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "toy", "--quick", "--out", "", "--no-progress"]) == 2
+    assert "expected a directory, got an empty path" in capsys.readouterr().err
+    with pytest.raises(runner.OutputDirError, match="out_dir is empty"):
+        runner.run_experiment(toy, out_dir="", quick=True, progress=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_fresh_into_another_experiments_run_removes_its_figures(toy, tmp_path):
+    out = tmp_path / "run"
+    runner.run_experiment("fig1_8", quick=True, out_dir=out, progress=False)
+    assert (out / "fig1_8.png").exists()
+    assert main(["run", "toy", "--quick", "--out", str(out), "--no-progress", "--fresh"]) == 0
+    assert not (out / "fig1_8.png").exists() and (out / "toy.png").exists()
+    assert json.loads((out / runner.CONFIG_FILE).read_text())["outputs"] == ["seeds.txt", "toy.png"]
+
+
+def test_the_outputs_list_is_data_too(toy, tmp_path):
+    """--fresh removes only regular files inside the run directory, whatever the list says."""
+    out = tmp_path / "run"
+    runner.run_experiment(toy, out_dir=out, quick=True, progress=False)
+    outside = tmp_path / "precious.txt"
+    outside.write_text("keep")
+    (out / "sub").mkdir()
+    listed = ["../precious.txt", str(outside), "sub", "trials.jsonl", "toy.png", 3, None]
+    _edit_json(out / runner.CONFIG_FILE, lambda c: dict(c, outputs=listed))
+    runner.run_experiment(toy, out_dir=out, quick=True, progress=False, fresh=True)
+    assert outside.read_text() == "keep" and (out / "sub").is_dir()
+    assert (out / "toy.png").exists()  # removed, then written again

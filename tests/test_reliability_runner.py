@@ -233,6 +233,7 @@ def test_a_plot_killed_mid_write_leaves_the_previous_figure_whole(toy, tmp_path,
 def test_outputs_in_subdirectories_and_a_stale_staging_dir(toy, tmp_path, monkeypatch):
     (tmp_path / ".staging-left-by-a-kill").mkdir(parents=True)
     (tmp_path / ".staging-left-by-a-kill" / "toy.png").write_bytes(b"half")
+    (tmp_path / ".staging-left-by-a-kill" / runner.STAGING_MARK).touch()  # the runner's mark
 
     def nested(config, trials, summary, out_dir):
         path = pathlib.Path(out_dir) / "figures" / "nested.txt"
