@@ -90,6 +90,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "table11_2",
     "planning_chain",
     "planning_reach",
+    "pets_compare",
     "own_robot",
 )
 """Names of the book's experiments, each a module ``experiments.<name>``."""
