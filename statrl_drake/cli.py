@@ -8,6 +8,7 @@
                     [--set FIELD=VALUE ...] [--no-progress]
     statrl record RUN_DIR [--trial I] [--out FILE.html] [--experiment MODULE]
     statrl show RUN_DIR [--experiment MODULE]
+    statrl report [--results DIR] [--out DIR] [--check]
 
 ``record`` writes a Meshcat HTML recording of trial ``I``'s learned policy (default 0) on its
 robot, from the stored trial, without rerunning anything (experiments with a ``record``
@@ -22,6 +23,12 @@ or ``ray`` (one Ray task per trial on the cluster at ``--address``, e.g. ``auto`
 ``ray start`` started here or ``HOST:PORT`` of a head node; without it ``RAY_ADDRESS``, else a
 local cluster of this machine's cores, started for the run and bound to 127.0.0.1). The
 results are the same on every backend, and a run resumes on any of them.
+
+``report`` builds the reproduction report of the stored reference runs
+(:mod:`statrl_drake.report`): ``DIR/index.html``, a static page that opens offline, and its
+Markdown twin ``DIR/index.md`` (``--out``, default ``report``), from ``--results`` (default
+``results`` here, else the repository's ``results/``); ``--check`` instead prints whether
+every stored run still matches its experiment's protocol and exits 1 if one does not.
 
 ``NAME`` is a name from ``statrl list`` or a full dotted module path of an experiment that follows
 the protocol of :mod:`statrl_drake.runner`. The outputs go to ``runs/NAME`` (``runs/NAME-quick``
@@ -180,6 +187,25 @@ def build_parser() -> argparse.ArgumentParser:
     show = commands.add_parser("show", help="print a finished run's summary as a table")
     show.set_defaults(handler=_show)
     show.add_argument("run_dir", type=pathlib.Path, metavar="RUN_DIR", help="a run's --out")
+    report = commands.add_parser(
+        "report", help="build the reproduction report of the stored results (HTML, Markdown)"
+    )
+    report.set_defaults(handler=_report)
+    report.add_argument(
+        "--results",
+        type=_directory,
+        metavar="DIR",
+        help="the stored results (default: ./results, else the repository's results/)",
+    )
+    report.add_argument(
+        "--out", type=_directory, default=pathlib.Path("report"), metavar="DIR",
+        help="where index.html and index.md go (default: report)",
+    )  # fmt: skip
+    report.add_argument(
+        "--check",
+        action="store_true",
+        help="only check that every stored run still matches its protocol (exit 1 if not)",
+    )
     for command in (record, show):
         command.add_argument(
             "--experiment",
@@ -308,6 +334,29 @@ def _show(args: argparse.Namespace) -> int:
         finished = f"{len(run.trials)} of {run.config.n_trials} trials finished"
         return _error(f"{args.run_dir} has no summary.json yet ({finished}); rerun to finish it")
     print(runs.format_summary(run.summary))
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from statrl_drake import report
+
+    results = args.results if args.results is not None else report.default_results_dir()
+    if not results.is_dir():
+        return _error(f"--results {results} is not a directory of stored results")
+    try:
+        checks = report.check_results(results)
+        if args.check:
+            print(report.format_checks(checks))
+            return TRIAL_FAILED if any(check.problem for check in checks) else 0
+        html_path, md_path = report.build_report(results, args.out)
+    except ValueError as error:  # a damaged manifest
+        return _error(str(error))
+    except OSError as error:
+        return _error(f"cannot write the report into {args.out}: {error}")
+    stale = [check for check in checks if check.problem]
+    if stale:
+        _warn([f"{c.name} is {c.status}: {c.details}" for c in stale])
+    print(f"report: {html_path}\n        {md_path}")
     return 0
 
 
