@@ -32,6 +32,7 @@ __all__ = [
     "FixedSamples",
     "FunctionSampler",
     "Sampler",
+    "SamplerError",
     "check_count",
     "check_rng",
     "check_sampler",
@@ -116,6 +117,11 @@ class FixedSamples:
         return out.copy()
 
 
+class SamplerError(ValueError):
+    """A sampler (``param_sampler``, ``initial_state_sampler``) gave rows a rollout cannot
+    use: of the wrong shape, or not finite. Also a ``ValueError``."""
+
+
 def check_sampler(name: str, sampler) -> None:
     """``TypeError`` unless ``sampler`` follows the :class:`Sampler` protocol."""
     if not callable(getattr(sampler, "sample", None)):
@@ -158,15 +164,20 @@ def start_states_1d(initial_states, n: int, sample) -> np.ndarray:
 
 
 def draw_params(param_sampler, n: int, rng: np.random.Generator, name: str = "param_sampler"):
-    """``(n, B)`` finite rows ``param_sampler.sample(n, rng)``, checked."""
+    """``(n, B)`` finite rows ``param_sampler.sample(n, rng)``, checked
+    (:class:`SamplerError` otherwise)."""
     check_sampler(name, param_sampler)
-    thetas = np.asarray(param_sampler.sample(n, rng), dtype=float)
+    drawn = param_sampler.sample(n, rng)
+    try:
+        thetas = np.asarray(drawn, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise SamplerError(f"{name} gave rows that are not numbers: {err}") from err
     if thetas.ndim == 1 and n == 1:
         thetas = thetas[None, :]
     if thetas.ndim != 2 or thetas.shape[0] != n:
-        raise ValueError(f"{name} gave rows of shape {thetas.shape}, expected ({n}, B)")
+        raise SamplerError(f"{name} gave rows of shape {thetas.shape}, expected ({n}, B)")
     if not np.all(np.isfinite(thetas)):
-        raise ValueError(f"{name} gave NaN or inf values")
+        raise SamplerError(f"{name} gave NaN or inf values")
     return thetas
 
 

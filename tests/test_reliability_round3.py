@@ -549,3 +549,56 @@ def test_the_outputs_list_is_data_too(toy, tmp_path):
     runner.run_experiment(toy, out_dir=out, quick=True, progress=False, fresh=True)
     assert outside.read_text() == "keep" and (out / "sub").is_dir()
     assert (out / "toy.png").exists()  # removed, then written again
+
+
+# ------------------------------------------------------------ a sampler failing mid-rollout
+@pytest.fixture(scope="module")
+def car():
+    from statrl_drake.drake.tasks import make_env
+
+    return make_env("mountain_car")
+
+
+def _gibbs(env):
+    import numpy as np
+
+    from statrl_drake.features.base import GaussianKernel, StateActionCopy
+    from statrl_drake.policies import GibbsPolicy
+
+    centers = np.random.default_rng(0).uniform(-1.0, 1.0, size=(4, env.observation_dim))
+    return GibbsPolicy(StateActionCopy(GaussianKernel(centers, 1.0), env.n_actions))
+
+
+@pytest.mark.parametrize("which", ["param_sampler", "initial_state_sampler"])
+@pytest.mark.parametrize("bad", ["nan", "raises", "misshapen"])
+def test_a_sampler_failing_after_the_first_episode_keeps_the_finished_ones(car, which, bad):
+    """Before: a NaN from the third draw was a bare ValueError and the two finished
+    episodes were lost (the draws were outside the rollout's error handling)."""
+    import numpy as np
+
+    from statrl_drake.drake.env import InvalidSampleError, RolloutError
+    from statrl_drake.rollout import FunctionSampler, SamplerError
+
+    policy = _gibbs(car)
+    good = np.full(policy.n_params, 0.1) if which == "param_sampler" else np.array([-0.5, 0.0])
+    calls = []
+
+    def draw(rng):
+        calls.append(1)
+        if len(calls) < 3:
+            return good
+        if bad == "raises":
+            raise RuntimeError("out of rows")
+        return np.full(good.size, np.nan) if bad == "nan" else good[:1]
+
+    with pytest.raises(InvalidSampleError, match="mountain_car: episode 2: ") as caught:
+        car.rollout(policy, 4, 3, np.random.default_rng(0), **{which: FunctionSampler(draw)})
+    error = caught.value
+    assert isinstance(error, RolloutError) and isinstance(error, SamplerError)
+    assert isinstance(error, ValueError)  # what a bad draw was before
+    assert error.episode == 2 and error.episodes.n_episodes == 2
+    message = {"nan": "NaN", "raises": "out of rows", "misshapen": ""}[bad]
+    assert message in str(error)
+    again = car.rollout(policy, 2, 3, np.random.default_rng(0), **{which: FunctionSampler(
+        lambda rng: good)})  # fmt: skip
+    np.testing.assert_array_equal(error.episodes.states, again.states)

@@ -62,11 +62,12 @@ from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.drake.systems import SimulationDiverged as _StateDiverged
 from statrl_drake.envs.model import ModelEnv
-from statrl_drake.rollout import Sampler, check_sampler, draw_one
+from statrl_drake.rollout import Sampler, SamplerError, check_sampler, draw_one
 
 __all__ = [
     "DrakeEnv",
     "InvalidActionError",
+    "InvalidSampleError",
     "PlantHandle",
     "RolloutError",
     "RolloutInfo",
@@ -113,6 +114,13 @@ class SimulationDiverged(RolloutError, _StateDiverged):
 class InvalidActionError(RolloutError, ValueError):
     """The policy raised, or returned an action the task cannot apply (not finite, not an
     action index, outside the action set), during a rollout. Also a ``ValueError``."""
+
+
+class InvalidSampleError(RolloutError, SamplerError):
+    """The ``param_sampler`` or ``initial_state_sampler`` raised, or gave a row the task
+    cannot use (not finite, of the wrong size), for an episode of a rollout; the episodes
+    finished before are kept (``.episodes``). Also a
+    :class:`~statrl_drake.rollout.SamplerError` and a ``ValueError``."""
 
 
 class _StepBudget:
@@ -732,8 +740,9 @@ class DrakeEnv:
             scenario's ``limits.state_bounds`` or an episode over its step budget
             (``limits.max_steps_per_period``); :class:`InvalidActionError` (also a
             ``ValueError``) for a policy that raised or returned an action the task cannot
-            apply (NaN, outside the action set); a plain :class:`RolloutError` for another
-            failure of the simulator.
+            apply (NaN, outside the action set); :class:`InvalidSampleError` (also a
+            ``ValueError``) for a sampler that raised or gave a NaN or misshapen row; a
+            plain :class:`RolloutError` for another failure of the simulator.
         ValueError, TypeError
             Before any episode runs, for a policy that does not fit the task (checked on a
             probe observation) or bad arguments.
@@ -798,17 +807,31 @@ class DrakeEnv:
         decision_times: list[np.ndarray] = []
         for k, seed in enumerate(seeds):
             episode_rng = np.random.default_rng(int(seed))
-            if starts is not None:
-                x0 = starts[k]
-            elif initial_state_sampler is None:
-                x0 = self.sample_initial_plant_state(episode_rng)
-            else:
-                x0 = draw_one(initial_state_sampler, episode_rng, "initial_state_sampler")
-                x0 = self._checked_initial_state(x0)
-            if param_sampler is not None:
-                theta = draw_one(param_sampler, episode_rng)
-            else:
-                theta = np.asarray(pol_sys.policy.params, dtype=float)
+            try:  # the draws can fail after episodes finished, which are kept
+                if starts is not None:
+                    x0 = starts[k]
+                elif initial_state_sampler is None:
+                    x0 = self.sample_initial_plant_state(episode_rng)
+                else:
+                    x0 = draw_one(initial_state_sampler, episode_rng, "initial_state_sampler")
+                    x0 = self._checked_initial_state(x0)
+                if param_sampler is not None:
+                    theta = draw_one(param_sampler, episode_rng)
+                    if theta.size != pol_sys.n_params:
+                        raise SamplerError(
+                            f"param_sampler gave a row of {theta.size} entries, the policy "
+                            f"has {pol_sys.n_params} parameters"
+                        )
+                else:
+                    theta = np.asarray(pol_sys.policy.params, dtype=float)
+            except Exception as err:
+                finished = self._assemble(
+                    states, raw_actions, commands, logps, params, param_sampler
+                )
+                what = str(err) if isinstance(err, ValueError) else f"the sampler failed: {err!r}"
+                raise InvalidSampleError(
+                    f"{self.name}: episode {k}: {what}", episode=k, time=0.0, episodes=finished
+                ) from err
             try:
                 x, (obs, raw, cmd) = self._run_episode(built, x0, theta, episode_rng, t_max)
             except Exception as err:
