@@ -111,22 +111,39 @@ def iw_pgpe_schedule(env, prior: GaussianPrior, k: int, config, rng, progress=No
 
 
 # ------------------------------------------------------------------- M-PGPE
-def collect_random(env, config, rng):
-    """The random budget of §10.3.2.2 (see the module docstring)."""
+def collect_random(env, n_episodes: int, horizon: int, rng, *, target_window: float,
+                   start_speed: float):  # fmt: skip
+    """The random budget of §10.3.2.2 (see the module docstring): ``n_episodes`` of
+    ``horizon`` steps, each target uniform within ``target_window`` degrees of the current
+    angle, start angles uniform on their range with velocities uniform on
+    ``[-start_speed, start_speed]`` rad/s."""
     from statrl_drake.drake.humanoid import RandomTargetPolicy
     from statrl_drake.rollout import FunctionSampler
 
-    speed = getattr(config, "start_speed", 0.0)
-    window = np.radians(getattr(config, "target_window", 5.0))
     return env.rollout(
-        RandomTargetPolicy(env, window),
-        config.budget,
-        config.horizon,
+        RandomTargetPolicy(env, np.radians(target_window)),
+        n_episodes,
+        horizon,
         rng,
         initial_state_sampler=FunctionSampler(
-            functools.partial(env.sample_uniform_state, speed=speed)
+            functools.partial(env.sample_uniform_state, speed=start_speed)
         ),
     )
+
+
+def collect_budget(env, prior: GaussianPrior, n_episodes: int, horizon: int, rng, *,
+                   collection: str, target_window: float, start_speed: float):  # fmt: skip
+    """M-PGPE's real budget: the random scheme (``collection="random"``,
+    :func:`collect_random`) or the initial prior's policies from the task's start state
+    (``"policy"``)."""
+    if collection == "random":
+        return collect_random(env, n_episodes, horizon, rng, target_window=target_window,
+                              start_speed=start_speed)  # fmt: skip
+    if collection == "policy":
+        return env.rollout(
+            env.linear_policy(), n_episodes, horizon, rng, param_sampler=prior.copy()
+        )
+    raise ValueError(f"collection must be 'random' or 'policy', got {collection!r}")
 
 
 class FitOnSubsample:
@@ -184,23 +201,28 @@ class InDegrees:
         return getattr(self.model, name)
 
 
-def make_model(method: str, config, seed: int):
+def make_model(method: str, seed: int, *, lscde_centers: int, gp_train: int,
+               model_units: str = "standardized", lscde_widths: str = "shared",
+               fit_samples: int | None = None):  # fmt: skip
+    """The transition model of an M-PGPE method: LSCDE with ``lscde_centers`` centres and
+    ``lscde_widths`` kernel widths, in ``model_units`` (``"standardized"`` or
+    ``"degrees"``), fitted to ``fit_samples`` of its transitions (all for ``None``); or the
+    GP on a subset of ``gp_train`` pairs."""
     from statrl_drake import density
 
     if method == "m_pgpe_lscde":
-        degrees = getattr(config, "model_units", "standardized") == "degrees"
+        degrees = model_units == "degrees"
         model = density.LSCDE(
-            n_centers=config.lscde_centers,
+            n_centers=lscde_centers,
             random_state=seed,
-            widths=getattr(config, "lscde_widths", "shared"),
+            widths=lscde_widths,
             standardize=not degrees,
         )
         if degrees:
             model = InDegrees(model)
-        n_fit = getattr(config, "fit_samples", None)
-        return model if n_fit is None else FitOnSubsample(model, n_fit, seed + 1)
+        return model if fit_samples is None else FitOnSubsample(model, fit_samples, seed + 1)
     if method == "m_pgpe_gp":
-        return density.GaussianProcessModel(max_train_samples=config.gp_train, random_state=seed)
+        return density.GaussianProcessModel(max_train_samples=gp_train, random_state=seed)
     raise ValueError(f"unknown model-based method {method!r}")
 
 
@@ -209,7 +231,16 @@ def run_m_pgpe(method: str, env, prior, real, config, rng, progress=None) -> dic
 
     from statrl_drake.model_based import m_pgpe
 
-    model = make_model(method, config, int(rng.integers(2**31)))
+    model = make_model(
+        method,
+        int(rng.integers(2**31)),
+        lscde_centers=config.lscde_centers,
+        gp_train=config.gp_train,
+        model_units=config.model_units,
+        lscde_widths=config.lscde_widths,
+        # Figure 10.9's Config fits LSCDE to the whole budget and has no such field.
+        fit_samples=getattr(config, "fit_samples", None),
+    )
     start = time.perf_counter()
     result = m_pgpe(
         env,
@@ -228,7 +259,7 @@ def run_m_pgpe(method: str, env, prior, real, config, rng, progress=None) -> dic
         real_episodes=real,
         model_env=env.model_env,
         test_every=config.test_every,
-        rollout=getattr(config, "rollout", "numpy"),
+        rollout=config.rollout,
         callback=None if progress is None else _updates_done(progress),
     )
     seconds = time.perf_counter() - start
@@ -288,7 +319,7 @@ def run_trial(task: str, config, seed: int, progress=None) -> dict:
     updates = _Updates(progress, sum(n_updates.values()))
     rng = np.random.default_rng(seed)
     env = task_env(task)
-    prior = initial_prior(env, rng, getattr(config, "prior_scale", 1.0))
+    prior = initial_prior(env, rng, config.prior_scale)
     out = {}
     real = None
     for method in config.methods:
@@ -298,17 +329,16 @@ def run_trial(task: str, config, seed: int, progress=None) -> dict:
             out[method] = iw_pgpe_schedule(env, prior, config.iw_k, config, method_rng, report)
             continue
         if real is None:  # the M-PGPE methods of a trial share one budget
-            collect_rng = np.random.default_rng(rng.integers(2**63))
-            if getattr(config, "collection", "random") == "random":
-                real = collect_random(env, config, collect_rng)
-            else:  # the initial prior's policies from the task's start state
-                real = env.rollout(
-                    env.linear_policy(),
-                    config.budget,
-                    config.horizon,
-                    collect_rng,
-                    param_sampler=prior.copy(),
-                )
+            real = collect_budget(
+                env,
+                prior,
+                config.budget,
+                config.horizon,
+                np.random.default_rng(rng.integers(2**63)),
+                collection=config.collection,
+                target_window=config.target_window,
+                start_speed=config.start_speed,
+            )
         out[method] = run_m_pgpe(method, env, prior, real, config, method_rng, report)
     return out
 

@@ -40,10 +40,16 @@ BINS = ((0.0, 0.1), (0.1, 0.5), (0.5, 1.5), (1.5, np.inf))
 def _budget(env, prior, config, n, seed):
     from statrl_drake.experiments import _humanoid10
 
-    rng = np.random.default_rng(seed)
-    if config.collection == "policy":
-        return env.rollout(env.linear_policy(), n, config.horizon, rng, param_sampler=prior.copy())
-    return _humanoid10.collect_random(env, dataclasses.replace(config, budget=n), rng)
+    return _humanoid10.collect_budget(
+        env,
+        prior,
+        n,
+        config.horizon,
+        np.random.default_rng(seed),
+        collection=config.collection,
+        target_window=config.target_window,
+        start_speed=config.start_speed,
+    )
 
 
 def measure(seed: int, n_centres: int = 500) -> dict:

@@ -141,11 +141,6 @@ class Config:
     def __post_init__(self) -> None:
         _planning.check_config(self, OTHER_METHODS)
 
-    # fields _humanoid10.make_model reads
-    model_units = "standardized"
-    lscde_widths = "shared"
-    fit_samples = None
-
     def quick(self) -> Config:
         return dataclasses.replace(
             self, n_trials=1, budget=4, horizon=8, n_iterations=2, n_artificial=10,
@@ -166,12 +161,24 @@ def budget_and_models(config: Config, seed: int, names=("lscde", "gp")):
     rng = np.random.default_rng(seed)
     env = _humanoid10.task_env(TASK)
     prior = _humanoid10.initial_prior(env, rng)
-    real = _humanoid10.collect_random(env, config, np.random.default_rng(rng.integers(2**63)))
+    real = _humanoid10.collect_random(
+        env,
+        config.budget,
+        config.horizon,
+        np.random.default_rng(rng.integers(2**63)),
+        target_window=config.target_window,
+        start_speed=config.start_speed,
+    )
     models = {}
     for name in ("lscde", "gp"):
         model_seed = int(rng.integers(2**31))  # drawn for both, so streams do not shift
         if name in names:
-            models[name] = _humanoid10.make_model(f"m_pgpe_{name}", config, model_seed)
+            models[name] = _humanoid10.make_model(
+                f"m_pgpe_{name}",
+                model_seed,
+                lscde_centers=config.lscde_centers,
+                gp_train=config.gp_train,
+            )
     return env, prior, real, models, rng
 
 

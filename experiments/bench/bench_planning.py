@@ -148,7 +148,14 @@ def main() -> None:
     old = load_planning(args.baseline)
     env = _humanoid10.task_env("humanoid_2dof_noisy")
     config = Config(budget=args.budget)
-    real = _humanoid10.collect_random(env, config, np.random.default_rng(0))
+    real = _humanoid10.collect_random(
+        env,
+        config.budget,
+        config.horizon,
+        np.random.default_rng(0),
+        target_window=config.target_window,
+        start_speed=config.start_speed,
+    )
     X, Y = collect_transitions(real)
     start = time.perf_counter()
     with threadpool_limits(1):

@@ -110,7 +110,15 @@ def make_problem(args) -> dict:
     from statrl_drake.model_based import collect_transitions
 
     env = _humanoid10.task_env("humanoid_2dof_noisy")
-    real = _humanoid10.collect_random(env, Config(budget=args.budget), np.random.default_rng(0))
+    config = Config(budget=args.budget)
+    real = _humanoid10.collect_random(
+        env,
+        config.budget,
+        config.horizon,
+        np.random.default_rng(0),
+        target_window=config.target_window,
+        start_speed=config.start_speed,
+    )
     X, Y = collect_transitions(real)
     starts = real.states[np.random.default_rng(1).choice(len(real.states), args.starts), 0]
     p = {"kind": args.dynamics, "low": env.action_low, "high": env.action_high, "starts": starts}
