@@ -22,7 +22,7 @@ import os as _os
 
 from statrl_drake.data import Episodes
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 # A source checkout put on sys.path (``PYTHONPATH=CHECKOUT``, e.g. a frozen copy of a commit)
 # rather than installed: its top-level experiments/, models/ and systems/ folders are this

@@ -174,7 +174,7 @@ def die_with_parent(parent_pid: int) -> None:
     SIGKILL; elsewhere a thread polls the parent's pid. Call it first thing in a worker's
     initializer, with the parent's ``os.getpid()`` passed from the parent: a parent that
     died before the call is noticed too. Used by the trial pool and by
-    :class:`statrl_drake.drake.env.RolloutPool`.
+    :class:`statrl_drake.drake.pool.RolloutPool`.
     """
     if _set_parent_death_signal(signal.SIGKILL):
         if os.getppid() != parent_pid:  # the parent died before the call

@@ -274,7 +274,7 @@ def test_fast_observer_path_equals_the_vectorised_map():
 
 
 def test_process_pool_gives_the_serial_episodes(mountain_car):
-    from statrl_drake.drake.env import RolloutPool
+    from statrl_drake.drake.pool import RolloutPool
 
     serial = mountain_car.rollout(UniformPolicy(3), 5, 30, np.random.default_rng(9))
     with RolloutPool("mountain_car", n_workers=2) as pool:

@@ -375,7 +375,7 @@ def test_pgpe_parameters_per_episode_and_determinism(env9):
 
 
 def test_process_pool_builds_the_task_class():
-    from statrl_drake.drake.env import RolloutPool
+    from statrl_drake.drake.pool import RolloutPool
 
     env = make_env("humanoid_2dof")
     policy = env.linear_policy()

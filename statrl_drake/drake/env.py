@@ -1077,13 +1077,3 @@ def _positive_int(name: str, value) -> int:
     if isinstance(value, bool) or int(value) != value or value < 1:
         raise ValueError(f"{name} must be a positive integer, got {value}")
     return int(value)
-
-
-def __getattr__(name: str):
-    # RolloutPool lives in statrl_drake.drake.pool (it imports the tasks, which import this
-    # module); the old import path keeps working.
-    if name == "RolloutPool":
-        from statrl_drake.drake.pool import RolloutPool
-
-        return RolloutPool
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

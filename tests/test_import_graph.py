@@ -1,12 +1,15 @@
 """The package's modules import one another without cycles.
 
-The import graph is read from the source (every ``import`` of a ``statrl_drake`` module,
-at module level or inside a function, since a function-level import is a dependency too);
-the only edges left out are those inside a module-level ``__getattr__``, the hook that keeps
-a moved name importable from its old module. A cycle is a strongly connected component of
-more than one module. Then every module is imported first in a fresh interpreter of its
-own group, so a cycle that only shows at run time (a name used before its module finished)
-fails too.
+The import graph is read from the source: every ``import`` of a ``statrl_drake`` module, at
+module level or inside a function (a function-level import is a dependency too), and inside
+a module-level ``__getattr__`` (a lazy import, or a hook that keeps a moved name importable
+from its old module, is one as well: such a hook is how a cycle hides from a graph that
+skips it). A cycle is a strongly connected component of more than one module; the only ones
+allowed are listed in :data:`ALLOWED_CYCLES`, each to be removed. Then every module is
+imported first in a fresh interpreter of its own group, so a cycle that only shows at run
+time (a name used before its module finished) fails too.
+
+``python tests/test_import_graph.py [ROOT]`` prints the graph's size and its cycles.
 """
 
 from __future__ import annotations
@@ -21,10 +24,22 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"statrl_drake": ROOT / "statrl_drake", "statrl_drake.experiments": ROOT / "experiments"}
 
+# The cycles still to remove (policy iteration, model selection and the robust losses import
+# one another, through lspi's and robust's old-path ``__getattr__`` hooks). A cycle not in this
+# list, or one that grew, fails the test; so does an entry that no longer is a cycle.
+ALLOWED_CYCLES = [
+    {
+        "statrl_drake.value.iteration",
+        "statrl_drake.value.lspi",
+        "statrl_drake.value.model_selection",
+        "statrl_drake.value.robust",
+    },
+]
 
-def _modules() -> dict[str, Path]:
+
+def _modules(packages: dict[str, Path] = PACKAGES) -> dict[str, Path]:
     found = {}
-    for prefix, folder in PACKAGES.items():
+    for prefix, folder in packages.items():
         for path in sorted(folder.rglob("*.py")):
             rel = path.relative_to(folder).with_suffix("")
             if "experiments" in rel.parts and prefix == "statrl_drake":
@@ -42,15 +57,9 @@ def _resolve(name: str, modules: dict[str, Path]) -> str | None:
 
 def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
     tree = ast.parse(path.read_text(), filename=str(path))
-    skipped = set()
-    for node in tree.body:
-        if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
-            skipped |= {id(n) for n in ast.walk(node)}
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     deps = set()
     for node in ast.walk(tree):
-        if id(node) in skipped:
-            continue
         targets = []
         if isinstance(node, ast.ImportFrom):
             base = node.module or ""
@@ -71,8 +80,8 @@ def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
     return deps
 
 
-def import_graph() -> dict[str, set[str]]:
-    modules = _modules()
+def import_graph(packages: dict[str, Path] = PACKAGES) -> dict[str, set[str]]:
+    modules = _modules(packages)
     return {name: _imports(name, path, modules) for name, path in modules.items()}
 
 
@@ -130,19 +139,36 @@ def test_cycle_finder_finds_a_planted_cycle():
     assert cycles({"a": {"b"}, "b": set()}) == []
 
 
-def test_the_graph_sees_function_level_imports(tmp_path):
-    modules = {"statrl_drake.x": tmp_path / "x.py", "statrl_drake.y": tmp_path / "y.py"}
+def test_the_graph_sees_function_level_and_getattr_imports(tmp_path):
+    names = ("x", "y", "z")
+    modules = {f"statrl_drake.{n}": tmp_path / f"{n}.py" for n in names}
     modules["statrl_drake.x"].write_text(
         "def f():\n    from statrl_drake.y import g\n\n"
         "def __getattr__(name):\n    from statrl_drake.z import h\n"
     )
-    assert _imports("statrl_drake.x", modules["statrl_drake.x"], modules) == {"statrl_drake.y"}
+    deps = _imports("statrl_drake.x", modules["statrl_drake.x"], modules)
+    assert deps == {"statrl_drake.y", "statrl_drake.z"}
 
 
-def test_the_package_has_no_import_cycle():
+def _unexpected(found: list[list[str]], allowed: list[set[str]]) -> list[list[str]]:
+    """The cycles of ``found`` that are not inside one of ``allowed``."""
+    return [c for c in found if not any(set(c) <= a for a in allowed)]
+
+
+def test_allowed_cycles_are_checked_by_inclusion():
+    allowed = [{"a", "b", "c"}]
+    assert _unexpected([["a", "b"]], allowed) == []
+    assert _unexpected([["a", "b", "d"]], allowed) == [["a", "b", "d"]]
+    assert _unexpected([["x", "y"]], allowed) == [["x", "y"]]
+
+
+def test_the_package_has_no_import_cycle_but_the_allowed_ones():
     graph = import_graph()
     assert "statrl_drake.drake.env" in graph and graph["statrl_drake.drake.env"]
-    assert cycles(graph) == []
+    found = cycles(graph)
+    assert _unexpected(found, ALLOWED_CYCLES) == [], "new import cycles"
+    stale = [sorted(a) for a in ALLOWED_CYCLES if not any(set(c) & a for c in found)]
+    assert stale == [], f"no longer cycles: remove them from ALLOWED_CYCLES: {stale}"
 
 
 @pytest.mark.parametrize("half", [0, 1])
@@ -161,3 +187,14 @@ def test_every_module_imports_first_in_a_fresh_interpreter(half):
         [sys.executable, "-c", script], capture_output=True, text=True, timeout=600
     )
     assert done.returncode == 0, done.stderr[-3000:]
+
+
+if __name__ == "__main__":
+    root = Path(sys.argv[1]).resolve() if len(sys.argv) > 1 else ROOT
+    graph = import_graph({"statrl_drake": root / "statrl_drake",
+                          "statrl_drake.experiments": root / "experiments"})  # fmt: skip
+    found = cycles(graph)
+    print(f"{root}: {len(graph)} modules, {sum(map(len, graph.values()))} import edges, "
+          f"{len(found)} cycles")  # fmt: skip
+    for component in found:
+        print(f"  {len(component)} modules: {', '.join(component)}")
