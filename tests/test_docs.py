@@ -33,7 +33,13 @@ OBJECT_ROLES = {"py:class", "py:exception", "py:function", "py:data"}
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
-    source = tmp_path_factory.mktemp("docs") / "docs"
+    # A copy of docs/ beside links to the rest of the checkout, so that pages may include
+    # files from it by relative path (scenario files, examples).
+    checkout = tmp_path_factory.mktemp("checkout")
+    for entry in ROOT.iterdir():
+        if entry.name not in {"docs", ".git", ".venv"}:
+            (checkout / entry.name).symlink_to(entry)
+    source = checkout / "docs"
     shutil.copytree(
         DOCS,
         source,
@@ -81,7 +87,8 @@ def test_the_pages_and_the_gallery_are_built(built: pathlib.Path) -> None:
 
 def _public_modules() -> list[str]:
     names = [statrl_drake.__name__]
-    for info in pkgutil.walk_packages(statrl_drake.__path__, statrl_drake.__name__ + "."):
+    own = [str(pathlib.Path(statrl_drake.__file__).parent)]  # not the checkout on __path__
+    for info in pkgutil.walk_packages(own, statrl_drake.__name__ + "."):
         private = any(part.startswith("_") for part in info.name.split("."))
         if not private and not info.name.startswith(SKIP_MODULES):
             names.append(info.name)

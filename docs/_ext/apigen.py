@@ -80,7 +80,10 @@ def public_modules() -> list[str]:
     """Every module of the package that the reference covers, in import order."""
     package = importlib.import_module(PACKAGE)
     names = [PACKAGE]
-    for info in pkgutil.walk_packages(package.__path__, PACKAGE + "."):
+    # The package's own folder only: a source checkout on sys.path also puts the checkout
+    # root on ``__path__`` (for experiments/), and walking that would find the package again.
+    own = [str(pathlib.Path(package.__file__).parent)]
+    for info in pkgutil.walk_packages(own, PACKAGE + "."):
         parts = info.name.split(".")
         if any(part.startswith("_") for part in parts) or info.name.startswith(SKIP):
             continue

@@ -23,6 +23,9 @@ from statrl_drake.drake import make_env, record
 from statrl_drake.envs.classic import BookPendulum
 from statrl_drake.value import IllConditionedWarning, policy_iteration
 
+# sphinx_gallery_start_ignore
+__import__("logging").getLogger("drake").setLevel("WARNING")  # no "Meshcat listening" line
+# sphinx_gallery_end_ignore
 env = make_env("cartpole")
 print(env)
 features = BookPendulum().book_features()  # 4 x 4 Gaussians over (angle, speed), x 3 forces
@@ -78,10 +81,5 @@ plt.show()
 # ---------------------
 # :func:`~statrl_drake.drake.record` simulates one episode (``seed`` as in ``rollout``) and
 # saves ``Meshcat.StaticHtml()``: a file that plays offline in any browser.
-# sphinx_gallery_start_ignore
-import logging  # noqa: E402
-
-logging.getLogger("drake").setLevel(logging.WARNING)  # no "Meshcat listening" line here
-# sphinx_gallery_end_ignore
 path = record(env, result.policy, "cartpole_swingup.html", seed=1)
 print("wrote", path.name)
