@@ -447,10 +447,10 @@ def method_seed(seed: int, task_index: int, method: str) -> int:
 def learning_run(task: Task, learner: Learner, config: Config, seed: int, progress=None) -> dict:
     """One method's run on one task: the curve of real returns, cumulative CPU seconds and
     held-out log-likelihoods, one entry per real episode (see the module docstring)."""
-    return _loop(task, learner, config, seed, progress)[0]
+    return learning_loop(task, learner, config, seed, progress)[0]
 
 
-def _loop(task: Task, learner: Learner, config: Config, seed: int, progress=None):
+def learning_loop(task: Task, learner: Learner, config: Config, seed: int, progress=None):
     """:func:`learning_run`'s record, every real episode (plain) and the last one."""
     from statrl_drake.data import Episodes
     from statrl_drake.model_based import UniformBoxPolicy, collect_transitions
@@ -710,7 +710,7 @@ def record_method(config: Config, seed: int, method: str, path: pathlib.Path) ->
         learner = make_learner(
             method, config, task, method_seed(seed, TASKS.index("cartpole"), method)
         )
-        _, real, last = _loop(task, learner, config, seed)
+        _, real, last = learning_loop(task, learner, config, seed)
         learner.learn(real, last)
         policy, sampler = learner.act()
         params = None if sampler is None else sampler.eta
