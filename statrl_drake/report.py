@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import dataclasses
 import html
+import inspect
 import json
 import math
 import os
@@ -75,6 +76,7 @@ __all__ = [
     "build_report",
     "check_results",
     "claim_outcome",
+    "chapter_of",
     "default_results_dir",
     "entry_claims",
     "flatten_claims",
@@ -90,6 +92,33 @@ OUTCOMES = ("reproduced", "partly", "not reproduced", "not yet run")
 """How a claim came out, in the report's order (see :func:`claim_outcome`)."""
 
 _FIGURE_SUFFIXES = (".png", ".svg", ".jpg", ".jpeg", ".gif")
+
+CHAPTERS = {
+    1: "Introduction",
+    2: "Policy iteration with value function approximation",
+    3: "Basis design for value function approximation",
+    4: "Sample reuse in policy iteration",
+    5: "Active learning in policy iteration",
+    6: "Robust policy iteration",
+    7: "Direct policy search by gradient ascent",
+    8: "Direct policy search by expectation-maximisation",
+    9: "Policy-prior search",
+    10: "Transition model estimation",
+    11: "Dimensionality reduction for transition model estimation",
+    12: "Beyond the book",
+}
+"""The book's chapters (the report's headings); 12 holds what the book does not have."""
+
+_CHAPTER_OF = {"ch2_lspi": 2, "classic_lspi": 4, "losses": 6}
+
+
+def chapter_of(experiment: str) -> int:
+    """The chapter an experiment belongs to: ``fig10_9`` -> 10, ``table9_1`` -> 9,
+    ``ch2_lspi`` -> 2, experiments beyond the book -> 12."""
+    if experiment in _CHAPTER_OF:
+        return _CHAPTER_OF[experiment]
+    match = re.match(r"(?:fig|table)(\d+)_", experiment)
+    return int(match.group(1)) if match else 12
 
 
 def default_results_dir() -> pathlib.Path:
@@ -449,29 +478,62 @@ def book_numbers(summary: Mapping) -> str | None:
 
 
 # ------------------------------------------------------------------------------ docstrings
-def _doc_paragraphs(module: ModuleType) -> list[str]:
-    """The experiment's docstring after its title line, as paragraphs of plain text."""
-    doc = (module.__doc__ or "").strip()
-    lines = doc.splitlines()[1:]
-    text = "\n".join(lines).strip()
-    paragraphs = [re.sub(r"\s*\n\s*", " ", p).strip() for p in re.split(r"\n\s*\n", text)]
-    return [p for p in paragraphs if p]
+def _doc_paragraphs(module: ModuleType) -> list[str | list[str]]:
+    """The experiment's docstring after its title (its first paragraph): paragraphs of
+    plain text, a bullet list as a list of its items' texts."""
+    doc = inspect.cleandoc(module.__doc__ or "")
+    blocks = [b for b in re.split(r"\n\s*\n", doc) if b.strip()][1:]
+    out: list[str | list[str]] = []
+    for block in blocks:
+        lines = block.splitlines()
+        if any(re.match(r"\s*[-*] ", line) for line in lines):
+            items: list[str] = []
+            lead: list[str] = []
+            for line in lines:
+                if re.match(r"\s*[-*] ", line):
+                    items.append(re.sub(r"^\s*[-*] ", "", line).strip())
+                elif items:
+                    items[-1] += " " + line.strip()
+                else:
+                    lead.append(line.strip())
+            if lead:
+                out.append(" ".join(lead))
+            out.append(items)
+        else:
+            out.append(" ".join(line.strip() for line in lines))
+    return out
+
+
+def _rst_inline_html(text: str) -> str:
+    """Escape ``text`` and render its reST literals and roles as ``<code>``, ``*x*`` as
+    emphasis."""
+    pieces = []
+    last = 0
+    for match in re.finditer(r"``(.+?)``|:[a-z]+:`~?([^`]+)`|(?<![\w*])\*(\w[^*]*?)\*(?!\w)", text):
+        pieces.append(html.escape(text[last : match.start()]))
+        if match.group(3) is not None:
+            pieces.append(f"<em>{html.escape(match.group(3))}</em>")
+        else:
+            pieces.append(f"<code>{html.escape(match.group(1) or match.group(2))}</code>")
+        last = match.end()
+    pieces.append(html.escape(text[last:]))
+    return "".join(pieces)
+
+
+def _doc_html(block: str | list[str]) -> str:
+    if isinstance(block, list):
+        return "<ul>" + "".join(f"<li>{_rst_inline_html(i)}</li>" for i in block) + "</ul>"
+    return f"<p>{_rst_inline_html(block)}</p>"
+
+
+def _doc_md(block: str | list[str]) -> str:
+    if isinstance(block, list):
+        return "\n".join(f"- {_rst_inline_md(i)}" for i in block)
+    return _rst_inline_md(block)
 
 
 _ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
 _LITERAL = re.compile(r"``(.+?)``")
-
-
-def _rst_inline_html(text: str) -> str:
-    """Escape ``text`` and render its reST literals and roles as ``<code>``."""
-    pieces = []
-    last = 0
-    for match in re.finditer(r"``(.+?)``|:[a-z]+:`~?([^`]+)`", text):
-        pieces.append(html.escape(text[last : match.start()]))
-        pieces.append(f"<code>{html.escape(match.group(1) or match.group(2))}</code>")
-        last = match.end()
-    pieces.append(html.escape(text[last:]))
-    return "".join(pieces)
 
 
 def _rst_inline_md(text: str) -> str:
@@ -542,6 +604,11 @@ def _status(entry: ResultEntry) -> str:
     return f"partial ({entry.done} of {entry.planned} runs)"
 
 
+def _chapter_title(chapter: int) -> str:
+    title = CHAPTERS.get(chapter, "Other experiments")
+    return title if chapter > 11 else f"Chapter {chapter}: {title}"
+
+
 def _anchor(name: str) -> str:
     return re.sub(r"[^a-z0-9_-]", "-", name.lower())
 
@@ -606,6 +673,8 @@ _CSS = """
 body { font: 15px/1.45 system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; color: #1d2430;
        margin: 0 auto; max-width: 1100px; padding: 1.5em 2em 4em; background: #fff; }
 h1 { font-size: 1.7em; margin-bottom: .2em; }
+h1.chapter { font-size: 1.45em; margin-top: 2.4em; color: #22406e; }
+tr.chapter th { background: #e4ebf5; color: #22406e; }
 h2 { font-size: 1.25em; margin: 2.2em 0 .3em; padding-top: .8em; border-top: 2px solid #d8dde6; }
 h3 { font-size: 1.02em; margin: 1.2em 0 .3em; color: #384455; }
 p.lead { color: #4a5567; margin-top: 0; }
@@ -622,7 +691,7 @@ table.top td, table.top th { font-size: 1.05em; padding: .4em .9em; text-align: 
 .b-partial { background: #fbecc0; color: #6b4e00; }
 .b-pending { background: #e4e8ee; color: #475466; }
 .b-stale { background: #f7d3cf; color: #8a1f14; }
-.doc p { margin: .35em 0; } .doc { font-size: .94em; color: #2c3544; }
+.doc p, .doc ul { margin: .35em 0; } .doc { font-size: .94em; color: #2c3544; }
 img.fig { max-width: 100%; border: 1px solid #e2e6ec; margin: .4em 0; }
 code { font: .88em ui-monospace, SFMono-Regular, Menlo, monospace; background: #f3f5f8;
        padding: 0 .2em; border-radius: 3px; }
@@ -687,15 +756,19 @@ class _Page:
     # ----------------------------------------------------------- shared rows
     def _top_rows(self) -> list[tuple[str, list[int]]]:
         c, i = self.tally["claims"], self.tally["interim"]
-        pending_figures = self.tally["figures"]["not yet run"]
-        rows = [("claims, complete runs", [c[o] for o in OUTCOMES[:3]] + [c["not yet run"]])]
+        pending_figures = f"{self.tally['figures']['not yet run']} experiments"
+        rows = [("claims of complete runs", [c[o] for o in OUTCOMES])]
         if any(i.values()):
-            rows.append(("claims, partial runs (interim)", [i[o] for o in OUTCOMES]))
-        rows.append(("figures / tables not yet run", [0, 0, 0, pending_figures]))
+            rows.append(("claims of partial runs (interim)", [i[o] for o in OUTCOMES]))
+        rows.append(("experiments not yet run (their claims)", ["", "", "", pending_figures]))
         return rows
 
     def _index_rows(self) -> Iterator[tuple[str, str, str, str, str, str]]:
+        chapter = None
         for s in self.sections:
+            if chapter_of(s.experiment) != chapter:
+                chapter = chapter_of(s.experiment)
+                yield "", _chapter_title(chapter), "chapter", "", "", ""
             if not s.entries:
                 yield s.experiment, s.title, "not yet run", "", "", s.pending or ""
                 continue
@@ -726,6 +799,10 @@ class _Page:
             facts.append(("made by", ", ".join(made)))
         if e.meta.get("variant"):
             facts.append(("variant", e.meta["variant"]))
+        if e.meta.get("see_also"):
+            facts.append(("see also", e.meta["see_also"]))
+        if e.meta.get("cause"):
+            facts.append(("measured cause", e.meta["cause"]))
         facts.append(("command", e.command()))
         check = self.checks.get(e.name)
         if check is not None and check.status != "ok":
@@ -777,6 +854,9 @@ class _Page:
                    "<th>status</th><th>runs / book's</th><th>claims</th>"
                    "<th>CPU per run</th></tr>")  # fmt: skip
         for name, title, status, runs, marks, cpu in self._index_rows():
+            if status == "chapter":
+                out.append(f'<tr class="chapter"><th colspan="6">{html.escape(title)}</th></tr>')
+                continue
             pending = status == "not yet run"
             badge = "b-pending" if pending else ("b-complete" if status.startswith("complete")
                                                  else "b-partial")  # fmt: skip
@@ -789,7 +869,11 @@ class _Page:
                 f'<td class="num">{"" if pending else html.escape(cpu)}</td></tr>'
             )
         out.append("</table></nav>")
+        chapter = None
         for section in self.sections:
+            if chapter_of(section.experiment) != chapter:
+                chapter = chapter_of(section.experiment)
+                out.append(f'<h1 class="chapter">{html.escape(_chapter_title(chapter))}</h1>')
             out += self._section_html(section)
         out.append("</body></html>")
         return "\n".join(out) + "\n"
@@ -809,10 +893,17 @@ class _Page:
             paragraphs = _doc_paragraphs(s.module)
             if paragraphs:
                 out.append('<div class="doc">')
-                out += [f"<p>{_rst_inline_html(p)}</p>" for p in paragraphs[:2]]
+                out += [_doc_html(p) for p in paragraphs[:2]]
                 if len(paragraphs) > 2:
-                    out.append("<details><summary>protocol and findings, in full</summary>")
-                    out += [f"<p>{_rst_inline_html(p)}</p>" for p in paragraphs[2:]]
+                    failing = any(
+                        c.outcome in ("not reproduced", "partly")
+                        for e in s.entries
+                        for c in entry_claims(e)
+                    )
+                    opened = " open" if failing else ""
+                    out.append(f"<details{opened}><summary>protocol and findings, in full"
+                               "</summary>")  # fmt: skip
+                    out += [_doc_html(p) for p in paragraphs[2:]]
                     out.append("</details>")
                 out.append("</div>")
         if not s.entries:
@@ -876,17 +967,24 @@ class _Page:
                 f"stored, {f['partial']} partial, {f['not yet run']} not yet run.", ""]  # fmt: skip
         out += ["| result | status | runs / book's | claims | CPU per run |",
                 "|---|---|---|---|---|"]  # fmt: skip
-        for name, _title, status, runs, marks, cpu in self._index_rows():
+        for name, title, status, runs, marks, cpu in self._index_rows():
+            if status == "chapter":
+                out.append(f"| **{title}** | | | | |")
+                continue
             marks = re.sub(r"<[^>]+>", "", marks)
             if status == "not yet run":
                 out.append(f"| [{name}](#{_anchor(name)}) | not yet run: {_md_cell(cpu)} | | | |")
             else:
                 out.append(f"| [{name}](#{_anchor(name)}) | {status} | {runs} | {marks} | {cpu} |")
+        chapter = None
         for s in self.sections:
+            if chapter_of(s.experiment) != chapter:
+                chapter = chapter_of(s.experiment)
+                out += ["", f"# {_chapter_title(chapter)}"]
             out += ["", f'<a id="{_anchor(s.experiment)}"></a>', "", f"## {s.title}", ""]
             if s.module is not None:
                 for p in _doc_paragraphs(s.module):
-                    out += [_rst_inline_md(p), ""]
+                    out += [_doc_md(p), ""]
             if not s.entries:
                 out += [f"**Not yet run.** {s.pending or 'No stored run.'}", ""]
                 continue
