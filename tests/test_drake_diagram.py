@@ -129,3 +129,24 @@ def test_a_discrete_decision_event_decides_as_the_unrestricted_one(task):
     humanoid = make_env("humanoid_2dof")  # a discrete MultibodyPlant
     assert humanoid.scenario.plant.time_step > 0
     assert policy_system_of(humanoid, humanoid.linear_policy()).update == "unrestricted"
+
+
+def test_a_task_with_hooks_is_wired_by_add_task():
+    """Ball balancing's own observer and command path come from its add_task hooks: the
+    policy reads the ball-on-tray observer, the command goes through the interpolator."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from statrl_drake.drake.ball_balancing import BallBalancing, book_policy
+    from statrl_drake.drake.diagram import COMMAND_INPUT, add_task
+
+    task = BallBalancing()
+    builder = DiagramBuilder()
+    parts = add_task(builder, task, book_policy())
+    assert parts.extra["observer"].get_name() == "ball_observer"
+    assert parts.extra["interpolator"].get_name() == "interpolator"
+    assert parts.driver.get_input_port().size() == 4  # the observation, not the plant state
+    builder.Build()
+    builder = DiagramBuilder()
+    parts = add_task(builder, task, COMMAND_INPUT)
+    assert parts.driver.get_input_port().size() == 2  # the target angles
+    assert parts.observation.size() == 4

@@ -52,7 +52,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, VectorLogSink
 
 from statrl_drake.data import Episodes
-from statrl_drake.drake.plant import add_plant
+from statrl_drake.drake.diagram import COMMAND_INPUT, add_task
 from statrl_drake.drake.registry import Replay, RobotTask, register_task
 from statrl_drake.drake.scenario import INTERPOLATIONS, Scenario, ScenarioError, load_scenario
 from statrl_drake.drake.systems import PolicySystem
@@ -382,13 +382,10 @@ class BallBalancing(RobotTask):
         return np.array([observe(self.sample_initial_state(rng)) for _ in range(int(n))])
 
     # ----------------------------------------------------------- diagram
-    def _build(self, policy) -> dict:
-        """The diagram; ``policy=None`` exports the interpolator's target input as the
-        diagram input ``action`` and the observer's output as ``observation`` (Gymnasium)."""
-        s = self.scenario
-        builder = DiagramBuilder()
-        handle = add_plant(builder, s)
-        plant = handle.plant
+    def add_observer(self, builder, handle):
+        """:func:`~statrl_drake.drake.diagram.add_task`'s hook: the ball-on-tray observer on
+        the plant state; its output is what the policy acts on."""
+        s, plant = self.scenario, handle.plant
         try:
             tray = plant.GetFrameByName(self.tray.tray_frame)
             ball_body = plant.GetBodyByName(self.tray.ball_body)
@@ -402,27 +399,23 @@ class BallBalancing(RobotTask):
             BallOnTrayObserver(plant, tray, ball_body.body_frame(), self.tray.pitch_axis_sign),
         )
         builder.Connect(plant.get_state_output_port(), observer.get_input_port())
+        return observer.get_output_port()
+
+    def policy_system(self, policy) -> PolicySystem:
+        """:func:`~statrl_drake.drake.diagram.add_task`'s hook: the policy acts on the 4
+        observations every control period and commands the 2 target angles."""
+        return PolicySystem(policy, 4, self.scenario.control_period, action_dim=2)
+
+    def add_command_path(self, builder, handle, command) -> dict:
+        """:func:`~statrl_drake.drake.diagram.add_task`'s hook: the commanded target angles
+        go through the target interpolator to a PD law on the two driven joints, with the
+        gravity compensation of :meth:`_gravity_torque`, into the plant's actuation."""
+        s, plant = self.scenario, handle.plant
         interp = builder.AddNamedSystem(
             "interpolator",
             TargetInterpolator(2, s.control_period, s.target_interpolator.interpolation),
         )
-        policy_system = None
-        if policy is None:
-            builder.ExportInput(interp.get_input_port(), "action")
-            builder.ExportOutput(observer.get_output_port(), "observation")
-        else:
-            policy_system = builder.AddNamedSystem(
-                "policy",
-                PolicySystem(
-                    policy,
-                    4,
-                    s.control_period,
-                    action_dim=2,
-                ),
-            )
-            builder.Connect(observer.get_output_port(), policy_system.get_input_port())
-            builder.Connect(policy_system.GetOutputPort("command"), interp.get_input_port())
-
+        builder.Connect(command, interp.get_input_port())
         layout = handle.layout
         nx = handle.n_state
         kp, kd = layout.kp, np.array([a.pd.kd for a in s.actuators])
@@ -445,7 +438,26 @@ class BallBalancing(RobotTask):
         builder.Connect(from_state.get_output_port(), total.get_input_port(1))
         builder.Connect(feedforward.get_output_port(), total.get_input_port(2))
         builder.Connect(total.get_output_port(), plant.get_actuation_input_port())
+        return {"interpolator": interp}
 
+    def _build(self, policy) -> dict:
+        """The diagram (:func:`~statrl_drake.drake.diagram.add_task` with this task's hooks,
+        then the loggers); ``policy=None`` exports the command input (the target angles) as
+        the diagram input ``action`` and the observer's output as ``observation``
+        (Gymnasium)."""
+        builder = DiagramBuilder()
+        parts = add_task(builder, self, COMMAND_INPUT if policy is None else policy)
+        handle, plant = parts.handle, parts.handle.plant
+        observer, interp = parts.extra["observer"], parts.extra["interpolator"]
+        policy_system = None
+        if policy is None:
+            builder.ExportInput(parts.driver.get_input_port(), "action")
+            builder.ExportOutput(parts.observation, "observation")
+        else:
+            policy_system = parts.driver
+        tray = plant.GetFrameByName(self.tray.tray_frame)
+        ball_body = plant.GetBodyByName(self.tray.ball_body)
+        layout, nx = handle.layout, handle.n_state
         state_log = builder.AddNamedSystem("state_log", VectorLogSink(nx, self.trace_period))
         builder.Connect(plant.get_state_output_port(), state_log.get_input_port())
         desired_log = builder.AddNamedSystem("desired_log", VectorLogSink(4, self.trace_period))

@@ -20,11 +20,26 @@ where the driver that produces the actuator command is one of
 and, if asked, an :class:`~statrl_drake.drake.systems.ObservationSystem` on the plant
 state. Systems are added in that order (plant, observation, driver, actuation), so every
 caller gets the same diagram for the same task. Loggers and visualisers are the caller's.
+
+A task whose robot needs more than this (its own observer system, a command path other
+than the PD actuation map) keeps the same wiring by defining hooks, methods of the ``env``
+that :func:`add_task` calls where it would add its default part:
+
+``add_observer(builder, handle) -> OutputPort``
+    The observation the policy acts on, from systems the hook adds (the ball balancing
+    task's ball-on-tray observer); the default is the plant state, which the
+    :class:`~statrl_drake.drake.systems.PolicySystem` maps to the observation itself.
+``policy_system(policy) -> PolicySystem``
+    The driver for a policy (default :func:`policy_system_of`).
+``add_command_path(builder, handle, command) -> dict``
+    What turns the ``command`` port into the plant's actuation (ball balancing: a target
+    interpolator and a PD law with gravity compensation); its systems by name, kept in
+    :attr:`TaskParts.extra`. The default is the PD actuation map.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort
@@ -66,6 +81,9 @@ class TaskParts:
         The built diagram, when the parts were built into one of their own
         (:meth:`DrakeEnv.build_diagram <statrl_drake.drake.env.DrakeEnv.build_diagram>`
         without a builder); ``None`` while they sit in a caller's builder.
+    extra:
+        The systems a task's hooks added, by name (``add_observer``'s under
+        ``"observer"``, ``add_command_path``'s under their own names).
     """
 
     handle: PlantHandle
@@ -73,6 +91,7 @@ class TaskParts:
     command: OutputPort | None = None
     observation: OutputPort | None = None
     diagram: object | None = None
+    extra: dict = field(default_factory=dict)
 
     @property
     def policy_system(self) -> PolicySystem | None:
@@ -130,7 +149,12 @@ def add_task(builder: DiagramBuilder, env, driver=None, *, observation: bool = F
     handle = add_plant(builder, env.scenario)
     nx = handle.n_state
     parts = TaskParts(handle)
-    if observation:
+    policy_input = handle.state_port
+    add_observer = getattr(env, "add_observer", None)
+    if add_observer is not None:
+        policy_input = parts.observation = add_observer(builder, handle)
+        parts.extra["observer"] = policy_input.get_system()
+    elif observation:
         obs = builder.AddNamedSystem("observation", ObservationSystem(env.observer, nx))
         builder.Connect(handle.state_port, obs.get_input_port())
         parts.observation = obs.get_output_port()
@@ -157,10 +181,16 @@ def add_task(builder: DiagramBuilder, env, driver=None, *, observation: bool = F
         system = builder.AddNamedSystem("command", ConstantVectorSource(value))
         command = system.get_output_port()
     else:
-        system = builder.AddNamedSystem("policy", policy_system_of(env, driver))
-        builder.Connect(handle.state_port, system.get_input_port())
+        make = getattr(env, "policy_system", None)
+        system = make(driver) if make is not None else policy_system_of(env, driver)
+        system = builder.AddNamedSystem("policy", system)
+        builder.Connect(policy_input, system.get_input_port())
         command = system.GetOutputPort("command")
-    actuation = add_actuation(builder, handle.layout, command, handle.state_port, nx)
-    builder.Connect(actuation, handle.actuation_port)
+    add_command_path = getattr(env, "add_command_path", None)
+    if add_command_path is not None:
+        parts.extra.update(add_command_path(builder, handle, command))
+    else:
+        actuation = add_actuation(builder, handle.layout, command, handle.state_port, nx)
+        builder.Connect(actuation, handle.actuation_port)
     parts.driver, parts.command = system, command
     return parts

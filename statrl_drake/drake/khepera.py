@@ -70,7 +70,7 @@ from pydrake.geometry import Role
 from pydrake.systems.framework import DiagramBuilder
 
 from statrl_drake.data import Episodes, as_action_indices
-from statrl_drake.drake.plant import add_plant
+from statrl_drake.drake.diagram import add_task
 from statrl_drake.drake.registry import RobotTask, register_task
 from statrl_drake.drake.scenario import InfraredSpec, Scenario, ScenarioError, load_scenario
 from statrl_drake.rollout import draw_one
@@ -179,10 +179,12 @@ class KheperaNavigation(RobotTask):
 
     # ------------------------------------------------------------ diagram
     def _build(self):
-        """The scenario's plant (:func:`~statrl_drake.drake.plant.add_plant`: the robot on its
-        planar joint, the arena's walls and obstacles) + SceneGraph, built; one context."""
+        """The scenario's plant alone (:func:`~statrl_drake.drake.diagram.add_task` without a
+        driver: the robot on its planar joint, the arena's walls and obstacles) + SceneGraph,
+        built; one context. The moves are kinematic (:meth:`step`): the plant answers the
+        geometry queries of the infrared sensors and the collision check."""
         builder = DiagramBuilder()
-        handle = add_plant(builder, self.scenario)
+        handle = add_task(builder, self).handle
         plant, scene_graph = handle.plant, handle.scene_graph
         body = plant.GetJointByName(self.robot.joint).child_body()
         diagram = builder.Build()
