@@ -17,6 +17,12 @@ sampling schedules: the 20 trajectories gathered ``k`` at a time, ``20 / k`` tim
 updates on all samples so far after every batch. The book names only the example 5 x 4
 ("k = 5 gathered 4 times"); we run k = 1, 2, 5, 10, 20, the schedule labelled ``k x 20/k``.
 Each is tested after every batch's updates, so its curve is over real trajectories used.
+
+Each figure's module is an entry point: its ``Config``, and this module's trial, summary and
+plot of its kind bound to the figure's name and transition variant (``"gaussian"`` or
+``"bimodal"``) with :func:`functools.partial`, so each pair of figures has one implementation
+here. The trials take ``(variant, config, seed)``, the plots ``(name, variant, config,
+trials, summary, out_dir)``.
 """
 
 from __future__ import annotations
@@ -260,14 +266,16 @@ def summarize(config, trials: list[dict], claims=()) -> dict:
     return out
 
 
-def plot(summary: dict, title: str, path: pathlib.Path) -> list:
+def plot(name: str, variant: str, config, trials: list[dict], summary: dict,
+         out_dir: pathlib.Path) -> list:  # fmt: skip
+    """Figures 10.4 and 10.5: each method's test return against its policy updates."""
     return plot_curves(
         summary,
         METHOD_LABELS,
-        title,
+        f"Continuous chain walk, {variant} transitions ({len(trials)} runs)",
         "policy update",
         "return on the real system",
-        path,
+        pathlib.Path(out_dir) / f"{name}.png",
         figsize=(6.2, 4.0),
     )
 
@@ -299,8 +307,17 @@ def schedule_trial(variant: str, config: ScheduleConfig, seed: int) -> dict:
     return out
 
 
-def schedule_summary(config: ScheduleConfig, trials: list[dict], book_reading: str) -> dict:
-    """Per schedule: mean and s.e. curves over real trajectories used, and the final return."""
+SCHEDULE_BOOK_READING = (
+    "the performance depends heavily on the schedule; gathering k = 20 trajectories at once "
+    "(20x1) is the best choice"
+)
+"""The book's reading of Figures 10.6 and 10.7 (§10.3.1.3)."""
+
+
+def schedule_summary(config: ScheduleConfig, trials: list[dict],
+                     book_reading: str = SCHEDULE_BOOK_READING) -> dict:  # fmt: skip
+    """Per schedule: mean and s.e. curves over real trajectories used, and the final return;
+    the claim that the book's best schedule (all at once) is the best."""
     labels = [schedule_label(k, config.budget) for k in config.batch_sizes]
     out: dict = {"schedules": labels, "trajectories": {}, "curve_mean": {}, "curve_se": {},
                  "final_mean": {}, "final_se": {}}  # fmt: skip
@@ -319,8 +336,12 @@ def schedule_summary(config: ScheduleConfig, trials: list[dict], book_reading: s
     return out
 
 
-def schedule_plot(summary: dict, title: str, path: pathlib.Path) -> list:
-    """Each schedule's test return against the real trajectories used so far."""
+def schedule_plot(name: str, variant: str, config: ScheduleConfig, trials: list[dict],
+                  summary: dict, out_dir: pathlib.Path) -> list:  # fmt: skip
+    """Figures 10.6 and 10.7: each schedule's test return against the real trajectories
+    used so far."""
+    title = f"IW-PGPE sampling schedules, {variant} transitions ({len(trials)} runs)"
+    path = pathlib.Path(out_dir) / f"{name}.png"
     fig, ax = stats.pyplot().subplots(figsize=(6.2, 4.0))
     for label in summary["schedules"]:
         ax.errorbar(
@@ -383,7 +404,8 @@ def density_trial(variant: str, config, seed: int) -> dict:
     return out
 
 
-def density_summary(trials: list[dict]) -> dict:
+def density_summary(config: DensityConfig, trials: list[dict]) -> dict:
+    """The mean held-out log-density of each model over the trials, and its s.e."""
     names = list(trials[0]["loglik"])
     values = {n: stats.mean_se([t["loglik"][n] for t in trials]) for n in names}
     return {
@@ -392,16 +414,18 @@ def density_summary(trials: list[dict]) -> dict:
     }
 
 
-def density_plot(trials: list[dict], action: float, title: str, path: pathlib.Path) -> list:
+def density_plot(name: str, variant: str, config: DensityConfig, trials: list[dict],
+                 summary: dict, out_dir: pathlib.Path) -> list:  # fmt: skip
+    """Figures 10.2 and 10.3: the true ``p(s' | s, a)`` and both estimates of trial 0."""
     first = trials[0]
     labels = {"true": "true transition", "lscde": "LSCDE", "gp": "GP"}
     fig, axes = stats.pyplot().subplots(1, 3, figsize=(12, 3.8), sharey=True)
     extent = [first["s_grid"][0], first["s_grid"][-1], first["y_grid"][0], first["y_grid"][-1]]
-    for ax, name in zip(axes, ("true", "lscde", "gp"), strict=True):
-        dens = np.array(first["density"][name]).T
+    for ax, model in zip(axes, ("true", "lscde", "gp"), strict=True):
+        dens = np.array(first["density"][model]).T
         ax.imshow(dens, origin="lower", extent=extent, aspect="auto", cmap="viridis")
-        ax.set_title(f"{labels[name]} (held-out log-lik {first['loglik'][name]:.2f})")
+        ax.set_title(f"{labels[model]} (held-out log-lik {first['loglik'][model]:.2f})")
         ax.set_xlabel("s")
     axes[0].set_ylabel("s'")
-    fig.suptitle(f"{title}: p(s' | s, a = {action:g}), trial 0")
-    return [stats.save_figure(fig, path, dpi=110)]
+    fig.suptitle(f"Continuous chain walk, {variant}: p(s' | s, a = {config.action:g}), trial 0")
+    return [stats.save_figure(fig, pathlib.Path(out_dir) / f"{name}.png", dpi=110)]

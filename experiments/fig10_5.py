@@ -1,13 +1,13 @@
 """Figure 10.5: M-PGPE (LSCDE / GP) and IW-PGPE, continuous chain walk, bimodal transitions.
 
-§10.3.1. The book's reading: GP fails on the bimodal dynamics while LSCDE does well;
-M-PGPE keeps improving while IW-PGPE stops after its budget.
-Protocol: :mod:`statrl_drake.experiments._chain10`.
+§10.3.1: Figure 10.4's protocol on the bimodal variant. The book's reading: GP fails on the
+bimodal dynamics while LSCDE does well; M-PGPE keeps improving while IW-PGPE stops after
+its budget.
 """
 
 from __future__ import annotations
 
-import pathlib
+import functools
 
 from statrl_drake.experiments import _chain10
 
@@ -21,18 +21,7 @@ CLAIMS = (
     ("m_pgpe_lscde", "iw_pgpe", "M-PGPE(LSCDE) ends above IW-PGPE"),
 )
 
-
 Config = _chain10.ReturnsConfig
-
-
-def run_trial(config: Config, seed: int) -> dict:
-    return _chain10.run_trial(VARIANT, config, seed)
-
-
-def summarize(config: Config, trials: list[dict]) -> dict:
-    return _chain10.summarize(config, trials, CLAIMS)
-
-
-def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    title = f"Continuous chain walk, {VARIANT} transitions ({len(trials)} runs)"
-    return _chain10.plot(summary, title, pathlib.Path(out_dir) / "fig10_5.png")
+run_trial = functools.partial(_chain10.run_trial, VARIANT)
+summarize = functools.partial(_chain10.summarize, claims=CLAIMS)
+plot = functools.partial(_chain10.plot, NAME, VARIANT)
