@@ -117,7 +117,7 @@ def test_the_report_page(results, tmp_path, capsys):
                                            report.read_manifest(results)))  # fmt: skip
     assert sum(tally["claims"].values()) == 0  # fig1_8 states no tested claim
     assert sum(tally["interim"].values()) == len(report.entry_claims(fig6_2))
-    assert "claims, partial runs (interim)" in page and "| claims, partial runs" in md
+    assert "claims of partial runs (interim)" in page and "| claims of partial runs" in md
 
 
 def test_report_usage_errors(tmp_path, capsys):
