@@ -7,6 +7,17 @@ width ``sigma`` for ``x`` and ``y`` (the default, ``widths="shared"``); ``widths
 gives the input kernel its own width ``sigma`` and the output kernel ``sigma_y``, each
 chosen by cross-validation (the product kernel of Sugiyama et al. 2010 allows it; the
 conditional is often much narrower in ``y`` than the input kernel should be wide).
+``widths="per_input"`` gives every input and output coordinate its own width,
+``exp(-sum_j (x_j - u_j)^2 / (2 sigma_j^2))`` (§10.1.3 allows different widths for ``s``,
+``a`` and ``s'``), found by a coordinate-wise search on the cross-validated loss started
+from the shared width; an input whose width grows to a thousand times the shared one is
+in effect ignored.
+
+Which to use: ``"shared"`` is the book's estimator, and what its tables and figures run.
+``"per_input"`` is for inputs of unequal relevance or scale -- transition inputs mixing
+positions, velocities and commands, regression data with uninformative attributes -- and
+costs about 1.5-15x a shared fit (it grows with the number of coordinates); where one
+width suits every coordinate it returns the shared model, up to the search's tolerance.
 
 After normalisation the estimate is a Gaussian mixture in ``y``: with
 ``w_l(x) ∝ alpha_l exp(-||x - u_l||^2 / (2 sigma^2))`` it reads
@@ -55,10 +66,27 @@ class LSCDE(DensityMixin, Saveable):
         Candidate widths. Default: the median pairwise distance of the standardised joint
         vectors ``(x, y)`` (over the centres; of ``x`` alone with ``widths="separate"``)
         times ``logspace(-1.5, 0, 9)``.
-    widths : {"shared", "separate"}
+    widths : {"shared", "separate", "per_input"}
         One width for inputs and outputs (the book), or a separate output width
         ``sigma_y``. Cross-validation then searches the product of the two grids (cost:
         one Gram matrix per input width, as before, and ``len(sigmas_y)`` times the solves).
+        ``"per_input"``: one width per input and per output coordinate. Unless given
+        (``input_widths``, ``output_widths``), they are searched from the shared width the
+        ``"shared"`` grid chooses: coordinate by coordinate in log width, each coordinate
+        first tried dropped (``1e3`` times the shared width) and then stepped by a factor
+        2 (later sqrt 2, 2^(1/4)) while the held-out ``cv_loss`` falls by more than 1e-3,
+        each trial scored over the three ``lam`` of the grid nearest the current best
+        (the whole grid again after each sweep). Every trial is one Gram product per fold
+        and three solves, so the ``lam`` path costs what it costs for one shared width.
+        ``cv_scores_`` keeps the shared grid's scores; ``width_search_`` records the
+        search. The ridge is that of §10.1.3 with ``U-hat``'s factor
+        ``prod_k sqrt(pi) sigma_yk``.
+    input_widths, output_widths : array_like, optional
+        Fixed widths ``(d_x,)`` and ``(d_y,)`` in standardised units (``widths="per_input"``
+        only; both or neither). Equal widths give exactly the shared-width model.
+    width_sweeps : int
+        Sweeps of the per-input search over all coordinates (it stops earlier when the
+        smallest step moves nothing).
     sigma_y, sigmas_y : optional
         The output width, or its candidates (default: the median pairwise distance of the
         standardised ``y`` centres times ``logspace(-1.5, 0, 9)``); ``widths="separate"``
@@ -128,7 +156,17 @@ class LSCDE(DensityMixin, Saveable):
         to ``max log alpha`` (padding columns are ``-1e30``, weight 0).
     sigma_, sigma_y_, lam_ : float
         The input width, the output width (``sigma_`` itself with shared widths) and the
-        ridge parameter used for ``alpha_``.
+        ridge parameter used for ``alpha_``. With ``widths="per_input"`` the kernels are
+        these widths on coordinates divided by ``input_widths_ / sigma_`` (folded into
+        ``x_scale_`` and ``y_scale_``, which then are the data's deviation times that
+        ratio), so prediction and sampling run the shared-width code unchanged.
+    input_widths_, output_widths_ : ndarray (d_x,), (d_y,)
+        The width of every input and output coordinate in standardised units (all
+        ``sigma_`` / ``sigma_y_`` without per-input widths).
+    width_search_ : dict or None
+        The per-input search: ``initial`` and ``final`` cross-validated criterion, per
+        sweep its step (in log width), moves and criterion, and ``evaluations`` (``None``
+        when nothing was searched).
     cv_scores_ : ndarray or None
         Mean held-out criterion (``cv_loss``, standardised units, lower is better) of
         every candidate, shape ``(len(sigmas), len(lams))`` with shared widths and
@@ -166,6 +204,9 @@ class LSCDE(DensityMixin, Saveable):
         standardize: bool = True,
         sampler: str = "exact",
         sampler_tol: float = 1e-4,
+        input_widths=None,
+        output_widths=None,
+        width_sweeps: int = 4,
     ) -> None:
         self.n_centers = n_centers
         self.sigma = sigma
@@ -181,6 +222,9 @@ class LSCDE(DensityMixin, Saveable):
         self.standardize = standardize
         self.sampler = sampler
         self.sampler_tol = sampler_tol
+        self.input_widths = input_widths
+        self.output_widths = output_widths
+        self.width_sweeps = width_sweeps
 
     # ------------------------------------------------------------------ fitting
     def fit(self, X, Y) -> LSCDE:
@@ -214,10 +258,14 @@ class LSCDE(DensityMixin, Saveable):
         X, Y = check_xy(X, Y)
         if self.cv_loss not in ("kl", "squared"):
             raise ValueError(f"cv_loss must be 'kl' or 'squared', got {self.cv_loss!r}")
-        if self.widths not in ("shared", "separate"):
-            raise ValueError(f"widths must be 'shared' or 'separate', got {self.widths!r}")
-        if self.widths == "shared" and (self.sigma_y is not None or self.sigmas_y is not None):
+        if self.widths not in _WIDTHS:
+            raise ValueError(f"widths must be one of {_WIDTHS}, got {self.widths!r}")
+        if self.widths != "separate" and (self.sigma_y is not None or self.sigmas_y is not None):
             raise ValueError("sigma_y/sigmas_y need widths='separate'")
+        per_input = self.widths == "per_input"
+        given = self._given_widths(X.shape[1], Y.shape[1])
+        if per_input and (self.sigma is not None or self.sigmas is not None) and given:
+            raise ValueError("give either input_widths/output_widths or sigma/sigmas")
         self._check_sampler()
         n = X.shape[0]
         rng = np.random.default_rng(self.random_state)
@@ -229,23 +277,36 @@ class LSCDE(DensityMixin, Saveable):
         else:
             self.x_mean_, self.x_scale_ = np.zeros(X.shape[1]), np.ones(X.shape[1])
             self.y_mean_, self.y_scale_ = np.zeros(Y.shape[1]), np.ones(Y.shape[1])
+        self._base_x_scale, self._base_y_scale = self.x_scale_, self.y_scale_
         Xs = (X - self.x_mean_) / self.x_scale_
         Ys = (Y - self.y_mean_) / self.y_scale_
+        if given:
+            # the widths given: the model is the shared-width one at their geometric mean
+            # on coordinates divided by width / mean (equal widths: exactly the shared model)
+            ref = float(np.exp(np.mean(np.log(np.r_[given[0], given[1]]))))
+            Xs, Ys = self._rescale(Xs, Ys, given[0] / ref, given[1] / ref)
+        # U-hat's factor prod_k sqrt(pi) w_k is (sqrt(pi) sigma)^dy on the rescaled
+        # outputs: lam is divided by prod(w_k / sigma) so that it is the ridge of §10.1.3
+        lam_factor = 1.0 / float(np.prod(given[1] / ref)) if given else 1.0
         b = n if self.n_centers is None else min(int(self.n_centers), n)
         idx = np.sort(rng.choice(n, size=b, replace=False))
         self.centers_x_ = Xs[idx].copy()
         self.centers_y_ = Ys[idx].copy()
 
         separate = self.widths == "separate"
-        sigmas = self._sigma_grid()
+        sigmas = np.array([ref]) if given else self._sigma_grid()
         sigmas_y = self._sigma_y_grid() if separate else None
         lams = self._lam_grid()
         n_y = 1 if sigmas_y is None else len(sigmas_y)
+        folds = None
         if len(sigmas) > 1 or n_y > 1 or len(lams) > 1:
             folds = make_folds(n, self.n_folds, rng)
             scores = np.array(
                 [
-                    self._cv_path(Xs, Ys, s, [s] if sigmas_y is None else sigmas_y, lams, folds)
+                    self._cv_path(
+                        Xs, Ys, s, [s] if sigmas_y is None else sigmas_y, lams * lam_factor,
+                        folds,
+                    )
                     for s in sigmas
                 ]
             )  # (n_sigma, n_y, n_lam)
@@ -259,6 +320,23 @@ class LSCDE(DensityMixin, Saveable):
             self.cv_scores_ = None
             self.sigma_, self.lam_ = float(sigmas[0]), float(lams[0])
             self.sigma_y_ = float(sigmas_y[0]) if separate else self.sigma_
+        self.width_search_ = None
+        if per_input and not given:
+            if folds is None:
+                folds = make_folds(n, self.n_folds, rng)
+            wx, wy, self.lam_, self.width_search_ = self._search_widths(
+                Xs, Ys, self.sigma_, lams, folds
+            )
+            r, q = wx / self.sigma_, wy / self.sigma_
+            Xs, Ys = self._rescale(Xs, Ys, r, q)
+            self.centers_x_ /= r
+            self.centers_y_ /= q
+            lam_factor = 1.0 / float(np.prod(q))
+        ratio_x = self.x_scale_ / self._base_x_scale
+        ratio_y = self.y_scale_ / self._base_y_scale
+        self.input_widths_ = self.sigma_ * ratio_x
+        self.output_widths_ = self.sigma_y_ * ratio_y
+        del self._base_x_scale, self._base_y_scale
 
         kx = self._log_kx(Xs, self.sigma_)
         np.exp(kx, out=kx)
@@ -270,7 +348,7 @@ class LSCDE(DensityMixin, Saveable):
         h = ky.mean(axis=0)
         del ky, kx
         u = self._u_matrix(gram, self.sigma_y_)
-        alpha = _alpha_path(u, h, [self.lam_], warn=True)[:, 0]
+        alpha = _alpha_path(u, h, [self.lam_ * lam_factor], warn=True)[:, 0]
         if not np.any(alpha > 0):
             raise RuntimeError(
                 f"LSCDE: all coefficients are zero for sigma={self.sigma_}, "
@@ -290,8 +368,120 @@ class LSCDE(DensityMixin, Saveable):
             self.active_centers_x_, self.active_log_alpha_, self.sigma_
         )
 
+    def _given_widths(self, dx: int, dy: int):
+        """``(input_widths, output_widths)`` as arrays when given, else ``None`` (checked)."""
+        if self.input_widths is None and self.output_widths is None:
+            return None
+        if self.widths != "per_input":
+            raise ValueError("input_widths/output_widths need widths='per_input'")
+        if self.input_widths is None or self.output_widths is None:
+            raise ValueError("give both input_widths and output_widths (or neither)")
+        wx = np.atleast_1d(np.asarray(self.input_widths, dtype=float))
+        wy = np.atleast_1d(np.asarray(self.output_widths, dtype=float))
+        for name, w, d in (("input_widths", wx, dx), ("output_widths", wy, dy)):
+            if w.shape != (d,) or not np.all(np.isfinite(w) & (w > 0)):
+                raise ValueError(f"{name} must be {d} finite positive widths, got {w}")
+        return wx, wy
+
+    def _rescale(self, Xs, Ys, r: np.ndarray, q: np.ndarray):
+        """Fold per-coordinate width ratios into the standardisation: a Gaussian of width
+        ``sigma * r_j`` in coordinate ``j`` is one of width ``sigma`` in ``x_j / r_j``."""
+        self.x_scale_ = self.x_scale_ * r
+        self.y_scale_ = self.y_scale_ * q
+        return Xs / r, Ys / q
+
+    def _search_widths(self, Xs, Ys, sigma0: float, lams: np.ndarray, folds):
+        """Per-coordinate widths by coordinate-wise search on the cross-validated loss.
+
+        Starts from the shared width ``sigma0`` (every input and output), works on
+        ``log`` widths: for each coordinate in turn, first the input dropped (width
+        ``_IGNORE * sigma0``), then steps up (or, failing that, down) by ``step`` while the
+        held-out criterion falls by more than ``_SEARCH_TOL``; sweeps use steps
+        ``log 2, log 2, log sqrt 2, ...`` (``width_sweeps`` of them; a sweep that moves
+        nothing shortens the step, the last one ends the search). Each trial is scored over
+        the three grid ``lam`` nearest the current best (after each sweep the whole grid
+        is scored again), with the criterion in standardised output units (the Jacobian
+        of a rescaled output is added), so every move lowers the same cross-validated
+        loss the shared grid minimised.
+
+        Returns ``(input_widths, output_widths, lam, record)``.
+        """
+        dx, dy = Xs.shape[1], Ys.shape[1]
+        kl = self.cv_loss == "kl"
+        lo, hi = np.log(sigma0 * _NARROWEST), np.log(sigma0 * _IGNORE)
+        cx0, cy0 = self.centers_x_, self.centers_y_
+        evaluations = 0
+
+        def score(lw: np.ndarray, cols: np.ndarray) -> tuple[float, int]:
+            nonlocal evaluations
+            evaluations += 1
+            w = np.exp(lw)
+            wx, wy = w[:dx], w[dx:]
+            crit = self._cv_path(
+                Xs / wx, Ys / wy, 1.0, [1.0], lams[cols] / np.prod(wy), folds,
+                cx=cx0 / wx, cy=cy0 / wy,
+                batched=True,
+            )[0]
+            crit = crit + np.sum(np.log(wy)) if kl else crit / np.prod(wy)
+            crit = np.where(np.isfinite(crit), crit, np.inf)
+            j = int(np.argmin(crit))
+            return float(crit[j]), int(cols[j])
+
+        def window(j: int) -> np.ndarray:
+            return np.arange(max(0, j - 1), min(len(lams), j + 2))
+
+        all_cols = np.arange(len(lams))
+        lw = np.full(dx + dy, np.log(sigma0))
+        best, j = score(lw, all_cols)
+        if not np.isfinite(best):
+            raise RuntimeError("LSCDE width search: the shared width gave no density")
+        record = {"initial": best, "sweeps": []}
+        sweeps = int(self.width_sweeps)
+        if sweeps < 0:
+            raise ValueError(f"width_sweeps must be >= 0, got {self.width_sweeps}")
+        steps = [np.log(2.0)] * 2 + [np.log(2.0) / 2.0**k for k in range(1, max(1, sweeps))]
+        level = 0
+        for _sweep in range(sweeps):
+            step = steps[min(level, len(steps) - 1)]
+            moved = 0
+            for c in range(dx + dy):
+                if c < dx and lw[c] < hi:  # drop the input
+                    trial = lw.copy()
+                    trial[c] = hi
+                    sc, jj = score(trial, window(j))
+                    if sc < best - _SEARCH_TOL:
+                        lw, best, j, moved = trial, sc, jj, moved + 1
+                        continue
+                for direction in (1.0, -1.0):
+                    went = False
+                    while True:
+                        trial = lw.copy()
+                        trial[c] = np.clip(lw[c] + direction * step, lo, hi)
+                        if trial[c] == lw[c]:
+                            break
+                        sc, jj = score(trial, window(j))
+                        if not sc < best - _SEARCH_TOL:
+                            break
+                        lw, best, j, went = trial, sc, jj, True
+                        moved += 1
+                    if went:
+                        break
+            best, j = score(lw, all_cols)
+            record["sweeps"].append({"step": float(step), "moves": moved, "score": best})
+            if moved == 0:
+                if level >= 2:
+                    break
+                level = max(level + 1, 2)
+            else:
+                level += 1
+        record["evaluations"] = evaluations
+        record["final"] = best
+        w = np.exp(lw)
+        return w[:dx], w[dx:], float(lams[j]), record
+
     _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "centers_x_", "centers_y_",
-               "sigma_", "sigma_y_", "lam_", "cv_scores_", "alpha_")  # fmt: skip
+               "sigma_", "sigma_y_", "lam_", "cv_scores_", "alpha_", "input_widths_",
+               "output_widths_")  # fmt: skip
 
     def _state(self) -> dict:
         """Hyper-parameters and, once fitted, what prediction needs (the pruned centres
@@ -315,6 +505,17 @@ class LSCDE(DensityMixin, Saveable):
         for name in ("sigma_", "sigma_y_"):
             setattr(est, name, state_number(fitted, name, positive=True))
         est.lam_ = state_number(fitted, "lam_")
+        # files written before per-input widths: every width is the shared one
+        est.input_widths_ = (
+            state_array(fitted, "input_widths_", (dx,))
+            if "input_widths_" in fitted
+            else np.full(dx, est.sigma_)
+        )
+        est.output_widths_ = (
+            state_array(fitted, "output_widths_", (dy,))
+            if "output_widths_" in fitted
+            else np.full(dy, est.sigma_y_)
+        )
         est.alpha_ = state_array(fitted, "alpha_", (b,))
         if np.any(est.alpha_ < 0) or not np.any(est.alpha_ > 0):
             raise ValueError("alpha_ must be non-negative with at least one positive entry")
@@ -371,10 +572,15 @@ class LSCDE(DensityMixin, Saveable):
         dy = self.centers_y_.shape[1]
         return (np.sqrt(np.pi) * sigma) ** dy * np.exp(-vv / (4.0 * sigma**2))
 
-    def _cv_path(self, Xs, Ys, sigma, sigmas_y, lams, folds) -> np.ndarray:
+    def _cv_path(
+        self, Xs, Ys, sigma, sigmas_y, lams, folds, cx=None, cy=None, batched=None
+    ) -> np.ndarray:
         """Mean held-out criterion ``(len(sigmas_y), len(lams))`` of every output width and
-        ``lam`` for one input width ``sigma`` over the folds."""
-        log_kx = self._log_kx(Xs, sigma)
+        ``lam`` for one input width ``sigma`` over the folds (centres ``cx, cy``: by default
+        the fitted ones; the per-input width search passes rescaled copies)."""
+        cx = self.centers_x_ if cx is None else cx
+        cy = self.centers_y_ if cy is None else cy
+        log_kx = log_gauss_kernel(Xs, cx, sigma)
         kx = np.exp(log_kx)
         # One Gram per fold; a training Gram is the total minus its fold's. U-hat depends
         # on the fold through this Gram, so each fold needs its own solves. ``k.T @ k`` of
@@ -386,12 +592,13 @@ class LSCDE(DensityMixin, Saveable):
             grams.append(k.T @ k)
         total_gram = sum(grams)
         n = Xs.shape[0]
-        batched = self.centers_x_.shape[0] >= _BATCHED_CRITERION_MIN_CENTRES
+        if batched is None:
+            batched = cx.shape[0] >= _BATCHED_CRITERION_MIN_CENTRES
         heldout = heldout_lscde_nll if self.cv_loss == "kl" else heldout_lscde
-        vv = sq_dist(self.centers_y_, self.centers_y_)
+        vv = sq_dist(cy, cy)
         scores = np.zeros((len(sigmas_y), len(lams)))
         for i, sy in enumerate(sigmas_y):
-            ly = np.exp(self._log_ky(Ys, sy))
+            ly = np.exp(log_gauss_kernel(Ys, cy, sy))
             phi = kx * ly
             total_h = phi.sum(axis=0)
             y_factor = self._u_factor(vv, sy)
@@ -402,23 +609,24 @@ class LSCDE(DensityMixin, Saveable):
                 np.multiply(y_factor, u, out=u)
                 alphas = _alpha_path(u, (total_h - phi[f].sum(axis=0)) / n_tr, lams)
                 if batched:  # every lam of the fold scored at once, by two matrix products
-                    crit = heldout(log_kx[f], ly[f], alphas, self.centers_y_, Ys[f], sy)
+                    crit = heldout(log_kx[f], ly[f], alphas, cy, Ys[f], sy)
                     scores[i] += crit / len(folds)
                     continue
                 for j in range(len(lams)):
-                    crit = self._criterion(log_kx[f], Ys[f], alphas[:, j], sy)
+                    crit = self._criterion(log_kx[f], Ys[f], alphas[:, j], sy, cy)
                     scores[i, j] += crit / len(folds)
         return scores
 
-    def _criterion(self, log_kx, Ys, alpha, sigma_y) -> float:
+    def _criterion(self, log_kx, Ys, alpha, sigma_y, cy=None) -> float:
         """The held-out ``cv_loss`` of one ``alpha``, in log space over its active centres."""
+        cy = self.centers_y_ if cy is None else cy
         act = alpha > 0
         if not np.any(act):
             return np.inf
         log_w = log_mixture_weights(log_kx[:, act], np.log(alpha[act]))
         if self.cv_loss == "kl":
-            return -float(np.mean(log_mixture_density(log_w, self.centers_y_[act], Ys, sigma_y)))
-        return mixture_criterion(log_w, self.centers_y_[act], Ys, sigma_y)
+            return -float(np.mean(log_mixture_density(log_w, cy[act], Ys, sigma_y)))
+        return mixture_criterion(log_w, cy[act], Ys, sigma_y)
 
     # ---------------------------------------------------------------- inference
     def _log_weights(self, X) -> np.ndarray:
@@ -564,6 +772,17 @@ class LSCDE(DensityMixin, Saveable):
             raise ValueError(f"Y has {Y.shape[0]} rows, expected {n} to match X")
         return (Y - self.y_mean_) / self.y_scale_
 
+
+_WIDTHS = ("shared", "separate", "per_input")
+"""The values of ``LSCDE(widths=...)``."""
+_IGNORE = 1e3
+"""Widest width the per-input search tries, times the shared width: an input at it is
+ignored (its kernel factor is above 0.9999 across ten standard deviations)."""
+_NARROWEST = 1e-3
+"""Narrowest width the per-input search tries, times the shared width."""
+_SEARCH_TOL = 1e-3
+"""A move of the per-input search is taken when it lowers the cross-validated criterion
+by more than this (nats per held-out sample with ``cv_loss="kl"``)."""
 
 _BLOCK = 64
 """Centres per block of the two-level categorical draw in :meth:`LSCDE.sample`."""
