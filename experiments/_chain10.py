@@ -18,16 +18,16 @@ updates on all samples so far after every batch. The book names only the example
 ("k = 5 gathered 4 times"); we run k = 1, 2, 5, 10, 20, the schedule labelled ``k x 20/k``.
 Each is tested after every batch's updates, so its curve is over real trajectories used.
 
-Each figure's module is an entry point: its ``Config``, and this module's trial, summary and
-plot of its kind bound to the figure's name and transition variant (``"gaussian"`` or
-``"bimodal"``) with :func:`functools.partial`, so each pair of figures has one implementation
-here. The trials take ``(variant, config, seed)``, the plots ``(name, variant, config,
-trials, summary, out_dir)``.
+Each figure's module is an entry point: :func:`density_figure`, :func:`returns_figure` or
+:func:`schedule_figure` give it its ``Config`` and this module's trial, summary and plot of its
+kind, bound to the figure's name and transition variant (``"gaussian"`` or ``"bimodal"``), so
+each pair of figures has one implementation here.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import pathlib
 from dataclasses import dataclass
 
@@ -429,3 +429,26 @@ def density_plot(name: str, variant: str, config: DensityConfig, trials: list[di
     axes[0].set_ylabel("s'")
     fig.suptitle(f"Continuous chain walk, {variant}: p(s' | s, a = {config.action:g}), trial 0")
     return [stats.save_figure(fig, pathlib.Path(out_dir) / f"{name}.png", dpi=110)]
+
+
+# ------------------------------------------------------- the figures' entry points
+def density_figure(name: str, variant: str) -> tuple:
+    """``Config, run_trial, summarize, plot`` of Figure 10.2 or 10.3 (``name``) on the
+    ``variant`` transitions; the functions are :func:`functools.partial` objects of this
+    module's, so the process pool and Ray pickle them by reference."""
+    return (DensityConfig, functools.partial(density_trial, variant), density_summary,
+            functools.partial(density_plot, name, variant))  # fmt: skip
+
+
+def returns_figure(name: str, variant: str, claims) -> tuple:
+    """``Config, run_trial, summarize, plot`` of Figure 10.4 or 10.5; ``claims`` as in
+    :func:`summarize`."""
+    return (ReturnsConfig, functools.partial(run_trial, variant),
+            functools.partial(summarize, claims=claims),
+            functools.partial(plot, name, variant))  # fmt: skip
+
+
+def schedule_figure(name: str, variant: str) -> tuple:
+    """``Config, run_trial, summarize, plot`` of Figure 10.6 or 10.7."""
+    return (ScheduleConfig, functools.partial(schedule_trial, variant), schedule_summary,
+            functools.partial(schedule_plot, name, variant))  # fmt: skip

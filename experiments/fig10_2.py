@@ -8,15 +8,10 @@ Protocol: :func:`statrl_drake.experiments._chain10.density_trial`, shared with F
 
 from __future__ import annotations
 
-import functools
-
 from statrl_drake.experiments import _chain10
 
 NAME = "fig10_2"
 REPRODUCES = "Figure 10.2: gaussian chain-walk transition vs its LSCDE and GP estimates"
 VARIANT = "gaussian"
 
-Config = _chain10.DensityConfig
-run_trial = functools.partial(_chain10.density_trial, VARIANT)
-summarize = _chain10.density_summary
-plot = functools.partial(_chain10.density_plot, NAME, VARIANT)
+Config, run_trial, summarize, plot = _chain10.density_figure(NAME, VARIANT)

@@ -6,15 +6,10 @@ bimodal variant, where the GP's single Gaussian cannot follow the two modes.
 
 from __future__ import annotations
 
-import functools
-
 from statrl_drake.experiments import _chain10
 
 NAME = "fig10_3"
 REPRODUCES = "Figure 10.3: bimodal chain-walk transition vs its LSCDE and GP estimates"
 VARIANT = "bimodal"
 
-Config = _chain10.DensityConfig
-run_trial = functools.partial(_chain10.density_trial, VARIANT)
-summarize = _chain10.density_summary
-plot = functools.partial(_chain10.density_plot, NAME, VARIANT)
+Config, run_trial, summarize, plot = _chain10.density_figure(NAME, VARIANT)

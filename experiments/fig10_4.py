@@ -7,8 +7,6 @@ Protocol: :mod:`statrl_drake.experiments._chain10`, shared with Figure 10.5.
 
 from __future__ import annotations
 
-import functools
-
 from statrl_drake.experiments import _chain10
 
 NAME = "fig10_4"
@@ -21,7 +19,4 @@ CLAIMS = (
     ("m_pgpe_lscde", "iw_pgpe", "M-PGPE(LSCDE) ends above IW-PGPE"),
 )
 
-Config = _chain10.ReturnsConfig
-run_trial = functools.partial(_chain10.run_trial, VARIANT)
-summarize = functools.partial(_chain10.summarize, claims=CLAIMS)
-plot = functools.partial(_chain10.plot, NAME, VARIANT)
+Config, run_trial, summarize, plot = _chain10.returns_figure(NAME, VARIANT, CLAIMS)

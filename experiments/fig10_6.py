@@ -9,8 +9,6 @@ shared with Figure 10.7.
 
 from __future__ import annotations
 
-import functools
-
 from statrl_drake.experiments import _chain10
 
 NAME = "fig10_6"
@@ -19,7 +17,4 @@ REPRODUCES = (
 )
 VARIANT = "gaussian"
 
-Config = _chain10.ScheduleConfig
-run_trial = functools.partial(_chain10.schedule_trial, VARIANT)
-summarize = _chain10.schedule_summary
-plot = functools.partial(_chain10.schedule_plot, NAME, VARIANT)
+Config, run_trial, summarize, plot = _chain10.schedule_figure(NAME, VARIANT)

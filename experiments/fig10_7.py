@@ -7,8 +7,6 @@ gathering all k = 20 trajectories at once is best.
 
 from __future__ import annotations
 
-import functools
-
 from statrl_drake.experiments import _chain10
 
 NAME = "fig10_7"
@@ -17,7 +15,4 @@ REPRODUCES = (
 )
 VARIANT = "bimodal"
 
-Config = _chain10.ScheduleConfig
-run_trial = functools.partial(_chain10.schedule_trial, VARIANT)
-summarize = _chain10.schedule_summary
-plot = functools.partial(_chain10.schedule_plot, NAME, VARIANT)
+Config, run_trial, summarize, plot = _chain10.schedule_figure(NAME, VARIANT)

@@ -150,6 +150,16 @@ class Config:
         )  # fmt: skip
 
 
+def random_budget(env, config: Config, rng):
+    """``config.budget`` random trajectories of the run's window and start speeds
+    (:func:`statrl_drake.experiments._humanoid10.collect_random`)."""
+    from statrl_drake.experiments import _humanoid10
+
+    return _humanoid10.collect_random(env, config.budget, config.horizon, rng,
+                                      target_window=config.target_window,
+                                      start_speed=config.start_speed)  # fmt: skip
+
+
 def budget_and_models(config: Config, seed: int, names=("lscde", "gp")):
     """The run's real budget, initial prior and fitted models (rebuilt from its seed by
     :func:`record`). Returns ``(env, prior, real, models, rng)``; ``rng`` continues the
@@ -161,14 +171,7 @@ def budget_and_models(config: Config, seed: int, names=("lscde", "gp")):
     rng = np.random.default_rng(seed)
     env = _humanoid10.task_env(TASK)
     prior = _humanoid10.initial_prior(env, rng)
-    real = _humanoid10.collect_random(
-        env,
-        config.budget,
-        config.horizon,
-        np.random.default_rng(rng.integers(2**63)),
-        target_window=config.target_window,
-        start_speed=config.start_speed,
-    )
+    real = random_budget(env, config, np.random.default_rng(rng.integers(2**63)))
     models = {}
     for name in ("lscde", "gp"):
         model_seed = int(rng.integers(2**31))  # drawn for both, so streams do not shift

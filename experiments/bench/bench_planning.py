@@ -137,7 +137,7 @@ def main() -> None:
     args = parser.parse_args()
 
     from statrl_drake.experiments import _humanoid10
-    from statrl_drake.experiments.planning_reach import Config
+    from statrl_drake.experiments.planning_reach import Config, random_budget
 
     import statrl_drake.planning as today
     from statrl_drake.density import LSCDE
@@ -148,14 +148,7 @@ def main() -> None:
     old = load_planning(args.baseline)
     env = _humanoid10.task_env("humanoid_2dof_noisy")
     config = Config(budget=args.budget)
-    real = _humanoid10.collect_random(
-        env,
-        config.budget,
-        config.horizon,
-        np.random.default_rng(0),
-        target_window=config.target_window,
-        start_speed=config.start_speed,
-    )
+    real = random_budget(env, config, np.random.default_rng(0))
     X, Y = collect_transitions(real)
     start = time.perf_counter()
     with threadpool_limits(1):

@@ -105,20 +105,12 @@ def dynamics_numpy(p: dict):
 def make_problem(args) -> dict:
     """Fit the dynamics to real random data of the noisy 2-joint task; the arrays."""
     from statrl_drake.experiments import _humanoid10
-    from statrl_drake.experiments.planning_reach import Config
+    from statrl_drake.experiments.planning_reach import Config, random_budget
 
     from statrl_drake.model_based import collect_transitions
 
     env = _humanoid10.task_env("humanoid_2dof_noisy")
-    config = Config(budget=args.budget)
-    real = _humanoid10.collect_random(
-        env,
-        config.budget,
-        config.horizon,
-        np.random.default_rng(0),
-        target_window=config.target_window,
-        start_speed=config.start_speed,
-    )
+    real = random_budget(env, Config(budget=args.budget), np.random.default_rng(0))
     X, Y = collect_transitions(real)
     starts = real.states[np.random.default_rng(1).choice(len(real.states), args.starts), 0]
     p = {"kind": args.dynamics, "low": env.action_low, "high": env.action_high, "starts": starts}
