@@ -295,9 +295,10 @@ def call_peer(python: str, path: str, dtype: str, decisions: int) -> dict:
 
 # ------------------------------------------------------------------------------ report
 def mean_se(costs) -> str:
-    c = np.asarray(costs, dtype=float)
-    se = c.std(ddof=1) / np.sqrt(c.size) if c.size > 1 else float("nan")
-    return f"{c.mean():7.3f} ± {se:.3f}"
+    from statrl_drake.experiments import stats  # here: the peer's venv runs only the worker
+
+    mean, se = stats.mean_se(costs)
+    return f"{mean:7.3f} ± {se if len(costs) > 1 else float('nan'):.3f}"
 
 
 def split_text(run: dict) -> str:

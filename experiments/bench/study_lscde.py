@@ -43,7 +43,7 @@ import argparse
 import time
 
 import numpy as np
-from statrl_drake.experiments import _ch11_data, _ch11_report
+from statrl_drake.experiments import _ch11_data, _ch11_report, stats
 from threadpoolctl import threadpool_limits
 
 from statrl_drake.density import LSCDE, EpsNeighbourKDE
@@ -211,8 +211,8 @@ def _cell(values) -> str:
     v = v[np.isfinite(v)]
     if v.size == 0:
         return "-"
-    se = v.std(ddof=1) / np.sqrt(v.size) if v.size > 1 else 0.0
-    return f"{v.mean():.2f}({se:.2f})"
+    mean, se = stats.mean_se(v)
+    return f"{mean:.2f}({se:.2f})"
 
 
 def main(argv=None) -> None:
