@@ -91,7 +91,7 @@ def test_robot_tasks_name_what_initial_states_cannot_be():
         KheperaNavigation().rollout(
             _ParamIndexPolicy(4), 1, 2, np.random.default_rng(0), initial_states=np.zeros((1, 8))
         )
-    with pytest.raises(ValueError, match="plant state"):
+    with pytest.raises(ValueError, match="plant.s state"):
         BallBalancing().rollout(
             None, 1, 2, np.random.default_rng(0), initial_states=np.zeros((1, 4))
         )

@@ -329,6 +329,11 @@ class BallBalancing(RobotTask):
     scenario_name = "ball_balancing"
     discrete = False
     n_actions = None
+    initial_states_unavailable_reason = (
+        "an observation, the ball's position and velocity on the tray, does not determine "
+        "the plant's state (the arm's joint angles, the ball's height and spin); episodes "
+        "start from sample_initial_state"
+    )
     reward_unavailable_reason = (
         "its reward is 0 from the first step the ball is off the tray on, whichever state "
         "the ball is in later: a function of the episode so far, not of (s, a, s')"
@@ -582,17 +587,10 @@ class BallBalancing(RobotTask):
     ) -> Episodes:
         """``n_episodes`` episodes of ``policy`` (e.g. :func:`book_policy`) -> Episodes.
 
-        ``initial_states`` is not supported (a :class:`ValueError` if given): an observation,
-        the ball's position and velocity on the tray, does not determine the plant's state
-        (the arm's joint angles, the ball's height and spin), so start states are drawn by
-        :meth:`sample_initial_state`. ``param_sampler`` as in :meth:`rollout_with_info`.
+        ``initial_states`` is refused (see :attr:`initial_states_unavailable_reason`);
+        ``param_sampler`` as in :meth:`rollout_with_info`.
         """
-        if initial_states is not None:
-            raise ValueError(
-                "BallBalancing does not start from given observations (the ball's position "
-                "and velocity on the tray do not determine the plant state); its episodes "
-                "start from sample_initial_state"
-            )
+        self._check_initial_states(initial_states)
         return self.rollout_with_info(
             policy, n_episodes, horizon, rng, param_sampler=param_sampler
         )[0]

@@ -144,6 +144,10 @@ class KheperaNavigation(RobotTask):
 
     scenario_name = "khepera_train"
     discrete = True
+    initial_states_unavailable_reason = (
+        "an observation is a noisy sensor reading, which does not determine a pose; "
+        "run(policy, horizon, rng, start=pose) starts from a pose"
+    )
     reward_unavailable_reason = (
         "its reward is -2 for a move that collided (the robot stays where it was), which the "
         "infrared readings before and after the move do not determine"
@@ -371,16 +375,9 @@ class KheperaNavigation(RobotTask):
         ``policy_params``, then its moves. A policy with ``log_prob`` gets its
         log-probabilities recorded as ``logp_behavior`` (not with ``param_sampler``).
 
-        ``initial_states`` is not supported (a :class:`ValueError` if given): an observation
-        is a noisy sensor reading, which does not determine a pose; :meth:`run` takes a
-        start pose.
+        ``initial_states`` is refused (see :attr:`initial_states_unavailable_reason`).
         """
-        if initial_states is not None:
-            raise ValueError(
-                "KheperaNavigation does not start from given observations (a sensor reading "
-                "does not determine a pose); run(policy, horizon, rng, start=pose) starts "
-                "from a pose"
-            )
+        self._check_initial_states(initial_states)
         horizon = self.horizon if horizon is None else int(horizon)
         if int(n_episodes) < 1 or horizon < 1:
             raise ValueError(f"need n_episodes >= 1 and horizon >= 1, got {n_episodes}, {horizon}")

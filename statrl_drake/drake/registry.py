@@ -90,6 +90,9 @@ class RobotTask:
     with no control loop to step (a table of moves)."""
     reward_unavailable_reason: str | None = None
     """Why the task has no reward ``r(s, a, s')`` on observations (``None``: it has one)."""
+    initial_states_unavailable_reason: str | None = None
+    """Why ``rollout`` cannot start from given observations (``initial_states``), e.g. an
+    observation that does not determine the plant's state; ``None``: it can."""
     scenario: Scenario
 
     @property
@@ -107,6 +110,16 @@ class RobotTask:
             f"{self.reward_unavailable_reason}; this task has no reward r(s, a, s') on "
             "observations, so it cannot be learned with a transition model"
         )
+
+    def _check_initial_states(self, initial_states) -> None:
+        """A :class:`ValueError` if ``initial_states`` is given to a task that cannot start
+        from observations (:attr:`initial_states_unavailable_reason`)."""
+        why = self.initial_states_unavailable_reason
+        if initial_states is not None and why is not None:
+            raise ValueError(
+                f"{type(self).__name__} does not start from given observations "
+                f"(initial_states): {why}"
+            )
 
     def reward(self, states, actions, next_states) -> np.ndarray:
         """The reward on observations; a :class:`ScenarioError` saying why there is none."""
