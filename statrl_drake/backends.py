@@ -33,7 +33,13 @@ exactly once per job, whatever happens to the others.
     the cluster in the environment variable ``RAY_ADDRESS`` if it is set, else a new local
     cluster started for the run and shut down after it. That local cluster uses every core of
     this machine and listens on 127.0.0.1 only, unless the environment already says otherwise
-    (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER``) or Ray was imported earlier. If this process is
+    (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER``) or Ray was imported earlier. It dies with the main
+    process however that ends: Ray ties its head processes to the main process, but the
+    agents its raylet starts wait a minute for the dead head before they exit; on Linux a
+    small watcher process (``python -m statrl_drake.backends --reap PID``, reading a pipe
+    from the main process) notes the cluster's processes every half second and, when the
+    pipe closes without the main process saying it shut the cluster down (a SIGKILL, a
+    crash), kills those still running. If this process is
     already connected to Ray (``ray.init`` was called), that connection is used as it is and
     left open. ``ray.init`` turns SIGTERM into a plain exit; the handler the caller had is put
     back (``statrl`` turns SIGTERM into a clean stop). Progress reports go to a small actor (no
@@ -345,6 +351,100 @@ def _import_ray(local: bool) -> Any:
     return ray
 
 
+# --------------------------------------------------------------- the local cluster's watcher
+_REAP_INTERVAL = 0.5  # seconds between two notes of the main process's descendants
+_REAP_DONE = b"shut down\n"
+
+
+def _start_reaper() -> Any:
+    """Start the watcher of this process's descendants (Linux; ``None`` elsewhere or if it
+    cannot be started: the cluster then still stops with Ray's own watchers)."""
+    if not sys.platform.startswith("linux") or not os.path.isdir("/proc/self"):
+        return None
+    import subprocess
+
+    try:
+        return subprocess.Popen(
+            [sys.executable, "-m", "statrl_drake.backends", "--reap", str(os.getpid())],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,  # Ctrl-C in a terminal is the main process's to handle
+        )
+    except OSError:
+        return None
+
+
+def _stop_reaper(reaper: Any) -> None:
+    """Tell the watcher the cluster was shut down, and let it go."""
+    if reaper is None:
+        return
+    with contextlib.suppress(OSError, ValueError):
+        reaper.stdin.write(_REAP_DONE)
+        reaper.stdin.close()
+    try:
+        reaper.wait(timeout=5)
+    except Exception:  # noqa: BLE001 - it exits on its own once the pipe is closed
+        reaper.kill()
+
+
+def _process_table() -> dict[int, tuple[int, int]]:
+    """``pid -> (parent pid, start time in clock ticks)`` of every process in /proc."""
+    table = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", "rb") as handle:
+                fields = handle.read().rsplit(b")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if len(fields) > 19:
+            table[int(entry)] = (int(fields[1]), int(fields[19]))
+    return table
+
+
+def _descendants(table: dict[int, tuple[int, int]], root: int) -> dict[int, int]:
+    """``pid -> start time`` of every descendant of ``root`` in ``table``."""
+    children: dict[int, list[int]] = {}
+    for pid, (parent, _) in table.items():
+        children.setdefault(parent, []).append(pid)
+    found, stack = {}, [root]
+    while stack:
+        for child in children.get(stack.pop(), ()):
+            found[child] = table[child][1]
+            stack.append(child)
+    return found
+
+
+def _reap(parent: int, pipe: Any) -> None:
+    """The watcher: note ``parent``'s descendants until ``pipe`` ends; unless the parent
+    wrote :data:`_REAP_DONE` first, SIGKILL the noted processes still running (the same
+    pid and start time: never a process that reused a pid)."""
+    import select
+
+    seen: dict[int, int] = {}
+    received = b""
+    while True:
+        table = _process_table()
+        if parent in table:
+            seen.update(_descendants(table, parent))
+        ready, _, _ = select.select([pipe], [], [], _REAP_INTERVAL)
+        if ready:
+            chunk = os.read(pipe.fileno(), 64)
+            received += chunk
+            if not chunk:
+                break
+    if received == _REAP_DONE:
+        return
+    seen.pop(os.getpid(), None)
+    table = _process_table()
+    for pid, started in seen.items():
+        if pid in table and table[pid][1] == started:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+
+
 class _ProgressSink:
     """A Ray actor collecting the trials' progress reports until the main process drains
     them."""
@@ -419,6 +519,7 @@ class RayBackend(Backend):
         self.connect_timeout = float(connect_timeout)
         self._depth = 0
         self._owned = False
+        self._reaper: Any = None
 
     @contextlib.contextmanager
     def session(self) -> Iterator[RayBackend]:
@@ -444,6 +545,7 @@ class RayBackend(Backend):
                 if main and sigterm is not None:  # ray.init makes SIGTERM a sys.exit
                     signal.signal(signal.SIGTERM, sigterm)
             self._owned = True
+            self._reaper = _start_reaper() if address == "local" else None
         self._depth += 1
         try:
             yield self
@@ -451,7 +553,11 @@ class RayBackend(Backend):
             self._depth -= 1
             if self._depth == 0 and self._owned:
                 self._owned = False
-                ray.shutdown()
+                try:
+                    ray.shutdown()
+                finally:
+                    _stop_reaper(self._reaper)
+                    self._reaper = None
 
     def run(
         self, task: Callable, jobs: Sequence[Job], finish: Finish, report: Report | None
@@ -602,3 +708,8 @@ def make_backend(
     if workers != 1:
         raise ValueError(f"the serial backend runs one trial at a time, got workers={workers}")
     return SerialBackend()
+
+
+if __name__ == "__main__" and len(sys.argv) == 3 and sys.argv[1] == "--reap":
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _reap(int(sys.argv[2]), sys.stdin.buffer)

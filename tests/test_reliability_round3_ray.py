@@ -3,6 +3,7 @@ line and exit 2 within a bounded time, and exit 143."""
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import pathlib
@@ -104,3 +105,77 @@ def test_sigterm_on_a_run_with_its_own_local_cluster_exits_143(tmp_path):
             process.wait()
     assert process.returncode == 128 + signal.SIGTERM, stderr.decode()[-2000:]
     assert b"terminated (SIGTERM)" in stderr
+
+
+def _descendants(root: int) -> dict[int, str]:
+    """``pid -> command line`` of every descendant of ``root`` (from /proc)."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", "rb") as handle:
+                parent = int(handle.read().rsplit(b")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        children.setdefault(parent, []).append(int(entry))
+    found, stack = {}, [root]
+    while stack:
+        for child in children.get(stack.pop(), ()):
+            with contextlib.suppress(OSError):
+                with open(f"/proc/{child}/cmdline", "rb") as handle:
+                    found[child] = handle.read().replace(b"\0", b" ").decode(errors="replace")
+            stack.append(child)
+    return found
+
+
+def _running(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            return handle.read().rsplit(b")", 1)[1].split()[0] != b"Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow  # starts a local Ray cluster (~10-30 s)
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_sigkilled_driver_takes_its_local_cluster_with_it(tmp_path):
+    """Before: Ray's dashboard and runtime-env agents outlived the driver by about a minute
+    (they see their raylet die, then wait 60 s to report it to the dead head)."""
+    script = tmp_path / "run_toy.py"
+    script.write_text(_CLI_RUN.format(tests_dir=str(TESTS_DIR)))
+    out = tmp_path / "run"
+    env = dict(os.environ, PYTHONPATH=str(TESTS_DIR), RAY_USAGE_STATS_ENABLED="0")
+    env.pop("RAY_ADDRESS", None)
+    argv = ["run", "toy", "--trials", "4", "--set", "sleep=5", "--backend", "ray"]
+    process = subprocess.Popen(
+        [sys.executable, str(script), *argv, "--out", str(out), "--no-progress"],
+        stderr=subprocess.DEVNULL,
+        env=env,
+    )
+    left = {}
+    try:
+        deadline = time.monotonic() + 180
+        while not (out / runner.TRIALS_FILE).exists():
+            assert process.poll() is None, f"the run exited with {process.returncode}"
+            assert time.monotonic() < deadline, "the run did not start in 180 s"
+            time.sleep(0.1)
+        time.sleep(2)  # the agents are up, trials running
+        tree = _descendants(process.pid)
+        assert any("Agent" in line for line in tree.values()), tree
+        process.kill()
+        process.wait()
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            left = {pid: line for pid, line in tree.items() if _running(pid)}
+            if not left:
+                break
+            time.sleep(0.2)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+        for pid in left:  # only the processes this test's run started
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+    assert not left, left
