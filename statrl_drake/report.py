@@ -376,16 +376,19 @@ class Claim:
     p_value: float | None = None
     n_runs: Any = None
     comparisons: list = field(default_factory=list)
+    statistic: str | None = None
+    """A test's statistic where it has no mean difference, e.g. ``"spearman_rho 0.96"``."""
 
 
 def claim_outcome(claim: Mapping | bool) -> str:
     """How one claim came out: one of :data:`OUTCOMES`.
 
-    A t-test of :mod:`statrl_drake.experiments._claims`: ``"supported"`` is reproduced,
-    ``"contradicted"`` not reproduced, ``"not significant"`` partly when the mean
-    difference lies in the claimed direction (for a "best of" claim: the candidate has
-    the best mean) and not reproduced otherwise, ``"too few runs"`` not yet run. A yes/no
-    check is reproduced when it holds, not reproduced otherwise.
+    A one-sided test (a claim with a ``verdict``): ``"supported"`` is reproduced,
+    ``"contradicted"`` not reproduced, ``"not significant"`` partly when the data lean the
+    claimed way (a positive mean difference, else t statistic, else correlation; for a
+    "best of" claim: the candidate has the best mean) and not reproduced otherwise,
+    ``"too few runs"`` not yet run. A yes/no check is reproduced when it holds, not
+    reproduced otherwise.
     """
     if isinstance(claim, bool):
         return "reproduced" if claim else "not reproduced"
@@ -398,10 +401,19 @@ def claim_outcome(claim: Mapping | bool) -> str:
         return "not yet run"
     if "comparisons" in claim and "candidate" in claim:
         return "partly" if claim.get("best_mean") == claim.get("candidate") else "not reproduced"
-    difference = claim.get("mean_difference")
-    if _is_number(difference) and difference > 0:
+    direction = _direction(claim)
+    if direction is not None and direction > 0:
         return "partly"
     return "not reproduced"
+
+
+def _direction(claim: Mapping) -> float | None:
+    """The number whose sign says which way a test's data lean: the mean difference, else
+    the t statistic, else a correlation (``spearman_rho``, ``rho``, ``tau``)."""
+    for key in ("mean_difference", "t", "spearman_rho", "rho", "tau", "statistic"):
+        if _is_number(claim.get(key)):
+            return float(claim[key])
+    return None
 
 
 def flatten_claims(claims: Any, path: str = "") -> list[Claim]:
@@ -421,6 +433,14 @@ def flatten_claims(claims: Any, path: str = "") -> list[Claim]:
                 p_value=_number_or_none(claims.get("p_value")),
                 n_runs=claims.get("n_runs"),
                 comparisons=comparisons,
+                statistic=next(
+                    (
+                        f"{k} {_fmt(claims[k])}"
+                        for k in ("spearman_rho", "rho", "tau", "t")
+                        if _is_number(claims.get(k))
+                    ),
+                    None,
+                ),  # fmt: skip
             )
         )
     elif isinstance(claims, bool):
@@ -1037,7 +1057,7 @@ def _runs_text(n_runs: Any) -> str:
 
 def _difference(claim: Claim) -> str:
     if claim.difference is None:
-        return ""
+        return "" if claim.statistic is None else claim.statistic
     return _fmt(claim.difference) + ("" if claim.se is None else f" ± {_fmt(claim.se)}")
 
 
