@@ -498,15 +498,20 @@ def book_numbers(summary: Mapping) -> str | None:
 
 
 # ------------------------------------------------------------------------------ docstrings
-def _doc_paragraphs(module: ModuleType) -> list[str | list[str]]:
+def _doc_paragraphs(module: ModuleType) -> list[str | list[str] | dict]:
     """The experiment's docstring after its title (its first paragraph): paragraphs of
-    plain text, a bullet list as a list of its items' texts."""
+    plain text, a bullet list as a list of its items' texts, a table or literal block as
+    ``{"pre": text}``."""
     doc = inspect.cleandoc(module.__doc__ or "")
     blocks = [b for b in re.split(r"\n\s*\n", doc) if b.strip()][1:]
-    out: list[str | list[str]] = []
+    out: list[str | list[str] | dict] = []
     for block in blocks:
         lines = block.splitlines()
-        if any(re.match(r"\s*[-*] ", line) for line in lines):
+        if any(re.fullmatch(r"\s*=+( +=+)+\s*", line) for line in lines) or all(
+            line.startswith("    ") for line in lines
+        ):  # a reST table or a literal block: as it is written
+            out.append({"pre": "\n".join(lines)})
+        elif any(re.match(r"\s*[-*] ", line) for line in lines):
             items: list[str] = []
             lead: list[str] = []
             for line in lines:
@@ -540,13 +545,17 @@ def _rst_inline_html(text: str) -> str:
     return "".join(pieces)
 
 
-def _doc_html(block: str | list[str]) -> str:
+def _doc_html(block: str | list[str] | dict) -> str:
+    if isinstance(block, dict):
+        return f"<pre>{html.escape(block['pre'])}</pre>"
     if isinstance(block, list):
         return "<ul>" + "".join(f"<li>{_rst_inline_html(i)}</li>" for i in block) + "</ul>"
     return f"<p>{_rst_inline_html(block)}</p>"
 
 
-def _doc_md(block: str | list[str]) -> str:
+def _doc_md(block: str | list[str] | dict) -> str:
+    if isinstance(block, dict):
+        return "```\n" + block["pre"] + "\n```"
     if isinstance(block, list):
         return "\n".join(f"- {_rst_inline_md(i)}" for i in block)
     return _rst_inline_md(block)
@@ -713,6 +722,8 @@ table.top td, table.top th { font-size: 1.05em; padding: .4em .9em; text-align: 
 .b-stale { background: #f7d3cf; color: #8a1f14; }
 .doc p, .doc ul { margin: .35em 0; } .doc { font-size: .94em; color: #2c3544; }
 img.fig { max-width: 100%; border: 1px solid #e2e6ec; margin: .4em 0; }
+pre { font: .82em/1.35 ui-monospace, SFMono-Regular, Menlo, monospace; background: #f6f8fa;
+      padding: .5em .8em; overflow-x: auto; border-radius: 4px; }
 code { font: .88em ui-monospace, SFMono-Regular, Menlo, monospace; background: #f3f5f8;
        padding: 0 .2em; border-radius: 3px; }
 .meta { font-size: .88em; color: #4a5567; }
@@ -762,8 +773,37 @@ def _copy_figures(entries: list[ResultEntry], out_dir: pathlib.Path) -> dict[str
             target.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(source, target)
             names.append(str(pathlib.PurePosixPath("figures", entry.name, *relative.parts)))
+        if not names and entry.interim:
+            names = _interim_figures(entry, target_root / entry.name)
         figures[entry.name] = names
     return figures
+
+
+def _interim_figures(entry: ResultEntry, target: pathlib.Path) -> list[str]:
+    """The experiment's figures of a partial run's finished trials, drawn into ``target``
+    (none if its ``plot`` cannot draw them)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    run = entry.run
+    config = dataclasses.replace(run.config, n_trials=len(run.indices))
+    meta = {"experiment": run.name, "n_trials": len(run.indices), "quick": run.quick,
+            "root_seed": run.root_seed, "interim": True}  # fmt: skip
+    target.mkdir(parents=True, exist_ok=True)
+    try:
+        paths = run.module.plot(config, list(run.trials), dict(entry.summary, meta=meta), target)
+    except Exception:  # an experiment's plot may need every trial; the page says none
+        return []
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close("all")
+    root = target.parent.parent
+    return [
+        str(pathlib.PurePosixPath(*pathlib.Path(p).resolve().relative_to(root.resolve()).parts))
+        for p in paths or []
+        if pathlib.Path(p).suffix.lower() in _FIGURE_SUFFIXES
+    ]
 
 
 class _Page:
@@ -830,7 +870,9 @@ class _Page:
         if e.error:
             facts.append(("cannot be read", e.error))
         if e.interim:
-            facts.append(("numbers", f"interim: the summary of the {e.done} finished runs"))
+            facts.append(
+                ("numbers", f"interim: the summary and figures of the {e.done} finished runs")
+            )
         elif e.summary is None and e.run is not None:
             why = f" ({e.summary_error})" if e.summary_error else ""
             facts.append(("numbers", f"none yet: too few finished runs to summarise{why}"))
