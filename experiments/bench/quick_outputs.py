@@ -23,7 +23,8 @@ import sys
 import time
 import traceback
 
-# Keys whose values are measurements of time or of the machine, not results.
+# Keys whose values are measurements of time or of the machine (or the package version),
+# not results.
 TIMING_KEYS = frozenset(
     {
         "seconds",
@@ -38,7 +39,14 @@ TIMING_KEYS = frozenset(
         "metadata",
         "machine",
         "blas",
+        "version",  # the package's version, in the summary's meta
         "ggk_over_ogk",  # fig3_14: a ratio of the two methods' CPU times
+        "seconds_mean",  # fig10_9, fig10_12: a method's mean seconds per trial
+        "seconds_per_trial",  # fig7_9
+        "seconds_per_decision",  # the planners' (planning_*, own_robot)
+        "dp_time_growth",  # fig7_10: ratios of CPU times
+        "speedup",
+        "speedup_at_dp_best",
     }
 )
 
