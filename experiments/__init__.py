@@ -88,6 +88,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "fig11_2",
     "table11_1",
     "table11_2",
+    "cde_panel",
     "planning_chain",
     "planning_reach",
     "pets_compare",

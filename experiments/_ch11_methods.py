@@ -54,16 +54,19 @@ import numpy as np
 REDUCERS: tuple[str, ...] = ("sce", "smi", "none", "sir")
 """Reducers in the order they are fitted (and their seeds drawn); ``sir`` (sliced inverse
 regression) is outside the book and last, so adding it leaves the book's methods' seeds."""
-ESTIMATORS: tuple[str, ...] = ("lscde", "kde", "smkde")
-"""Estimators; ``smkde`` (statsmodels' conditional KDE, ``cv_ml``) is outside the book."""
+ESTIMATORS: tuple[str, ...] = ("lscde", "kde", "smkde", "lscdepi")
+"""Estimators; ``smkde`` (statsmodels' conditional KDE, ``cv_ml``) and ``lscdepi`` (LSCDE
+with a width per input and output coordinate, ``widths="per_input"``) are outside the
+book."""
 METHODS: tuple[str, ...] = tuple(
     f"{r}_{e}" for r in ("sce", "smi", "none") for e in ("lscde", "kde")
 )
 """The book's six method keys ``<reducer>_<estimator>`` in its column order (the default)."""
-OUTSIDE_METHODS: tuple[str, ...] = ("sir_lscde", "none_smkde")
+OUTSIDE_METHODS: tuple[str, ...] = ("sir_lscde", "none_smkde", "none_lscdepi")
 """Outside references, run when listed in a table's ``methods``: SIR + LSCDE (a classical
-sufficient-dimension-reduction baseline, :class:`statrl_drake.reduction.SIRReducer`) and
-statsmodels' ``KDEMultivariateConditional`` with ``cv_ml`` bandwidths (``peers`` extra)."""
+sufficient-dimension-reduction baseline, :class:`statrl_drake.reduction.SIRReducer`),
+statsmodels' ``KDEMultivariateConditional`` with ``cv_ml`` bandwidths (``peers`` extra) and
+LSCDE with per-input widths (the Config's ``lscde_options`` and ``widths="per_input"``)."""
 ALL_METHODS: tuple[str, ...] = METHODS + OUTSIDE_METHODS
 REDUCED_METHODS: tuple[str, ...] = tuple(m for m in METHODS if not m.startswith("none"))
 """The book's methods with a reducer (their dimensions are Table 11.2)."""
@@ -125,6 +128,9 @@ def make_estimator(kind: str, seed: int, settings: MethodSettings):
         from statrl_drake.density.peers import StatsmodelsConditionalKDE
 
         return StatsmodelsConditionalKDE()
+    if kind == "lscdepi":
+        options = {**(settings.lscde_options or {}), "widths": "per_input"}
+        return density.LSCDE(random_state=seed, **options)
     raise ValueError(f"unknown estimator {kind!r}; expected one of {ESTIMATORS}")
 
 
@@ -213,10 +219,12 @@ def evaluate_split(
     -------
     dict
         ``{method: {"error", "error_unit_range", "loglik", "loglik_unit_range", "dim",
-        "seconds", "cv"}}`` and ``"reducer_seconds": {reducer: s}``; ``loglik`` is the mean
-        held-out ``log p-hat(y | x)`` (higher is better) in the same units as ``error``;
-        ``cv`` (the estimator's cross-validation score per candidate dimension) only for
-        the reduced methods; ``seconds`` excludes the reducer's fit.
+        "seconds", "cpu_seconds", "cv"}}`` and ``"reducer_seconds": {reducer: s}``;
+        ``loglik`` is the mean held-out ``log p-hat(y | x)`` (higher is better) in the same
+        units as ``error``; ``cv`` (the estimator's cross-validation score per candidate
+        dimension) only for the reduced methods; ``seconds`` (wall) and ``cpu_seconds``
+        (this process's CPU time, all its threads) exclude the reducer's fit, which is in
+        ``reducer_seconds`` and ``reducer_cpu_seconds``.
     """
     n = X.shape[0]
     if not 2 <= n_train < n:
@@ -234,13 +242,13 @@ def evaluate_split(
     y_range = np.ptp(Y, axis=0) if y_range is None else np.asarray(y_range, dtype=float)
     to_unit_range = float(np.prod(y_range / y_sd))
     log_to_unit_range = float(np.sum(np.log(y_range / y_sd)))
-    out: dict = {"reducer_seconds": {}}
+    out: dict = {"reducer_seconds": {}, "reducer_cpu_seconds": {}}
     for reducer in REDUCERS:
         wanted = [m for m in ALL_METHODS if m in methods and m.startswith(reducer + "_")]
         if not wanted:
             continue
         seed = int(rng.integers(2**31 - 2))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fitted, failure = None, None
         if reducer != "none":
             try:
@@ -250,13 +258,14 @@ def evaluate_split(
             except Exception as err:  # noqa: BLE001 - recorded as the cells' failure
                 failure = {"failed": _describe(err), "stage": "reducer"}
         out["reducer_seconds"][reducer] = time.perf_counter() - t0
+        out["reducer_cpu_seconds"][reducer] = time.process_time() - c0
         for method in wanted:
             estimator = method.split("_")[1]
             seed = int(rng.integers(2**31 - 2))  # drawn even for a failed cell: seeds stay put
             if failure is not None:
                 out[method] = dict(failure)
                 continue
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 model = fit_method(fitted, estimator, xs[train], ys[train], seed, settings)
                 error = float(model.cde_error(xs[test], ys[test]))
@@ -278,6 +287,7 @@ def evaluate_split(
                 "loglik_unit_range": loglik + log_to_unit_range,
                 "dim": int(dim),
                 "seconds": time.perf_counter() - t0,
+                "cpu_seconds": time.process_time() - c0,
             }
             if cv is not None:
                 out[method]["cv"] = {str(d): float(v) for d, v in cv.items()}

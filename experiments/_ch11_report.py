@@ -25,6 +25,7 @@ METHOD_LABELS = {
     "none_kde": "none / eps-KDE",
     "sir_lscde": "SIR / LSCDE",
     "none_smkde": "none / statsmodels KDE",
+    "none_lscdepi": "none / LSCDE per-input",
 }
 
 # -------------------------------------------------------------------------- book numbers
@@ -79,7 +80,9 @@ DATASET_LABELS = {
 
 
 # -------------------------------------------------------------------- summary, table
-SUMMARY_KEYS = ("error", "error_unit_range", "loglik", "loglik_unit_range", "dim", "seconds")
+SUMMARY_KEYS = (
+    "error", "error_unit_range", "loglik", "loglik_unit_range", "dim", "seconds", "cpu_seconds"
+)
 """The per-cell quantities summarised over runs (``loglik*``: held-out mean log-density)."""
 
 

@@ -138,7 +138,10 @@ class Config:
     """Half-width [deg] of the random scheme's targets around the current angle (the
     book: 5)."""
     lscde_widths: str = "shared"
-    """LSCDE's kernel widths: ``"shared"`` (the book) or ``"separate"`` for x and y."""
+    """LSCDE's kernel widths: ``"shared"`` (the book), ``"separate"`` for x and y, or
+    ``"per_input"``, one per state, action and next-state coordinate, searched by
+    cross-validation (:class:`~statrl_drake.density.LSCDE`;
+    ``--set lscde_widths=per_input``)."""
     rollout: str = "numpy"
     """Where M-PGPE's artificial trajectories run: ``"numpy"`` (:class:`ModelEnv`) or
     ``"drake"`` (the learned model as a stochastic Drake plant in closed loop with the
@@ -150,9 +153,10 @@ class Config:
     def __post_init__(self) -> None:
         if self.collection not in ("random", "policy"):
             raise ValueError(f"collection must be 'random' or 'policy', got {self.collection!r}")
-        if self.lscde_widths not in ("shared", "separate"):
+        if self.lscde_widths not in ("shared", "separate", "per_input"):
             raise ValueError(
-                f"lscde_widths must be 'shared' or 'separate', got {self.lscde_widths!r}"
+                "lscde_widths must be 'shared', 'separate' or 'per_input', got "
+                f"{self.lscde_widths!r}"
             )
         if self.rollout not in ("numpy", "drake"):
             raise ValueError(f"rollout must be 'numpy' or 'drake', got {self.rollout!r}")

@@ -290,6 +290,7 @@ class LSCDE(DensityMixin, Saveable):
         lam_factor = 1.0 / float(np.prod(given[1] / ref)) if given else 1.0
         b = n if self.n_centers is None else min(int(self.n_centers), n)
         idx = np.sort(rng.choice(n, size=b, replace=False))
+        self._centre_rows = idx
         self.centers_x_ = Xs[idx].copy()
         self.centers_y_ = Ys[idx].copy()
 
@@ -336,7 +337,7 @@ class LSCDE(DensityMixin, Saveable):
         ratio_y = self.y_scale_ / self._base_y_scale
         self.input_widths_ = self.sigma_ * ratio_x
         self.output_widths_ = self.sigma_y_ * ratio_y
-        del self._base_x_scale, self._base_y_scale
+        del self._base_x_scale, self._base_y_scale, self._centre_rows
 
         kx = self._log_kx(Xs, self.sigma_)
         np.exp(kx, out=kx)
@@ -412,27 +413,44 @@ class LSCDE(DensityMixin, Saveable):
         cx0, cy0 = self.centers_x_, self.centers_y_
         evaluations = 0
 
-        def score(lw: np.ndarray, cols: np.ndarray) -> tuple[float, int]:
+        def score(lw: np.ndarray, cols: np.ndarray):
+            """(mean criterion, its lam's index, per-sample losses or None)."""
             nonlocal evaluations
             evaluations += 1
             w = np.exp(lw)
             wx, wy = w[:dx], w[dx:]
-            crit = self._cv_path(
+            out = self._cv_path(
                 Xs / wx, Ys / wy, 1.0, [1.0], lams[cols] / np.prod(wy), folds,
-                cx=cx0 / wx, cy=cy0 / wy,
-                batched=True,
+                cx=cx0 / wx, cy=cy0 / wy, batched=True, centre_rows=self._centre_rows,
+                per_point=kl,
             )[0]
-            crit = crit + np.sum(np.log(wy)) if kl else crit / np.prod(wy)
+            if kl:
+                pts = out + np.sum(np.log(wy))
+                crit = pts.mean(axis=0)
+            else:
+                pts, crit = None, out / np.prod(wy)
             crit = np.where(np.isfinite(crit), crit, np.inf)
             j = int(np.argmin(crit))
-            return float(crit[j]), int(cols[j])
+            return float(crit[j]), int(cols[j]), None if pts is None else pts[:, j]
+
+        def better(sc, pts, best, best_pts) -> bool:
+            """Lower by more than ``_SEARCH_TOL`` and (log loss) by more than
+            ``_SEARCH_SE`` standard errors of the per-sample differences."""
+            if not sc < best - _SEARCH_TOL:
+                return False
+            if pts is None or best_pts is None:
+                return True
+            d = best_pts - pts
+            if not np.all(np.isfinite(d)):
+                return True
+            return bool(d.mean() > _SEARCH_SE * d.std(ddof=1) / np.sqrt(d.size))
 
         def window(j: int) -> np.ndarray:
             return np.arange(max(0, j - 1), min(len(lams), j + 2))
 
         all_cols = np.arange(len(lams))
         lw = np.full(dx + dy, np.log(sigma0))
-        best, j = score(lw, all_cols)
+        best, j, best_pts = score(lw, all_cols)
         if not np.isfinite(best):
             raise RuntimeError("LSCDE width search: the shared width gave no density")
         record = {"initial": best, "sweeps": []}
@@ -448,9 +466,9 @@ class LSCDE(DensityMixin, Saveable):
                 if c < dx and lw[c] < hi:  # drop the input
                     trial = lw.copy()
                     trial[c] = hi
-                    sc, jj = score(trial, window(j))
-                    if sc < best - _SEARCH_TOL:
-                        lw, best, j, moved = trial, sc, jj, moved + 1
+                    sc, jj, pts = score(trial, window(j))
+                    if better(sc, pts, best, best_pts):
+                        lw, best, j, best_pts, moved = trial, sc, jj, pts, moved + 1
                         continue
                 for direction in (1.0, -1.0):
                     went = False
@@ -459,14 +477,14 @@ class LSCDE(DensityMixin, Saveable):
                         trial[c] = np.clip(lw[c] + direction * step, lo, hi)
                         if trial[c] == lw[c]:
                             break
-                        sc, jj = score(trial, window(j))
-                        if not sc < best - _SEARCH_TOL:
+                        sc, jj, pts = score(trial, window(j))
+                        if not better(sc, pts, best, best_pts):
                             break
-                        lw, best, j, went = trial, sc, jj, True
+                        lw, best, j, best_pts, went = trial, sc, jj, pts, True
                         moved += 1
                     if went:
                         break
-            best, j = score(lw, all_cols)
+            best, j, best_pts = score(lw, all_cols)
             record["sweeps"].append({"step": float(step), "moves": moved, "score": best})
             if moved == 0:
                 if level >= 2:
@@ -573,11 +591,17 @@ class LSCDE(DensityMixin, Saveable):
         return (np.sqrt(np.pi) * sigma) ** dy * np.exp(-vv / (4.0 * sigma**2))
 
     def _cv_path(
-        self, Xs, Ys, sigma, sigmas_y, lams, folds, cx=None, cy=None, batched=None
+        self, Xs, Ys, sigma, sigmas_y, lams, folds, cx=None, cy=None, batched=None,
+        centre_rows=None, per_point: bool = False,
     ) -> np.ndarray:
         """Mean held-out criterion ``(len(sigmas_y), len(lams))`` of every output width and
         ``lam`` for one input width ``sigma`` over the folds (centres ``cx, cy``: by default
-        the fitted ones; the per-input width search passes rescaled copies)."""
+        the fitted ones; the per-input width search passes rescaled copies).
+
+        ``centre_rows`` (the sample each centre is, ``(B,)``): each fold's model then
+        leaves out the centres that are its held-out samples, so that no held-out point is
+        scored by a kernel sitting on itself (the per-input search; see ``_search_widths``).
+        """
         cx = self.centers_x_ if cx is None else cx
         cy = self.centers_y_ if cy is None else cy
         log_kx = log_gauss_kernel(Xs, cx, sigma)
@@ -597,6 +621,7 @@ class LSCDE(DensityMixin, Saveable):
         heldout = heldout_lscde_nll if self.cv_loss == "kl" else heldout_lscde
         vv = sq_dist(cy, cy)
         scores = np.zeros((len(sigmas_y), len(lams)))
+        points = np.zeros((len(sigmas_y), n, len(lams))) if per_point else None
         for i, sy in enumerate(sigmas_y):
             ly = np.exp(log_gauss_kernel(Ys, cy, sy))
             phi = kx * ly
@@ -607,7 +632,17 @@ class LSCDE(DensityMixin, Saveable):
                 u = np.subtract(total_gram, g)
                 u /= n_tr
                 np.multiply(y_factor, u, out=u)
-                alphas = _alpha_path(u, (total_h - phi[f].sum(axis=0)) / n_tr, lams)
+                h = (total_h - phi[f].sum(axis=0)) / n_tr
+                if centre_rows is not None:
+                    keep = np.flatnonzero(~np.isin(centre_rows, f))
+                    alphas = _alpha_path(u[np.ix_(keep, keep)], h[keep], lams)
+                    args = (log_kx[np.ix_(f, keep)], ly[np.ix_(f, keep)], alphas, cy[keep], Ys[f])
+                    if per_point:
+                        points[i, f] = heldout_lscde_nll(*args, sy, per_point=True)
+                        continue
+                    scores[i] += heldout(*args, sy) / len(folds)
+                    continue
+                alphas = _alpha_path(u, h, lams)
                 if batched:  # every lam of the fold scored at once, by two matrix products
                     crit = heldout(log_kx[f], ly[f], alphas, cy, Ys[f], sy)
                     scores[i] += crit / len(folds)
@@ -615,7 +650,7 @@ class LSCDE(DensityMixin, Saveable):
                 for j in range(len(lams)):
                     crit = self._criterion(log_kx[f], Ys[f], alphas[:, j], sy, cy)
                     scores[i, j] += crit / len(folds)
-        return scores
+        return points if per_point else scores
 
     def _criterion(self, log_kx, Ys, alpha, sigma_y, cy=None) -> float:
         """The held-out ``cv_loss`` of one ``alpha``, in log space over its active centres."""
@@ -782,7 +817,10 @@ _NARROWEST = 1e-3
 """Narrowest width the per-input search tries, times the shared width."""
 _SEARCH_TOL = 1e-3
 """A move of the per-input search is taken when it lowers the cross-validated criterion
-by more than this (nats per held-out sample with ``cv_loss="kl"``)."""
+by more than this (nats per held-out sample with ``cv_loss="kl"``)..."""
+_SEARCH_SE = 1.0
+"""... and, with the log loss, by more than this many standard errors of the per-sample
+loss differences (a move the folds cannot tell from noise is not taken)."""
 
 _BLOCK = 64
 """Centres per block of the two-level categorical draw in :meth:`LSCDE.sample`."""
@@ -1282,31 +1320,32 @@ def heldout_lscde(log_kx, ly, alphas, Yc, Y, sigma: float) -> np.ndarray:
     return out
 
 
-def heldout_lscde_nll(log_kx, ly, alphas, Yc, Y, sigma: float) -> np.ndarray:
+def heldout_lscde_nll(log_kx, ly, alphas, Yc, Y, sigma: float, per_point: bool = False):
     """Held-out ``-mean log p-hat(y_i|z_i)`` of every column of ``alphas`` (B, L); (L,).
 
     Fast path in linear space with each row of ``K`` divided by its largest entry (the
     ratio ``p-hat`` is invariant to it); a column with an underflowing numerator or
-    denominator is redone in log space (``logsumexp`` over the centres).
+    denominator is redone in log space (``logsumexp`` over the centres). ``per_point``:
+    every pair's ``-log p-hat``, ``(n, L)``, instead of the mean.
     """
     dy = Y.shape[1]
     const = dy * np.log(np.sqrt(2.0 * np.pi) * sigma)
     kx = np.exp(log_kx - log_kx.max(axis=1, keepdims=True))
     num, den = (kx * ly) @ alphas, kx @ alphas
-    out = np.empty(alphas.shape[1])
+    out = np.empty((Y.shape[0], alphas.shape[1]))
     for j in range(alphas.shape[1]):
         act = alphas[:, j] > 0
         if not np.any(act):
-            out[j] = np.inf
+            out[:, j] = np.inf
         elif np.all(num[:, j] > 1e-290) and np.all(den[:, j] > 1e-290):
-            out[j] = -np.mean(np.log(num[:, j]) - np.log(den[:, j])) + const
+            out[:, j] = -(np.log(num[:, j]) - np.log(den[:, j])) + const
         else:
             log_a = np.log(alphas[act, j])
             log_ly = -sq_dist(Y, Yc[act]) / (2.0 * sigma**2)
             log_num = logsumexp(log_kx[:, act] + log_ly + log_a, axis=1)
             log_den = logsumexp(log_kx[:, act] + log_a, axis=1)
-            out[j] = -np.mean(log_num - log_den) + const
-    return out
+            out[:, j] = -(log_num - log_den) + const
+    return out if per_point else out.mean(axis=0)
 
 
 def sample_categorical(log_w: np.ndarray, rng: np.random.Generator) -> np.ndarray:
