@@ -35,6 +35,7 @@ import pathlib
 
 import numpy as np
 from statrl_drake.experiments import stats
+from statrl_drake.experiments._reaching import task_env  # one env per task and process
 
 from statrl_drake.policies import GaussianPrior
 
@@ -43,14 +44,6 @@ METHOD_LABELS = {
     "m_pgpe_gp": "M-PGPE (GP)",
     "iw_pgpe": "IW-PGPE",
 }
-
-
-@functools.lru_cache(maxsize=4)
-def task_env(name: str):
-    """One Drake env per task and process (pydrake keeps diagrams with Python systems)."""
-    from statrl_drake.drake import make_env
-
-    return make_env(name)
 
 
 def initial_prior(env, rng: np.random.Generator, scale: float = 1.0) -> GaussianPrior:
