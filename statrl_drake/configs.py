@@ -36,6 +36,15 @@ From the field's default (no declaration needed)
     the ``Config``.
 
 An un-annotated class attribute is not a dataclass field, so ``RANGES`` needs no import.
+
+``COMMON_RANGES`` (declared once, for the package)
+    The fields whose name means the same in every experiment (``horizon``, ``gamma``,
+    ``nus``, ``sigma``, ``n_folds``, ...) have their range declared here, so that no
+    ``Config`` needs to repeat it: ``--set horizon=0``, ``--set n_folds=1``, ``--set
+    sigma=0`` or ``--set 'nus=[2.0]'`` are refused when parsed in every experiment. A
+    ``Config``'s own ``RANGES`` entry replaces the common one, and a common range applies
+    only to a field whose default lies in it (a ``horizon`` whose default is 0, meaning
+    "the scenario's", keeps the sign rule).
 """
 
 from __future__ import annotations
@@ -51,6 +60,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "COMMON_RANGES",
     "MAX_TRIALS",
     "ConfigError",
     "ConfigRangesError",
@@ -62,6 +72,36 @@ __all__ = [
 MAX_TRIALS = 100_000
 """The most trials a run may have (the book's protocols have at most a thousand); more
 would only fill memory with their seeds before anything runs."""
+
+
+COMMON_RANGES: Mapping[str, str] = {
+    # lengths, counts and sizes that cannot be zero
+    "horizon": ">= 1",
+    "test_horizon": ">= 1",
+    "plan_horizon": ">= 1",
+    "record_horizon": ">= 1",
+    "n_episodes": ">= 1",
+    "test_episodes": ">= 1",
+    "n_iterations": ">= 1",
+    "n_kernels": ">= 1",
+    "n_samples": ">= 1",
+    "population": ">= 1",
+    "n_folds": ">= 2",  # cross-validation needs a fold to hold out and one to fit
+    # discounts, probabilities, fractions
+    "gamma": "(0, 1]",
+    "nus": "[0, 1]",  # flattening exponents of importance weights
+    "epsilon": "[0, 1]",
+    "epsilons": "[0, 1]",
+    "eval_epsilon": "[0, 1]",
+    "noise_prob": "[0, 1]",
+    "outlier_prob": "[0, 1]",
+    "camera_glare_prob": "[0, 1]",
+    "elite_fraction": "(0, 1]",
+    # widths and standard deviations of Gaussian kernels and noise
+    "sigma": "> 0",
+}
+"""Ranges of the fields whose name means the same in every experiment's ``Config`` (see
+the module docstring)."""
 
 
 class ConfigError(ValueError):
@@ -155,8 +195,26 @@ def _rules(cls: type) -> dict[str, tuple[Any, _Interval | frozenset | None]]:
     for name, f in fields.items():
         spec = declared.get(name)
         where = f"{cls.__module__}.{cls.__qualname__}.RANGES[{name!r}]"
-        rules[name] = (_default(f), None if spec is None else _parse_range(spec, where))
+        default = _default(f)
+        if spec is not None:
+            rules[name] = (default, _parse_range(spec, where))
+            continue
+        common = COMMON_RANGES.get(name)
+        interval = None if common is None else _parse_range(common, f"COMMON_RANGES[{name!r}]")
+        if interval is not None and not _numbers_within(default, interval):
+            interval = None  # the name means something else in this Config
+        rules[name] = (default, interval)
     return rules
+
+
+def _numbers_within(default: Any, interval: _Interval | frozenset) -> bool:
+    """Whether ``default`` is a number, or a non-empty sequence of them, inside
+    ``interval``."""
+    if isinstance(default, (tuple, list)):
+        return bool(default) and all(_numbers_within(item, interval) for item in default)
+    if isinstance(default, bool) or not _is_number(default):
+        return False
+    return isinstance(interval, _Interval) and float(default) in interval
 
 
 def check_config(config: Any) -> None:

@@ -248,8 +248,14 @@ def test_a_trial_record_with_an_out_of_range_field_is_damage(toy_run, capsys, re
         ("nus=0.5,inf", r"nus='0.5,inf': not finite"),
         ("n_episodes=[]", r"n_episodes=\(\): expected a non-empty sequence"),
         ("n_episodes=[10, 'x']", r"n_episodes\[1\]='x': expected an int"),
-        ("sigma=-1", r"sigma=-1.0: expected a number >= 0"),
+        ("sigma=-1", r"sigma=-1.0: expected a number > 0"),
         ("sigma=True", r"sigma=True: expected a number"),
+        # ranges of COMMON_RANGES (before: found only inside the trials, exit 1)
+        ("sigma=0", r"sigma=0.0: expected a number > 0"),
+        ("horizon=0", r"horizon=0: expected an int >= 1"),
+        ("n_folds=0", r"n_folds=0: expected an int >= 2"),
+        ("n_folds=1", r"n_folds=1: expected an int >= 2"),
+        ("nus=[2.0]", r"nus\[0\]=2.0: expected a number in \[0, 1\]"),
     ],
 )
 def test_a_bad_set_value_is_refused_when_parsed_and_creates_nothing(
@@ -260,6 +266,20 @@ def test_a_bad_set_value_is_refused_when_parsed_and_creates_nothing(
     assert main(argv) == 2
     assert __import__("re").search(message, _one_error_line(capsys))
     assert not out.exists()
+
+
+def test_a_common_range_applies_only_where_the_default_lies_in_it():
+    @dataclasses.dataclass
+    class Config:
+        n_trials: int = 2
+        horizon: int = 0  # 0: "the scenario's horizon"
+        gamma: float = 0.9
+
+    configs.check_config(Config(horizon=0))
+    with pytest.raises(configs.ConfigError, match="horizon=-1: expected an int >= 0"):
+        configs.check_config(Config(horizon=-1))
+    with pytest.raises(configs.ConfigError, match=r"gamma=1.5: expected a number in \(0, 1\]"):
+        configs.check_config(Config(gamma=1.5))
 
 
 def test_set_reads_comma_lists_of_numbers_and_names(toy):
