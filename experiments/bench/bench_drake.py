@@ -8,7 +8,11 @@ Prints
 2. the rollout engine's overhead over a bare ``Simulator.AdvanceTo`` of the same plant and
    actuation with a constant command (target: under 50%), both in one run: the best CPU
    time of each, the three timed in turn (one ``AdvanceTo`` per episode, one per control
-   step, the engine), and the engine's cost per decision over the stepped bare run;
+   step, the engine), and the engine's cost per decision over the stepped bare run; then,
+   for the acrobot, what limits it (section ``floor``): the same diagram with a Python
+   LeafSystem whose periodic update only sets a constant command, then also evaluates its
+   state input, then also with the engine's state logger, against the engine split into
+   its Python decision callback, its step-budget monitor and the rest;
 3. the speed and one-step accuracy of integrator choices for the cart-pole and acrobot
    (continuous RK3 with error control vs discrete MultibodyPlant steps);
 4. PD controller implementations on one joint: MatrixGain (used), Drake's PidController,
@@ -161,6 +165,132 @@ def bench_overhead(cfg: BenchConfig) -> None:
             f"engine cost per decision {1e6 * (engine - stepped) / (n * t):5.1f} us   "
             f"[N={n}, T={t}; target: overhead under 50%]"
         )
+
+
+class _TrivialDecider(LeafSystem):
+    """A periodic Python discrete update that sets a constant command (optionally after
+    evaluating its state input): the least any per-decision Python event costs."""
+
+    def __init__(self, nx: int, command: np.ndarray, period: float, evaluate: bool) -> None:
+        super().__init__()
+        self.command, self.evaluate = np.asarray(command, dtype=float), evaluate
+        self.state_input = self.DeclareVectorInputPort("state", nx)
+        self.index = self.DeclareDiscreteState(self.command.size)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareStateOutputPort("command", self.index)
+
+    def _update(self, context, discrete_state) -> None:
+        if self.evaluate:
+            self.state_input.Eval(context)
+        discrete_state.set_value(self.index, self.command)
+
+
+def _trivial_run(env: DrakeEnv, command, x0s, horizon: int, evaluate: bool, log: bool):
+    from pydrake.systems.primitives import VectorLogSink
+
+    from statrl_drake.drake.diagram import COMMAND_INPUT, add_task
+    from statrl_drake.drake.env import fresh_integrator
+
+    builder = DiagramBuilder()
+    parts = add_task(builder, env, COMMAND_INPUT)
+    nx, period = parts.handle.n_state, env.control_period
+    decider = builder.AddSystem(_TrivialDecider(nx, command, period, evaluate))
+    builder.Connect(parts.handle.state_port, decider.get_input_port())
+    builder.Connect(decider.get_output_port(), parts.driver.get_input_port())
+    if log:
+        logger = builder.AddSystem(VectorLogSink(nx, period))
+        builder.Connect(parts.handle.state_port, logger.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(env.scenario.simulator, simulator)
+    context = simulator.get_mutable_context()
+
+    def run():
+        for x0 in x0s:
+            diagram.SetDefaultContext(context)
+            context.SetTime(0.0)
+            parts.handle.set_state(context, x0)
+            fresh_integrator(simulator, env.scenario)
+            simulator.Initialize()
+            simulator.AdvanceTo(horizon * period)
+
+    return run
+
+
+def bench_floor(cfg: BenchConfig) -> None:
+    """What bounds the engine's overhead on the acrobot: a trivial Python event per decision
+    against the engine's own parts (best CPU time of each, measured in turn)."""
+    import dataclasses
+
+    print(
+        "2b. acrobot: the floor of a per-decision Python event and the engine's parts "
+        "(best CPU time of each, measured in turn)"
+    )
+    env = DrakeEnv("acrobot")
+    n, t = cfg.episodes, env.horizon
+    command = env.action_values[1]
+    rng = np.random.default_rng(0)
+    x0s = [env.sample_initial_plant_state(rng) for _ in range(n)]
+    env.simulate_constant(command, x0s[0], [env.control_period])
+    constant = ConstantAction(3, 1)
+    env.rollout(constant, 1, 2, np.random.default_rng(0))
+    built = env._built[int(constant.n_params)]
+    system_type = type(built.policy_system)
+    decide, spent = system_type._decide_plain_choice, [0.0]
+
+    def timed_decide(self, context, discrete_state):
+        start = time.thread_time()
+        decide(self, context, discrete_state)
+        spent[0] += time.thread_time() - start
+
+    def engine():
+        env.rollout(constant, n, t, np.random.default_rng(0))
+
+    def engine_timed():
+        spent[0] = 0.0
+        system_type._decide_plain_choice = timed_decide
+        try:
+            engine()
+        finally:
+            system_type._decide_plain_choice = decide
+
+    def engine_without_monitor():
+        env._built[int(constant.n_params)] = dataclasses.replace(built, budget=None)
+        built.simulator.clear_monitor()
+        try:
+            engine()
+        finally:
+            env._built[int(constant.n_params)] = built
+            built.simulator.set_monitor(built.budget)
+
+    runs = {
+        "bare, one AdvanceTo": bare_run(env, command, x0s, t, False),
+        "bare, AdvanceTo per control step": bare_run(env, command, x0s, t, True),
+        "Python event: constant command": _trivial_run(env, command, x0s, t, False, False),
+        "  + evaluate the state input": _trivial_run(env, command, x0s, t, True, False),
+        "  + the state logger": _trivial_run(env, command, x0s, t, True, True),
+        "engine without the step-budget monitor": engine_without_monitor,
+        "engine": engine,
+    }
+    best = {k: np.inf for k in runs}
+    decide_best = np.inf
+    for _ in range(max(3, cfg.repeats)):
+        for key, run in runs.items():
+            best[key] = min(best[key], best_time(run, 1, time.process_time))
+        engine_timed()
+        decide_best = min(decide_best, spent[0])
+    bare, stepped = best["bare, one AdvanceTo"], best["bare, AdvanceTo per control step"]
+    for key, seconds in best.items():
+        print(
+            f"   {key:40s} {1e3 * seconds / n:7.2f} ms/ep   over one AdvanceTo "
+            f"{100 * (seconds / bare - 1):6.1f}%   over stepped "
+            f"{100 * (seconds / stepped - 1):6.1f}%"
+        )
+    print(
+        f"   engine's Python decision callback (policy sample, observation, checks, record): "
+        f"{1e3 * decide_best / n:.2f} ms/ep, {1e6 * decide_best / (n * t):.1f} us a decision "
+        f"(thread CPU time, timer included)   [N={n}, T={t}]"
+    )
 
 
 # ------------------------------------------------------- 3. integrator choice
@@ -332,6 +462,7 @@ def bench_pool(cfg: BenchConfig) -> None:
 SECTIONS = {
     "tasks": bench_tasks,
     "overhead": bench_overhead,
+    "floor": bench_floor,
     "integrators": bench_integrators,
     "pd": bench_pd,
     "pool": bench_pool,
