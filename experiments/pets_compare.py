@@ -554,7 +554,10 @@ def read_pets(config: Config, task: str, seed: int) -> dict:
 
 
 # -------------------------------------------------------------------- summary
-def _claims(task: str, rows: dict, loglik: dict) -> list[dict]:
+def _claims(task: str, rows: dict) -> list[dict]:
+    """Per method against PETS, paired by run: the final return, the mean return of the
+    episodes after the random ones (the area under the learning curve), and CPU time
+    under a tenth of PETS'. A "contradicted" verdict on a return claim is PETS winning."""
     from statrl_drake.experiments import stats
 
     out = []
@@ -564,25 +567,13 @@ def _claims(task: str, rows: dict, loglik: dict) -> list[dict]:
     for method in rows:
         if method in ("pets", "pgpe"):
             continue
-        ours = rows[method]
+        ours, label = rows[method], LABELS[method]
+        for key, what in (("final", "final return"), ("curve", "mean return over the episodes")):
+            text = f"{task}: {label} matches or beats PETS at equal real steps ({what})"
+            out.append(stats.paired(ours[key], pets[key], text, method, "pets"))
+        text = f"{task}: {label} spends under a tenth of PETS' CPU time"
         out.append(
-            stats.paired(
-                ours["final"],
-                pets["final"],
-                f"{task}: {LABELS[method]} matches or beats PETS at equal real "
-                "steps (final return; 'contradicted' = PETS wins)",
-                method,
-                "pets",
-            )
-        )
-        out.append(
-            stats.paired(
-                0.1 * np.asarray(pets["cpu"]),
-                ours["cpu"],
-                f"{task}: {LABELS[method]} spends under a tenth of PETS' CPU time",
-                "pets/10",
-                method,
-            )
+            stats.paired(0.1 * np.asarray(pets["cpu"]), ours["cpu"], text, "pets/10", method)
         )
     return out
 
@@ -604,6 +595,8 @@ def summarize(config: Config, trials: list[dict]) -> dict:
             "loglik_mean": {},
             "loglik_se": {},
             "final": {},
+            "curve_return_mean": {},
+            "curve_return_se": {},
         }
         rows = {}
         for method in config.methods:
@@ -621,6 +614,10 @@ def summarize(config: Config, trials: list[dict]) -> dict:
             entry["final_mean"][method], entry["final_se"][method] = float(mean[-1]), float(se[-1])
             entry["cpu_mean"][method], entry["cpu_se"][method] = stats.mean_se(cpu)
             entry["final"][method] = curves[:, -1].tolist()
+            area = curves[:, config.random_episodes :].mean(axis=1)
+            entry["curve_return_mean"][method], entry["curve_return_se"][method] = stats.mean_se(
+                area
+            )
             ll = [
                 np.mean([v for v in r["loglik"] if v is not None])
                 for r in runs
@@ -628,8 +625,8 @@ def summarize(config: Config, trials: list[dict]) -> dict:
             ]
             if len(ll) == len(runs):
                 entry["loglik_mean"][method], entry["loglik_se"][method] = stats.mean_se(ll)
-            rows[method] = {"final": curves[:, -1], "cpu": cpu}
-        entry["claims"] = _claims(task, rows, entry["loglik_mean"])
+            rows[method] = {"final": curves[:, -1], "curve": area, "cpu": cpu}
+        entry["claims"] = _claims(task, rows)
         ours = [m for m in entry["methods"] if m != "pets"]
         entry["best"] = max(ours, key=entry["final_mean"].get) if ours else None
         out["tasks"][task] = entry
