@@ -622,3 +622,31 @@ def test_a_sampler_failing_after_the_first_episode_keeps_the_finished_ones(car, 
     again = car.rollout(policy, 2, 3, np.random.default_rng(0), **{which: FunctionSampler(
         lambda rng: good)})  # fmt: skip
     np.testing.assert_array_equal(error.episodes.states, again.states)
+
+
+# ------------------------------------------------------------ memory of repeated runs
+def test_repeated_recordings_of_an_env_build_no_new_diagram(tmp_path):
+    """Before: every meshcat.record of a multibody env made a new recorder env, whose
+    diagram holds a Python system (the policy) and is never freed by pydrake: a --quick
+    fig9_6 run (its artifact is a recording) repeated in one process grew ~1.3 MB a run."""
+    import gc
+
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from statrl_drake.drake.meshcat import record
+    from statrl_drake.drake.tasks import make_env
+    from statrl_drake.policies import UniformPolicy
+
+    env = make_env("acrobot")
+    policy = UniformPolicy(env.n_actions)
+
+    def plants() -> int:
+        gc.collect()
+        return sum(isinstance(o, MultibodyPlant) for o in gc.get_objects())
+
+    first = record(env, policy, tmp_path / "0.html", seed=0, horizon=5).read_bytes()
+    before = plants()
+    for k in range(1, 4):
+        again = record(env, policy, tmp_path / f"{k}.html", seed=0, horizon=5).read_bytes()
+        assert again == first  # the same episode, recorded by the same recorder
+    assert plants() == before

@@ -27,6 +27,7 @@ import gc
 import math
 import os
 import re
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -190,7 +191,7 @@ def _replay_html(replay: Replay, meshcat) -> str:
 def _engine_replay(env, policy, seed, horizon, sampler, frame_period) -> Replay:
     """The rollout engine's episode at ``frame_period`` (in an env of the same class, so that
     a task's own reward and checks apply)."""
-    recorder = type(env)(env.scenario, frame_period=frame_period)
+    recorder = _recorder(env, frame_period)
     _, info = recorder.rollout_with_info(
         policy, 1, horizon, np.random.default_rng(seed), param_sampler=sampler
     )
@@ -210,6 +211,26 @@ def _engine_replay(env, policy, seed, horizon, sampler, frame_period) -> Replay:
         meshcat.SetTransform("/track/ticks", RigidTransform([offset, 0.0, 0.0]), t)
 
     return Replay(times, states, env.scenario, frame_period, view=_add_track, on_frame=on_frame)
+
+
+# env -> {frame period: the env recording at it}. A rollout diagram holds a Python system
+# (the policy), and pydrake never frees such a diagram: a new recorder per recording kept
+# ~1.3 MB for the life of the process (a --quick run repeated in one process grew by that
+# much a run). One recorder per env and frame period, dropped with the env.
+_RECORDERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _recorder(env, frame_period):
+    """The env of ``env``'s class and scenario logging frames every ``frame_period`` s,
+    made once per env and frame period."""
+    try:
+        recorders = _RECORDERS.setdefault(env, {})
+    except TypeError:  # an env that cannot be weakly referenced: one recorder per call
+        return type(env)(env.scenario, frame_period=frame_period)
+    recorder = recorders.get(frame_period)
+    if recorder is None or recorder.scenario is not env.scenario:
+        recorder = recorders[frame_period] = type(env)(env.scenario, frame_period=frame_period)
+    return recorder
 
 
 _TICK_SPACING = 0.5  # metres between the track's tick marks
