@@ -49,6 +49,7 @@ import statrl_drake
 from statrl_drake.experiments import _humanoid10, fig10_12
 
 updates, seed, truncated, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "1", sys.argv[4]
+budget = int(sys.argv[5])
 marks_file = open(out + ".marks", "w", buffering=1)
 print(json.dumps({"package": statrl_drake.__file__}), file=marks_file)
 
@@ -64,25 +65,40 @@ if truncated:
         model.sampler = "truncated"
         return model
     _humanoid10.make_model = truncated_model
-config = dataclasses.replace(fig10_12.Config(), n_iterations=updates, methods=("m_pgpe_lscde",))
+config = dataclasses.replace(fig10_12.Config(), n_iterations=updates, methods=("m_pgpe_lscde",),
+                             budget=budget)
+from statrl_drake.density import LSCDE
+fit = LSCDE.fit
+def timed_fit(self, *args, **kwargs):
+    print(json.dumps({"fit_start": cpu() - start}), file=marks_file)
+    try:
+        return fit(self, *args, **kwargs)
+    finally:
+        print(json.dumps({"fit_end": cpu() - start}), file=marks_file)
+LSCDE.fit = timed_fit
 marks = []
 def progress(done, total=None):
     marks.append(cpu() - start)
     print(json.dumps({"update": len(marks), "cpu": marks[-1]}), file=marks_file)
 trial = fig10_12.run_trial(config, seed, progress)
 m = trial["m_pgpe_lscde"]
-json.dump({"package": statrl_drake.__file__, "marks": marks, "total": cpu() - start,
+marks_file.close()
+phases = {}
+for line in open(out + ".marks"):
+    phases.update({k: v for k, v in json.loads(line).items() if k in ("fit_start", "fit_end")})
+json.dump({"package": statrl_drake.__file__, "marks": marks, "total": cpu() - start, **phases,
            "test_every": config.test_every, "test_return": m["test_return"],
            "iterations": m["iterations"], "sigma": m.get("sigma"), "lam": m.get("lam"),
            "active_centres": m.get("active_centres")}, open(out, "w"))
 """
 
 
-def launch(name: str, root: str, updates: int, seed: int, truncated: bool, tmp: str):
+def launch(name: str, root: str, updates: int, seed: int, truncated: bool, tmp: str, budget: int):
     out = os.path.join(tmp, f"{name}.json")
     env = dict(os.environ, PYTHONPATH=root, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
                MKL_NUM_THREADS="1")  # fmt: skip
-    args = [sys.executable, "-c", WORKER, str(updates), str(seed), "1" if truncated else "0", out]
+    flag = "1" if truncated else "0"
+    args = [sys.executable, "-c", WORKER, str(updates), str(seed), flag, out, str(budget)]
     log = open(os.path.join(tmp, f"{name}.log"), "w")
     proc = subprocess.Popen(args, env=env, cwd=tmp, stdout=log, stderr=subprocess.STDOUT)
     return proc, out, log
@@ -96,25 +112,32 @@ def partial(out: str) -> dict | None:
     lines = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     if not lines:
         return None
-    marks = [line["cpu"] for line in lines[1:]]
-    return {"package": lines[0]["package"], "marks": marks, "test_every": 50,
+    marks = [line["cpu"] for line in lines[1:] if "cpu" in line]
+    phases = {k: line[k] for line in lines for k in ("fit_start", "fit_end") if k in line}
+    return {"package": lines[0]["package"], "marks": marks, "test_every": 50, **phases,
             "total": marks[-1] if marks else float("nan"), "test_return": [], "sigma": None,
             "lam": None, "active_centres": None, "partial": True}  # fmt: skip
 
 
-def summary(res: dict, n_full: int = 1000) -> dict:
+def summary(res: dict, n_full: int = 1000, scale: float = 1.0) -> dict:
     marks = np.asarray(res["marks"])
     every = res["test_every"]
     if marks.size < 2:
-        return {"setup": float("nan"), "update": float("nan"), "test": 0.0, "full": float("nan")}
+        nan = float("nan")
+        return {"setup": nan, "fit": nan, "collect": nan, "update": nan, "test": 0.0, "full": nan}
     steps = np.diff(marks)  # increment k is update k + 2 (1-based)
     numbers = np.arange(2, marks.size + 1)
     tested = numbers % every == 0
     update = float(np.median(steps[~tested])) if np.any(~tested) else float("nan")
     test = float(np.mean(steps[tested]) - update) if np.any(tested) else 0.0
     setup = float(marks[0] - update)  # the time to the first update, less that update
-    full = setup + n_full * update + (n_full // every) * test
-    return {"setup": setup, "update": update, "test": test, "full": full}
+    fit = res.get("fit_end", np.nan) - res.get("fit_start", np.nan)
+    collect = res.get("fit_start", np.nan)  # imports, the env, the budget's rollouts
+    # the budget's rollouts scale with the budget; the rest of the setup does not
+    extra = (scale - 1.0) * collect if np.isfinite(collect) else 0.0
+    full = setup + extra + n_full * update + (n_full // every) * test
+    return {"setup": setup, "fit": fit, "collect": collect, "update": update, "test": test,
+            "full": full}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -126,6 +149,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--truncated", action="store_true")
     parser.add_argument("--serial", action="store_true")
+    parser.add_argument("--budget", type=int, default=1000, help="real trajectories (the "
+                        "figure's 1,000; fewer collect faster, the model and updates unchanged "
+                        "while budget x 100 >= fit_samples)")  # fmt: skip
     parser.add_argument("--deadline", type=float, help="wall seconds before the workers end")
     parser.add_argument("--keep", help="directory for the workers' files (default: temporary)")
     args = parser.parse_args(argv)
@@ -143,7 +169,9 @@ def main(argv: list[str] | None = None) -> None:
         os.makedirs(tmp, exist_ok=True)
         running = {}
         for name, (where, truncated) in variants.items():
-            running[name] = launch(name, where, args.updates, args.seed, truncated, tmp)
+            running[name] = launch(
+                name, where, args.updates, args.seed, truncated, tmp, args.budget
+            )
             if args.serial:
                 running[name][0].wait()
         for name, (proc, out, log) in running.items():
@@ -164,14 +192,16 @@ def main(argv: list[str] | None = None) -> None:
                 continue
             results[name] = got
         print(f"(wall {time.perf_counter() - began:.0f} s)")
-    rows = {name: summary(res) for name, res in results.items()}
+    scale = 1000 / args.budget
+    rows = {name: summary(res, scale=scale) for name, res in results.items()}
     for name, res in results.items():
         s = rows[name]
         reached = len(res["marks"])
         state = " (stopped at the deadline)" if res.get("partial") else ""
         print(
             f"  {name:24s} [{res['package']}]\n"
-            f"    setup (budget, LSCDE fit and CV, first test) {s['setup']:8.1f} s CPU; "
+            f"    setup {s['setup']:7.1f} s CPU (to the fit: {s['collect']:.1f} s for imports, the "
+            f"env and {args.budget} real trajectories; LSCDE fit and CV {s['fit']:.1f} s); "
             f"update {s['update']:6.2f} s; test {s['test']:6.2f} s; "
             f"{reached} updates in {res['total']:.0f} s{state}"
         )
@@ -181,7 +211,10 @@ def main(argv: list[str] | None = None) -> None:
                 f"{res['active_centres']} active centres; test returns "
                 f"{', '.join(f'{r:.3f}' for r in res['test_return'])}"
             )
-        print(f"    full trial (1,000 updates, 20 tests) estimated {s['full'] / 3600:6.2f} h CPU")
+        print(
+            f"    full trial (1,000 real trajectories, 1,000 updates, 20 tests) estimated "
+            f"{s['full'] / 3600:6.2f} h CPU"
+        )
     if "old" not in rows:
         return
     old = rows["old"]
