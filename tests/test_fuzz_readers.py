@@ -157,13 +157,28 @@ def _own_errors_only(read, own, what: str):
 
 
 # ------------------------------------------------------------------ run directories
-@pytest.mark.parametrize("name", [runner.CONFIG_FILE, runner.SUMMARY_FILE, runner.TRIALS_FILE])
+_RUN_FILES = [runner.CONFIG_FILE, runner.SUMMARY_FILE, runner.TRIALS_FILE]
+
+
+@pytest.mark.parametrize("name", _RUN_FILES)
 def test_mutated_run_files_give_only_run_dir_errors(run_dir, tmp_path, capsys, name):
-    rng = np.random.default_rng(["config", "summary", "trials"].index(name.split(".")[0]))
+    _fuzz_run_files(run_dir, tmp_path, name, 120, _RUN_FILES.index(name))
+    capsys.readouterr()
+
+
+@pytest.mark.slow  # 2,000 mutations of each file (~5 minutes each)
+@pytest.mark.parametrize("name", _RUN_FILES)
+def test_many_mutated_run_files_give_only_run_dir_errors(run_dir, tmp_path, capsys, name):
+    _fuzz_run_files(run_dir, tmp_path, name, 2000, 1000 + _RUN_FILES.index(name))
+    capsys.readouterr()
+
+
+def _fuzz_run_files(run_dir, tmp_path, name: str, n: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
     original = (run_dir / name).read_text()
     work = tmp_path / "run"
     shutil.copytree(run_dir, work)
-    for i in range(120):
+    for i in range(n):
         if name == runner.TRIALS_FILE:
             lines = original.splitlines()
             k = int(rng.integers(len(lines)))
@@ -180,7 +195,6 @@ def test_mutated_run_files_give_only_run_dir_errors(run_dir, tmp_path, capsys, n
         assert code in (0, 2), what
         if name == runner.TRIALS_FILE:
             _own_errors_only(lambda: runner.read_trials(work / name), runner.TrialsFileError, what)
-    capsys.readouterr()
 
 
 @pytest.fixture
@@ -258,17 +272,29 @@ def _write_archive(path: pathlib.Path, arrays: dict) -> None:
             archive.writestr(f"{key}.npy", buffer.getvalue())
 
 
-@pytest.mark.parametrize("kind", ["policy", "lscde", "episodes"])
+_KINDS = ["policy", "lscde", "episodes"]
+
+
+@pytest.mark.parametrize("kind", _KINDS)
 def test_mutated_saved_files_give_only_file_errors(saved, tmp_path, kind):
-    source = saved[kind]
+    _fuzz_saved(saved[kind], tmp_path, kind, 150, _KINDS.index(kind) + 100)
+
+
+@pytest.mark.slow  # 3,000 mutations of each file (~1-2 minutes each)
+@pytest.mark.parametrize("kind", _KINDS)
+def test_many_mutated_saved_files_give_only_file_errors(saved, tmp_path, kind):
+    _fuzz_saved(saved[kind], tmp_path, kind, 3000, _KINDS.index(kind) + 2000)
+
+
+def _fuzz_saved(source: pathlib.Path, tmp_path, kind: str, n: int, seed: int) -> None:
     arrays = _arrays(source)
     raw = source.read_bytes()
-    rng = np.random.default_rng(["policy", "lscde", "episodes"].index(kind) + 100)
+    rng = np.random.default_rng(seed)
     path = tmp_path / "mutated.npz"
     readers = [(io.load, ModelFileError)]
     if kind == "episodes":
         readers.append((Episodes.load, EpisodesFileError))
-    for i in range(150):
+    for i in range(n):
         op = int(rng.integers(4))
         mutated = dict(arrays)
         if op == 0 and "metadata" in arrays:

@@ -398,6 +398,21 @@ def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
     assert process.stderr.strip() == str(128 + signal.SIGPIPE)
 
 
+def test_statrl_list_into_head_ends_quietly():
+    """``statrl list | head -1``, the probe itself: the listing is longer than one line, so
+    head exits while statrl may still be writing."""
+    process = subprocess.run(
+        f"{sys.executable} -m statrl_drake.cli list | head -1; echo $PIPESTATUS >&2",
+        shell=True,
+        executable="/bin/bash",
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert len(process.stdout.splitlines()) == 1 and process.stdout.startswith("fig")
+    assert process.stderr.strip() in ("0", str(128 + signal.SIGPIPE)), process.stderr
+
+
 # ------------------------------------------------------------ a full disk
 _UNSHARE = shutil.which("unshare")
 
