@@ -941,7 +941,7 @@ def _check_resume(
 def _stored_fields(config_path: pathlib.Path) -> dict | None:
     """The config fields of a previous run's ``config.json``; None if it is unreadable."""
     try:
-        fields = json.loads(config_path.read_text())["config"]
+        fields = loads_json(config_path.read_bytes())["config"]
     except (OSError, ValueError, KeyError, TypeError):
         return None
     return fields if isinstance(fields, dict) else None
