@@ -1035,7 +1035,8 @@ class _Page:
                 continue
             marks = re.sub(r"<[^>]+>", "", marks)
             if status == "not yet run":
-                out.append(f"| [{name}](#{_anchor(name)}) | not yet run: {_md_cell(cpu)} | | | |")
+                why = f": {_md_cell(cpu)}" if cpu else ""
+                out.append(f"| [{name}](#{_anchor(name)}) | not yet run{why} | | | |")
             else:
                 out.append(f"| [{name}](#{_anchor(name)}) | {status} | {runs} | {marks} | {cpu} |")
         chapter = None
