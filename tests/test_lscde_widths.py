@@ -139,3 +139,31 @@ def test_per_input_round_trip_and_errors(tmp_path):
         LSCDE(widths="per_input", input_widths=[1.0, 0.0, 1.0], output_widths=[1, 1]).fit(x, y)
     with pytest.raises(ValueError, match="widths must be one of"):
         LSCDE(widths="diagonal").fit(x, y)
+
+
+def test_eps_kde_input_scales():
+    """Scales of 1 are the book's eps-KDE exactly; scaled inputs are ``x_j / s_j``; with
+    ``"lscde"`` the irrelevant input's scale is the largest and the fit improves."""
+    from statrl_drake.density import EpsNeighbourKDE
+
+    x, y = _data(n=150, seed=7)
+    qx, qy = _data(n=500, seed=9)
+    plain = EpsNeighbourKDE(random_state=0).fit(x, y)
+    ones = EpsNeighbourKDE(random_state=0, input_scales=[1.0, 1.0, 1.0]).fit(x, y)
+    np.testing.assert_array_equal(ones.log_density(qx, qy), plain.log_density(qx, qy))
+    s = np.array([0.5, 2.0, 4.0])
+    scaled = EpsNeighbourKDE(eps=0.8, h=0.3, input_scales=s).fit(x, y)
+    g = s / np.exp(np.mean(np.log(s)))
+    u, uq = (x - x.mean(0)) / x.std(0) / g, (qx - x.mean(0)) / x.std(0) / g
+    inside = np.sqrt(((uq[:, None, :] - u[None, :, :]) ** 2).sum(-1)) <= 0.8
+    dens = np.exp(-0.5 * (((qy[:, None, :] - y[None, :, :]) / (0.3 * y.std(0))) ** 2).sum(-1))
+    dens /= np.prod(np.sqrt(2 * np.pi) * 0.3 * y.std(0))
+    some = inside.any(axis=1)
+    assert some.sum() > 400
+    expected = np.log((dens * inside).sum(1)[some] / inside.sum(1)[some])
+    np.testing.assert_allclose(scaled.log_density(qx, qy)[some], expected, rtol=1e-9)
+    learnt = EpsNeighbourKDE(random_state=0, input_scales="lscde").fit(x, y)
+    assert np.argmax(learnt.input_scales_) == 2
+    assert learnt.score(qx, qy) > plain.score(qx, qy)
+    with pytest.raises(ValueError, match="input_scales"):
+        EpsNeighbourKDE(input_scales=[1.0, -1.0, 1.0]).fit(x, y)

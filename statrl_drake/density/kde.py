@@ -92,6 +92,12 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         there ``cv_loss="auto"`` is the guard. ``None``: no bound.
     random_state : int or numpy.random.Generator, optional
         Seeds the fold split.
+    input_scales : None, "lscde" or array_like (d_x,)
+        Per-input scales ``s_j`` of the neighbourhood ``||(x - x_i) / s|| <= eps`` (in
+        standardised units, normalised to geometric mean 1 so that the ``eps`` grid keeps
+        its meaning). ``None`` (default, the book): all 1. ``"lscde"``: the input widths
+        of ``LSCDE(widths="per_input")`` fitted to the same data (100 centres), so an input
+        that LSCDE's cross-validation ignores is in effect dropped from the distance.
 
     Attributes
     ----------
@@ -105,6 +111,8 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         The criterion that chose ``eps_`` and ``h_`` (``None``: both were given).
     cv_scores_ : ndarray (len(epss), len(hs)) or None
         Mean held-out ``cv_loss_`` of every candidate pair (lower is better).
+    input_scales_ : ndarray (d_x,)
+        The scales used (folded into ``x_scale_``, which is the deviation times them).
     x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
 
     Examples
@@ -128,6 +136,7 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         random_state=None,
         cv_loss: str = "auto",
         h_floor="ties",
+        input_scales=None,
     ) -> None:
         self.eps = eps
         self.h = h
@@ -137,6 +146,7 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         self.random_state = random_state
         self.cv_loss = cv_loss
         self.h_floor = h_floor
+        self.input_scales = input_scales
 
     def fit(self, X, Y) -> EpsNeighbourKDE:
         """Store the standardised samples; choose ``eps`` and ``h`` by CV where not given.
@@ -154,6 +164,9 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         rng = np.random.default_rng(self.random_state)
         self.x_mean_, self.x_scale_ = standardiser(X)
         self.y_mean_, self.y_scale_ = standardiser(Y)
+        self.input_scales_ = self._input_scales(X, Y)
+        # the neighbourhood is ||(x - x_i) / s||: the scales are folded into x_scale_
+        self.x_scale_ = self.x_scale_ * self.input_scales_
         xs = (X - self.x_mean_) / self.x_scale_
         ys = (Y - self.y_mean_) / self.y_scale_
         d2 = sq_dist(xs, xs)
@@ -195,6 +208,27 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         self.x_train_, self.y_train_ = xs, ys
         return self
 
+    def _input_scales(self, X, Y) -> np.ndarray:
+        """Per-input scales of the neighbourhood (geometric mean 1), checked."""
+        dx = X.shape[1]
+        if self.input_scales is None:
+            return np.ones(dx)
+        if isinstance(self.input_scales, str):
+            if self.input_scales != "lscde":
+                raise ValueError(
+                    f"input_scales must be None, 'lscde' or {dx} positive numbers, "
+                    f"got {self.input_scales!r}"
+                )
+            from statrl_drake.density.lscde import LSCDE
+
+            seed = np.random.default_rng(self.random_state).integers(2**31)
+            w = LSCDE(widths="per_input", random_state=int(seed)).fit(X, Y).input_widths_
+        else:
+            w = np.atleast_1d(np.asarray(self.input_scales, dtype=float))
+            if w.shape != (dx,) or not np.all(np.isfinite(w) & (w > 0)):
+                raise ValueError(f"input_scales must be {dx} finite positive numbers, got {w}")
+        return w / np.exp(np.mean(np.log(w)))
+
     def _h_floor(self, ys: np.ndarray) -> float:
         if self.h_floor is None:
             return 0.0
@@ -208,7 +242,7 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         return floor
 
     _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "x_train_", "y_train_", "eps_",
-               "h_", "h_floor_", "cv_loss_", "cv_scores_")  # fmt: skip
+               "h_", "h_floor_", "cv_loss_", "cv_scores_", "input_scales_")  # fmt: skip
 
     def _state(self) -> dict:
         """Hyper-parameters and, once fitted, the standardised samples and widths."""
@@ -227,6 +261,10 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         est.eps_ = state_number(fitted, "eps_", positive=True)
         est.h_ = state_number(fitted, "h_", positive=True)
         est.h_floor_ = float(fitted["h_floor_"]) if "h_floor_" in fitted else 0.0
+        est.input_scales_ = (
+            state_array(fitted, "input_scales_", (dx,)) if "input_scales_" in fitted
+            else np.ones(dx)
+        )  # fmt: skip
         loss = fitted.get("cv_loss_")
         if loss not in (None, "squared", "kl"):
             raise ModelFileError(f"cv_loss_ must be 'squared', 'kl' or None, got {loss!r}")
