@@ -227,8 +227,17 @@ def _settings(config: Config) -> _ch11_methods.MethodSettings:
 
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:
-    """One split of every data set, all methods on it; ``progress(done, total)``."""
-    streams = np.random.SeedSequence(seed).spawn(len(config.datasets))
+    """One split of every data set, all methods on it; ``progress(done, total)``.
+
+    Each data set's random stream is the one of its place in :data:`PANEL`, so a run on
+    some of the data sets, or with other methods, has the same splits as the full run with
+    the same seed (its cells can be paired with it).
+    """
+    unknown = [name for name in config.datasets if name not in PANEL]
+    if unknown:
+        raise ValueError(f"unknown data sets {unknown}; expected some of {sorted(PANEL)}")
+    all_streams = np.random.SeedSequence(seed).spawn(len(PANEL))
+    streams = [all_streams[list(PANEL).index(name)] for name in config.datasets]
     out = {}
     for k, (name, stream) in enumerate(zip(config.datasets, streams, strict=True)):
         X, Y = load_panel(name)
