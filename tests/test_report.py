@@ -13,25 +13,25 @@ from statrl_drake import cli, report, runner
 @pytest.fixture(scope="module")
 def results(tmp_path_factory) -> pathlib.Path:
     """A results folder with one complete run of fig1_8 (its full protocol: one trial of
-    a fraction of a second) and one partial run of fig6_2 (3 of 20 trials)."""
+    a fraction of a second) and one partial run of fig4_2 (3 of 50 trials, a variant)."""
     root = tmp_path_factory.mktemp("results")
     runner.run_experiment("fig1_8", out_dir=root / "fig1_8", progress=False)
     runner.run_experiment(
-        "fig6_2", out_dir=root / "fig6_2", n_trials=3, progress=False,
-        overrides={"n_samples": 200},
+        "fig4_2", out_dir=root / "fig4_2", n_trials=3, progress=False,
+        overrides={"n_folds": 4},
     )  # fmt: skip
-    # as if a run of all 20 had been cut off after 3: config.json asks for 20, no summary
-    config_path = root / "fig6_2" / "config.json"
+    # as if a run of all 50 had been cut off after 3: config.json asks for 50, no summary
+    config_path = root / "fig4_2" / "config.json"
     stored = json.loads(config_path.read_text())
-    stored["config"]["n_trials"] = 20
+    stored["config"]["n_trials"] = 50
     config_path.write_text(json.dumps(stored))
-    (root / "fig6_2" / "summary.json").unlink()
+    (root / "fig4_2" / "summary.json").unlink()
     manifest = {
         "entries": {
             "fig1_8": {"experiment": "fig1_8", "commit": "abc1234", "cpu_seconds": 2.5,
                        "cpu_trials": 1},
-            "fig6_2": {"experiment": "fig6_2", "set": {"n_samples": "200"},
-                       "variant": "fewer samples"},
+            "fig4_2": {"experiment": "fig4_2", "set": {"n_folds": "4"},
+                       "variant": "4-fold IWCV"},
         },
         "pending": {"fig5_7": "500 runs at ~34 CPU s each"},
     }  # fmt: skip
@@ -70,7 +70,7 @@ def test_flatten_claims_reads_tests_and_checks_at_any_depth():
 
 def test_the_check_passes_on_current_results_and_finds_stale_ones(results, tmp_path):
     checks = {c.name: c for c in report.check_results(results)}
-    assert {n: c.status for n, c in checks.items()} == {"fig1_8": "ok", "fig6_2": "ok"}
+    assert {n: c.status for n, c in checks.items()} == {"fig1_8": "ok", "fig4_2": "ok"}
     # the protocol moves on: the stored run no longer is its experiment's defaults
     stale = tmp_path / "stale"
     runner.run_experiment("fig1_8", out_dir=stale / "fig1_8", progress=False,
@@ -100,7 +100,7 @@ def test_the_report_page(results, tmp_path, capsys):
     page = (out / "index.html").read_text()
     md = (out / "index.md").read_text()
     # every experiment in book order, the stored ones with their figures copied beside
-    positions = [page.find(f'id="{name}"') for name in ("fig1_8", "fig6_2", "fig7_4", "fig10_9")]
+    positions = [page.find(f'id="{name}"') for name in ("fig1_8", "fig4_2", "fig7_4", "fig10_9")]
     assert -1 not in positions and positions == sorted(positions)
     assert (out / "figures" / "fig1_8" / "fig1_8.png").is_file()
     assert 'src="figures/fig1_8/fig1_8.png"' in page and "](figures/fig1_8/fig1_8.png)" in md
@@ -108,15 +108,16 @@ def test_the_report_page(results, tmp_path, capsys):
     # runs done against the book's, commit, CPU per run, the pending reason
     assert "1 done of 1 asked; the book: 1" in page and "commit abc1234" in page
     assert "2.5 s" in page and "500 runs at ~34 CPU s each" in page
-    assert "partial (3 of 20 runs)" in page and "interim" in page
-    assert "statrl run fig6_2 --out results/fig6_2 --set n_samples=200" in page
+    assert "partial (3 of 50 runs)" in page and "interim" in page
+    assert "statrl run fig4_2 --out results/fig4_2 --set n_folds=4" in page
+    assert (out / "figures" / "fig4_2" / "fig4_2.png").is_file()  # drawn from the 3 trials
     # the top table counts the claims of the partial run apart
-    fig6_2 = report.load_entries(results)[1]
-    assert fig6_2.interim and report.entry_claims(fig6_2)
+    fig4_2 = report.load_entries(results)[1]
+    assert fig4_2.interim and report.entry_claims(fig4_2)
     tally = report._tally(report._sections(report.load_entries(results),
                                            report.read_manifest(results)))  # fmt: skip
     assert sum(tally["claims"].values()) == 0  # fig1_8 states no tested claim
-    assert sum(tally["interim"].values()) == len(report.entry_claims(fig6_2))
+    assert sum(tally["interim"].values()) == len(report.entry_claims(fig4_2))
     assert "claims of partial runs (interim)" in page and "| claims of partial runs" in md
 
 
