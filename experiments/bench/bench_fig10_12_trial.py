@@ -2,7 +2,11 @@
 commit against today's, on the same first updates, in one run.
 
 Run ``python -m statrl_drake.experiments.bench.bench_fig10_12_trial [--old DIR] [--new DIR]
-[--updates U] [--seed S] [--truncated] [--serial] [--deadline SECONDS] [--keep DIR]``.
+[--updates U] [--seed S] [--budget N] [--sigma S --lam L] [--truncated] [--serial]
+[--deadline SECONDS] [--keep DIR]``.
+
+``--sigma`` and ``--lam`` fix LSCDE's ``(sigma, lam)`` (both commits then fit without the
+cross-validation, whose cost is ``bench_lscde``'s; the setup printed is then without it).
 
 ``DIR`` is a checkout of the package (a frozen copy, ``git worktree add --detach DIR COMMIT``);
 the default old one is ``/work/frozen-ba5f65f`` and the default new one this checkout. Each
@@ -50,6 +54,7 @@ from statrl_drake.experiments import _humanoid10, fig10_12
 
 updates, seed, truncated, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "1", sys.argv[4]
 budget = int(sys.argv[5])
+fixed = None if sys.argv[6] == "none" else (float(sys.argv[6]), float(sys.argv[7]))
 marks_file = open(out + ".marks", "w", buffering=1)
 print(json.dumps({"package": statrl_drake.__file__}), file=marks_file)
 
@@ -76,6 +81,13 @@ def timed_fit(self, *args, **kwargs):
     finally:
         print(json.dumps({"fit_end": cpu() - start}), file=marks_file)
 LSCDE.fit = timed_fit
+if fixed is not None:  # the (sigma, lam) given: the fit without its cross-validation
+    init = LSCDE.__init__
+    def fixed_init(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        self.sigma = fixed[0] if self.sigma is None else self.sigma
+        self.lam = fixed[1] if self.lam is None else self.lam
+    LSCDE.__init__ = fixed_init
 marks = []
 def progress(done, total=None):
     marks.append(cpu() - start)
@@ -93,12 +105,13 @@ json.dump({"package": statrl_drake.__file__, "marks": marks, "total": cpu() - st
 """
 
 
-def launch(name: str, root: str, updates: int, seed: int, truncated: bool, tmp: str, budget: int):
+def launch(name: str, root: str, updates: int, seed: int, truncated: bool, tmp: str, budget: int,
+           fixed: tuple[str, str]):  # fmt: skip
     out = os.path.join(tmp, f"{name}.json")
     env = dict(os.environ, PYTHONPATH=root, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
                MKL_NUM_THREADS="1")  # fmt: skip
     flag = "1" if truncated else "0"
-    args = [sys.executable, "-c", WORKER, str(updates), str(seed), flag, out, str(budget)]
+    args = [sys.executable, "-c", WORKER, str(updates), str(seed), flag, out, str(budget), *fixed]
     log = open(os.path.join(tmp, f"{name}.log"), "w")
     proc = subprocess.Popen(args, env=env, cwd=tmp, stdout=log, stderr=subprocess.STDOUT)
     return proc, out, log
@@ -152,9 +165,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--budget", type=int, default=1000, help="real trajectories (the "
                         "figure's 1,000; fewer collect faster, the model and updates unchanged "
                         "while budget x 100 >= fit_samples)")  # fmt: skip
+    parser.add_argument("--sigma", type=float, help="LSCDE width; with --lam, no CV")
+    parser.add_argument("--lam", type=float, help="LSCDE ridge parameter")
     parser.add_argument("--deadline", type=float, help="wall seconds before the workers end")
     parser.add_argument("--keep", help="directory for the workers' files (default: temporary)")
     args = parser.parse_args(argv)
+    if (args.sigma is None) != (args.lam is None):
+        parser.error("--sigma and --lam go together")
+    fixed = ("none", "none") if args.sigma is None else (str(args.sigma), str(args.lam))
     variants = {"old": (args.old, False), "new": (args.new, False)}
     if args.truncated:
         variants["new, truncated sampler"] = (args.new, True)
@@ -170,7 +188,7 @@ def main(argv: list[str] | None = None) -> None:
         running = {}
         for name, (where, truncated) in variants.items():
             running[name] = launch(
-                name, where, args.updates, args.seed, truncated, tmp, args.budget
+                name, where, args.updates, args.seed, truncated, tmp, args.budget, fixed
             )
             if args.serial:
                 running[name][0].wait()
