@@ -3,7 +3,7 @@ against the planner of an earlier commit, split into model draws, reward and the
 
 Run ``python -m statrl_drake.experiments.bench.bench_planning [--budget N] [--decisions D]
 [--rounds R] [--population P] [--horizon H] [--iterations I] [--sigma S --lam L]
-[--baseline COMMIT] [--episode T]``.
+[--baseline COMMIT] [--frozen DIR] [--episode T]``.
 
 Real data: ``N`` random trajectories (default 50, Figure 10.9's budget; ``T = 100``) of
 the noisy 2-joint task, targets within 60 degrees (``planning_reach``'s default), and
@@ -13,8 +13,13 @@ population 500, horizon 10, 3 iterations and one model sample per candidate (15,
 model steps a decision), from states of the real budget, warm-started as a
 receding-horizon controller is, on the same model object by:
 
-- ``baseline``: the package's planners as they were at ``COMMIT`` (default ``9307dd5``,
+- ``baseline``: the package's planners as they were at ``COMMIT`` (default ``ba5f65f``,
   before the planners' overhead was cut), loaded from git into a module of their own;
+- ``frozen``: the whole package of a frozen copy ``DIR`` of that commit (default
+  ``/work/frozen-ba5f65f``; ``none`` skips it), in a subprocess with ``PYTHONPATH=DIR``: its
+  own LSCDE fitted to the same transitions with the same ``(sigma, lam)``, its own task
+  reward and its own planners, from the same start states and seed (its model draws and
+  reward are then the old ones too; its plans are checked against today's);
 - ``numpy``: today's planners on the model as a :class:`~statrl_drake.model_based.ModelEnv`
   (:class:`~statrl_drake.planning.ModelEnvReturns`);
 - ``drake``: today's planners on the model as the stochastic Drake plant
@@ -50,8 +55,61 @@ import types
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-BASELINE = "9307dd5"
+BASELINE = "ba5f65f"
 """The commit whose planners are timed as the baseline (before their overhead was cut)."""
+FROZEN = "/work/frozen-ba5f65f"
+"""A frozen copy of that commit, run whole in a subprocess."""
+
+FROZEN_WORKER = r"""
+import sys, time
+import numpy as np
+from threadpoolctl import threadpool_limits
+import statrl_drake
+from statrl_drake.experiments import _humanoid10
+from statrl_drake.density import LSCDE
+from statrl_drake.planning import CEMPlanner, ModelEnvReturns
+
+data = np.load(sys.argv[1])
+rounds, out = int(sys.argv[2]), sys.argv[3]
+env = _humanoid10.task_env("humanoid_2dof_noisy")
+with threadpool_limits(1):
+    model = LSCDE(n_centers=500, sigma=float(data["sigma"]), lam=float(data["lam"]),
+                  random_state=0).fit(data["X"], data["Y"])
+    planner = CEMPlanner(env.action_low, env.action_high, horizon=int(data["horizon"]),
+                         population=int(data["population"]), elites=int(data["elites"]),
+                         iterations=int(data["iterations"]), gamma=0.9)
+    returns = ModelEnvReturns(env.model_env(model))
+    times = []
+    for _ in range(rounds):
+        rng, warm, plans = np.random.default_rng(2), None, []
+        cpu = time.process_time()
+        for s in data["starts"]:
+            plan = planner.plan(returns, s[None, :], rng, init=warm)
+            warm = planner.shift(plan.actions)
+            plans.append(plan.actions)
+        times.append((time.process_time() - cpu) / len(data["starts"]))
+np.savez(out, times=np.array(times), plans=np.concatenate(plans), package=statrl_drake.__file__)
+"""
+
+
+def run_frozen(root: str, X, Y, model, starts, settings: dict, rounds: int):
+    """CPU seconds per decision (one per round) and the plans of the frozen package at
+    ``root``, run in a subprocess on the same data, ``(sigma, lam)``, starts and seed."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        data, out = os.path.join(tmp, "data.npz"), os.path.join(tmp, "out.npz")
+        sizes = {k: settings[k] for k in ("horizon", "population", "elites", "iterations")}
+        np.savez(data, X=X, Y=Y, sigma=model.sigma_, lam=model.lam_, starts=starts, **sizes)
+        env = dict(os.environ, PYTHONPATH=root, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+        done = subprocess.run(
+            [sys.executable, "-c", FROZEN_WORKER, data, str(rounds), out],
+            env=env, cwd=tmp, capture_output=True, text=True,
+        )  # fmt: skip
+        if done.returncode:
+            raise SystemExit(f"the frozen package at {root} failed:\n{done.stderr[-3000:]}")
+        res = np.load(out)
+        return list(res["times"]), res["plans"], str(res["package"])
 
 
 def load_planning(commit: str) -> types.ModuleType:
@@ -133,6 +191,8 @@ def main() -> None:
     parser.add_argument("--sigma", type=float, help="LSCDE width; with --lam, skips the CV")
     parser.add_argument("--lam", type=float, help="LSCDE ridge parameter")
     parser.add_argument("--baseline", default=BASELINE, help="commit of the baseline planners")
+    parser.add_argument("--frozen", default=FROZEN, help="frozen copy of the baseline commit "
+                        "to run whole in a subprocess ('none' to skip)")  # fmt: skip
     parser.add_argument("--episode", type=int, default=20, help="decisions of the closed loop")
     args = parser.parse_args()
 
@@ -153,6 +213,9 @@ def main() -> None:
     start = time.perf_counter()
     with threadpool_limits(1):
         model = LSCDE(n_centers=500, sigma=args.sigma, lam=args.lam, random_state=0).fit(X, Y)
+        if args.sigma is None or args.lam is None:  # the fixed fit the frozen copy repeats
+            model = LSCDE(n_centers=500, sigma=model.sigma_, lam=model.lam_, random_state=0)
+            model.fit(X, Y)
     print(
         f"LSCDE fit to {len(X)} transitions, 500 centres ({model.active_.size} active), "
         f"sigma {model.sigma_:.3g}, lam {model.lam_:.3g}: {time.perf_counter() - start:.1f} s"
@@ -183,6 +246,16 @@ def main() -> None:
                 times[name].append(cpu)
             done = ", ".join(f"{k} {v[-1] * 1e3:.1f}" for k, v in times.items() if len(v) > r)
             print(f"round {r + 1}: {done} ms CPU per decision")
+        if args.frozen != "none":
+            print(f"frozen copy {args.frozen}: {args.rounds} rounds in a subprocess ...")
+            times["frozen"], plans["frozen"], where = run_frozen(
+                args.frozen, X, Y, model, starts, settings, args.rounds
+            )
+            print(f"  frozen ({where}): {', '.join(f'{t * 1e3:.1f}' for t in times['frozen'])}"
+                  " ms CPU per decision")  # fmt: skip
+            cpu, plans["numpy"] = decisions(*planners["numpy"], starts)
+            times["numpy"].append(cpu)
+            print(f"  numpy after it: {cpu * 1e3:.1f} ms CPU per decision")
         split = {}
         for name, (planner, returns) in planners.items():
             timers.reset(True)
@@ -201,12 +274,27 @@ def main() -> None:
               f"{draws * 1e3:.1f} ({draws / cpu:.0%}), reward {reward * 1e3:.1f} "
               f"({reward / cpu:.0%}), planner {(cpu - draws - reward) * 1e3:.1f} "
               f"({(cpu - draws - reward) / cpu:.0%})]")  # fmt: skip
-    ratio = statistics.median(b / n for b, n in zip(times["baseline"], times["numpy"], strict=True))
+    if "frozen" in times:
+        same_frozen = np.array_equal(plans["frozen"], plans["numpy"])
+        print(f"frozen copy's plans identical to today's: {same_frozen}"
+              + ("" if same_frozen else " (its model or reward differ: the times still compare "
+                 "the same problem)"))  # fmt: skip
+        frozen = statistics.median(times["frozen"])
+        print(f"  frozen   {frozen * 1e3:7.1f} ms  (the whole package of {args.frozen})")
+    ratio = statistics.median(
+        b / n for b, n in zip(times["baseline"], times["numpy"], strict=False)
+    )
     bound = split["baseline"][0] / split["numpy"][1]
     print(
         f"numpy faster than the baseline: {ratio:.2f}x (target >= 4x); the model draws alone "
         f"(the same LSCDE sample calls on both) bound any planner change to {bound:.2f}x"
     )
+    if "frozen" in times:
+        today = statistics.median(times["numpy"])
+        print(
+            f"numpy faster than the frozen copy of {args.baseline}: {frozen / today:.2f}x "
+            f"(target >= 4x; medians over the rounds, the frozen ones run between them)"
+        )
 
     print(f"\nclosed loop: {args.episode} decisions of the real noisy robot per planner")
     for name in ("baseline", "numpy"):
