@@ -108,6 +108,7 @@ _ARCHIVE_ERRORS = (
     EOFError,
     KeyError,
     NotImplementedError,
+    RuntimeError,  # zipfile: a member flagged encrypted (one flipped bit), a missing codec
 )
 
 

@@ -258,13 +258,19 @@ def _summary_warnings(
     if not isinstance(meta, dict):
         return (f"{path} has no run metadata ('meta'): it may not be this run's summary",)
     experiment, stamp = meta.get("experiment"), meta.get("config_hash")
-    if experiment != name or stamp not in hashes:
+    if experiment != name or not isinstance(stamp, str) or stamp not in hashes:
         return (
-            f"{path} was written by a run of {experiment!r} (config {stamp}), but "
-            f"config.json holds a run of {name!r} (config {digest}): the summary is not "
-            "this run's",
+            f"{path} was written by a run of {_short(experiment)} (config {_short(stamp)}), "
+            f"but config.json holds a run of {name!r} (config {digest!r}): the summary is "
+            "not this run's",
         )
     return ()
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a value read from a file)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 # ------------------------------------------------------------------ recording

@@ -665,3 +665,16 @@ def test_repeated_recordings_of_an_env_build_no_new_diagram(tmp_path):
         again = record(env, policy, tmp_path / f"{k}.html", seed=0, horizon=5).read_bytes()
         assert again == first  # the same episode, recorded by the same recorder
     assert plants() == before
+
+
+@pytest.mark.parametrize("stamp", [{"a": 1}, [1, 2], None, 3, "x" * 500])
+def test_a_summary_whose_meta_is_of_another_type_is_shown_with_a_warning(toy_run, capsys, stamp):
+    """Found by the slow fuzz test: a ``config_hash`` that is a dict was a TypeError
+    (unhashable) in the check that the summary is this run's."""
+    _edit_json(
+        toy_run / runner.SUMMARY_FILE, lambda s: dict(s, meta=dict(s["meta"], config_hash=stamp))
+    )
+    assert main(["show", str(toy_run)]) == 0
+    (warning,) = capsys.readouterr().err.strip().splitlines()
+    assert warning.startswith("statrl: warning: ") and "the summary is not this run's" in warning
+    assert len(warning) < 400

@@ -213,3 +213,19 @@ def test_a_save_to_a_path_without_the_suffix_still_writes_name_npz(tmp_path):
     io.save(GaussianPrior([0.0], tau=1.0), str(tmp_path / "prior"))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["batch.npz", "prior.npz"]
     np.testing.assert_array_equal(Episodes.load(tmp_path / "batch.npz").states, _episodes().states)
+
+
+@pytest.mark.parametrize(
+    "reader, error", [(io.load, ModelFileError), (Episodes.load, EpisodesFileError)]
+)
+def test_a_member_flagged_encrypted_is_the_readers_error(tmp_path, reader, error):
+    """One flipped bit in a member's flags (found by the slow fuzz test): zipfile raised a
+    bare RuntimeError ("password required for extraction")."""
+    path = tmp_path / "episodes.npz"
+    _episodes().save(path)
+    data = bytearray(path.read_bytes())
+    at = data.index(b"PK\x01\x02") + 8  # the first directory entry's general purpose flags
+    data[at] |= 0x01
+    path.write_bytes(bytes(data))
+    with pytest.raises(error, match="encrypted"):
+        reader(path)
