@@ -54,6 +54,7 @@ extensions = [
     "sphinx.ext.mathjax",
     "numpydoc",
     "sphinx_gallery.gen_gallery",
+    "aliases",  # _ext/aliases.py: references to re-exported names link to their entry
 ]
 
 exclude_patterns = ["_build", "_extra", "examples/README.rst", "**.ipynb_checkpoints"]
@@ -87,7 +88,6 @@ sphinx_gallery_conf = {
     "show_memory": False,
     "min_reported_time": 1,
     "matplotlib_animations": False,
-    "reference_url": {"statrl_drake": None},  # link names in the code to the API pages
 }
 
 # -- HTML ------------------------------------------------------------------------------------

@@ -96,16 +96,20 @@ def _public_modules() -> list[str]:
 
 
 def _resolve(dotted: str) -> object:
-    """The object a documented name refers to: the longest importable module prefix, then
-    attributes."""
+    """The object a documented name refers to: an attribute of the longest importable
+    module prefix before the last part, else the module itself (a function may share its
+    name with the module defining it: ``statrl_drake.search.pgpe``)."""
     parts = dotted.split(".")
-    for k in range(len(parts), 0, -1):
+    for k in [*range(len(parts) - 1, 0, -1), len(parts)]:
         try:
             obj = importlib.import_module(".".join(parts[:k]))
         except ImportError:
             continue
-        for attribute in parts[k:]:
-            obj = getattr(obj, attribute)
+        try:
+            for attribute in parts[k:]:
+                obj = getattr(obj, attribute)
+        except AttributeError:
+            continue
         return obj
     raise ImportError(dotted)
 
