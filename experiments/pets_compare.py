@@ -40,6 +40,23 @@ CEM and MPPI use PETS' settings on MBRL-Lib's cart-pole (population 350, 5 itera
 horizon 15, 10% elites, smoothing 0.1) by default, and ``n_samples = 5`` model
 trajectories per candidate (one per ensemble member: the ensemble's row rule gives every
 candidate each member once). Model sizes: LSCDE 300 centres, the GP 300 training pairs.
+
+**Measured** at a reduced scale (one core of a 2-core machine at load average 14-17 from
+other jobs; the runs of commit c2a6a40, summarised by dcccf96; PETS and our planners both
+at population 100 x 3 iterations, 5 particles / model samples per candidate; LSCDE 200
+centres with 3 ridge values, the GP 200 pairs; mean ± s.e. over runs):
+
+- *chain* (10 runs, 8 episodes of 10 steps = 80 real steps, planning horizon 10): mean
+  return over the 7 learning episodes CEM-MPC (GP) 8.18 ± 0.23, PETS 7.78 ± 0.15, CEM-MPC
+  (LSCDE) 6.13 ± 0.22, (LSCDE ensemble) 5.70 ± 0.39, M-PGPE (LSCDE) 4.94 ± 0.27,
+  model-free PGPE 1.59 ± 0.34; final episode PETS 8.79 ± 0.34, GP 8.11, LSCDE 8.02,
+  ensemble 8.22 (no final difference significant). CPU seconds for the whole run: GP 2.2,
+  LSCDE 3.8, ensemble 12.4, PETS 21.8. Held-out log-likelihood per transition: GP -0.84,
+  PETS -1.05, ensemble -2.19, LSCDE -3.35. The GP beats PETS on the curve (paired p =
+  0.013) at a tenth of its CPU time (ratio 0.10, not significantly below); PETS beats
+  every LSCDE planner on the curve (p < 0.001): from 10-30 transitions the networks and
+  the GP learn the shift ``s' = s + a`` that LSCDE's kernels blur.
+- *cartpole*: see the closing table of the run (``summary_dcccf96.json``).
 """
 
 from __future__ import annotations
