@@ -167,3 +167,16 @@ def test_eps_kde_input_scales():
     assert learnt.score(qx, qy) > plain.score(qx, qy)
     with pytest.raises(ValueError, match="input_scales"):
         EpsNeighbourKDE(input_scales=[1.0, -1.0, 1.0]).fit(x, y)
+
+
+def test_per_input_lscde_after_a_reducer():
+    """The reducers' estimator can be per-input LSCDE: one width per component of z."""
+    from statrl_drake.reduction import ReducedDensity, SIRReducer
+
+    x, y = _data(n=80, seed=11)
+    model = ReducedDensity(
+        SIRReducer(n_components=2, random_state=0),
+        LSCDE(n_centers=30, widths="per_input", random_state=0, width_sweeps=1),
+    ).fit(x, y)
+    assert model.estimator_.input_widths_.shape == (2,)
+    assert np.all(np.isfinite(model.log_density(x[:5], y[:5])))
