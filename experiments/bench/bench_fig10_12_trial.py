@@ -28,6 +28,13 @@ is the time to the first update; an update's cost is the median increment betwee
 episodes, reported apart). The full trial of 1,000 updates is then estimated as setup +
 999 updates + 20 tests, and the ratio new / old printed beside the target (a quarter).
 The IW-PGPE line of the figure is not timed (its code did not change).
+
+Measured (``--budget 100 --sigma 1.05 --lam 0.001 --updates 6``, ba5f65f against fb5f568,
+side by side, load ~15-20 on 2 cores, one BLAS thread): an update 10.9 s CPU old, 11.4 s new
+(1.04x: the same code path, the exact sampler, and the same test returns); a test ~6 s; the
+fit at fixed ``(sigma, lam)`` 27 s; a full trial estimated 3.1 h CPU old, 3.2 h new, without
+the cross-validation (target a quarter: not met). The updates are 97 % of a trial and the
+model draws ~90 % of an update (``bench_mpgpe``), so the trial's cost is the sampler's.
 """
 
 from __future__ import annotations
@@ -140,7 +147,8 @@ def summary(res: dict, n_full: int = 1000, scale: float = 1.0) -> dict:
         return {"setup": nan, "fit": nan, "collect": nan, "update": nan, "test": 0.0, "full": nan}
     steps = np.diff(marks)  # increment k is update k + 2 (1-based)
     numbers = np.arange(2, marks.size + 1)
-    tested = numbers % every == 0
+    # m_pgpe tests every test_every updates and after the last one
+    tested = (numbers % every == 0) | ((numbers == marks.size) & (not res.get("partial")))
     update = float(np.median(steps[~tested])) if np.any(~tested) else float("nan")
     test = float(np.mean(steps[tested]) - update) if np.any(tested) else 0.0
     setup = float(marks[0] - update)  # the time to the first update, less that update
@@ -212,6 +220,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"(wall {time.perf_counter() - began:.0f} s)")
     scale = 1000 / args.budget
     rows = {name: summary(res, scale=scale) for name, res in results.items()}
+    cv = " and CV" if args.sigma is None else " at the given (sigma, lam), no CV"
     for name, res in results.items():
         s = rows[name]
         reached = len(res["marks"])
@@ -219,7 +228,7 @@ def main(argv: list[str] | None = None) -> None:
         print(
             f"  {name:24s} [{res['package']}]\n"
             f"    setup {s['setup']:7.1f} s CPU (to the fit: {s['collect']:.1f} s for imports, the "
-            f"env and {args.budget} real trajectories; LSCDE fit and CV {s['fit']:.1f} s); "
+            f"env and {args.budget} real trajectories; LSCDE fit{cv} {s['fit']:.1f} s); "
             f"update {s['update']:6.2f} s; test {s['test']:6.2f} s; "
             f"{reached} updates in {res['total']:.0f} s{state}"
         )
