@@ -5,7 +5,7 @@
 name: pydrake_acrobot
 description: >-
   Drake's example acrobot (pydrake's share/drake/examples/acrobot), elbow torque within 8 N m.
-  Observation (theta1, theta2, theta1dot, theta2dot); theta1 = 0 hanging down, in [0, 2 pi);
+  Observation (theta1, theta2, theta1dot, theta2dot); theta1 = 0 hanging down, in [-pi, pi);
   theta2 relative to the first link, in [-pi, pi).
 source: pydrake's examples/acrobot/Acrobot.urdf
 plant:
@@ -27,7 +27,10 @@ horizon: 100
 actuators:
 - joint: elbow
 observation:
-- {joint: shoulder, quantity: position, units: rad, wrap: zero_to_two_pi}
+# Both angles wrapped to [-pi, pi): the cut sits at the top, which random torques rarely
+# reach (a cut at the bottom, where most random-action data lie, splits every swing through
+# it and costs a learned model dearly).
+- {joint: shoulder, quantity: position, units: rad, wrap: minus_pi_to_pi}
 - {joint: elbow, quantity: position, units: rad, wrap: minus_pi_to_pi}
 - {joint: shoulder, quantity: velocity, units: rad}
 - {joint: elbow, quantity: velocity, units: rad}
@@ -43,9 +46,12 @@ initial_state:
   position: [-0.5, 0.5]
   velocity: [-1.0, 1.0]
 # -(theta1 - pi)^2 - 0.5 theta2^2: 0 upright and straight.
+# theta1^2 - 0.5 theta2^2: the first link's squared angle from hanging (largest, pi^2, upright,
+# and continuous there: theta1 = -pi and +pi are the same pose) with the second link kept in
+# line. A negative weight makes the quadratic a reward for distance from its target.
 reward:
   name: quadratic
-  params: {weight_0: 1.0, target_0: 3.141592653589793, weight_1: 0.5}
+  params: {weight_0: -1.0, target_0: 0.0, weight_1: 0.5}
 limits:
   state_bounds:
   - {joint: shoulder, quantity: velocity, bounds: [-200.0, 200.0]}

@@ -6,7 +6,7 @@
 name: pydrake_pendulum
 description: >-
   Drake's example pendulum (pydrake's share/drake/examples/pendulum), torque-limited swing-up.
-  Observation (theta, thetadot), theta = 0 hanging down, wrapped to [0, 2 pi).
+  Observation (theta, thetadot), theta = 0 hanging down, wrapped to [-pi, pi).
 source: pydrake's examples/pendulum/Pendulum.urdf
 plant:
   kind: multibody
@@ -27,7 +27,11 @@ horizon: 100
 actuators:
 - joint: theta
 observation:
-- {joint: theta, quantity: position, units: rad, wrap: zero_to_two_pi}
+# Wrapped to [-pi, pi): the cut sits at the top, which random torques rarely reach. Cut at the
+# bottom instead ([0, 2 pi)), where 40 % of random-action data lie within 0.3 rad, it splits
+# each swing through the bottom in two, and LSCDE fitted to 20 random episodes scored
+# -2.16 nats a held-out transition instead of -1.24 (-2.58 against -0.77 near the bottom).
+- {joint: theta, quantity: position, units: rad, wrap: minus_pi_to_pi}
 - {joint: theta, quantity: velocity, units: rad}
 actions:
   kind: box
