@@ -9,7 +9,9 @@ by one of another shape or dtype, or by a header that declares far more data tha
 Each mutated file goes to each reader that takes it (``load_run``, ``statrl show``,
 ``read_trials``, a resuming ``run_experiment``, ``io.load``, ``Episodes.load``), which
 must return or raise its own error type (``RunDirError``, ``TrialsFileError``, the runner's
-errors, ``ModelFileError``, ``EpisodesFileError``). Scenario files are not read here.
+errors, ``ModelFileError``, ``EpisodesFileError``). The default tests take a seeded hundred
+or so mutations of each file; the ``slow`` ones thousands, with other seeds. Scenario files
+have their own fuzz test (``tests/test_reliability_scenario.py``).
 """
 
 from __future__ import annotations
@@ -211,11 +213,25 @@ def toy(monkeypatch: pytest.MonkeyPatch):
 def test_a_run_resuming_from_mutated_files_gives_only_the_runners_errors(
     toy, tmp_path, capsys, name
 ):
+    _fuzz_resume(toy, tmp_path, name, 25, 7 + len(name))
+    capsys.readouterr()
+
+
+@pytest.mark.slow  # 1,500 resumed runs of each file (~1-2 minutes each)
+@pytest.mark.parametrize("name", [runner.CONFIG_FILE, runner.TRIALS_FILE])
+def test_many_runs_resuming_from_mutated_files_give_only_the_runners_errors(
+    toy, tmp_path, capsys, name
+):
+    _fuzz_resume(toy, tmp_path, name, 1500, 3000 + len(name))
+    capsys.readouterr()
+
+
+def _fuzz_resume(toy, tmp_path, name: str, n: int, seed: int) -> None:
     good = tmp_path / "good"
     runner.run_experiment(toy, out_dir=good, quick=True, progress=False)
     original = (good / name).read_text()
-    rng = np.random.default_rng(7 + len(name))
-    for i in range(25):
+    rng = np.random.default_rng(seed)
+    for i in range(n):
         work = tmp_path / f"run{i}"
         shutil.copytree(good, work)
         if name == runner.TRIALS_FILE:
@@ -231,7 +247,7 @@ def test_a_run_resuming_from_mutated_files_gives_only_the_runners_errors(
             RUNNER_ERRORS,
             f"{name} mutation {i} ({how})",
         )
-    capsys.readouterr()
+        shutil.rmtree(work)
 
 
 # ------------------------------------------------------------------ saved models, episodes
