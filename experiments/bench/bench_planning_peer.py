@@ -40,9 +40,17 @@ and update comes from one more, instrumented pass (its timers cost a little).
 Target: the package's MPPI and CEM (500 samples) >= 3x faster per decision than
 ``pytorch_mppi`` at either dtype, at a closed-loop cost no worse than the peer's.
 
+Measured (linear dynamics, pytorch_mppi 0.9.1 on torch 2.13.0+cpu, load 12-16 on 2 cores,
+two runs): MPPI 1.09-1.20 ms a decision, 3.3-3.6x the peer's float64 and 3.4-4.0x its
+float32; CEM (500 samples) 3.2-3.5x and 3.2-3.8x (met); closed-loop cost MPPI 11.5 +- 0.9,
+CEM 2.75 +- 0.34 against the peer's 15.2 +- 1.0 (float64) and 13.6 +- 1.4 (float32). With
+``--dynamics kernel`` (the dynamics' own numpy float64 kernel mean dominates both sides;
+one round) MPPI 50 ms against the peer's 123 ms float64 (2.5x) and 66 ms float32 (1.3x).
+
 The peer is not a dependency: install it in a venv of its own (see the benchmarks'
-README), e.g. ``python3 -m venv /work/peers/mppi-venv &&
-/work/peers/mppi-venv/bin/pip install torch==2.13.0 pytorch-mppi``.
+README), e.g. ``python3 -m venv /work/peer-mppi-venv &&
+/work/peer-mppi-venv/bin/pip install torch==2.13.0 pytorch-mppi`` (the CPU wheel of torch;
+pytorch_mppi 0.9.1).
 """
 
 from __future__ import annotations
@@ -62,7 +70,7 @@ import numpy as np
 GOAL = (0.7, 1.0)
 """Target joint angles [rad]: the hand on the 2-joint task's target."""
 HORIZON, SAMPLES, TEMPERATURE, NOISE = 10, 500, 0.1, 0.3
-PEER_PYTHON = "/work/peers/mppi-venv/bin/python"
+PEER_PYTHON = "/work/peer-mppi-venv/bin/python"
 ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 
 
