@@ -265,6 +265,16 @@ def compare_samplers(env, model, update, args, index_study) -> None:
         f"the update {t_e - min(draws['exact']):.2f} s. A sampler that computes every weight "
         f"cannot beat {t_e / (t_e - min(draws['exact']) + gemm):.1f}x."
     )
+    from statrl_drake.experiments.bench.bench_mpgpe_sampling import draw_stages
+
+    stages = draw_stages(model, rows)
+    total = sum(v for k, v in stages.items() if not k.startswith("one multiply"))
+    print(
+        "  the exact sampler stage by stage (a replica of its chunks, on those rows), ms CPU "
+        "per 1,000 rows: "
+        + ", ".join(f"{k} {1e3 * v:.2f}" for k, v in stages.items())
+        + f"; the stages sum to {1e3 * total:.2f}"
+    )
     # accuracy on every 100th query row of the update
     z = model._log_weights(rows)
     p = np.exp(z)

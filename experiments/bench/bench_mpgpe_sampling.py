@@ -247,3 +247,58 @@ def index_study(est: LSCDE, X: np.ndarray, tol: float) -> None:
 
 if __name__ == "__main__":
     main()
+
+
+def draw_stages(est: LSCDE, X: np.ndarray, repeats: int = 5) -> dict[str, float]:
+    """CPU seconds per 1,000 rows of each stage of the exact sampler on queries ``X``.
+
+    A replica, stage by stage, of ``density.lscde._draw_centres`` (same chunks, same
+    operations): the float32 product ``[x, |x|^2, 1] C``; the clamp to the smallest normal
+    float32 exponent, ``exp`` and the padding's zeros; the block sums and their cumulative
+    sum; the block search and the gather of each row's block; the search inside the block.
+    Also ``np.multiply`` over the same weights, a pass at memory speed, for scale.
+    """
+    from statrl_drake.density import lscde as L
+
+    xs = ((X - est.x_mean_) / est.x_scale_).astype(np.float64)
+    coef, n_real = est.sample_coef_, est.active_.size
+    n, width = xs.shape[0], coef.shape[1]
+    nb = width // L._BLOCK
+    xa = np.empty((n, coef.shape[0]), dtype=np.float32)
+    xa[:, :-2], xa[:, -2], xa[:, -1] = xs, (xs**2).sum(1), 1.0
+    chunk = max(1, min(n, L._CHUNK_ELEMENTS // width))
+    buf = np.empty((chunk, width), dtype=np.float32)
+    ones = np.ones(L._BLOCK, dtype=np.float32)
+    u = np.random.default_rng(0).random(n)
+    names = ("product", "clamp + exp", "block sums", "block search + gather", "inner search",
+             "one multiply pass (scale)")  # fmt: skip
+    spent = dict.fromkeys(names, 0.0)
+    clock = time.process_time
+    for _ in range(repeats):
+        for start in range(0, n, chunk):
+            stop = min(n, start + chunk)
+            m = stop - start
+            w = buf[:m]
+            t0 = clock()
+            np.matmul(xa[start:stop], coef, out=w)
+            t1 = clock()
+            np.maximum(w, L._LOG_TINY32, out=w)
+            np.exp(w, out=w)
+            w[:, n_real:] = 0.0
+            t2 = clock()
+            blocks = w.reshape(m, nb, L._BLOCK)
+            cdf = np.cumsum(blocks @ ones, axis=1, dtype=np.float64)
+            t3 = clock()
+            target = u[start:stop] * cdf[:, -1]
+            blk = np.minimum((cdf < target[:, None]).sum(1), nb - 1)
+            rows = np.arange(m)
+            below = np.where(blk > 0, cdf[rows, blk - 1], 0.0)
+            inner = blocks[rows, blk]
+            t4 = clock()
+            L._inverse_cdf(inner, target - below)
+            t5 = clock()
+            np.multiply(w, np.float32(1.0), out=w)
+            t6 = clock()
+            for name, dt in zip(names, np.diff([t0, t1, t2, t3, t4, t5, t6]), strict=True):
+                spent[name] += dt
+    return {k: v / repeats / n * 1000 for k, v in spent.items()}
