@@ -56,7 +56,14 @@ centres with 3 ridge values, the GP 200 pairs; mean ± s.e. over runs):
   0.013) at a tenth of its CPU time (ratio 0.10, not significantly below); PETS beats
   every LSCDE planner on the curve (p < 0.001): from 10-30 transitions the networks and
   the GP learn the shift ``s' = s + a`` that LSCDE's kernels blur.
-- *cartpole*: see the closing table of the run (``summary_dcccf96.json``).
+- *cartpole* (3 runs, 6 episodes of 40 steps = 240 real steps, MBRL-Lib's 5,000 in
+  miniature; GP- and MPPI-planners, M-PGPE left out for time): nobody learns the swing-up
+  in 240 steps, and each episode's return is set mostly by its shared start state. Mean
+  return over the 5 learning episodes CEM-MPC (LSCDE ensemble) -5.39 ± 3.09, (GP) -6.26,
+  (LSCDE) -6.28, model-free PGPE -7.24, PETS -7.36 ± 2.51 (the ensemble above PETS by
+  1.97, paired one-sided p = 0.050 over 3 runs: weak). CPU seconds: LSCDE 15.9, ensemble
+  31.1, GP 44.1, PETS 94.1: a sixth to a half of PETS', not a tenth. Held-out
+  log-likelihood: GP -1.99, PETS -3.17, LSCDE -3.50, ensemble -3.48.
 """
 
 from __future__ import annotations
