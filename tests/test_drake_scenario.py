@@ -128,3 +128,11 @@ def test_unknown_task_name():
 
     with pytest.raises(ValueError, match="unknown Drake task 'pendubot'"):
         make_env("pendubot")
+
+
+def test_a_bare_task_name_is_the_shipped_scenario_even_beside_a_folder_of_that_name(
+    tmp_path, monkeypatch
+):
+    (tmp_path / "cartpole").mkdir()  # e.g. an output folder named after the task
+    monkeypatch.chdir(tmp_path)
+    assert load_scenario("cartpole").name == "cartpole"

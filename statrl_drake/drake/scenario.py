@@ -717,7 +717,7 @@ def load_scenario(path: str | os.PathLike) -> Scenario:
         the message names the file and the field.
     """
     p = Path(path)
-    if not p.suffix and not p.exists():
+    if not p.suffix and not p.is_file():  # a folder of that name in the cwd is not a scenario
         p = systems_dir() / f"{p.name}.yaml"
     if not p.is_file():
         raise ScenarioError(f"scenario file {str(path)!r} does not exist")
