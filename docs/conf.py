@@ -15,6 +15,11 @@ import sys
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "_ext"))
 os.environ.setdefault("MPLBACKEND", "Agg")
+# One BLAS thread for the gallery's examples, set before numpy is first imported: the own-robot
+# example took 54.6 s of CPU with OpenBLAS's default threads and 15.2 s with one on this
+# loaded 2-core machine (its LSCDE fit and draws are many small products).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import apigen  # noqa: E402
 from sphinx.ext import autosummary  # noqa: E402
