@@ -31,8 +31,11 @@ ours (``claims``). The figure and ``table11_1.md`` lay the tables out like the b
 cell giving the error and the log-likelihood.
 
 Outside the book, ``methods`` may also list ``sir_lscde`` (sliced inverse regression, then
-LSCDE with the dimension chosen by its cross-validation) and ``none_smkde`` (statsmodels'
-``KDEMultivariateConditional``, ``bw="cv_ml"``; ``pip install statrl_drake[peers]``). Its
+LSCDE with the dimension chosen by its cross-validation), ``none_lscdepi`` (LSCDE with a
+width per input and output coordinate, ``widths="per_input"``; the same protocol on eight
+further data sets is :mod:`statrl_drake.experiments.cde_panel`) and ``none_smkde``
+(statsmodels' ``KDEMultivariateConditional``, ``bw="cv_ml"``; ``pip install
+statrl_drake[peers]``). Its
 likelihood cross-validation costs, measured on one busy core, 15 s per fit at n = 100 with
 13 inputs (Housing), 9 s with 7 (Auto MPG) and 61 s at n = 300 with 8 (Concrete), so about
 1.5 minutes per run for the three rows. The run with both::

@@ -27,6 +27,14 @@ quickly with the dimension: one fit took 40 s at the 4-joint size (n = 200, 20 b
 and 277 s at the 9-joint size (n = 500, 45 bandwidths) on synthetic data of those shapes,
 one core.
 
+LSCDE with a width per input and output coordinate (``--set
+methods=none_lscde,none_lscdepi``, every training pair a centre; 5 runs of this protocol,
+unit-range held-out log-likelihood, shared -> per-input): 2 joints 1.78 (0.11) -> 3.08
+(0.09), 4 joints 3.22 (0.10) -> 5.03 (0.09), 9 joints 5.30 (0.18) -> 10.35 (0.22), ahead in
+every run (paired p <= 5e-5); CPU per fit 0.6 -> 1.3 s, 0.9 -> 3.5 s, 4.1 -> 40.5 s. Its
+squared-loss error is far lower too (9 joints -1,020 -> -787,800: the narrower output
+widths enter it as ``prod_k 1 / sigma_yk``).
+
 Cost: about 4.5 minutes per run on one busy core, most of it the 9-joint reducers (every
 candidate dimension, 3 restarts each) and eps-KDE's selection over them at n = 500. The
 stored full run used ``--set dims=[1,2,3,4,5,6,7,8,9,10,12,14,16,18,21,24,27]`` (17 of the
