@@ -361,6 +361,8 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         ax.bar(x + (k - (len(methods) - 1) / 2) * width, means, width, yerr=ses, capsize=2,
                label=_ch11_report.METHOD_LABELS.get(m, m))  # fmt: skip
     ax.axhline(0.0, color="k", lw=0.8)
+    # symmetric log: one heavy-tailed data set's collapse would flatten every other bar
+    ax.set_yscale("symlog", linthresh=0.5)
     ax.set_xticks(x, datasets, rotation=30)
     ax.set_ylabel(
         "held-out log-likelihood minus shared-width LSCDE's"
