@@ -24,16 +24,35 @@ from statrl_drake.data import Episodes
 
 __version__ = "0.3.0"
 
-# A source checkout put on sys.path (``PYTHONPATH=CHECKOUT``, e.g. a frozen copy of a commit)
-# rather than installed: its top-level experiments/, models/ and systems/ folders are this
-# package's subpackages of those names, as an install (editable or not) maps them. Without
-# this, such a checkout would import the experiments of whichever copy is installed.
-_checkout = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
-if _os.path.isfile(_os.path.join(_checkout, "pyproject.toml")) and _os.path.isfile(
-    _os.path.join(_checkout, "experiments", "__init__.py")
-):
-    __path__.append(_checkout)
-del _checkout
+
+def _use_checkout_experiments() -> None:
+    """Run from a source checkout put on sys.path (``PYTHONPATH=CHECKOUT``, e.g. a frozen
+    copy of a commit) rather than installed, ``statrl_drake.experiments`` is the checkout's
+    top-level ``experiments/`` folder, as an install (editable or not) maps it; otherwise
+    such a checkout would import the experiments of whichever copy is installed. A finder
+    for that one name, first on ``sys.meta_path``: the package's ``__path__`` stays its own
+    folder, so walking the package does not wander into the checkout."""
+    root = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+    where = _os.path.join(root, "experiments")
+    init = _os.path.join(where, "__init__.py")
+    if not (_os.path.isfile(_os.path.join(root, "pyproject.toml")) and _os.path.isfile(init)):
+        return
+    import importlib.util
+    import sys
+
+    class _CheckoutExperiments:
+        @staticmethod
+        def find_spec(fullname, path=None, target=None):
+            if fullname != "statrl_drake.experiments":
+                return None
+            return importlib.util.spec_from_file_location(
+                fullname, init, submodule_search_locations=[where]
+            )
+
+    sys.meta_path.insert(0, _CheckoutExperiments)
+
+
+_use_checkout_experiments()
 
 _LAZY: dict[str, str] = {
     # features and policies
