@@ -101,3 +101,31 @@ def test_robot_tasks_name_what_initial_states_cannot_be():
         _ParamIndexPolicy(4), 2, 3, np.random.default_rng(0), initial_states=start
     )
     np.testing.assert_array_equal(episodes.states[:, 0], [start, start])
+
+
+class _NaNAfterFirst:
+    """Gives ``value`` for the first episode, NaN after."""
+
+    def __init__(self, value):
+        self.value, self.calls = np.asarray(value, dtype=float), 0
+
+    def sample(self, n, rng):
+        self.calls += 1
+        return np.full((n, self.value.size), self.value if self.calls == 1 else np.nan)
+
+
+def test_a_failed_draw_on_a_robot_task_keeps_the_finished_episodes():
+    from statrl_drake.drake.ball_balancing import book_policy
+    from statrl_drake.drake.env import InvalidSampleError
+
+    rng = np.random.default_rng(0)
+    with pytest.raises(InvalidSampleError, match="episode 1") as caught:
+        KheperaNavigation().rollout(
+            _ParamIndexPolicy(4), 3, 4, rng, param_sampler=_NaNAfterFirst([2.0])
+        )
+    assert caught.value.episode == 1 and caught.value.episodes.n_episodes == 1
+    assert np.all(caught.value.episodes.actions == 2)
+    policy = book_policy()
+    with pytest.raises(InvalidSampleError, match="episode 1") as caught:
+        BallBalancing().rollout(policy, 2, 2, rng, param_sampler=_NaNAfterFirst(policy.params))
+    assert caught.value.episodes.n_episodes == 1

@@ -622,10 +622,14 @@ class BallBalancing(RobotTask):
         ps.set_policy(policy)
         policy = copy.deepcopy(policy)
         states, actions, infos, logp = [], [], [], []
-        for child in rng.spawn(int(n_episodes)):
-            x0 = self.sample_initial_state(child)
-            if param_sampler is not None:
-                policy.params = draw_one(param_sampler, child)
+        for k, child in enumerate(rng.spawn(int(n_episodes))):
+            try:  # a failed draw keeps the episodes finished before it
+                x0 = self.sample_initial_state(child)
+                if param_sampler is not None:
+                    policy.params = draw_one(param_sampler, child)
+            except Exception as err:
+                finished = self._episodes(states, actions, infos, logp) if states else None
+                raise self._sample_failed(k, err, finished) from err
             s, a, _ = self._run(policy, child, horizon, x0)
             states.append(s)
             actions.append(a)
@@ -633,12 +637,13 @@ class BallBalancing(RobotTask):
             log_prob = getattr(policy, "log_prob", None)
             if log_prob is not None and getattr(policy, "stochastic", True):
                 logp.append(log_prob(s[:-1], a))
+        return self._episodes(states, actions, infos, logp), infos
+
+    def _episodes(self, states, actions, infos, logp) -> Episodes:
+        """The episodes of the lists a rollout collects (rewards 0 from a fall on)."""
         states, actions = np.array(states), np.array(actions)
         rewards = self._masked_rewards(states, actions, infos).sum(axis=0)
-        episodes = Episodes(
-            states, actions, rewards, logp_behavior=np.array(logp) if logp else None
-        )
-        return episodes, infos
+        return Episodes(states, actions, rewards, logp_behavior=np.array(logp) if logp else None)
 
     def _info(self, states: np.ndarray, trace: bool) -> BallRollout:
         b = self._built

@@ -382,18 +382,27 @@ class KheperaNavigation(RobotTask):
         if int(n_episodes) < 1 or horizon < 1:
             raise ValueError(f"need n_episodes >= 1 and horizon >= 1, got {n_episodes}, {horizon}")
         runs, thetas = [], []
-        for child in rng.spawn(int(n_episodes)):
+        for k, child in enumerate(rng.spawn(int(n_episodes))):
             acting = policy
             if param_sampler is not None:
+                try:  # a failed draw keeps the episodes finished before it
+                    theta = draw_one(param_sampler, child)
+                except Exception as err:
+                    finished = self._episodes(policy, runs, thetas) if runs else None
+                    raise self._sample_failed(k, err, finished) from err
                 acting = copy.deepcopy(policy)
-                acting.params = draw_one(param_sampler, child)
-                thetas.append(acting.params)
+                acting.params = theta
+                thetas.append(theta)
             runs.append(self.run(acting, horizon, child))
+        return self._episodes(policy, runs, thetas)
+
+    def _episodes(self, policy, runs: list[dict], thetas: list) -> Episodes:
+        """The episodes of :meth:`run`'s results (and their parameter rows, if drawn)."""
         states = np.stack([r["states"] for r in runs])
         actions = np.stack([r["actions"] for r in runs])
         rewards = np.stack([r["rewards"] for r in runs])
         logp = None
-        if hasattr(policy, "log_prob") and param_sampler is None:
+        if hasattr(policy, "log_prob") and not thetas:
             flat = states[:, :-1].reshape(-1, self.state_dim)
             logp = np.asarray(policy.log_prob(flat, actions.reshape(-1))).reshape(actions.shape)
         return Episodes(
