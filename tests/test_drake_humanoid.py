@@ -400,7 +400,7 @@ def test_wrong_action_or_state_dimension_is_a_clear_error(env2):
         env2.rollout(
             DeterministicLinearPolicy(LinearStateFeatures(18), 2), 1, 5, np.random.default_rng(0)
         )
-    with pytest.raises(ValueError, match="params has 7 entries, expected 8"):
+    with pytest.raises(ValueError, match="a row of 7 entries, the policy has 8 parameters"):
         env2.rollout(
             env2.linear_policy(),
             1,
