@@ -28,15 +28,9 @@ def test_every_scenario_passes_check_env(name):
     from statrl_drake.drake.registry import RobotTask, task_class
 
     scenario = load_scenario(name)
-    if scenario.grid is not None:  # the arm's table of moves: no control loop to step
-        from statrl_drake.drake.arm import TwoJointArm
-        from statrl_drake.drake.scenario import ScenarioError
-
-        assert not TwoJointArm.gym_control_loop
-        with pytest.raises(ScenarioError, match="run it as its task"):
-            make_gym_env(name)
-        return
     cls = task_class(scenario)
+    if scenario.grid is not None:  # the arm's table of moves: no control loop to step
+        assert issubclass(cls, RobotTask) and not cls.gym_control_loop
     if issubclass(cls, RobotTask) and not cls.gym_control_loop:
         with pytest.raises(ValueError, match="no Gymnasium control loop"):
             make_gym_env(name)
