@@ -60,7 +60,7 @@ print(f"{budget.n_episodes} random episodes; reward from observations vs engine:
 # (theta', thetadot')`` and makes it an environment with
 # :meth:`~statrl_drake.drake.DrakeEnv.model_env`: the scenario's reward, its start states
 # (:meth:`~statrl_drake.drake.DrakeEnv.sample_initial_states`) and boxes, a drawn angle
-# wrapped back into ``[0, 2 pi)``. Each update draws 100 policy parameter vectors from the
+# wrapped back into ``[-pi, pi)``. Each update draws 100 policy parameter vectors from the
 # Gaussian prior, rolls each through the model for the gradient and 100 more for the
 # optimal baseline, then steps the prior. The policy is
 # ``a = 2.5 * theta^T [standardised (theta, thetadot); 1]``, clipped into the action box.
