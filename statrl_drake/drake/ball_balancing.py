@@ -53,6 +53,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, 
 
 from statrl_drake.data import Episodes
 from statrl_drake.drake.diagram import COMMAND_INPUT, add_task
+from statrl_drake.drake.env import InvalidSampleError
 from statrl_drake.drake.registry import Replay, RobotTask, register_task
 from statrl_drake.drake.scenario import INTERPOLATIONS, Scenario, ScenarioError, load_scenario
 from statrl_drake.drake.systems import PolicySystem
@@ -629,7 +630,7 @@ class BallBalancing(RobotTask):
                     policy.params = draw_one(param_sampler, child)
             except Exception as err:
                 finished = self._episodes(states, actions, infos, logp) if states else None
-                raise self._sample_failed(k, err, finished) from err
+                raise InvalidSampleError.of(self.name, k, err, finished) from err
             s, a, _ = self._run(policy, child, horizon, x0)
             states.append(s)
             actions.append(a)

@@ -122,6 +122,14 @@ class InvalidSampleError(RolloutError, SamplerError):
     finished before are kept (``.episodes``). Also a
     :class:`~statrl_drake.rollout.SamplerError` and a ``ValueError``."""
 
+    @classmethod
+    def of(cls, task: str, episode: int, err: Exception, finished) -> InvalidSampleError:
+        """The error of ``task``'s draw for ``episode`` that failed with ``err``, keeping the
+        ``finished`` episodes (:class:`Episodes` or ``None``)."""
+        what = str(err) if isinstance(err, ValueError) else f"the sampler failed: {err!r}"
+        return cls(f"{task}: episode {episode}: {what}", episode=episode, time=0.0,
+                   episodes=finished)  # fmt: skip
+
 
 class _StepBudget:
     """A simulator monitor that fails the simulation after ``limit`` steps."""
@@ -828,10 +836,7 @@ class DrakeEnv:
                 finished = self._assemble(
                     states, raw_actions, commands, logps, params, param_sampler
                 )
-                what = str(err) if isinstance(err, ValueError) else f"the sampler failed: {err!r}"
-                raise InvalidSampleError(
-                    f"{self.name}: episode {k}: {what}", episode=k, time=0.0, episodes=finished
-                ) from err
+                raise InvalidSampleError.of(self.name, k, err, finished) from err
             try:
                 x, (obs, raw, cmd) = self._run_episode(built, x0, theta, episode_rng, t_max)
             except Exception as err:

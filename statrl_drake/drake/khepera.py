@@ -71,6 +71,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from statrl_drake.data import Episodes, as_action_indices
 from statrl_drake.drake.diagram import add_task
+from statrl_drake.drake.env import InvalidSampleError
 from statrl_drake.drake.registry import RobotTask, register_task
 from statrl_drake.drake.scenario import InfraredSpec, Scenario, ScenarioError, load_scenario
 from statrl_drake.rollout import draw_one
@@ -389,7 +390,7 @@ class KheperaNavigation(RobotTask):
                     theta = draw_one(param_sampler, child)
                 except Exception as err:
                     finished = self._episodes(policy, runs, thetas) if runs else None
-                    raise self._sample_failed(k, err, finished) from err
+                    raise InvalidSampleError.of(self.name, k, err, finished) from err
                 acting = copy.deepcopy(policy)
                 acting.params = theta
                 thetas.append(theta)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from statrl_drake.drake.env import DrakeEnv, InvalidSampleError
+from statrl_drake.drake.env import DrakeEnv
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = [
@@ -120,16 +120,6 @@ class RobotTask:
                 f"{type(self).__name__} does not start from given observations "
                 f"(initial_states): {why}"
             )
-
-    def _sample_failed(self, episode: int, err: Exception, finished) -> InvalidSampleError:
-        """The error for a start-state or parameter draw that failed at ``episode`` (it
-        raised, or gave a row the task cannot use), keeping the ``finished`` episodes
-        (:class:`~statrl_drake.data.Episodes` or ``None``), as
-        :meth:`DrakeEnv.rollout <statrl_drake.drake.env.DrakeEnv.rollout>` does."""
-        what = str(err) if isinstance(err, ValueError) else f"the sampler failed: {err!r}"
-        return InvalidSampleError(
-            f"{self.name}: episode {episode}: {what}", episode=episode, time=0.0, episodes=finished
-        )
 
     def reward(self, states, actions, next_states) -> np.ndarray:
         """The reward on observations; a :class:`ScenarioError` saying why there is none."""
