@@ -203,7 +203,7 @@ def _test(env, policy, prior, config, rng) -> float:
     return float(np.mean(episodes.returns(config.gamma)))
 
 
-def run_trial(variant: str, config, seed: int) -> dict:
+def run_trial(variant: str, config, seed: int, progress=None) -> dict:
     from statrl_drake.envs.continuous_chain import ContinuousChainWalk, six_gaussian_policy
     from statrl_drake.model_based import m_pgpe
     from statrl_drake.policies import GaussianPrior
@@ -281,7 +281,7 @@ def plot(name: str, variant: str, config, trials: list[dict], summary: dict,
 
 
 # ------------------------------------------------------- figures 10.6 and 10.7
-def schedule_trial(variant: str, config: ScheduleConfig, seed: int) -> dict:
+def schedule_trial(variant: str, config: ScheduleConfig, seed: int, progress=None) -> dict:
     """One run of every schedule; ``{label: test returns after 0, k, 2k, ..., budget}``.
 
     Each schedule has its own generator, ``SeedSequence([seed, k])``, so a schedule's run
@@ -362,7 +362,7 @@ def schedule_plot(name: str, variant: str, config: ScheduleConfig, trials: list[
 
 
 # ------------------------------------------------------- figures 10.2 and 10.3
-def density_trial(variant: str, config, seed: int) -> dict:
+def density_trial(variant: str, config, seed: int, progress=None) -> dict:
     """Fit LSCDE and GP to the random 20-trajectory budget; score them on fresh transitions.
 
     Returns the mean held-out log-density of the true model, LSCDE and GP on

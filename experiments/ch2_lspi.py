@@ -131,7 +131,7 @@ def _evaluate(mdp: TabularMDP, result, optimal_mask: np.ndarray) -> dict:
     }
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """One repetition: for every task and N, draw data and run every method on it."""
     rng = np.random.default_rng(seed)
     out: dict = {}

@@ -55,7 +55,7 @@ def _tie_breaking_optimal_policy(maze: GridMaze) -> TabularPolicy:
     return TabularPolicy(mask / mask.sum(axis=1, keepdims=True))
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """Value iteration vs the closed form, and shortest-path rollouts (module docstring)."""
     maze = book_maze(config.gamma)
     steps = maze.steps_to_goal()

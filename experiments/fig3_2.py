@@ -49,7 +49,7 @@ class Config:
         return dataclasses.replace(self, n_walks=10, walk_length=300)
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     mdp = two_room_grid()
     data = mdp.rollout(
         UniformPolicy(4), config.n_walks, config.walk_length, np.random.default_rng(seed)

@@ -22,7 +22,7 @@ REPRODUCES = "Figure 4.2: true G and 5-fold IWCV estimate vs flattening nu, chai
 Config = _ch4.IllustrationConfig
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     return _ch4.illustration_trial(config, seed)
 
 

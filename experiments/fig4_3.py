@@ -32,7 +32,7 @@ class Config(_ch4.IllustrationConfig):
         return dataclasses.replace(self, n_trials=2, n_episodes=(10, 20), nus=(0.0, 0.5, 1.0))
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     return _ch4.illustration_trial(config, seed)
 
 

@@ -20,7 +20,7 @@ REPRODUCES = "Figure 4.4: SRPI vs nu=0 and nu=1, return vs total episodes, chain
 Config = _ch4.ChainSRPIConfig
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     return _ch4.chain_srpi_trial(config, seed)
 
 

@@ -23,7 +23,7 @@ REPRODUCES = "Figure 5.3: G and J vs sampling-policy candidate k, chain walk, 3 
 Config = _ch5.DesignConfig
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     return _ch5.design_trial(config, seed)
 
 

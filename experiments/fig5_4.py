@@ -19,7 +19,7 @@ REPRODUCES = "Figure 5.4: box plots of G for AL (argmin J), PL (k = 1) and OPT, 
 Config = _ch5.DesignConfig
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     return _ch5.design_trial(config, seed)
 
 

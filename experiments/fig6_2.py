@@ -107,7 +107,7 @@ def sampled_q(config: Config, loss_key: str, negate: bool, rng: np.random.Genera
     return features.q_values(np.array([[1.0]]), fit.theta)[0].tolist()
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     out: dict = {"sampled": {}, "jackpots": {}}
     for v, variant in enumerate(VARIANTS):
         negate = variant == "negated"

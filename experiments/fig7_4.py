@@ -195,7 +195,7 @@ def _sampled_run(config: Config, method: str, rng: np.random.Generator) -> dict:
     }
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """Both methods' sampled-gradient ascents, with independent random streams."""
     streams = np.random.SeedSequence(seed).spawn(len(METHODS))
     return {

@@ -50,7 +50,7 @@ class Config:
         return dataclasses.replace(self, n_trials=1, horizon=5)
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """One sequence of random targets, tracked under both interpolations."""
     rng = np.random.default_rng(seed)
     targets = config.sigma * rng.standard_normal((config.horizon, 2))

@@ -101,7 +101,7 @@ def _probe(config, env, family, baseline, params, rng) -> float:
     return float(np.var(grads, ddof=1))
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """One initial mean parameter; every learner's variance and parameters per iteration."""
     learn_seq, probe_seq, start_seq = np.random.SeedSequence(seed).spawn(3)
     low, high = config.initial_mean_range

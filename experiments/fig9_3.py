@@ -62,7 +62,7 @@ def _env(config: Config) -> LinearToyTask:
     return LinearToyTask(gamma=config.gamma)
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """The three PGPE-OB trajectories of one trial and their exact returns."""
     env = _env(config)
     policy = DeterministicLinearPolicy(LinearStateFeatures())

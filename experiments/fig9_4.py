@@ -94,7 +94,7 @@ def _learn(config, env, family, baseline, mu0, n, rng) -> np.ndarray:
     return pgpe(env, DeterministicLinearPolicy(features), prior, **common).final_params
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """Both panels: one start each, every method and N from it."""
     env = LinearToyTask(gamma=config.gamma)
     start_seq, learn_seq = np.random.SeedSequence(seed).spawn(2)

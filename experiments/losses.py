@@ -87,7 +87,7 @@ def _tail_mean(a: np.ndarray, beta: float) -> float:
     return float(np.sort(a)[-k:].mean())
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     from statrl_drake.policies import UniformPolicy
     from statrl_drake.value import fit_q
 

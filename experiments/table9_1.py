@@ -123,7 +123,7 @@ def _exact(config: Config, horizon: int) -> dict:
     }
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """One replicate of the table: variance and bias of every method, for every T."""
     rng = np.random.default_rng(seed)
     result: dict = {m: {} for m in METHODS}

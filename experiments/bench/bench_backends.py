@@ -34,7 +34,7 @@ class Config:
     sleep: float = 0.0
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """Sleep, draw three normals."""
     time.sleep(config.sleep)
     return {"draws": np.random.default_rng(seed).normal(size=3)}
