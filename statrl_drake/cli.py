@@ -245,6 +245,7 @@ def _list(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from statrl_drake import backends, experiments, runner
+    from statrl_drake.experiments import variants
 
     try:  # checked here, made by run_experiment (one trial with --workers W runs serially)
         backends.make_backend(args.backend, args.workers, args.address)
@@ -303,6 +304,8 @@ def _run(args: argparse.Namespace) -> int:
         return TERMINATED if terminated else INTERRUPTED
     if args.no_progress:
         print(runner.format_report(result))
+    for line in variants.closing_lines(name, overrides):
+        print(line)
     return 0
 
 
