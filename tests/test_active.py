@@ -77,9 +77,9 @@ def test_on_policy_candidate_has_unit_weights():
     policy = TabularPolicy(chain_policy("RLLLLLRRRR", 0.1))
     store = ReuseStore(features)
     store.add(mdp.rollout(policy, 5, 10, np.random.default_rng(0)))
-    assert np.all(store._evaluate(policy).log_w == 0.0)
+    assert np.all(store.evaluate(policy).log_w == 0.0)
     other = TabularPolicy(chain_policy("RLLLLLRRRR", 0.5))
-    assert np.any(store._evaluate(other).log_w != 0.0)
+    assert np.any(store.evaluate(other).log_w != 0.0)
 
 
 def test_variance_term_is_sigma2_tr_u_l_lt():
@@ -90,9 +90,9 @@ def test_variance_term_is_sigma2_tr_u_l_lt():
     sampler = TabularPolicy(chain_policy("LLLLRRRRRR", 0.6))
     store = ReuseStore(features)
     store.add(mdp.rollout(sampler, 10, 10, np.random.default_rng(1)))
-    ev = store._evaluate(policy)
-    op = ls_operator(store._psi(ev, mdp.gamma), ev.log_w)
-    r0 = store._data()["rewards"]
+    ev = store.evaluate(policy)
+    op = ls_operator(store.psi(ev, mdp.gamma), ev.log_w)
+    r0 = store.data()["rewards"]
     sigma = 0.3
     u = exact_u(mdp, features, policy, 10)
     g0 = generalization_error(mdp, features, policy, op @ r0, 10)

@@ -4,10 +4,9 @@ The import graph is read from the source: every ``import`` of a ``statrl_drake``
 module level or inside a function (a function-level import is a dependency too), and inside
 a module-level ``__getattr__`` (a lazy import, or a hook that keeps a moved name importable
 from its old module, is one as well: such a hook is how a cycle hides from a graph that
-skips it). A cycle is a strongly connected component of more than one module; the only ones
-allowed are listed in :data:`ALLOWED_CYCLES`, each to be removed. Then every module is
-imported first in a fresh interpreter of its own group, so a cycle that only shows at run
-time (a name used before its module finished) fails too.
+skips it). A cycle is a strongly connected component of more than one module; there must be
+none. Then every module is imported first in a fresh interpreter of its own group, so a
+cycle that only shows at run time (a name used before its module finished) fails too.
 
 ``python tests/test_import_graph.py [ROOT]`` prints the graph's size and its cycles.
 """
@@ -23,18 +22,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"statrl_drake": ROOT / "statrl_drake", "statrl_drake.experiments": ROOT / "experiments"}
-
-# The cycles still to remove (policy iteration, model selection and the robust losses import
-# one another, through lspi's and robust's old-path ``__getattr__`` hooks). A cycle not in this
-# list, or one that grew, fails the test; so does an entry that no longer is a cycle.
-ALLOWED_CYCLES = [
-    {
-        "statrl_drake.value.iteration",
-        "statrl_drake.value.lspi",
-        "statrl_drake.value.model_selection",
-        "statrl_drake.value.robust",
-    },
-]
 
 
 def _modules(packages: dict[str, Path] = PACKAGES) -> dict[str, Path]:
@@ -150,25 +137,11 @@ def test_the_graph_sees_function_level_and_getattr_imports(tmp_path):
     assert deps == {"statrl_drake.y", "statrl_drake.z"}
 
 
-def _unexpected(found: list[list[str]], allowed: list[set[str]]) -> list[list[str]]:
-    """The cycles of ``found`` that are not inside one of ``allowed``."""
-    return [c for c in found if not any(set(c) <= a for a in allowed)]
-
-
-def test_allowed_cycles_are_checked_by_inclusion():
-    allowed = [{"a", "b", "c"}]
-    assert _unexpected([["a", "b"]], allowed) == []
-    assert _unexpected([["a", "b", "d"]], allowed) == [["a", "b", "d"]]
-    assert _unexpected([["x", "y"]], allowed) == [["x", "y"]]
-
-
-def test_the_package_has_no_import_cycle_but_the_allowed_ones():
+def test_the_package_has_no_import_cycle():
     graph = import_graph()
     assert "statrl_drake.drake.env" in graph and graph["statrl_drake.drake.env"]
-    found = cycles(graph)
-    assert _unexpected(found, ALLOWED_CYCLES) == [], "new import cycles"
-    stale = [sorted(a) for a in ALLOWED_CYCLES if not any(set(c) & a for c in found)]
-    assert stale == [], f"no longer cycles: remove them from ALLOWED_CYCLES: {stale}"
+    assert "statrl_drake.value.iteration" in graph and graph["statrl_drake.value.iteration"]
+    assert cycles(graph) == [], "import cycles"
 
 
 @pytest.mark.parametrize("half", [0, 1])

@@ -245,16 +245,18 @@ def test_pooled_next_state_term_matches_a_direct_group_mean():
     assert _group_mean(distinct, first) is first
 
 
-def test_policy_iteration_is_importable_from_its_old_modules():
-    """The loop lives in value.iteration (no lspi <-> model_selection cycle, see
-    test_import_cycles); the names users import from value.lspi / value.robust are the same."""
+def test_policy_iteration_lives_only_in_value_iteration():
+    """The loop is imported from value.iteration or value; the old paths through value.lspi
+    and value.robust (module hooks that closed an import cycle) are gone."""
+    from statrl_drake import value
     from statrl_drake.value import iteration, lspi, robust
 
-    assert lspi.policy_iteration is iteration.policy_iteration
-    assert lspi.PolicyIterationResult is iteration.PolicyIterationResult
-    assert robust.lapi is iteration.lapi
-    with pytest.raises(AttributeError):
-        lspi.no_such_name  # noqa: B018
+    assert value.policy_iteration is iteration.policy_iteration
+    assert value.lapi is iteration.lapi
+    for module, name in [(lspi, "policy_iteration"), (lspi, "PolicyIterationResult"),
+                         (robust, "lapi")]:  # fmt: skip
+        with pytest.raises(AttributeError):
+            getattr(module, name)
 
 
 def _random_batch(seed=3, n=60, horizon=8):

@@ -8,12 +8,11 @@ from scipy import optimize
 
 from statrl_drake.data import Episodes
 from statrl_drake.features import GaussianKernel, StateActionCopy
-from statrl_drake.value import fit_q, policy_iteration, solve_q
+from statrl_drake.value import fit_q, lapi, policy_iteration, solve_q
 from statrl_drake.value.lspi import BellmanDesign
 from statrl_drake.value.robust import (
     LossProgramError,
     check_loss,
-    lapi,
     loss_value,
     solve_loss,
 )

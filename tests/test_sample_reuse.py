@@ -115,7 +115,7 @@ def test_on_policy_weights_are_exactly_one():
     assert np.all(design.weights == 1.0)
     store = ReuseStore(features)
     store.add(data)
-    assert np.all(store._evaluate(policy).log_w == 0.0)
+    assert np.all(store.evaluate(policy).log_w == 0.0)
     np.testing.assert_array_equal(
         fit_q(data, features, policy, 0.9, importance="per_decision").theta,
         fit_q(data, features, policy, 0.9).theta,
@@ -133,7 +133,7 @@ def test_on_policy_weights_of_a_continuous_task_are_one_to_rounding():
     data = env.rollout(policy, 20, 100, rng)
     store = ReuseStore(features)
     store.add(data)
-    assert np.max(np.abs(store._evaluate(policy).log_w)) < 1e-12
+    assert np.max(np.abs(store.evaluate(policy).log_w)) < 1e-12
 
 
 def test_adaptive_weights_stay_finite_on_long_horizons():

@@ -68,7 +68,7 @@ from statrl_drake.data import Episodes
 from statrl_drake.envs.classic import BookMountainCar, BookPendulum, PendulumParams
 from statrl_drake.features.base import GaussianKernel, StateActionCopy, gaussian_grid_centers
 from statrl_drake.policies import GreedyPolicy, UniformPolicy
-from statrl_drake.value import lspi, solvers
+from statrl_drake.value import iteration, lspi, solvers
 
 PEER_SECONDS = 0.93
 """MushroomRL 1.10.1 LSPI (default path, per-sample features), first policy evaluation of
@@ -220,7 +220,7 @@ def breakdown(case: Case, policy: GreedyPolicy) -> dict[str, np.ndarray]:
     out = {name: np.empty(case.repeats) for name in STAGES}
     for k in range(case.repeats + 1):  # the first pass is a warm-up
         clock = [time.process_time()]
-        batch = lspi._FixedBatch(ep, features)
+        batch = lspi.FixedBatch(ep, features)
         clock.append(time.process_time())
         design = batch.design(policy, GAMMA)
         clock.append(time.process_time())
@@ -264,7 +264,7 @@ def run_case(case: Case, baseline: types.ModuleType | None = None) -> dict[str, 
     )
 
     def rounds(k):
-        return lambda: lspi.policy_iteration(
+        return lambda: iteration.policy_iteration(
             features, GAMMA, episodes=ep, initial_policy=policy, max_iterations=k, tol=0.0
         )
 
@@ -275,7 +275,7 @@ def run_case(case: Case, baseline: types.ModuleType | None = None) -> dict[str, 
     later = tuple((np.median(e) - np.median(o)) / 10.0 * np.ones(1) for e, o in
                   zip(eleven, pi_round, strict=True))  # fmt: skip
     improved = lspi.improve(features, lspi.fit_q(ep, features, policy, GAMMA).theta)
-    stop_check = timings(lambda: lspi._same_on_data(policy, improved, ep), case.repeats)
+    stop_check = timings(lambda: iteration._same_on_data(policy, improved, ep), case.repeats)
     parts = breakdown(case, policy)
     print(
         f"  {case.name:10s} ({case.n} transitions, {features.n_features} features, "

@@ -57,7 +57,7 @@ def bench(n_rounds: int, per_round: int, kind: str, repeats: int) -> dict:
     t0 = time.perf_counter()
     for batch in batches:
         store.add(batch)
-    store._data()  # the concatenation, done once per round in a run
+    store.data()  # the concatenation, done once per round in a run
     add_time = (time.perf_counter() - t0) / n_rounds
     policy = GibbsPolicy(features, rng.normal(size=features.n_features))
     times = []

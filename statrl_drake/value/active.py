@@ -58,7 +58,13 @@ import numpy as np
 from statrl_drake.data import Episodes
 from statrl_drake.features.base import StateActionCopy
 from statrl_drake.policies import DiscretePolicy, EpsilonGreedyPolicy
-from statrl_drake.value.sample_reuse import NU_GRID, ReuseStore, SRPIResult, srpi
+from statrl_drake.value.sample_reuse import (
+    NU_GRID,
+    ReuseStore,
+    SRPIResult,
+    flat_log_weights,
+    srpi,
+)
 
 __all__ = [
     "BOOK_DELTA",
@@ -164,15 +170,9 @@ def weighted_fit(
     store = ReuseStore(features, pool_same_state_action)
     for batch in [episodes] if isinstance(episodes, Episodes) else episodes:
         store.add(batch)
-    ev = store._evaluate(policy)
-    psi = store._psi(ev, gamma)
-    return ls_operator(psi, _flat(ev.log_w, nu), delta) @ store._data()["rewards"]
-
-
-def _flat(log_w: np.ndarray, nu: float) -> np.ndarray:
-    if not 0.0 <= nu <= 1.0:
-        raise ValueError(f"nu must be in [0, 1], got {nu}")
-    return np.zeros_like(log_w) if nu == 0.0 else nu * log_w
+    ev = store.evaluate(policy)
+    psi = store.psi(ev, gamma)
+    return ls_operator(psi, flat_log_weights(ev.log_w, nu), delta) @ store.data()["rewards"]
 
 
 @dataclass(frozen=True)
@@ -222,13 +222,15 @@ def estimate_j(
             start = store.n_rows
             store.add(collect(candidate, k, r))
             spans.append(np.arange(start, store.n_rows))
-        ev = store._evaluate(policy)
-        u = u_hat(store._psi(ev, gamma), ev.log_w)
+        ev = store.evaluate(policy)
+        u = u_hat(store.psi(ev, gamma), ev.log_w)
         kept = np.arange(n_prev)
         for k, span in enumerate(spans):
             rows = np.concatenate([kept, span])
-            psi_k = store._psi(ev, gamma, rows)
-            j_draws[r, k] = j_criterion(u, ls_operator(psi_k, _flat(ev.log_w[rows], nu), delta))
+            psi_k = store.psi(ev, gamma, rows)
+            j_draws[r, k] = j_criterion(
+                u, ls_operator(psi_k, flat_log_weights(ev.log_w[rows], nu), delta)
+            )
     j = j_draws.mean(axis=0)
     return JResult(j, j_draws, int(np.argmin(j)))
 

@@ -4,7 +4,7 @@
 (least squares, or a loss of :mod:`statrl_drake.value.robust`), optionally with the
 cross-validated choice of :mod:`statrl_drake.value.model_selection`, and a policy
 improvement; :func:`lapi` is the loop with the absolute loss. Both are importable from
-:mod:`statrl_drake.value` (and, as before, from ``value.lspi`` / ``value.robust``).
+:mod:`statrl_drake.value`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 from statrl_drake.data import Episodes
 from statrl_drake.features.base import StateActionCopy
 from statrl_drake.policies import DiscretePolicy, GibbsPolicy
-from statrl_drake.value.lspi import LSPIFit, _FixedBatch, fit_q, improve, solve_q
+from statrl_drake.value.lspi import FixedBatch, LSPIFit, fit_q, improve, solve_q
 from statrl_drake.value.model_selection import CrossValidation, cross_validate
 from statrl_drake.value.robust import check_loss
 
@@ -110,7 +110,7 @@ def policy_iteration(
     # Offline with fixed features, everything about the batch but the policy is computed
     # once: transitions, state features, phi(s, a) and the psi-hat groups.
     fixed = (
-        _FixedBatch(episodes, features, pool_same_state_action)
+        FixedBatch(episodes, features, pool_same_state_action)
         if (collect is None and cv is None)
         else None
     )

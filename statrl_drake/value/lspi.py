@@ -26,9 +26,10 @@ span of ``Phi`` (the L1-PBR estimator of Geist & Scherrer 2011), whose unpenalis
 is the LSTD-Q solution.
 
 Policy improvement (§2.1.2) is greedy, epsilon-greedy or Gibbs; the loop driver
-:func:`~statrl_drake.value.iteration.policy_iteration` (in its own module, importable from
-here too) either reuses a fixed batch of episodes (offline LSPI) or collects
-new episodes with the current policy each round (on-policy, as in the book's experiments).
+:func:`~statrl_drake.value.iteration.policy_iteration` (in its own module, since it uses
+model selection, which uses this module) either reuses a fixed batch of episodes (offline
+LSPI) or collects new episodes with the current policy each round (on-policy, as in the
+book's experiments).
 """
 
 from __future__ import annotations
@@ -227,7 +228,7 @@ def _group_mean(keys: np.ndarray, values: np.ndarray) -> np.ndarray:
     return _pool(_groups(keys), values)
 
 
-class _FixedBatch:
+class FixedBatch:
     """What a design needs from a batch of episodes that does not depend on the policy:
     the transitions, the state features of every state (``s_t`` and ``s_{t+1}`` share one
     evaluation), ``phi(s, a)`` and the groups of equal ``(s, a)`` of the ``psi-hat``
@@ -424,7 +425,7 @@ def bellman_design(
     horizons cannot overflow). Unregularised, ``theta`` does not depend on that scale; with
     ridge or LASSO it keeps ``lam`` on the same footing as without weights.
     """
-    return _FixedBatch(episodes, features, pool_same_state_action).design(
+    return FixedBatch(episodes, features, pool_same_state_action).design(
         policy, gamma, importance, nu
     )
 
@@ -596,7 +597,7 @@ def fit_q(
     if _copy_layout(features, "from_state_features") and _copy_layout(features, "mix_over_actions"):
         buffers = _take_workspace(episodes.n_episodes * episodes.horizon, features.n_features)
     phi_out, psi_out = buffers if buffers is not None else (None, None)
-    batch = _FixedBatch(episodes, features, pool_same_state_action, phi_out=phi_out)
+    batch = FixedBatch(episodes, features, pool_same_state_action, phi_out=phi_out)
     design = batch.design(policy, gamma, importance, nu, out=psi_out)
     if buffers is not None and design.weights is not None:
         design = _scale_rows_in_place(design)
@@ -630,16 +631,3 @@ def improve(
     if rule == "gibbs":
         return GibbsPolicy(features, theta, tau=tau)
     raise ValueError(f"rule must be 'greedy', 'epsilon' or 'gibbs', got {rule!r}")
-
-
-_MOVED = {"policy_iteration", "PolicyIterationResult", "_same_on_data"}
-
-
-def __getattr__(name: str):
-    # The loop driver lives in statrl_drake.value.iteration (it uses model selection, which
-    # uses this module); its names stay importable from here.
-    if name in _MOVED:
-        from statrl_drake.value import iteration
-
-        return getattr(iteration, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

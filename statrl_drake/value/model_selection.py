@@ -28,7 +28,7 @@ __all__ = ["CrossValidation", "CVResult", "cross_validate", "episode_folds"]
 
 @dataclass(frozen=True)
 class CrossValidation:
-    """What to select by CV inside :func:`statrl_drake.value.lspi.policy_iteration`.
+    """What to select by CV inside :func:`statrl_drake.value.iteration.policy_iteration`.
 
     ``feature_factory(sigma)`` builds the features for a kernel width; ``sigmas`` and
     ``lams`` are the candidate grids; ``seed`` fixes the fold assignment.

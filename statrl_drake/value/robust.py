@@ -595,13 +595,3 @@ def _solve_dual(psi, r, w, loss, p, tol, max_iter) -> RobustFit:
         theta, psi, r, w, loss, p, "none", 0.0, status,
         solution.iterations, solution.solve_time, setup,
     )  # fmt: skip
-
-
-def __getattr__(name: str):
-    # lapi is the policy-iteration loop with this module's losses; it lives beside
-    # policy_iteration in statrl_drake.value.iteration and stays importable from here.
-    if name == "lapi":
-        from statrl_drake.value.iteration import lapi
-
-        return lapi
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -98,16 +98,17 @@ class IWCVResult:
 
 
 @dataclass(frozen=True)
-class _Evaluation:
+class Evaluation:
     """What one evaluated policy needs from the stored rows (episode-major)."""
 
     next_term: np.ndarray  # E_pi[phi(s', a')] per row, before pooling (rows, B)
     log_w: np.ndarray  # per-decision log-weights per row (rows,)
 
 
-def _flat(log_w: np.ndarray, nu: float) -> np.ndarray:
-    """``nu log w``, with ``nu = 0`` giving 0 even for a weight of 0 (``0^0 = 1``)."""
-    return np.zeros_like(log_w) if nu == 0.0 else nu * log_w
+def flat_log_weights(log_w: np.ndarray, nu: float) -> np.ndarray:
+    """The flattened log-weights ``nu log w`` of adaptive importance weighting (eq. 4.3),
+    with ``nu = 0`` giving 0 even for a weight of 0 (``0^0 = 1``)."""
+    return np.zeros_like(log_w) if _check_nu(nu) == 0.0 else nu * log_w
 
 
 def _check_nu(nu: float) -> float:
@@ -202,7 +203,7 @@ class ReuseStore:
     def n_rows(self) -> int:
         return self.n_episodes * self.horizon if self._batches else 0
 
-    def _data(self) -> dict:
+    def data(self) -> dict:
         """The batches concatenated (cached until the next :meth:`add`)."""
         if not self._batches:
             raise ValueError("the store is empty: add episodes first")
@@ -230,9 +231,9 @@ class ReuseStore:
         pf = getattr(policy, "features", None)
         return pf is not None and pf.state_features is self.features.state_features
 
-    def _evaluate(self, policy: DiscretePolicy) -> _Evaluation:
+    def evaluate(self, policy: DiscretePolicy) -> Evaluation:
         """``E_pi[phi(s', .)]`` and the per-decision log-weights of ``policy``."""
-        d = self._data()
+        d = self.data()
         m = self.features.n_actions
         if self._shares_features(policy):
             probs = policy.probabilities_from_state_features(d["phi_next"])
@@ -247,11 +248,11 @@ class ReuseStore:
         next_term = self.features.mix_over_actions(phi_next, probs)
         n, t = self.n_episodes, self.horizon
         log_w = iw.log_per_decision_weights(logp.reshape(n, t), d["logp_behavior"])
-        return _Evaluation(next_term, log_w.reshape(-1))
+        return Evaluation(next_term, log_w.reshape(-1))
 
-    def _psi(self, ev: _Evaluation, gamma: float, rows: np.ndarray | None = None) -> np.ndarray:
+    def psi(self, ev: Evaluation, gamma: float, rows: np.ndarray | None = None) -> np.ndarray:
         """``psi-hat`` of the given rows, pooled among those rows only."""
-        d = self._data()
+        d = self.data()
         phi = d["phi"] if rows is None else d["phi"][rows]
         term = ev.next_term if rows is None else ev.next_term[rows]
         groups = d["groups"]
@@ -279,10 +280,10 @@ class ReuseStore:
         """
         nu = _check_nu(nu)
         _check_options(estimator, regularizer, lam, gamma)
-        d = self._data()
-        ev = self._evaluate(policy)
-        psi = self._psi(ev, gamma)
-        stats = _block_stats(d["phi"], psi, d["rewards"], _flat(ev.log_w, nu), estimator)
+        d = self.data()
+        ev = self.evaluate(policy)
+        psi = self.psi(ev, gamma)
+        stats = _block_stats(d["phi"], psi, d["rewards"], flat_log_weights(ev.log_w, nu), estimator)
         return _solve(_normalized(stats), estimator, regularizer, lam, check=True)
 
     def iwcv(
@@ -306,7 +307,7 @@ class ReuseStore:
         if nus.size == 0:
             raise ValueError("nus must hold at least one candidate")
         _check_options(estimator, regularizer, lam, gamma)
-        d = self._data()
+        d = self.data()
         if folds is None:
             rng = np.random.default_rng(0) if rng is None else rng
             folds = episode_folds(self.n_episodes, n_folds, rng)
@@ -316,7 +317,7 @@ class ReuseStore:
         k = int(folds.max()) + 1
         if k < 2 or np.any(np.bincount(folds, minlength=k) == 0):
             raise ValueError("folds must label the episodes 0..K-1 with K >= 2, none empty")
-        ev = self._evaluate(policy)
+        ev = self.evaluate(policy)
         row_fold = np.repeat(folds, self.horizon)
         order = np.argsort(row_fold, kind="stable")
         bounds = np.searchsorted(row_fold[order], np.arange(k + 1))
@@ -326,14 +327,14 @@ class ReuseStore:
         phi = d["phi"][order] if estimator == "fixed_point" else None
         rewards = d["rewards"][order]
         log_w = ev.log_w[order]
-        all_psi = self._psi(ev, gamma)
+        all_psi = self.psi(ev, gamma)
         if d["groups"] is None:
             fold_psi = all_psi[order]
             train_psi = None
         else:
-            fold_psi = np.concatenate([self._psi(ev, gamma, rows) for rows in blocks])
+            fold_psi = np.concatenate([self.psi(ev, gamma, rows) for rows in blocks])
             train_psi = [
-                self._psi(ev, gamma, np.concatenate(blocks[:j] + blocks[j + 1 :])) for j in range(k)
+                self.psi(ev, gamma, np.concatenate(blocks[:j] + blocks[j + 1 :])) for j in range(k)
             ]
         log_scores = np.empty(nus.size)
         thetas = np.empty((nus.size, self.features.n_features))
@@ -341,7 +342,7 @@ class ReuseStore:
             # Small training folds are often rank-deficient; the guarded solver regularises.
             warnings.simplefilter("ignore", IllConditionedWarning)
             for i, nu in enumerate(nus):
-                lw = _flat(log_w, nu)
+                lw = flat_log_weights(log_w, nu)
                 if train_psi is None:
                     stats = _fold_stats(phi, fold_psi, rewards, lw, slices, estimator)
                     trains = [_combine(stats[:j] + stats[j + 1 :]) for j in range(k)]
@@ -361,7 +362,7 @@ class ReuseStore:
                             )
                         )
                     total = _block_stats(
-                        d["phi"], all_psi, d["rewards"], _flat(ev.log_w, nu), estimator
+                        d["phi"], all_psi, d["rewards"], flat_log_weights(ev.log_w, nu), estimator
                     )
                 fold_scores = []
                 for j, sl in enumerate(slices):
@@ -581,7 +582,7 @@ def srpi(
 
     Round ``L = 1 .. n_iterations``: ``collect(pi_L, L)`` returns new episodes of the current
     policy (with ``logp_behavior``; the same protocol as
-    :func:`~statrl_drake.value.lspi.policy_iteration`'s ``collect``); ``pi_L`` is evaluated
+    :func:`~statrl_drake.value.iteration.policy_iteration`'s ``collect``); ``pi_L`` is evaluated
     on the episodes of all rounds so far by AIW (eq. 4.3), with ``nu_L`` chosen by ``K``-fold
     IWCV over ``nus`` (``nu="iwcv"``, the book's SRPI) or fixed (``nu=0``: NIW, all samples
     pooled without weights; ``nu=1``: PIW); then improved by ``rule`` (``"gibbs"``, eq. 4.4,
