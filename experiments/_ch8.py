@@ -46,22 +46,16 @@ METHOD_LABELS = {
 _NU = {"niw": 0.0, "piw": 1.0, "rrr": "iwcv", "rwr": 0.0}
 
 
-def make_env(config) -> BallBalancing:
-    """The task with the config's target interpolation (``book`` or ``continuous``) and, if
-    the config has one, its ``pitch_axis_sign`` (orientation of ``x_pitch``)."""
+def make_env(interpolation: str, pitch_axis_sign: float) -> BallBalancing:
+    """The task with target ``interpolation`` (``book`` or ``continuous``) and
+    ``pitch_axis_sign`` (orientation of ``x_pitch``)."""
     scenario = load_scenario("ball_balancing")
-    sign = float(getattr(config, "pitch_axis_sign", scenario.ball_on_tray.pitch_axis_sign))
-    return BallBalancing(with_options(scenario, config.interpolation, sign))
+    return BallBalancing(with_options(scenario, interpolation, float(pitch_axis_sign)))
 
 
-def _centers(config) -> str:
-    return str(getattr(config, "kernel_centers", "printed"))
-
-
-def initial_mean(config) -> np.ndarray:
-    """The initial kernel weights of each axis: the book's ``mu_1`` times the config's
-    ``mean_scale`` (1 unless the config has one)."""
-    return BOOK_MU * float(getattr(config, "mean_scale", 1.0))
+def initial_mean(mean_scale: float) -> np.ndarray:
+    """The initial kernel weights of each axis: the book's ``mu_1`` times ``mean_scale``."""
+    return BOOK_MU * float(mean_scale)
 
 
 def deterministic_policy(centers: str = "printed") -> IndependentPolicies:
@@ -72,15 +66,16 @@ def deterministic_policy(centers: str = "printed") -> IndependentPolicies:
 
 
 def run_method(method: str, env: BallBalancing, config, seed: int, progress=None) -> dict:
-    """Learn with ``method``; test returns after every update (index 0: the initial policy)."""
+    """Learn with ``method`` under the settings of a Figure 8.5 / 8.6 config; test returns
+    after every update (index 0: the initial policy)."""
     rng = np.random.default_rng(seed)
-    mu = initial_mean(config)
+    mu = initial_mean(config.mean_scale)
     if method == "cma_es":
         from statrl_drake.search.cmaes import cma_es
 
         result = cma_es(
             env,
-            deterministic_policy(_centers(config)),
+            deterministic_policy(config.kernel_centers),
             x0=np.concatenate([mu, mu]),
             sigma0=config.sigma,
             episode_budget=config.n_iterations * config.n_episodes,
@@ -106,7 +101,7 @@ def run_method(method: str, env: BallBalancing, config, seed: int, progress=None
 
     result = rwr(
         env,
-        book_policy(sigma=config.sigma, mu=mu, centers=_centers(config)),
+        book_policy(sigma=config.sigma, mu=mu, centers=config.kernel_centers),
         n_iterations=config.n_iterations,
         n_episodes=config.n_episodes,
         horizon=config.horizon,

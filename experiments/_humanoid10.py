@@ -231,8 +231,7 @@ def run_m_pgpe(method: str, env, prior, real, config, rng, progress=None) -> dic
         gp_train=config.gp_train,
         model_units=config.model_units,
         lscde_widths=config.lscde_widths,
-        # Figure 10.9's Config fits LSCDE to the whole budget and has no such field.
-        fit_samples=getattr(config, "fit_samples", None),
+        fit_samples=config.fit_samples,
     )
     start = time.perf_counter()
     result = m_pgpe(

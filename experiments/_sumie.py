@@ -36,7 +36,7 @@ class TrainedBrush:
 def trained(config, style: str, seed: int, callback=None):
     """``(policy, SearchResult or None)``: ``config.params[style]`` if given, else a policy
     trained as in Figure 7.9 with the config's settings."""
-    given = (getattr(config, "params", None) or {}).get(style)
+    given = (config.params or {}).get(style)
     if given is not None:
         return E.policy_with(given), None
     result = E.train(
@@ -55,8 +55,8 @@ def trained(config, style: str, seed: int, callback=None):
 
 
 def reward_of(config) -> str:
-    """The config's reading of the brush reward (the default reading if it has none)."""
-    return getattr(config, "reward", None) or B.DEFAULT_REWARD
+    """The config's reading of the brush reward (the default reading if it is empty)."""
+    return config.reward or B.DEFAULT_REWARD
 
 
 def save_rgb(path, rgb: np.ndarray) -> None:

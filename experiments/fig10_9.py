@@ -149,6 +149,9 @@ class Config:
     model_units: str = "standardized"
     """The model's inputs and outputs: ``"standardized"`` (radians, standardised per
     coordinate) or ``"degrees"`` (the book's units, not standardised)."""
+    fit_samples: int | None = None
+    """Transitions LSCDE is fitted to, drawn at random from the budget's (``None``: all of
+    them, the book's protocol)."""
 
     def __post_init__(self) -> None:
         if self.collection not in ("random", "policy"):

@@ -28,4 +28,4 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         part = {k: summary[k][str(n)] for k in ("nu_mean", "nu_se", "total_episodes")}
         _ch4.plot_nu(ax, part, f"N = {n} episodes per round")
     fig.suptitle(f"SRPI's flattening parameter, chain walk, {len(trials)} runs")
-    return _ch4.save(fig, pathlib.Path(out_dir) / "fig4_5.png")
+    return [stats.save_figure(fig, pathlib.Path(out_dir) / "fig4_5.png")]

@@ -132,7 +132,7 @@ class Config:
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:
     """Every method from the same seed (its first batch is then the same for all)."""
-    env = _ch8.make_env(config)
+    env = _ch8.make_env(config.interpolation, config.pitch_axis_sign)
     total = len(config.methods) * config.n_iterations
     out = {}
     for i, method in enumerate(config.methods):
@@ -278,6 +278,6 @@ def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathli
 def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
     """Meshcat HTML of ``trial``'s final RRR policy balancing the ball (Fig. 8.8)."""
     method = "rrr" if "rrr" in trial else next(iter(trial))
-    env = _ch8.make_env(config)
+    env = _ch8.make_env(config.interpolation, config.pitch_axis_sign)
     env.record(_ch8.policy_of(method, trial[method]["final"], config.kernel_centers), path, seed=0)
     return [pathlib.Path(path)]

@@ -60,7 +60,7 @@ class Config:
 
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:
-    env = _ch8.make_env(config)
+    env = _ch8.make_env(config.interpolation, config.pitch_axis_sign)
     learn = dataclasses.replace(config, test_episodes=0)
     out = {}
     for i, method in enumerate(METHODS):
@@ -180,6 +180,6 @@ def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathli
 
 def record(config: Config, trial: dict, summary: dict | None, path: pathlib.Path) -> list:
     """Meshcat HTML of the trial's RRR policy balancing the ball (Fig. 8.8)."""
-    env = _ch8.make_env(config)
+    env = _ch8.make_env(config.interpolation, config.pitch_axis_sign)
     env.record(_ch8.policy_of("rrr", trial["rrr"]["final"], config.kernel_centers), path, seed=0)
     return [pathlib.Path(path)]
