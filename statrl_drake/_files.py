@@ -1,7 +1,7 @@
 """Files from outside, read with bounds, and files written whole.
 
 The package reads files someone may hand it (a run directory, a saved model, an Episodes
-archive) and writes files a kill or a full disk may interrupt. Three helpers keep both
+archive) and writes files a kill or a full disk may interrupt. These helpers keep both
 safe, shared by :mod:`statrl_drake.io`, :class:`~statrl_drake.data.Episodes`, the runner
 and :mod:`statrl_drake.runs`:
 
@@ -10,6 +10,8 @@ and :mod:`statrl_drake.runs`:
     text before parsing, so neither the parser nor the code that walks the result can run
     out of stack) and NaN, Infinity or a number too large for a float, which the package
     never writes.
+:func:`dumps_json`
+    ``json.dumps`` with sorted keys that refuses NaN and infinity: what the package writes.
 :func:`check_npz_sizes`
     Refuses an ``.npz`` archive whose ``.npy`` headers declare more bytes than the members
     hold, before ``np.load`` allocates them (a 400-byte file can declare a (1e7, 1e7) array).
@@ -36,6 +38,7 @@ import numpy as np
 __all__ = [
     "MAX_JSON_DEPTH",
     "check_npz_sizes",
+    "dumps_json",
     "json_depth",
     "loads_json",
     "save_npz",
@@ -109,6 +112,12 @@ def loads_json(text: str | bytes, *, max_depth: int = MAX_JSON_DEPTH) -> Any:
         raise ValueError(f"it is not UTF-8 text ({err.reason} at byte {err.start})") from None
     except RecursionError:  # cannot happen below max_depth; kept as a last guard
         raise ValueError("it is nested too deep to parse") from None
+
+
+def dumps_json(value: Any, **kwargs: Any) -> str:
+    """``json.dumps`` with sorted keys that refuses NaN and infinity (``ValueError``): the
+    one spelling of every JSON file and record the package writes."""
+    return json.dumps(value, sort_keys=True, allow_nan=False, **kwargs)
 
 
 def check_npz_sizes(path: str | os.PathLike, error: type[Exception]) -> None:

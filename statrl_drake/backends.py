@@ -16,8 +16,8 @@ exactly once per job, whatever happens to the others.
     Every trial in this process, one after the other.
 ``ProcessBackend(workers)``
     A :class:`concurrent.futures.ProcessPoolExecutor` with the ``"spawn"`` start method (Drake
-    and ``fork`` do not mix). Workers die with the main process, however it ends (on Linux
-    ``PR_SET_PDEATHSIG``, elsewhere a thread watching the parent's pid) and ignore SIGINT: on
+    and ``fork`` do not mix). Workers die with the main process, however it ends
+    (:func:`statrl_drake.lifetime.die_with_parent`) and ignore SIGINT: on
     Ctrl-C the main process terminates them at once. Progress reports travel over a
     ``SimpleQueue``. A worker that dies (a crash in native code, the out-of-memory killer)
     breaks the pool: the trials it left unfinished are rerun in a fresh pool, and a trial that
@@ -34,12 +34,8 @@ exactly once per job, whatever happens to the others.
     cluster started for the run and shut down after it. That local cluster uses every core of
     this machine and listens on 127.0.0.1 only, unless the environment already says otherwise
     (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER``) or Ray was imported earlier. It dies with the main
-    process however that ends: Ray ties its head processes to the main process, but the
-    agents its raylet starts wait a minute for the dead head before they exit; on Linux a
-    small watcher process (``python -m statrl_drake.backends --reap PID``, reading a pipe
-    from the main process) notes the cluster's processes every half second and, when the
-    pipe closes without the main process saying it shut the cluster down (a SIGKILL, a
-    crash), kills those still running. If this process is
+    process however that ends (a watcher process kills what is left of it after a SIGKILL
+    or a crash: :func:`statrl_drake.lifetime.start_reaper`). If this process is
     already connected to Ray (``ray.init`` was called), that connection is used as it is and
     left open. ``ray.init`` turns SIGTERM into a plain exit; the handler the caller had is put
     back (``statrl`` turns SIGTERM into a clean stop). Progress reports go to a small actor (no
@@ -68,9 +64,10 @@ import signal
 import socket
 import sys
 import threading
-import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
+
+from statrl_drake.lifetime import die_with_parent, start_reaper, stop_reaper
 
 __all__ = [
     "BACKENDS",
@@ -148,8 +145,6 @@ class SerialBackend(Backend):
 
 # --------------------------------------------------------------------------- process pool
 
-PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-
 _PROGRESS_QUEUE: Any = None  # in a pool worker: where its trials' reports go
 
 
@@ -171,48 +166,6 @@ def _pool_worker_init(parent_pid: int, progress_queue: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _PROGRESS_QUEUE = progress_queue
     die_with_parent(parent_pid)
-
-
-def die_with_parent(parent_pid: int) -> None:
-    """Make this process (a pool worker) exit when its parent ``parent_pid`` does.
-
-    On Linux the kernel kills it when the parent dies (``PR_SET_PDEATHSIG``), even by
-    SIGKILL; elsewhere a thread polls the parent's pid. Call it first thing in a worker's
-    initializer, with the parent's ``os.getpid()`` passed from the parent: a parent that
-    died before the call is noticed too. Used by the trial pool and by
-    :class:`statrl_drake.drake.pool.RolloutPool`.
-    """
-    if _set_parent_death_signal(signal.SIGKILL):
-        if os.getppid() != parent_pid:  # the parent died before the call
-            os._exit(1)
-    else:
-        _watch_parent(parent_pid)
-
-
-def _set_parent_death_signal(sig: int) -> bool:
-    """Ask Linux to send ``sig`` to this process when its parent exits; False elsewhere."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        import ctypes
-        import ctypes.util
-
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        return libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        return False
-
-
-def _watch_parent(parent_pid: int, interval: float = 0.5) -> None:
-    """Exit this process (status 1) once its parent is no longer ``parent_pid``."""
-
-    def watch() -> None:
-        while True:
-            time.sleep(interval)
-            if os.getppid() != parent_pid:
-                os._exit(1)
-
-    threading.Thread(target=watch, name="statrl-parent-watch", daemon=True).start()
 
 
 def _stop_workers(executor: concurrent.futures.ProcessPoolExecutor) -> None:
@@ -351,100 +304,6 @@ def _import_ray(local: bool) -> Any:
     return ray
 
 
-# --------------------------------------------------------------- the local cluster's watcher
-_REAP_INTERVAL = 0.5  # seconds between two notes of the main process's descendants
-_REAP_DONE = b"shut down\n"
-
-
-def _start_reaper() -> Any:
-    """Start the watcher of this process's descendants (Linux; ``None`` elsewhere or if it
-    cannot be started: the cluster then still stops with Ray's own watchers)."""
-    if not sys.platform.startswith("linux") or not os.path.isdir("/proc/self"):
-        return None
-    import subprocess
-
-    try:
-        return subprocess.Popen(
-            [sys.executable, "-m", "statrl_drake.backends", "--reap", str(os.getpid())],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            start_new_session=True,  # Ctrl-C in a terminal is the main process's to handle
-        )
-    except OSError:
-        return None
-
-
-def _stop_reaper(reaper: Any) -> None:
-    """Tell the watcher the cluster was shut down, and let it go."""
-    if reaper is None:
-        return
-    with contextlib.suppress(OSError, ValueError):
-        reaper.stdin.write(_REAP_DONE)
-        reaper.stdin.close()
-    try:
-        reaper.wait(timeout=5)
-    except Exception:  # noqa: BLE001 - it exits on its own once the pipe is closed
-        reaper.kill()
-
-
-def _process_table() -> dict[int, tuple[int, int]]:
-    """``pid -> (parent pid, start time in clock ticks)`` of every process in /proc."""
-    table = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat", "rb") as handle:
-                fields = handle.read().rsplit(b")", 1)[1].split()
-        except (OSError, IndexError):
-            continue
-        if len(fields) > 19:
-            table[int(entry)] = (int(fields[1]), int(fields[19]))
-    return table
-
-
-def _descendants(table: dict[int, tuple[int, int]], root: int) -> dict[int, int]:
-    """``pid -> start time`` of every descendant of ``root`` in ``table``."""
-    children: dict[int, list[int]] = {}
-    for pid, (parent, _) in table.items():
-        children.setdefault(parent, []).append(pid)
-    found, stack = {}, [root]
-    while stack:
-        for child in children.get(stack.pop(), ()):
-            found[child] = table[child][1]
-            stack.append(child)
-    return found
-
-
-def _reap(parent: int, pipe: Any) -> None:
-    """The watcher: note ``parent``'s descendants until ``pipe`` ends; unless the parent
-    wrote :data:`_REAP_DONE` first, SIGKILL the noted processes still running (the same
-    pid and start time: never a process that reused a pid)."""
-    import select
-
-    seen: dict[int, int] = {}
-    received = b""
-    while True:
-        table = _process_table()
-        if parent in table:
-            seen.update(_descendants(table, parent))
-        ready, _, _ = select.select([pipe], [], [], _REAP_INTERVAL)
-        if ready:
-            chunk = os.read(pipe.fileno(), 64)
-            received += chunk
-            if not chunk:
-                break
-    if received == _REAP_DONE:
-        return
-    seen.pop(os.getpid(), None)
-    table = _process_table()
-    for pid, started in seen.items():
-        if pid in table and table[pid][1] == started:
-            with contextlib.suppress(OSError):
-                os.kill(pid, signal.SIGKILL)
-
-
 class _ProgressSink:
     """A Ray actor collecting the trials' progress reports until the main process drains
     them."""
@@ -545,7 +404,7 @@ class RayBackend(Backend):
                 if main and sigterm is not None:  # ray.init makes SIGTERM a sys.exit
                     signal.signal(signal.SIGTERM, sigterm)
             self._owned = True
-            self._reaper = _start_reaper() if address == "local" else None
+            self._reaper = start_reaper() if address == "local" else None
         self._depth += 1
         try:
             yield self
@@ -556,7 +415,7 @@ class RayBackend(Backend):
                 try:
                     ray.shutdown()
                 finally:
-                    _stop_reaper(self._reaper)
+                    stop_reaper(self._reaper)
                     self._reaper = None
 
     def run(
@@ -708,8 +567,3 @@ def make_backend(
     if workers != 1:
         raise ValueError(f"the serial backend runs one trial at a time, got workers={workers}")
     return SerialBackend()
-
-
-if __name__ == "__main__" and len(sys.argv) == 3 and sys.argv[1] == "--reap":
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _reap(int(sys.argv[2]), sys.stdin.buffer)

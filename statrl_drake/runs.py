@@ -39,8 +39,9 @@ from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
 
-from statrl_drake import configs, runner
+from statrl_drake import configs, protocol, rundir
 from statrl_drake._files import loads_json
+from statrl_drake.records import TRIALS_FILE, TrialsFileError, read_trials
 
 __all__ = [
     "NoRecordHookError",
@@ -97,7 +98,7 @@ class StoredRun:
 
     @property
     def name(self) -> str:
-        return runner.experiment_name(self.module)
+        return protocol.experiment_name(self.module)
 
     def trial(self, index: int) -> dict:
         """The result of trial ``index``; :class:`RunDirError` if it has not finished."""
@@ -138,7 +139,7 @@ def load_run(out_dir: str | os.PathLike, experiment: str | ModuleType | None = N
     ('Config', [0], 'fig1_8')
     """
     out_dir = pathlib.Path(out_dir)
-    config_path = out_dir / runner.CONFIG_FILE
+    config_path = out_dir / rundir.CONFIG_FILE
     stored = _read_json(config_path, "the run's config")
     if not isinstance(stored, dict) or not isinstance(stored.get("config"), dict):
         raise RunDirError(f"{config_path} is not a run's config.json (no 'config' object)")
@@ -146,16 +147,16 @@ def load_run(out_dir: str | os.PathLike, experiment: str | ModuleType | None = N
     config = _config(config_path, module, stored["config"])
     root_seed, quick = _run_settings(config_path, stored)
     try:
-        records = runner.read_trials(out_dir / runner.TRIALS_FILE)
-    except runner.TrialsFileError as err:
+        records = read_trials(out_dir / TRIALS_FILE)
+    except TrialsFileError as err:
         raise RunDirError(str(err)) from err
-    name = runner.experiment_name(module)
-    digest = runner.config_hash(name, config)
-    hashes = {digest, runner._fields_hash(name, stored["config"])}
+    name = protocol.experiment_name(module)
+    digest = protocol.config_hash(name, config)
+    hashes = {digest, protocol.fields_hash(name, stored["config"])}
     indices = sorted(
         i for i, r in records.items() if i < config.n_trials and r["config_hash"] in hashes
     )
-    summary_path = out_dir / runner.SUMMARY_FILE
+    summary_path = out_dir / rundir.SUMMARY_FILE
     summary, warnings = None, ()
     if summary_path.exists():
         summary = _read_json(summary_path, "the summary")
@@ -211,14 +212,14 @@ def _module(
                 "show/record RUN_DIR --experiment MODULE, load_run(dir, experiment=MODULE))"
             )
     try:
-        module = runner.load_experiment(experiment)
-    except (ImportError, LookupError, runner.ExperimentProtocolError) as err:
+        module = protocol.load_experiment(experiment)
+    except (ImportError, LookupError, protocol.ExperimentProtocolError) as err:
         raise RunDirError(
             f"{config_path}: experiment {experiment!r} cannot be loaded: {err}"
         ) from err
-    if isinstance(name, str) and name != runner.experiment_name(module):
+    if isinstance(name, str) and name != protocol.experiment_name(module):
         raise RunDirError(
-            f"{config_path} is a run of {name!r}, not of {runner.experiment_name(module)!r}"
+            f"{config_path} is a run of {name!r}, not of {protocol.experiment_name(module)!r}"
         )
     return module
 
@@ -242,7 +243,7 @@ def _config(config_path: pathlib.Path, module: ModuleType, fields: dict):
             f"{config_path} has fields {module.__name__}.Config no longer has: {', '.join(gone)}"
         )
     try:
-        values = configs.coerce_fields(cls, runner.complete_config_fields(fields, cls))
+        values = configs.coerce_fields(cls, protocol.complete_config_fields(fields, cls))
         config = cls(**values)
         configs.check_config(config)  # the check the CLI and the runner make
     except (TypeError, ValueError) as err:
@@ -312,7 +313,7 @@ def record_trial(
                 f"{run.name}'s record hook ({type(err).__name__}: {what})"
             ) from err
 
-    return runner._write_outputs(write, "record", (), path.parent)
+    return rundir.write_outputs(write, "record", (), path.parent)
 
 
 # -------------------------------------------------------------------- showing

@@ -42,7 +42,7 @@ class Config:
         return dataclasses.replace(self, n_trials=2, n_draws=1)
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     """Draw ``n_draws`` standard normals from ``seed``."""
     if str(seed) in os.environ.get(FAIL_SEEDS_VARIABLE, "").split(","):
         raise RuntimeError(f"toy failure for seed {seed}")

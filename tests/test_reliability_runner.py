@@ -140,8 +140,8 @@ def test_a_worker_whose_parent_is_gone_exits(tmp_path):
     code = textwrap.dedent(
         """
         import os, time
-        from statrl_drake.backends import _watch_parent
-        _watch_parent(os.getppid() + 10**6, interval=0.05)  # a parent that is not ours
+        from statrl_drake.lifetime import watch_parent
+        watch_parent(os.getppid() + 10**6, interval=0.05)  # a parent that is not ours
         print("watching", flush=True)
         time.sleep(30)
         """
@@ -424,15 +424,26 @@ def test_progress_reports_are_throttled(toy_progress):
     assert 1 <= len(seen) <= 20 and seen[-1] == (0, 2000, 2000)
 
 
-def test_an_old_style_trial_gets_no_progress_argument(toy):
+def test_every_trial_gets_a_progress_callable_even_with_nothing_shown(toy):
+    """One signature: ``run_trial(config, seed, progress)``, whether a bar is shown or not."""
     calls = []
 
-    def old(config, seed):
+    def trial(config, seed, progress=None):
         calls.append(seed)
+        progress(1, 1)  # a no-op here, never None
         return {"seed": seed}
 
-    assert runner.run_trials(old, None, [5, 6], progress=False) == {0: {"seed": 5}, 1: {"seed": 6}}
+    results = runner.run_trials(trial, None, [5, 6], progress=False)
+    assert results == {0: {"seed": 5}, 1: {"seed": 6}}
     assert calls == [5, 6]
+
+
+def test_a_two_argument_trial_fails_naming_the_progress_argument(toy):
+    def old(config, seed):
+        return {"seed": seed}
+
+    with pytest.raises(runner.TrialError, match="unexpected keyword argument 'progress'"):
+        runner.run_trials(old, None, [5], progress=False)
 
 
 @pytest.mark.parametrize("workers", ["1", "2"])

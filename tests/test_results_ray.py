@@ -40,7 +40,7 @@ class Config:
         return dataclasses.replace(self, n_trials=2)
 
 
-def run_trial(config: Config, seed: int) -> dict:
+def run_trial(config: Config, seed: int, progress=None) -> dict:
     rng = np.random.default_rng(seed)
     x = rng.normal(size=(config.n_rows, 3))
     y = x @ np.array([1.0, -2.0, 0.5]) + 0.1 * rng.normal(size=config.n_rows)

@@ -8,7 +8,7 @@ import pathlib
 
 import pytest
 
-from statrl_drake import runner
+from statrl_drake import protocol, runner
 
 TESTS_DIR = pathlib.Path(__file__).resolve().parent
 
@@ -30,7 +30,7 @@ def _as_if_written_before(out_dir: pathlib.Path, drop=(), add=None) -> str:
     config_path = out_dir / runner.CONFIG_FILE
     stored = json.loads(config_path.read_text())
     fields = {k: v for k, v in stored["config"].items() if k not in drop} | (add or {})
-    old_hash = runner._fields_hash("toy", fields)
+    old_hash = protocol.fields_hash("toy", fields)
     stored["config"], stored["config_hash"] = fields, old_hash
     config_path.write_text(json.dumps(stored))
     trials_path = out_dir / runner.TRIALS_FILE

@@ -59,7 +59,12 @@ AREAS: list[tuple[str, str, list[str]]] = [
         "Running trials, the backends they run on, finished runs, the command line, files.",
         [
             "statrl_drake.runner",
+            "statrl_drake.protocol",
+            "statrl_drake.seeds",
+            "statrl_drake.records",
+            "statrl_drake.rundir",
             "statrl_drake.backends",
+            "statrl_drake.lifetime",
             "statrl_drake.runs",
             "statrl_drake.cli",
             "statrl_drake.io",

@@ -2,7 +2,7 @@
 Trials on a Ray cluster
 =======================
 
-An experiment is a module with a ``Config`` and a ``run_trial(config, seed)``; the runner
+An experiment is a module with a ``Config`` and a ``run_trial(config, seed, progress)``; the runner
 (:func:`~statrl_drake.runner.run_experiment`) derives each trial's seed from the run's root
 seed, streams every finished trial into ``trials.jsonl``, resumes, and writes the summary
 and the figure. *Where* the trials run is the backend: ``"serial"``, ``"process"`` or
