@@ -133,12 +133,14 @@ def _model(name: str, seed: int):
     return density.GaussianProcessModel(random_state=seed)
 
 
-def iw_pgpe_schedule(env, policy, prior, config, k: int, test_rows, rng) -> list[float]:
+def iw_pgpe_schedule(env, policy, prior, config, k: int, test_rows, rng,
+                     gradient: str = "window") -> list[float]:  # fmt: skip
     """IW-PGPE-OB on the budget gathered ``k`` at a time, ``config.n_iterations`` updates each.
 
     ``budget / k`` batches of ``k`` trajectories, each followed by ``n_iterations``
     importance-weighted PGPE-OB updates on every trajectory gathered so far
-    (:func:`statrl_drake.search.pgpe.pgpe` with ``updates_per_batch``). Returns the test
+    (:func:`statrl_drake.search.pgpe.pgpe` with ``updates_per_batch`` and ``gradient``;
+    ``k = budget`` is the fixed budget of Figures 10.2-10.5). Returns the test
     return of the priors ``result.params[j]`` for ``j`` in ``test_rows`` (row 0 is the
     initial prior, row ``j`` the prior after ``j`` updates), measured after learning on
     ``config.test_episodes`` fresh trajectories each, drawn with a generator taken from
@@ -158,42 +160,13 @@ def iw_pgpe_schedule(env, policy, prior, config, k: int, test_rows, rng) -> list
         learning_rate=config.learning_rate,
         rng=rng,
         updates_per_batch=config.n_iterations,
+        gradient=gradient,
     )
     test_rng = np.random.default_rng(rng.integers(2**63))
     return [
         _test(env, policy, GaussianPrior.from_params(result.params[j]), config, test_rng)
         for j in test_rows
     ]
-
-
-def iw_pgpe_fixed_budget(env, policy, prior, config, rng) -> list[float]:
-    """All ``budget`` trajectories at once, then importance-weighted PGPE-OB updates on them.
-
-    The ``k = budget`` case of :func:`iw_pgpe_schedule`, kept as its own loop over
-    :func:`~statrl_drake.search.pgpe.pgpe_gradient` because the library driver's faster
-    weight arithmetic differs in the last bits, and these runs amplify that: the weights
-    of 20 samples collapse (ESS near 1) and deviations are reset at most updates, so about
-    half of the seeds end on a visibly different curve (up to 0.3 in return). The two agree
-    to rounding over the first updates; the stored Figure 10.4/10.5 runs stay reproducible.
-    """
-    from statrl_drake.search.common import ascent_step, reset_nonpositive
-    from statrl_drake.search.pgpe import pgpe_gradient
-
-    sampling = prior.copy()
-    batch = env.rollout(policy, config.budget, config.horizon, rng, param_sampler=sampling)
-    thetas, returns = batch.policy_params, batch.returns(config.gamma)
-    log_sampling = sampling.log_prob(thetas)
-    test_rng = np.random.default_rng(rng.integers(2**63))
-    curve = [_test(env, policy, prior, config, test_rng)]
-    for it in range(1, config.n_iterations + 1):
-        log_w = prior.log_prob(thetas) - log_sampling
-        estimate = pgpe_gradient(returns, thetas, prior, "optimal", log_w)
-        params = prior.params + ascent_step(estimate.grad, estimate.grad, config.learning_rate)
-        params, _ = reset_nonpositive(params, slice(prior.n_dim, None))
-        prior.params = params
-        if it % config.test_every == 0 or it == config.n_iterations:
-            curve.append(_test(env, policy, prior, config, test_rng))
-    return curve
 
 
 def _test(env, policy, prior, config, rng) -> float:
@@ -216,7 +189,12 @@ def run_trial(variant: str, config, seed: int, progress=None) -> dict:
         policy = six_gaussian_policy(np.zeros(6))
         prior = GaussianPrior(np.zeros(6), np.ones(6))
         if method == "iw_pgpe":
-            curve = iw_pgpe_fixed_budget(env, policy, prior, config, method_rng)
+            # All the budget at once, then the updates on it, with the arithmetic the
+            # stored runs were made with (pgpe's gradient="scores" says why it matters).
+            curve = iw_pgpe_schedule(
+                env, policy, prior, config, config.budget, iterations(config), method_rng,
+                gradient="scores",
+            )  # fmt: skip
         else:
             result = m_pgpe(
                 env,

@@ -7,7 +7,7 @@ from statrl_drake import importance
 from statrl_drake.envs.toy import LinearStateFeatures, LinearToyTask
 from statrl_drake.policies import DeterministicLinearPolicy, GaussianPrior
 from statrl_drake.rollout import Sampler
-from statrl_drake.search.common import DEVIATION_RESET, reset_nonpositive
+from statrl_drake.search.common import DEVIATION_RESET, ascent_step, reset_nonpositive
 from statrl_drake.search.pgpe import pgpe, pgpe_gradient
 
 ENV = LinearToyTask()
@@ -464,3 +464,49 @@ def test_iw_pgpe_schedule_is_pgpe_with_the_schedule_settings():
     with pytest.raises(ValueError, match="does not divide"):
         iw_pgpe_schedule(ENV, policy, prior, budget=5, batch_size=2, rng=np.random.default_rng(0),
                          **common)  # fmt: skip
+
+
+# ------------------------------------- gradient="scores": the per-sample estimator's arithmetic
+def reference_scores_run(prior, n_batches, k, updates, rng, learning_rate=0.1):
+    """IW-PGPE-OB with every batch reused through :func:`pgpe_gradient`'s score matrix, the
+    plain log-density difference as weights and the step along the unscaled estimate."""
+    prior = prior.copy()
+    thetas, returns, log_q, params = [], [], [], [prior.params]
+    for _ in range(n_batches):
+        ep = ENV.rollout(POLICY, k, T, rng, param_sampler=prior.copy())
+        thetas.append(ep.policy_params)
+        returns.append(ep.returns(GAMMA))
+        log_q.append(prior.log_prob(ep.policy_params))
+        th, r, lq = (np.concatenate(x) for x in (thetas, returns, log_q))
+        for _ in range(updates):
+            g = pgpe_gradient(r, th, prior, "optimal", prior.log_prob(th) - lq).grad
+            step = ascent_step(g, g, learning_rate)
+            prior.params, _ = reset_nonpositive(prior.params + step, slice(1, 2))
+            params.append(prior.params)
+    return np.array(params)
+
+
+@pytest.mark.parametrize(("n_batches", "k", "updates"), [(1, 20, 30), (3, 4, 5)])
+def test_scores_gradient_is_the_per_sample_estimator_to_the_bit(n_batches, k, updates):
+    """The fixed budget of §10.3.1.2 (one batch, many updates) and a schedule."""
+    prior = GaussianPrior([-1.4], 0.8)
+    res = pgpe(ENV, POLICY, prior, n_iterations=n_batches, n_episodes=k, horizon=T,
+               gamma=GAMMA, learning_rate=0.1, reuse="all", updates_per_batch=updates,
+               gradient="scores", rng=np.random.default_rng(4))  # fmt: skip
+    ref = reference_scores_run(prior, n_batches, k, updates, np.random.default_rng(4))
+    np.testing.assert_array_equal(res.params, ref)
+    assert res.params.shape == (n_batches * updates + 1, 2)
+
+
+def test_scores_and_window_gradients_agree_to_rounding():
+    kwargs = dict(n_iterations=4, n_episodes=5, horizon=T, gamma=GAMMA, learning_rate=0.1,
+                  reuse=2, truncate=3.0, updates_per_batch=3)  # fmt: skip
+    runs = {g: pgpe(ENV, POLICY, TARGET, gradient=g, rng=np.random.default_rng(9), **kwargs)
+            for g in ("window", "scores")}  # fmt: skip
+    window, scores = runs["window"], runs["scores"]
+    np.testing.assert_allclose(scores.params, window.params, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(scores.gradient_norms, window.gradient_norms, rtol=1e-9)
+    np.testing.assert_allclose(scores.max_log_weights, window.max_log_weights, atol=1e-12)
+    np.testing.assert_array_equal(scores.n_samples, window.n_samples)
+    with pytest.raises(ValueError, match=r"gradient must be one of \('window', 'scores'\)"):
+        pgpe(ENV, POLICY, TARGET, gradient="exact", rng=np.random.default_rng(0), **kwargs)

@@ -229,7 +229,21 @@ def _window_gradient(returns, thetas, prior, baseline, log_behavior, newest, tru
     return grad, xi, ess, m
 
 
+def _scores_gradient(returns, thetas, prior, baseline, log_behavior, truncate):
+    """:func:`pgpe_gradient` over the window, as ``(grad, xi, ess, m)`` with ``grad``
+    *not* divided by ``exp(m)`` (the driver's ``gradient="scores"``)."""
+    log_w = None
+    if log_behavior is not None:
+        log_w = _iw.log_prior_ratio(prior.log_prob(thetas), log_behavior)
+        if truncate is not None:
+            log_w = _iw.truncate(log_w, truncate)
+    estimate = pgpe_gradient(returns, thetas, prior, baseline, log_w)
+    m = estimate.max_log_weight
+    return estimate.grad, estimate.baseline, estimate.effective_sample_size, m
+
+
 # -------------------------------------------------------------------- driver
+_GRADIENTS = ("window", "scores")
 _positive_int = positive_int
 _NOTHING = slice(0, 0)  # no rows forced to weight 1
 
@@ -292,6 +306,7 @@ def pgpe(
     test_episodes: int = 0,
     callback: SearchCallback | None = None,
     updates_per_batch: int = 1,
+    gradient: str = "window",
 ) -> SearchResult:
     """Run PGPE and its sample-reuse variants (§9.2, §9.3).
 
@@ -385,6 +400,18 @@ def pgpe(
         updates and batches are skipped).
     updates_per_batch : int
         ``U >= 1``: updates after each new batch (the book's schedules: 100).
+    gradient : {"window", "scores"}
+        How each update's estimate is computed. ``"window"`` (the default): from the
+        standardised parameters, without the ``N x 2B`` score matrix, stepping along the
+        estimate divided by the largest weight. ``"scores"``: :func:`pgpe_gradient` on the
+        window with the log-weights ``log p(theta'|rho) - log p(theta'|rho')`` (newest batch
+        included, exactly 0 at its first update), stepping along the unscaled estimate. Both
+        are the same estimate up to rounding; ``"scores"`` is slower on large windows. The
+        rounding matters where the weights collapse: one batch of 20 episodes reused for 100
+        updates (the fixed budget of §10.3.1.2, Figures 10.2-10.5) has an effective sample
+        size near 1 and resets deviations at most updates, so the two end on visibly
+        different curves for about half of the seeds; the stored runs of those figures were
+        made with ``"scores"``.
 
     Returns
     -------
@@ -418,6 +445,8 @@ def pgpe(
         )
     window = check_reuse(reuse)
     n_updates = _positive_int("updates_per_batch", updates_per_batch)
+    if gradient not in _GRADIENTS:
+        raise ValueError(f"gradient must be one of {_GRADIENTS}, got {gradient!r}")
     if not (np.isfinite(tau_reset) and tau_reset > 0):
         raise ValueError(f"tau_reset must be positive, got {tau_reset}")
 
@@ -451,16 +480,17 @@ def pgpe(
             # update on this batch, once the prior has moved away from the one that drew it.
             weighted = importance and (used > n or u > 0)
             log_q = store.log_behavior[:used] if weighted else None
-            grad, xi, n_eff, m = _window_gradient(
-                store.returns[:used],
-                store.thetas[:used],
-                prior,
-                baseline,
-                log_q,
-                newest if u == 0 else _NOTHING,
-                truncate,
-            )  # grad is divided by exp(m); m = 0 on-policy
-            if step == "plain":
+            window_rows = (store.returns[:used], store.thetas[:used], prior, baseline, log_q)
+            if gradient == "scores":
+                grad, xi, n_eff, m = _scores_gradient(*window_rows, truncate)
+            else:
+                grad, xi, n_eff, m = _window_gradient(
+                    *window_rows, newest if u == 0 else _NOTHING, truncate
+                )  # grad is divided by exp(m); m = 0 on-policy
+            if gradient == "scores":
+                delta = ascent_step(grad, grad, learning_rate, step)
+                grad = grad if m in (0.0, -np.inf) else grad * math.exp(-m)
+            elif step == "plain":
                 delta = ascent_step(_unscale(grad, m), grad, learning_rate, "plain")
             else:
                 delta = ascent_step(grad, grad, learning_rate, step)
