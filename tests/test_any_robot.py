@@ -62,7 +62,7 @@ def test_the_reward_on_observations_is_the_engines(name):
     # Random actions may never reach a rewarded state (the mountain car's goal): compare on
     # plant states spread over the whole space too.
     rng = np.random.default_rng(5)
-    pairs = env._probe.default_state + rng.normal(0.0, 1.5, (200, 2, env.plant_state_dim))
+    pairs = env.plant_handle.default_state + rng.normal(0.0, 1.5, (200, 2, env.plant_state_dim))
     if env.discrete:
         actions = rng.integers(0, env.n_actions, 200)
         commands = env.action_values[actions]

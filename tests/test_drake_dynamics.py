@@ -271,7 +271,7 @@ def test_pd_step_response_is_second_order(time_step, tolerance):
     env = DrakeEnv(s, frame_period=0.005)
     _, info = env.rollout_with_info(FixedAction(2, 1), 1, s.horizon, np.random.default_rng(0))
     times, states = info.frames[0]
-    q = states[:, env._probe.position_index["hinge"]]
+    q = states[:, env.plant_handle.position_index["hinge"]]
     expected, zeta, wn = _step_response(times, 0.5, 50.0, 2.0)
     assert np.abs(q - expected).max() < tolerance
     # 2% settling time of the envelope: exp(-zeta wn t) / sqrt(1 - zeta^2) = 0.02.

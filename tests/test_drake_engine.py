@@ -126,7 +126,7 @@ def test_each_episode_starts_from_its_own_initial_state(cartpole):
         np.testing.assert_array_equal(alone.states[0], episodes.states[k])
     assert len({tuple(s) for s in episodes.states[:, 0]}) == 3
     # The book's start distribution: uniform angle and velocity, cart at rest at 0.
-    x_index = cartpole._probe.position_index["cart_slider"]
+    x_index = cartpole.plant_handle.position_index["cart_slider"]
     assert np.all(info.states[:, 0, x_index] == 0.0)
 
 

@@ -143,7 +143,7 @@ def test_targets_reachable_with_the_two_joints_not_with_the_arm_alone(env2, env9
     assert distance.min() > 0.17
     x9 = np.zeros(18)
     for k, value in enumerate([1.0, -0.3, 0.6, 0.0, 0.1, 0.3, 0.5, 0.2, 0.3]):
-        x9[env9._probe.position_index[JOINTS[k]]] = value
+        x9[env9.plant_handle.position_index[JOINTS[k]]] = value
     assert env9.hand_distance(x9) < 1e-3
 
 
@@ -251,7 +251,7 @@ def test_held_joints_alternative_holds_the_body_by_pd(env2):
     _, welded = env2.rollout_with_info(
         targets_policy(env2, targets), 1, 20, np.random.default_rng(0)
     )
-    index = [held._probe.position_index[j] for j in fixed]
+    index = [held.plant_handle.position_index[j] for j in fixed]
     sway = np.abs(info.states[0][:, index] - list(fixed.values())).max()
     assert 1e-3 < sway < 0.05
     np.testing.assert_allclose(

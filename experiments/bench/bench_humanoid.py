@@ -223,8 +223,8 @@ def _samples(env: HumanoidReach, n: int):
         q = rng.uniform(low, high)
         x = np.zeros(18)
         for k, joint in enumerate(JOINTS):
-            x[env._probe.position_index[joint]] = q[k]
-            x[env._probe.velocity_index[joint]] = rng.normal()
+            x[env.plant_handle.position_index[joint]] = q[k]
+            x[env.plant_handle.velocity_index[joint]] = rng.normal()
         states.append(x)
         commands.append(np.clip(q + rng.normal(0.0, 0.3, 9), low, high))
     return states, commands
@@ -264,7 +264,7 @@ def bench_integrators(cfg: BenchConfig) -> None:
             seconds = "  failed"
         print(f"   {label:52s} {seconds} ms/ep   error max {errors[0]:.1e}, median {errors[1]:.1e}")
     x0 = reference.sample_initial_plant_state(np.random.default_rng(0))
-    start = np.array([x0[reference._probe.position_index[j]] for j in JOINTS])
+    start = np.array([x0[reference.plant_handle.position_index[j]] for j in JOINTS])
     for time_step in (0.01, 0.005):
         sap = SapPd(reference.scenario, time_step)
         stepped = [sap.simulate(u, x, period) for x, u in zip(states, commands, strict=True)]

@@ -53,7 +53,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, 
 
 from statrl_drake.data import Episodes
 from statrl_drake.drake.diagram import COMMAND_INPUT, add_task
-from statrl_drake.drake.env import InvalidSampleError
+from statrl_drake.drake.errors import InvalidSampleError
 from statrl_drake.drake.registry import Replay, RobotTask, register_task
 from statrl_drake.drake.scenario import INTERPOLATIONS, Scenario, ScenarioError, load_scenario
 from statrl_drake.drake.systems import PolicySystem
@@ -131,7 +131,7 @@ def with_options(
         out.target_interpolator.interpolation = interpolation
     if pitch_axis_sign is not None:
         out.ball_on_tray.pitch_axis_sign = float(pitch_axis_sign)
-    out._origin = scenario.origin
+    out.loaded_from(scenario.origin)
     return out.validate(scenario.origin)
 
 

@@ -132,14 +132,14 @@ class BallBatting(DrakeEnv):
         super().__init__(
             load_scenario(self.scenario_name) if scenario is None else scenario, **kwargs
         )
-        plant = self._probe.plant
+        plant = self.plant_handle.plant
         ball = plant.GetBodyByName("ball")
         nq = plant.num_positions()
         q0 = ball.floating_positions_start()  # [qw, qx, qy, qz, x, y, z]
         v0 = nq + ball.floating_velocities_start_in_v()  # [wx, wy, wz, vx, vy, vz]
         self.ball_position_index = np.arange(q0 + 4, q0 + 7)
         self.ball_velocity_index = np.arange(v0 + 3, v0 + 6)
-        self.ball_rest = self._probe.default_state[self.ball_position_index].copy()
+        self.ball_rest = self.plant_handle.default_state[self.ball_position_index].copy()
         params = dict(self.scenario.reward.params)
         self.ground_height = float(params.get("ground_height", 0.0))
         self.rest_tolerance = float(params.get("rest_tolerance", 0.002))

@@ -2,7 +2,10 @@
 
 The plant comes from :mod:`statrl_drake.drake.plant`, the wiring of plant, policy and
 actuation from :func:`statrl_drake.drake.diagram.add_task` (public as
-:meth:`DrakeEnv.build_diagram`), the process pool from :mod:`statrl_drake.drake.pool`.
+:meth:`DrakeEnv.build_diagram`), one episode of the built diagram from
+:mod:`statrl_drake.drake.episode`, the reward's view of a transition (from plant states or
+from observations) from :mod:`statrl_drake.drake.transitions`, the errors from
+:mod:`statrl_drake.drake.errors` and the process pool from :mod:`statrl_drake.drake.pool`.
 
 ``DrakeEnv(scenario).rollout(policy, n_episodes, horizon, rng) -> Episodes`` is the same
 entry point the numpy tasks offer. The diagram is
@@ -23,10 +26,8 @@ noise). The same seed gives the same episodes, and a process pool that ships the
 (:class:`~statrl_drake.drake.pool.RolloutPool`) gives exactly the serial result.
 
 Failures: an episode ends the rollout with a :class:`RolloutError` that carries the episodes
-finished before it. Every episode is bounded: its start state and its logged states must lie
-in the scenario's ``limits.state_bounds``, and a continuous plant under an error-controlled
-integrator may take at most ``limits.max_steps_per_period`` simulator steps per control
-period (counted by a simulator monitor), so an extreme state ends in
+finished before it. Every episode is bounded by the scenario's ``limits`` (its states, and
+the simulator steps of a continuous plant per control period), so an extreme state ends in
 :class:`SimulationDiverged` instead of an integrator shrinking its steps forever.
 """
 
@@ -38,12 +39,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.framework import DiagramBuilder
 
 from statrl_drake.data import Episodes
 from statrl_drake.drake.diagram import TaskParts, add_task
+from statrl_drake.drake.episode import EpisodeRunner, fresh_integrator
+from statrl_drake.drake.errors import (
+    InvalidActionError,
+    InvalidSampleError,
+    RolloutError,
+    SimulationDiverged,
+)
 from statrl_drake.drake.plant import (
     PlantHandle,
     StateBounds,
@@ -51,16 +57,9 @@ from statrl_drake.drake.plant import (
     make_observer,
     scenario_reward,
 )
-from statrl_drake.drake.rewards import (
-    OBSERVABLE,
-    JointValues,
-    MissingObservation,
-    StepData,
-    UnobservedCommands,
-)
+from statrl_drake.drake.rewards import OBSERVABLE, MissingObservation, StepData
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
-from statrl_drake.drake.systems import PolicySystem
-from statrl_drake.drake.systems import SimulationDiverged as _StateDiverged
+from statrl_drake.drake.transitions import Transitions
 from statrl_drake.envs.model import ModelEnv
 from statrl_drake.rollout import Sampler, SamplerError, check_sampler, draw_one
 
@@ -79,82 +78,6 @@ __all__ = [
 
 ParamSampler = Sampler
 """The sampler protocol of :mod:`statrl_drake.rollout`: ``sample(n, rng) -> (n, B)``."""
-
-
-class RolloutError(RuntimeError):
-    """A simulation failed; the episodes finished before it are kept.
-
-    Attributes
-    ----------
-    episode:
-        Index of the failed episode within the call.
-    time:
-        Simulated time [s] at which it failed.
-    episodes:
-        The :class:`Episodes` completed before the failure (``None`` if none were).
-    """
-
-    def __init__(self, message: str, episode: int, time: float, episodes: Episodes | None):
-        super().__init__(message)
-        self.episode = episode
-        self.time = time
-        self.episodes = episodes
-
-    def __reduce__(self):
-        # Process pools pickle errors; the default would call cls(message) alone.
-        return type(self), (str(self), self.episode, self.time, self.episodes)
-
-
-class SimulationDiverged(RolloutError, _StateDiverged):
-    """The simulation left the scenario's limits: a non-finite state, a state outside
-    ``limits.state_bounds``, or more simulator steps than ``limits.max_steps_per_period``
-    allow. Also an instance of :class:`statrl_drake.drake.systems.SimulationDiverged`."""
-
-
-class InvalidActionError(RolloutError, ValueError):
-    """The policy raised, or returned an action the task cannot apply (not finite, not an
-    action index, outside the action set), during a rollout. Also a ``ValueError``."""
-
-
-class InvalidSampleError(RolloutError, SamplerError):
-    """The ``param_sampler`` or ``initial_state_sampler`` raised, or gave a row the task
-    cannot use (not finite, of the wrong size), for an episode of a rollout; the episodes
-    finished before are kept (``.episodes``). Also a
-    :class:`~statrl_drake.rollout.SamplerError` and a ``ValueError``."""
-
-    @classmethod
-    def of(cls, task: str, episode: int, err: Exception, finished) -> InvalidSampleError:
-        """The error of ``task``'s draw for ``episode`` that failed with ``err``, keeping the
-        ``finished`` episodes (:class:`Episodes` or ``None``)."""
-        what = str(err) if isinstance(err, ValueError) else f"the sampler failed: {err!r}"
-        return cls(f"{task}: episode {episode}: {what}", episode=episode, time=0.0,
-                   episodes=finished)  # fmt: skip
-
-
-class _StepBudget:
-    """A simulator monitor that fails the simulation after ``limit`` steps."""
-
-    def __init__(self) -> None:
-        self.limit = 0
-        self.steps = 0
-        self._ok = EventStatus.Succeeded()  # made once: the monitor runs at every step
-
-    def start(self, limit: int) -> None:
-        self.limit, self.steps = int(limit), 0
-
-    @property
-    def exceeded(self) -> bool:
-        return self.steps > self.limit
-
-    def __call__(self, context) -> EventStatus:
-        self.steps += 1
-        if self.steps > self.limit:
-            return EventStatus.Failed(None, f"more than {self.limit} simulator steps")
-        return self._ok
-
-
-class _BadAction(ValueError):
-    """A recorded action or command is not finite (raised inside :meth:`DrakeEnv._run_episode`)."""
 
 
 @dataclass(frozen=True)
@@ -191,18 +114,6 @@ class RolloutInfo:
 
 
 # ---------------------------------------------------------------- the engine
-@dataclass
-class _Built:
-    diagram: object
-    simulator: Simulator
-    context: object
-    handle: PlantHandle
-    policy_system: PolicySystem
-    logger: VectorLogSink
-    frame_logger: VectorLogSink | None = None
-    budget: _StepBudget | None = None
-
-
 class DrakeEnv:
     """A robot task of ``systems/<task>.yaml`` simulated by Drake.
 
@@ -250,20 +161,17 @@ class DrakeEnv:
         self.max_steps_per_period = _positive_int("max_steps_per_period", max_steps_per_period)
         # Build the plant once up front: it checks the joint names and gives the sizes.
         builder = DiagramBuilder()
-        self._probe = add_plant(builder, self.scenario)
-        self._bounds = StateBounds.of(self.scenario, self._probe)
-        self.observer = make_observer(self.scenario, self._probe)
+        self.plant_handle: PlantHandle = add_plant(builder, self.scenario)
+        """The plant built at load (not simulated): its joints' indices in the state
+        ``[q; v]``, the state's names and its default value."""
+        self._bounds = StateBounds.of(self.scenario, self.plant_handle)
+        self.observer = make_observer(self.scenario, self.plant_handle)
         self.reward_fn = scenario_reward(self.scenario)
-        self._built: dict[int, _Built] = {}
-        actuators = self.scenario.actuators
-        self.command_joints = tuple(a.joint for a in actuators)
+        self._built: dict[int, EpisodeRunner] = {}
+        self.transitions = Transitions(self.scenario, self.plant_handle, self.observer)
+        """The reward's view of a transition, from plant states or from observations."""
+        self.command_joints = self.transitions.command_joints
         """The actuated joint of each action entry, in action order."""
-        self._command_kp = np.array([a.pd.kp if a.pd is not None else 0.0 for a in actuators])
-        self._command_kd = np.array([a.pd.kd if a.pd is not None else 0.0 for a in actuators])
-        self._fixed = {j: float(v) for j, v in self.scenario.plant.fixed_joints.items()}
-        self._observed_index: dict[tuple[str, str], int] = {}
-        for k, entry in enumerate(self.scenario.observation):
-            self._observed_index.setdefault((entry.quantity, entry.joint), k)
         self.reward_unavailable: str | None = self._check_observation_reward()
         """Why this task has no reward on observations (:meth:`reward`), or ``None``."""
 
@@ -340,11 +248,11 @@ class DrakeEnv:
     @property
     def plant_state_dim(self) -> int:
         """Size ``nx`` of the plant state ``[q; v]``."""
-        return self._probe.n_state
+        return self.plant_handle.n_state
 
     @property
     def plant_state_names(self) -> tuple[str, ...]:
-        return self._probe.state_names
+        return self.plant_handle.state_names
 
     def observe(self, plant_states: np.ndarray) -> np.ndarray:
         """Observations ``(..., ds)`` of plant states ``(..., nx)``."""
@@ -354,10 +262,10 @@ class DrakeEnv:
     def sample_initial_plant_state(self, rng: np.random.Generator) -> np.ndarray:
         """One initial plant state ``[q; v]`` from the scenario's uniform box (what a
         rollout draws per episode with the episode's generator)."""
-        x = self._probe.default_state.copy()
+        x = self.plant_handle.default_state.copy()
         for entry in self.scenario.initial_state:
-            qi = self._probe.position_index[entry.joint]
-            vi = self._probe.velocity_index[entry.joint]
+            qi = self.plant_handle.position_index[entry.joint]
+            vi = self.plant_handle.velocity_index[entry.joint]
             x[qi] = _uniform(rng, entry.position)
             x[vi] = _uniform(rng, entry.velocity)
         return x
@@ -384,93 +292,19 @@ class DrakeEnv:
         """``(ds,)`` upper bounds of the observation (see :attr:`state_low`)."""
         return self.observer.bounds()[1]
 
-    def _joint_values(self, x: np.ndarray, quantity: str) -> JointValues:
-        """Joint -> values of plant states ``x (..., nx)``; welded joints as constants."""
-        index = self._probe.position_index if quantity == "position" else self._probe.velocity_index
-        known = {j: x[..., i] for j, i in index.items()}
-        for j, value in self._fixed.items():
-            known[j] = np.full(x.shape[:-1], value if quantity == "position" else 0.0)
-        return JointValues(known, quantity, self._probe.position_index)
-
-    def _observed_values(self, obs: np.ndarray, quantity: str) -> JointValues:
-        """Joint -> values read off observations ``(..., ds)`` (back in plant units)."""
-        known = {
-            j: obs[..., k] / self.observer.scale[k]
-            for (q, j), k in self._observed_index.items()
-            if q == quantity
-        }
-        for j, value in self._fixed.items():
-            known[j] = np.full(obs.shape[:-1], value if quantity == "position" else 0.0)
-        return JointValues(known, quantity, self._probe.position_index)
-
     def plant_step_data(
         self, plant_states: np.ndarray, commands: np.ndarray, actions: np.ndarray | None = None
     ) -> StepData:
         """The :class:`StepData` of logged plant states ``(..., T+1, nx)`` and the commands
         ``(..., T, da)`` (and recorded actions) between them: what the engine's reward sees."""
-        x = np.asarray(plant_states, dtype=float)
-        before, after = x[..., :-1, :], x[..., 1:, :]
-        commands = np.asarray(commands, dtype=float)
-        return StepData(
-            observations=self.observer(after),
-            positions=self._joint_values(after, "position"),
-            velocities=self._joint_values(after, "velocity"),
-            commands=commands,
-            previous_observations=self.observer(before),
-            previous_positions=self._joint_values(before, "position"),
-            previous_velocities=self._joint_values(before, "velocity"),
-            actions=commands if actions is None else np.asarray(actions),
-            command_joints=self.command_joints,
-            command_kp=self._command_kp,
-            command_kd=self._command_kd,
-        )
-
-    def _commands_of_actions(self, actions: np.ndarray, batch: tuple[int, ...]):
-        """``(actions as recorded, commands)`` of actions given in observation space."""
-        a = np.asarray(actions)
-        if self.discrete:
-            if a.shape == batch + (1,):
-                a = a[..., 0]
-            if a.shape != batch:
-                raise ValueError(f"actions has shape {a.shape}, expected {batch} (indices)")
-            index = np.asarray(a, dtype=float)
-            if not np.all((index == np.round(index)) & (index >= 0) & (index < self.n_actions)):
-                raise ValueError(f"actions must be indices in [0, {self.n_actions}), got {a}")
-            index = index.astype(np.int64)
-            if any(self.scenario.actions.noise_std):
-                return index, UnobservedCommands()
-            return index, self.action_values[index]
-        if a.shape != batch + (self.action_dim,):
-            raise ValueError(f"actions has shape {a.shape}, expected {batch + (self.action_dim,)}")
-        clipped = np.clip(np.asarray(a, dtype=float), self.action_low, self.action_high)
-        return clipped, clipped
+        return self.transitions.of_plant_states(plant_states, commands, actions)
 
     def observation_step_data(
         self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray
     ) -> StepData:
         """The :class:`StepData` of transitions given as observations: ``states`` and
         ``next_states`` ``S + (ds,)``, ``actions`` ``S`` indices or ``S + (da,)``."""
-        s = np.asarray(states, dtype=float)
-        nxt = np.asarray(next_states, dtype=float)
-        if s.shape != nxt.shape or s.ndim < 1 or s.shape[-1] != self.observation_dim:
-            raise ValueError(
-                f"states {s.shape} and next_states {nxt.shape} must both be (..., "
-                f"{self.observation_dim}) observations ({', '.join(self.observed_names())})"
-            )
-        recorded, commands = self._commands_of_actions(actions, s.shape[:-1])
-        return StepData(
-            observations=nxt,
-            positions=self._observed_values(nxt, "position"),
-            velocities=self._observed_values(nxt, "velocity"),
-            commands=commands,
-            previous_observations=s,
-            previous_positions=self._observed_values(s, "position"),
-            previous_velocities=self._observed_values(s, "velocity"),
-            actions=recorded,
-            command_joints=self.command_joints,
-            command_kp=self._command_kp,
-            command_kd=self._command_kd,
-        )
+        return self.transitions.of_observations(states, actions, next_states)
 
     def reward(
         self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray
@@ -512,7 +346,8 @@ class DrakeEnv:
             )
         rng = np.random.default_rng(0)
         plant = np.array(
-            [self._probe.default_state] + [self.sample_initial_plant_state(rng) for _ in range(4)]
+            [self.plant_handle.default_state]
+            + [self.sample_initial_plant_state(rng) for _ in range(4)]
         )
         pairs = np.stack([plant[:-1], plant[1:]], axis=1)  # (4, 2, nx): (x_i, x_{i+1})
         if self.discrete:
@@ -568,11 +403,11 @@ class DrakeEnv:
 
     def _checked_initial_state(self, x0, where: str = "initial_state_sampler") -> np.ndarray:
         x = np.asarray(x0, dtype=float).reshape(-1)
-        n = self._probe.n_state
+        n = self.plant_handle.n_state
         if x.shape != (n,) or not np.all(np.isfinite(x)):
             raise ValueError(
                 f"{where} must give finite plant states of {n} entries "
-                f"({', '.join(self._probe.state_names)}), got {np.asarray(x0)!r}"
+                f"({', '.join(self.plant_handle.state_names)}), got {np.asarray(x0)!r}"
             )
         return x
 
@@ -587,7 +422,7 @@ class DrakeEnv:
         x = np.asarray(initial_states, dtype=float)
         if x.ndim != 2 or x.shape[0] != n:
             raise ValueError(
-                f"initial_states has shape {x.shape}, expected ({n}, {self._probe.n_state}): "
+                f"initial_states has shape {x.shape}, expected ({n}, {self.plant_handle.n_state}): "
                 "one plant state per episode"
             )
         return np.array([self._checked_initial_state(row, "initial_states") for row in x])
@@ -631,7 +466,7 @@ class DrakeEnv:
     def _probe_action(self, policy) -> np.ndarray:
         """The policy's action on a probe observation; a ``ValueError`` for a policy that
         cannot act on this task's observations."""
-        probe = self.observer(self._probe.default_state)[None, :]
+        probe = self.observer(self.plant_handle.default_state)[None, :]
         try:
             return np.asarray(policy.sample(probe, np.random.default_rng(0)))
         except (ValueError, IndexError) as err:
@@ -640,51 +475,25 @@ class DrakeEnv:
                 f"{self.observation_dim} ({', '.join(self.observed_names())}): {err}"
             ) from err
 
-    def _build(self, policy) -> _Built:
+    def _build(self, policy) -> EpisodeRunner:
         n_params = int(policy.n_params)
         built = self._built.get(n_params)
         if built is not None:
             return built
-        s = self.scenario
         builder = DiagramBuilder()
         parts = add_task(builder, self, policy)
-        handle, policy_system = parts.handle, parts.driver
-        nx = handle.n_state
-        logger = builder.AddNamedSystem("state_log", VectorLogSink(nx, s.control_period))
-        builder.Connect(handle.state_port, logger.get_input_port())
-        frame_logger = None
-        if self.frame_period is not None:
-            frame_logger = builder.AddNamedSystem("frame_log", VectorLogSink(nx, self.frame_period))
-            builder.Connect(handle.state_port, frame_logger.get_input_port())
-        diagram = builder.Build()
-        simulator = Simulator(diagram)
-        ApplySimulatorConfig(s.simulator, simulator)
-        budget = None
-        if self._steps_can_shrink():
-            budget = _StepBudget()
-            simulator.set_monitor(budget)
-        built = _Built(
-            diagram,
-            simulator,
-            simulator.get_mutable_context(),
-            handle,
-            policy_system,
-            logger,
-            frame_logger,
-            budget,
+        built = EpisodeRunner.build(
+            builder,
+            parts,
+            self.scenario,
+            self._bounds,
+            frame_period=self.frame_period,
+            max_steps_per_period=self.max_steps_per_period,
         )
         self._built[n_params] = built
         return built
 
-    def _steps_can_shrink(self) -> bool:
-        """Whether the simulator's step count is unbounded: a continuous plant under an
-        error-controlled integrator (a discrete plant or a fixed step takes a known number
-        of steps, so no monitor is installed and no time is spent counting)."""
-        s = self.scenario
-        continuous = s.plant.kind == "multibody" and s.plant.time_step == 0
-        return continuous and bool(s.simulator.use_error_control)
-
-    def _check_policy(self, policy, built: _Built) -> None:
+    def _check_policy(self, policy, built: EpisodeRunner) -> None:
         built.policy_system.set_policy(policy)
         built.policy_system.command_of(self._probe_action(policy), 0.0)
 
@@ -838,18 +647,17 @@ class DrakeEnv:
                 )
                 raise InvalidSampleError.of(self.name, k, err, finished) from err
             try:
-                x, (obs, raw, cmd) = self._run_episode(built, x0, theta, episode_rng, t_max)
+                x, (obs, raw, cmd) = built.run(x0, theta, episode_rng, t_max)
             except Exception as err:
                 finished = self._assemble(
                     states, raw_actions, commands, logps, params, param_sampler
                 )
-                failure = self._rollout_error(err, k, built, finished)
+                failure = built.failure(err, self.name, k, finished)
                 if failure is None:
                     raise
                 raise failure from err
             if built.frame_logger is not None:
-                frame_log = built.frame_logger.FindLog(built.context)
-                frames.append((np.array(frame_log.sample_times()), np.array(frame_log.data()).T))
+                frames.append(built.frames())
             states.append(x)
             decision_times.append(pol_sys.decision_times())
             obs_seen.append(obs)
@@ -862,109 +670,12 @@ class DrakeEnv:
             times=np.arange(t_max + 1) * self.control_period,
             states=np.array(states),
             commands=np.array(commands),
-            state_names=self._probe.state_names,
+            state_names=self.plant_handle.state_names,
             policy_observations=np.array(obs_seen),
             decision_times=np.array(decision_times),
             frames=tuple(frames),
         )
         return episodes, info
-
-    def _run_episode(
-        self, built: _Built, x0: np.ndarray, theta: np.ndarray, rng: np.random.Generator, t_max: int
-    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """The logged plant states ``(T+1, nx)`` of one episode and the policy system's
-        record of it (:meth:`PolicySystem.record`, assembled once)."""
-        context = built.context
-        built.diagram.SetDefaultContext(context)
-        context.SetTime(0.0)
-        built.policy_system.clear_record()
-        violation = self._bounds.first_violation(x0[None, :])
-        if violation is not None:
-            raise _StateDiverged(f"the start state is out of bounds: {violation[1]}")
-        built.handle.set_state(context, x0)
-        built.policy_system.set_params(context, theta)
-        built.policy_system.rng = rng
-        log = built.logger.FindMutableLog(context)
-        log.Clear()
-        if built.frame_logger is not None:
-            built.frame_logger.FindMutableLog(context).Clear()
-        fresh_integrator(built.simulator, self.scenario)
-        if built.budget is not None:
-            built.budget.start(t_max * self.max_steps_per_period)
-        built.simulator.Initialize()
-        try:
-            built.simulator.AdvanceTo(t_max * self.control_period)
-        except RuntimeError as err:
-            if built.budget is not None and built.budget.exceeded:
-                raise _StateDiverged(
-                    f"the episode needed more than {built.budget.limit} simulator steps "
-                    f"({self.max_steps_per_period} per control period, "
-                    "limits.max_steps_per_period): the integrator kept shrinking its steps, "
-                    "as it does on an extreme state"
-                ) from err
-            raise
-        record = built.policy_system.record()
-        self._check_recorded_actions(built.policy_system, record)
-        data = np.array(log.data()).T
-        if data.shape[0] != t_max + 1 or len(record[1]) != t_max:
-            raise RuntimeError(
-                f"logged {data.shape[0]} states and {len(record[1])} "
-                f"decisions, expected {t_max + 1} and {t_max} (control period timing)"
-            )
-        if not np.all(np.isfinite(data)):
-            first = int(np.argwhere(~np.all(np.isfinite(data), axis=1))[0, 0])
-            context.SetTime(first * self.control_period)
-            raise _StateDiverged(
-                f"the state is not finite at t = {first * self.control_period:.4g} s"
-            )
-        violation = self._bounds.first_violation(data)
-        if violation is not None:
-            row, what = violation
-            context.SetTime(row * self.control_period)
-            raise _StateDiverged(f"at t = {row * self.control_period:.4g} s {what}")
-        return data, record
-
-    @staticmethod
-    def _check_recorded_actions(policy_system: PolicySystem, record=None) -> None:
-        """Raise :class:`_BadAction` if a decision so far produced a non-finite action
-        (``record``: the system's :meth:`~PolicySystem.record`, if already assembled)."""
-        _, raw, cmd = policy_system.record() if record is None else record
-        for name, values in (("action", raw), ("command", cmd)):
-            if len(values) == 0:
-                continue
-            values = np.asarray(values, dtype=float).reshape(len(values), -1)
-            bad = ~np.all(np.isfinite(values), axis=1)
-            if bad.any():
-                first = int(np.argmax(bad))
-                t = policy_system.decision_times()[first]
-                raise _BadAction(
-                    f"the policy's {name} at t = {t:.4g} s is not finite: {values[first]}"
-                )
-
-    def _rollout_error(
-        self, err: Exception, k: int, built: _Built, finished: Episodes | None
-    ) -> RolloutError | None:
-        """The :class:`RolloutError` that episode ``k``'s failure ``err`` becomes (``None``
-        for an error that is not the simulation's or the policy's: it propagates as is)."""
-        try:
-            self._check_recorded_actions(built.policy_system)
-        except _BadAction as bad:  # a NaN command can make the plant fail first
-            err = bad
-        time = built.context.get_time()
-        if isinstance(err, _StateDiverged):
-            kind = SimulationDiverged
-        elif isinstance(err, ValueError | TypeError | IndexError | KeyError) and not isinstance(
-            err, FloatingPointError
-        ):
-            kind = InvalidActionError  # raised by the policy or by its action's conversion
-            if not isinstance(err, _BadAction):
-                err = f"the policy failed or returned an action the task cannot apply: {err!r}"
-        elif isinstance(err, RuntimeError | FloatingPointError):
-            kind = RolloutError
-        else:
-            return None
-        message = f"{self.name}: episode {k} failed at t = {time:.4g} s: {err}"
-        return kind(message, episode=k, time=time, episodes=finished)
 
     def compute_rewards(
         self, plant_states: np.ndarray, commands: np.ndarray, actions: np.ndarray | None = None
@@ -1018,17 +729,7 @@ class DrakeEnv:
         if built is None:
             builder = DiagramBuilder()
             parts = add_task(builder, self, np.zeros(self.action_dim))
-            diagram = builder.Build()
-            simulator = Simulator(diagram)
-            ApplySimulatorConfig(self.scenario.simulator, simulator)
-            built = _Built(
-                diagram,
-                simulator,
-                simulator.get_mutable_context(),
-                parts.handle,
-                parts.driver,
-                None,
-            )
+            built = EpisodeRunner.build(builder, parts, self.scenario, log_states=False)
             self._built[key] = built
         context = built.context
         built.diagram.SetDefaultContext(context)
@@ -1049,22 +750,6 @@ class DrakeEnv:
             f"{type(self).__name__}({self.name!r}, ds={self.observation_dim}, actions={kind}, "
             f"period={self.control_period:g} s, horizon={self.horizon})"
         )
-
-
-def fresh_integrator(simulator: Simulator, s: Scenario) -> None:
-    """Forget the step-size history, so that an episode does not depend on the one before.
-
-    ``Reset`` keeps the target accuracy but not the maximum step, so that is set again;
-    integrators without an error estimate (run in fixed-step mode by ApplySimulatorConfig)
-    stay in it.
-    """
-    integrator = simulator.get_mutable_integrator()
-    fixed = integrator.get_fixed_step_mode()
-    integrator.Reset()
-    integrator.set_maximum_step_size(s.simulator.max_step_size)
-    integrator.set_fixed_step_mode(fixed)
-    if s.simulator.use_error_control and not fixed:
-        integrator.set_target_accuracy(s.simulator.accuracy)
 
 
 def _hint(err: MissingObservation) -> str:

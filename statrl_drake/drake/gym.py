@@ -51,7 +51,8 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorS
 from pydrake.systems.framework import DiagramBuilder
 
 from statrl_drake.drake.diagram import ACTION_INPUT, add_task
-from statrl_drake.drake.env import DrakeEnv, fresh_integrator
+from statrl_drake.drake.env import DrakeEnv
+from statrl_drake.drake.episode import fresh_integrator
 from statrl_drake.drake.registry import TASKS, RobotTask, task_class
 from statrl_drake.drake.scenario import Scenario, load_scenario
 

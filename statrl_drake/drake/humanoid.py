@@ -355,9 +355,8 @@ class HumanoidReach(DrakeEnv):
                 f"{s.origin}: reward.name: a humanoid reaching task needs one of "
                 f"{_REACH_REWARDS}, got {s.reward.name!r}"
             )
-        missing = [
-            j for j in JOINTS if j not in self._probe.position_index and j not in self._fixed
-        ]
+        known = self.plant_handle.position_index
+        missing = [j for j in JOINTS if j not in known and j not in self.fixed_joints]
         if missing:
             raise ScenarioError(f"{s.origin}: the plant lacks the CB-i joints {missing}")
         self._command_joints = self.command_joints
@@ -380,13 +379,13 @@ class HumanoidReach(DrakeEnv):
     @property
     def fixed_joints(self) -> dict[str, float]:
         """The joints welded at a constant angle [rad] (``plant.fixed_joints``)."""
-        return dict(self._fixed)
+        return dict(self.transitions.fixed_joints)
 
     def joint_angles(self, plant_states: np.ndarray) -> dict[str, np.ndarray]:
         """Angles [rad] by joint name of plant states ``(..., nx)``, fixed joints included."""
         x = np.asarray(plant_states, dtype=float)
-        angles = {j: x[..., i] for j, i in self._probe.position_index.items()}
-        for j, value in self._fixed.items():
+        angles = {j: x[..., i] for j, i in self.plant_handle.position_index.items()}
+        for j, value in self.transitions.fixed_joints.items():
             angles[j] = np.full(x.shape[:-1], value)
         return angles
 
@@ -446,15 +445,15 @@ class HumanoidReach(DrakeEnv):
         half = np.broadcast_to(np.asarray(speed, dtype=float), (len(self._command_joints),))
         if not np.all(np.isfinite(half) & (half >= 0)):
             raise ValueError(f"speed must be finite and >= 0, got {speed!r}")
-        x = self._probe.default_state.copy()
+        x = self.plant_handle.default_state.copy()
         for entry in self.scenario.initial_state:
-            x[self._probe.position_index[entry.joint]] = entry.position[0]
-            x[self._probe.velocity_index[entry.joint]] = entry.velocity[0]
+            x[self.plant_handle.position_index[entry.joint]] = entry.position[0]
+            x[self.plant_handle.velocity_index[entry.joint]] = entry.velocity[0]
         angles = rng.uniform(self.action_low, self.action_high)
         speeds = rng.uniform(-half, half) if np.any(half > 0) else np.zeros_like(half)
         for j, value, v in zip(self._command_joints, angles, speeds, strict=True):
-            x[self._probe.position_index[j]] = value
-            x[self._probe.velocity_index[j]] = v
+            x[self.plant_handle.position_index[j]] = value
+            x[self.plant_handle.velocity_index[j]] = v
         return x
 
     # ------------------------------------------------------------------ policy

@@ -71,7 +71,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from statrl_drake.data import Episodes, as_action_indices
 from statrl_drake.drake.diagram import add_task
-from statrl_drake.drake.env import InvalidSampleError
+from statrl_drake.drake.errors import InvalidSampleError
 from statrl_drake.drake.registry import RobotTask, register_task
 from statrl_drake.drake.scenario import InfraredSpec, Scenario, ScenarioError, load_scenario
 from statrl_drake.rollout import draw_one

@@ -202,7 +202,7 @@ def _engine_replay(env, policy, seed, horizon, sampler, frame_period) -> Replay:
     # An unbounded track: the cart would leave the fixed view within a second. Draw it in
     # place and scroll tick marks under it by its travel instead.
     states = np.array(states, dtype=float)
-    column = env._probe.position_index[scroll]
+    column = env.plant_handle.position_index[scroll]
     travel = states[:, column].copy()
     states[:, column] = 0.0
 
@@ -261,7 +261,7 @@ def _record_mountain_car(env, policy, meshcat, seed, horizon, sampler) -> str:
     meshcat.Set2dRenderMode(xmin=-1.4, xmax=0.7, ymin=-1.3, ymax=1.3)
     fps = 1.0 / env.control_period
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
-    x_index = env._probe.position_index["car"]
+    x_index = env.plant_handle.position_index["car"]
     for t, state in zip(info.times, info.states[0], strict=True):
         x = float(state[x_index])
         slope = math.atan(3.0 * math.cos(3.0 * x))

@@ -169,8 +169,8 @@ class Acrobot(ScenarioTask):
         """``y`` of plant states ``(..., 4)`` (the formula of the reward)."""
         params = dict(self.scenario.reward.params)  # the reward's params hold the geometry
         x = np.asarray(plant_states, dtype=float)
-        q1 = x[..., self._probe.position_index["shoulder"]]
-        q2 = x[..., self._probe.position_index["elbow"]]
+        q1 = x[..., self.plant_handle.position_index["shoulder"]]
+        q2 = x[..., self.plant_handle.position_index["elbow"]]
         return acrobot_end_effector_height(
             q1,
             q2,
