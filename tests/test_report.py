@@ -7,7 +7,7 @@ import pathlib
 
 import pytest
 
-from statrl_drake import cli, report, runner
+from statrl_drake import _report_page, cli, report, runner
 
 
 @pytest.fixture(scope="module")
@@ -114,8 +114,9 @@ def test_the_report_page(results, tmp_path, capsys):
     # the top table counts the claims of the partial run apart
     fig4_2 = report.load_entries(results)[1]
     assert fig4_2.interim and report.entry_claims(fig4_2)
-    tally = report._tally(report._sections(report.load_entries(results),
-                                           report.read_manifest(results)))  # fmt: skip
+    sections = _report_page.build_sections(report.load_entries(results),
+                                           report.read_manifest(results))  # fmt: skip
+    tally = _report_page.count_outcomes(sections)
     assert sum(tally["claims"].values()) == 0  # fig1_8 states no tested claim
     assert sum(tally["interim"].values()) == len(report.entry_claims(fig4_2))
     assert "claims of partial runs (interim)" in page and "| claims of partial runs" in md

@@ -66,6 +66,8 @@ AREAS: list[tuple[str, str, list[str]]] = [
             "statrl_drake.backends",
             "statrl_drake.lifetime",
             "statrl_drake.runs",
+            "statrl_drake.report",
+            "statrl_drake.claims",
             "statrl_drake.cli",
             "statrl_drake.io",
         ],
