@@ -28,6 +28,7 @@ import numpy as np
 from statrl_drake.data import Episodes
 
 __all__ = [
+    "BatchedEnv",
     "Env",
     "FixedSamples",
     "FunctionSampler",
@@ -161,6 +162,81 @@ def start_states_1d(initial_states, n: int, sample) -> np.ndarray:
     if not np.all(np.isfinite(s0)):
         raise ValueError("initial_states contains NaN or inf")
     return s0
+
+
+class BatchedEnv:
+    """Base of the numpy tasks whose episodes all advance together through
+    :func:`rollout_batched` (the toy, LQ and continuous chain tasks, :class:`ModelEnv`).
+
+    A subclass supplies ``step(states, actions, rng)``, ``sample_initial_states(n, rng)`` and
+    ``episode_rewards(states (N, T+1, ds), actions (N, T, da)) -> (N, T)``; optionally
+    ``clip_actions(actions)`` (the applied action, recorded in ``Episodes.actions``),
+    ``start_states`` (default: a 1-D task's, :func:`start_states_1d`) and
+    ``default_horizon`` (the horizon of ``rollout(..., horizon=None)``).
+    """
+
+    clip_actions: Callable[[np.ndarray], np.ndarray] | None = None
+    default_horizon: int | None = None
+
+    def start_states(
+        self, n: int, rng: np.random.Generator, initial_states: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``(n, 1)`` start states: ``initial_states`` checked, or drawn."""
+        return start_states_1d(initial_states, n, lambda k: self.sample_initial_states(k, rng))
+
+    def rollout(
+        self,
+        policy,
+        n_episodes: int,
+        horizon: int | None,
+        rng: np.random.Generator,
+        *,
+        initial_states: np.ndarray | None = None,
+        param_sampler: Sampler | None = None,
+    ) -> Episodes:
+        """Run ``n_episodes`` episodes of ``horizon`` steps at once (a loop over time only).
+
+        Parameters
+        ----------
+        policy
+            Without ``param_sampler``: any object with ``sample(states (N, ds), rng) ->
+            (N, da)``; if it is stochastic with a ``log_prob``, ``logp_behavior`` holds
+            ``log pi(a_t | s_t)`` of every action it proposed (before clipping). With
+            ``param_sampler``: a policy with ``sample_with_params(states, params)`` (e.g.
+            :class:`~statrl_drake.policies.DeterministicLinearPolicy`).
+        n_episodes, horizon
+            ``N >= 1`` and ``T >= 1`` (``horizon=None``: the task's ``default_horizon``).
+        rng
+            Draws, in this order, the start states, the per-episode parameters, then per step
+            the actions (stochastic policies) and the dynamics' randomness.
+        initial_states
+            Optional start states instead of the task's distribution (``(N,)`` or ``(N, 1)``
+            for a 1-D task, else ``(N, ds)``).
+        param_sampler
+            A :class:`Sampler`, ``sample(n, rng) -> (n, B)``, asked once for all episodes
+            (e.g. a :class:`~statrl_drake.policies.GaussianPrior`): each episode runs its own
+            parameter vector, drawn at its start (§9.1), stored in ``Episodes.policy_params``;
+            ``logp_behavior`` is then ``None`` (the density importance weighting needs is
+            the prior's, not the policy's).
+
+        Returns
+        -------
+        Episodes
+        """
+        check_rng(rng)
+        n = check_count("n_episodes", n_episodes)
+        t_max = check_count("horizon", self.default_horizon if horizon is None else horizon)
+        s0 = self.start_states(n, rng, initial_states)
+        return rollout_batched(
+            policy,
+            s0,
+            t_max,
+            rng,
+            self.step,
+            self.episode_rewards,
+            param_sampler=param_sampler,
+            clip=self.clip_actions,
+        )
 
 
 def draw_params(param_sampler, n: int, rng: np.random.Generator, name: str = "param_sampler"):

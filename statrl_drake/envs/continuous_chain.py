@@ -14,11 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from statrl_drake.data import Episodes
-from statrl_drake.envs.toy import ParamSampler
 from statrl_drake.features.base import GaussianKernel
 from statrl_drake.policies import DeterministicLinearPolicy
-from statrl_drake.rollout import check_count, check_rng, rollout_batched, start_states_1d
+from statrl_drake.rollout import (
+    BatchedEnv,
+    check_count,
+    check_rng,
+)
 
 __all__ = [
     "CHAIN_POLICY_CENTERS",
@@ -50,7 +52,7 @@ def six_gaussian_policy(theta: np.ndarray | None = None) -> DeterministicLinearP
 
 
 @dataclass(frozen=True)
-class ContinuousChainWalk:
+class ContinuousChainWalk(BatchedEnv):
     """The continuous chain walk of §10.3.1 (Figure 10.1).
 
     Observation
@@ -139,45 +141,14 @@ class ContinuousChainWalk:
         return TrueChainModel(self)
 
     # ---------------------------------------------------------------- rollout
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int | None,
-        rng: np.random.Generator,
-        *,
-        initial_states: np.ndarray | None = None,
-        param_sampler: ParamSampler | None = None,
-    ) -> Episodes:
-        """Run ``n_episodes`` episodes of ``horizon`` steps at once (a loop over time only).
+    @property
+    def default_horizon(self) -> int:
+        """The horizon of ``rollout(..., horizon=None)``: :attr:`horizon`."""
+        return self.horizon
 
-        The conventions of :meth:`statrl_drake.envs.toy.LinearToyTask.rollout`: without
-        ``param_sampler`` the policy's ``sample(states, rng)`` acts (with ``logp_behavior``
-        from its ``log_prob`` if it is stochastic; the log-density is of the policy's
-        unclipped action); with it, each episode's parameter vector is drawn once at its
-        start (one ``param_sampler.sample(n, rng)`` call, the
-        :class:`~statrl_drake.rollout.Sampler` protocol), stored in ``policy_params``, and
-        acts through
-        ``policy.sample_with_params``. ``horizon=None`` uses :attr:`horizon`.
-
-        ``rng`` draws, in this order: the start states (unless ``initial_states`` is given,
-        shape ``(N,)`` or ``(N, 1)``), the parameters, then per step the actions and the
-        dynamics' randomness (:meth:`step`).
-        """
-        check_rng(rng)
-        n = check_count("n_episodes", n_episodes)
-        t_max = self.horizon if horizon is None else check_count("horizon", horizon)
-        s0 = start_states_1d(initial_states, n, lambda k: self.sample_initial_states(k, rng))
-        return rollout_batched(
-            policy,
-            s0,
-            t_max,
-            rng,
-            self.step,
-            lambda st, ac: self.reward(st[:, :-1], ac, st[:, 1:]),
-            param_sampler=param_sampler,
-            clip=self.clip_actions,
-        )
+    def episode_rewards(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """``(N, T)`` rewards of ``states (N, T+1, 1)`` and the applied ``actions``."""
+        return self.reward(states[:, :-1], actions, states[:, 1:])
 
 
 class TrueChainModel:

@@ -24,9 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from statrl_drake.data import Episodes
-from statrl_drake.envs.toy import LinearStateFeatures, ParamSampler
-from statrl_drake.rollout import check_count, check_rng, rollout_batched, start_states_1d
+from statrl_drake.envs.toy import LinearStateFeatures
+from statrl_drake.rollout import BatchedEnv, check_count, check_rng
 
 __all__ = [
     "LinearQuadraticTask",
@@ -37,7 +36,7 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class LinearQuadraticTask:
+class LinearQuadraticTask(BatchedEnv):
     """A 1-D linear-quadratic regulation task (book §7.3.2).
 
     Observation
@@ -108,58 +107,14 @@ class LinearQuadraticTask:
             return np.full((n, 1), self.initial_mean)
         return self.initial_mean + self.initial_std * rng.standard_normal((n, 1))
 
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int,
-        rng: np.random.Generator,
-        *,
-        initial_states: np.ndarray | None = None,
-        param_sampler: ParamSampler | None = None,
-    ) -> Episodes:
-        """Run ``n_episodes`` episodes of ``horizon`` steps at once (a loop over time only).
-
-        Parameters
-        ----------
-        policy
-            Without ``param_sampler``: any object with ``sample(states (N, 1), rng) -> (N, 1)``;
-            if it is stochastic with a ``log_prob``, ``logp_behavior`` holds
-            ``log pi(a_t | s_t)`` of every action taken. With ``param_sampler``: a policy with
-            ``sample_with_params(states, params)`` (e.g.
-            :class:`~statrl_drake.policies.DeterministicLinearPolicy`).
-        n_episodes, horizon
-            ``N >= 1`` and ``T >= 1``.
-        rng
-            Draws, in this order, the start states, the per-episode parameters, then per step
-            the actions (stochastic policies) and the transition noise.
-        initial_states
-            Optional ``(N,)`` or ``(N, 1)`` start states instead of the task's distribution.
-        param_sampler
-            A :class:`~statrl_drake.rollout.Sampler`, ``sample(n, rng) -> (n, B)`` (e.g. a
-            ``GaussianPrior``): each episode runs its own
-            parameter vector, drawn once at its start (§9.1), stored in
-            ``Episodes.policy_params``; ``logp_behavior`` is then ``None`` (the density that
-            matters is the prior's).
-
-        Returns
-        -------
-        Episodes
-        """
-        check_rng(rng)
-        n, t_max = check_count("n_episodes", n_episodes), check_count("horizon", horizon)
-        s0 = start_states_1d(initial_states, n, lambda k: self.sample_initial_states(k, rng))
-
-        def rewards(states, actions):
-            if not np.all(np.isfinite(states)):
-                raise FloatingPointError(
-                    "the state overflowed: the policy's closed loop |1 + w| is far above 1"
-                )
-            return self.reward(states[:, :-1, 0], actions[:, :, 0])
-
-        return rollout_batched(
-            policy, s0, t_max, rng, self.step, rewards, param_sampler=param_sampler
-        )
+    def episode_rewards(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """``(N, T)`` rewards of ``states (N, T+1, 1)`` and ``actions (N, T, 1)``; a state
+        that overflowed (an unstable closed loop) is an error, not a NaN reward."""
+        if not np.all(np.isfinite(states)):
+            raise FloatingPointError(
+                "the state overflowed: the policy's closed loop |1 + w| is far above 1"
+            )
+        return self.reward(states[:, :-1, 0], actions[:, :, 0])
 
     # ------------------------------------------------------- exact quantities
     def riccati_gain(self) -> float:

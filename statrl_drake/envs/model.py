@@ -12,8 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from statrl_drake.data import Episodes
-from statrl_drake.rollout import check_count, check_rng, rollout_batched
+from statrl_drake.rollout import BatchedEnv
 
 __all__ = ["ModelEnv", "check_box", "clip_box"]
 
@@ -45,7 +44,7 @@ def clip_box(x: np.ndarray, low, high) -> np.ndarray:
     return np.clip(x, low, high)
 
 
-class ModelEnv:
+class ModelEnv(BatchedEnv):
     """A fitted transition model as an environment: artificial trajectories (§10.2 step 3).
 
     ``rollout`` has the signature and conventions of the batched numpy envs
@@ -168,52 +167,6 @@ class ModelEnv:
         return s0
 
     # ---------------------------------------------------------------- rollout
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int,
-        rng: np.random.Generator,
-        *,
-        initial_states: np.ndarray | None = None,
-        param_sampler=None,
-    ) -> Episodes:
-        """Roll ``n_episodes`` artificial episodes of ``horizon`` steps through the model.
-
-        Parameters
-        ----------
-        policy
-            Without ``param_sampler``: ``sample(states (N, ds), rng) -> (N, da)``, with
-            ``logp_behavior`` from ``log_prob`` when the policy is stochastic. With it: a
-            policy with ``sample_with_params(states, params)``.
-        n_episodes, horizon
-            ``N >= 1``, ``T >= 1``.
-        rng
-            The one source of randomness (order: see the class docstring).
-        initial_states
-            Optional ``(N, ds)`` (or ``(N,)`` for ``ds = 1``) start states.
-        param_sampler
-            A :class:`~statrl_drake.rollout.Sampler`, ``sample(n, rng) -> (n, B)``: one
-            parameter vector per episode (PGPE, §9.1), stored in ``policy_params``.
-
-        Returns
-        -------
-        Episodes
-        """
-        check_rng(rng)
-        n, t_max = check_count("n_episodes", n_episodes), check_count("horizon", horizon)
-        s0 = self.start_states(n, rng, initial_states)
-        return rollout_batched(
-            policy,
-            s0,
-            t_max,
-            rng,
-            self.step,
-            self.episode_rewards,
-            param_sampler=param_sampler,
-            clip=self.clip_actions,
-        )
-
     @classmethod
     def like(cls, real_env, model) -> ModelEnv:
         """A ModelEnv for ``model`` with the reward, start states and boxes of ``real_env``.

@@ -22,9 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from statrl_drake.data import Episodes
 from statrl_drake.features.base import LinearStateFeatures
-from statrl_drake.rollout import Sampler, check_count, check_rng, rollout_batched, start_states_1d
+from statrl_drake.rollout import BatchedEnv, Sampler, check_count, check_rng
 
 __all__ = ["LinearStateFeatures", "LinearToyTask", "ParamSampler"]
 
@@ -35,7 +34,7 @@ one policy-parameter vector per episode (PGPE, §9.1), e.g.
 
 
 @dataclass(frozen=True)
-class LinearToyTask:
+class LinearToyTask(BatchedEnv):
     """The 1-D continuous task of §9.2.4.1.
 
     Observation
@@ -90,57 +89,9 @@ class LinearToyTask:
         check_rng(rng)
         return self.initial_std * rng.standard_normal((check_count("n", n), 1))
 
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int,
-        rng: np.random.Generator,
-        *,
-        initial_states: np.ndarray | None = None,
-        param_sampler: ParamSampler | None = None,
-    ) -> Episodes:
-        """Run ``n_episodes`` episodes of ``horizon`` steps at once (a loop over time only).
-
-        Parameters
-        ----------
-        policy
-            Without ``param_sampler``: any object with ``sample(states (N, 1), rng) -> (N, 1)``;
-            if it has a density (``log_prob``), ``logp_behavior`` holds ``log pi(a_t | s_t)``.
-            With ``param_sampler``: a policy with ``sample_with_params(states, params)``
-            (e.g. :class:`~statrl_drake.policies.DeterministicLinearPolicy`).
-        n_episodes, horizon
-            ``N >= 1`` and ``T >= 1``.
-        rng
-            Draws, in this order, the start states, the per-episode parameters, then per step
-            the actions (stochastic policies) and the transition noise.
-        initial_states
-            Optional ``(N,)`` or ``(N, 1)`` start states instead of ``N(0, initial_std^2)``.
-        param_sampler
-            A :class:`~statrl_drake.rollout.Sampler`, ``sample(n, rng) -> (n, B)``, asked
-            once for all episodes (e.g. a :class:`~statrl_drake.policies.GaussianPrior`):
-            each episode runs its own parameter vector, drawn at its start (§9.1) and
-            stored in ``Episodes.policy_params``.
-            For a deterministic
-            policy ``logp_behavior`` is then ``None``: the density that importance weighting
-            needs is the prior's, not the policy's.
-
-        Returns
-        -------
-        Episodes
-        """
-        check_rng(rng)
-        n, t_max = check_count("n_episodes", n_episodes), check_count("horizon", horizon)
-        s0 = start_states_1d(initial_states, n, lambda k: self.sample_initial_states(k, rng))
-        return rollout_batched(
-            policy,
-            s0,
-            t_max,
-            rng,
-            self.step,
-            lambda st, ac: self.reward(st[:, :-1, 0], ac[:, :, 0]),
-            param_sampler=param_sampler,
-        )
+    def episode_rewards(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """``(N, T)`` rewards of ``states (N, T+1, 1)`` and ``actions (N, T, 1)``."""
+        return self.reward(states[:, :-1, 0], actions[:, :, 0])
 
     # ------------------------------------------------------- exact quantities
     def _discounts(self, horizon: int) -> np.ndarray:
