@@ -48,6 +48,7 @@ from statrl_drake.data import Episodes, EpisodesFileError, read_npz
 __all__ = [
     "CLASSES",
     "FORMAT_VERSION",
+    "Fitted",
     "ModelFileError",
     "Saveable",
     "load",
@@ -60,7 +61,7 @@ FORMAT_VERSION = 1
 FORMAT = "statrl_drake"
 METADATA = "metadata"
 
-CLASSES: dict[str, str] = {
+_OTHER_CLASSES: dict[str, str] = {
     "ConstantFeature": "statrl_drake.features.base",
     "FeatureConcat": "statrl_drake.features.base",
     "GaussianKernel": "statrl_drake.features.base",
@@ -74,10 +75,6 @@ CLASSES: dict[str, str] = {
     "GreedyPolicy": "statrl_drake.policies",
     "TabularPolicy": "statrl_drake.policies",
     "UniformPolicy": "statrl_drake.policies",
-    "EpsNeighbourKDE": "statrl_drake.density.kde",
-    "GaussianProcessModel": "statrl_drake.density.gp",
-    "LSCDE": "statrl_drake.density.lscde",
-    "BootstrapEnsemble": "statrl_drake.density.ensemble",
     "FixedProjection": "statrl_drake.reduction.composite",
     "ReducedDensity": "statrl_drake.reduction.composite",
     "SCEReducer": "statrl_drake.reduction.reducers",
@@ -86,7 +83,49 @@ CLASSES: dict[str, str] = {
     "ModelBasedResult": "statrl_drake.model_based",
     "Episodes": "statrl_drake.data",
 }
-"""Every class :func:`save` writes and :func:`load` reads: name -> defining module."""
+
+
+class _Classes(Mapping):
+    """Class name -> defining module: the density estimators from their registry
+    (:func:`statrl_drake.density.registry.registered`, every registered class that is
+    :class:`Saveable`), the others listed here. Read-only; the registry is consulted on
+    first use, not when this module is imported (the estimators' modules import it)."""
+
+    def __init__(self, others: Mapping[str, str]) -> None:
+        self._others = dict(others)
+        self._all: dict[str, str] | None = None
+
+    def _index(self) -> dict[str, str]:
+        if self._all is None:
+            from statrl_drake.density.registry import registered
+
+            density = {
+                cls.__name__: cls.__module__
+                for cls in registered().values()
+                if issubclass(cls, Saveable)
+            }
+            clash = set(density) & set(self._others)
+            if clash:
+                raise RuntimeError(f"classes named twice in statrl_drake.io: {sorted(clash)}")
+            self._all = {**density, **self._others}
+        return self._all
+
+    def __getitem__(self, name: str) -> str:
+        return self._index()[name]
+
+    def __iter__(self):
+        return iter(self._index())
+
+    def __len__(self) -> int:
+        return len(self._index())
+
+    def __repr__(self) -> str:
+        return f"CLASSES({self._index()!r})"
+
+
+CLASSES: Mapping[str, str] = _Classes(_OTHER_CLASSES)
+"""Every class :func:`save` writes and :func:`load` reads: name -> defining module (the
+density estimators' entries come from :mod:`statrl_drake.density.registry`)."""
 
 
 class ModelFileError(ValueError):
@@ -111,7 +150,19 @@ class _StateError(ValueError):
 
 
 class Saveable:
-    """``obj.save(path)`` and ``Class.load(path)`` through :func:`save` and :func:`load`."""
+    """``obj.save(path)`` and ``Class.load(path)`` through :func:`save` and :func:`load`.
+
+    A class that declares its fitted attributes in ``FITTED`` (a mapping of attribute name
+    to :class:`Fitted`, in an order where each named dimension is first met in an array
+    that fixes it) gets ``_state`` and ``_from_state`` from the declaration: the state is
+    the constructor arguments and the declared fitted attributes present, and loading
+    rebuilds the object from the arguments and checks and sets each declared attribute
+    (none present: an unfitted object). Afterwards ``_restore`` (empty by default) rebuilds
+    what the object derives from them and checks what the declaration cannot. Classes
+    with other state write ``_state`` and ``_from_state`` themselves.
+    """
+
+    FITTED: Mapping[str, Fitted] = {}
 
     def save(self, path: str | os.PathLike) -> None:
         """Write this object to ``path`` (an ``.npz`` archive; see :mod:`statrl_drake.io`)."""
@@ -122,6 +173,101 @@ class Saveable:
         """Read an object written by :meth:`save`; :class:`ModelFileError` if ``path`` holds
         anything but an instance of this class."""
         return load(path, expected=cls)
+
+    def _state(self) -> dict:
+        """The constructor arguments and the declared fitted attributes present."""
+        if not self.FITTED:
+            raise TypeError(f"{type(self).__name__} declares no FITTED attributes to save")
+        fitted = {name: getattr(self, name) for name in self.FITTED if hasattr(self, name)}
+        return {"params": init_params(self), "fitted": fitted}
+
+    @classmethod
+    def _from_state(cls, state: dict):
+        obj = cls(**state["params"])
+        fitted = state["fitted"]
+        if not fitted:
+            return obj
+        dims: dict[str, int] = {}
+        for name, spec in cls.FITTED.items():
+            setattr(obj, name, spec.read(fitted, name, dims, obj))
+        obj._restore()
+        return obj
+
+    def _restore(self) -> None:
+        """Rebuild derived fitted state after loading (and check it); nothing by default."""
+
+
+class Fitted:
+    """The declared form of one fitted attribute, read back by :meth:`read` on load.
+
+    Parameters
+    ----------
+    kind : {"array", "number", "object", "value"}
+        A numpy array; a finite number; a saved object (or a list of them) of the classes
+        in :data:`CLASSES`; any other value :func:`save` can write (JSON-like), unchecked.
+    shape : sequence of str or int, optional
+        An array's shape: an int is a fixed length, a name a dimension shared by every
+        attribute that uses it (bound where first met), ``None`` any length.
+    positive, finite, integer : bool
+        The checks of :func:`state_array` and :func:`state_number` (``positive``: every
+        entry ``> 0``).
+    nullable : bool
+        ``None`` is a valid value (e.g. a cross-validation grid when nothing was chosen).
+    default : callable, optional
+        ``default(obj, dims)`` gives the value when a file lacks the attribute (files
+        written before it existed); without it a missing attribute is an error.
+    old_names : tuple of str
+        Names the attribute was saved under before (read when its own name is missing).
+    choices : tuple, optional
+        The values a ``"value"`` attribute may take.
+    """
+
+    def __init__(self, kind: str = "array", shape=None, *, positive: bool = False,
+                 finite: bool = True, integer: bool = False, nullable: bool = False,
+                 default=None, old_names: tuple[str, ...] = (), choices=None) -> None:  # fmt: skip
+        if kind not in ("array", "number", "object", "value"):
+            raise ValueError(f"kind must be 'array', 'number', 'object' or 'value', got {kind!r}")
+        self.kind, self.shape = kind, None if shape is None else tuple(shape)
+        self.positive, self.finite, self.integer = positive, finite, integer
+        self.nullable, self.default, self.old_names = nullable, default, tuple(old_names)
+        self.choices = None if choices is None else tuple(choices)
+
+    def read(self, fitted: Mapping, name: str, dims: dict, obj):
+        """The checked value of ``name`` from a saved ``fitted`` dict (``dims`` binds the
+        named dimensions); ``ValueError`` naming ``name``."""
+        key = next((k for k in (name, *self.old_names) if k in fitted), None)
+        if key is None:
+            if self.default is None:
+                raise ValueError(f"{name} is missing")
+            return self.default(obj, dims)
+        value = fitted[key]
+        if value is None and self.nullable:
+            return None
+        if self.kind == "number":
+            return state_number({name: value}, name, positive=self.positive, integer=self.integer)
+        if self.kind == "value":
+            if self.choices is not None and value not in self.choices:
+                raise ValueError(f"{name} must be one of {self.choices}, got {value!r}")
+            return value
+        if self.kind == "object":
+            items = value if isinstance(value, list) else [value]
+            for item in items:
+                if _saveable_class(item) is None:
+                    raise ValueError(f"{name} holds a {type(item).__name__}, not a saved object")
+            return value
+        shape = None
+        if self.shape is not None:
+            shape = [dims.get(d, None) if isinstance(d, str) else d for d in self.shape]
+        array = state_array(
+            {name: value}, name, shape, finite=self.finite, integer=self.integer
+        )
+        if self.shape is not None:
+            for d, got in zip(self.shape, array.shape, strict=True):
+                if isinstance(d, str):
+                    dims.setdefault(d, got)
+        if self.positive and np.any(array <= 0):
+            raise ValueError(f"{name} must be positive")
+        return array
 
 
 # ------------------------------------------------------------- state validation

@@ -119,7 +119,7 @@ def test_lscde_u_matrix_matches_quadrature():
 
 
 def test_lscde_lambda_path_equals_direct_solves():
-    from statrl_drake.density.lscde import _alpha_path
+    from statrl_drake.density.solvers import alpha_path as _alpha_path
 
     rng = np.random.default_rng(5)
     a = rng.standard_normal((20, 20))
@@ -140,10 +140,10 @@ def test_lscde_lambda_path_equals_direct_solves():
 
 @pytest.mark.parametrize("spread", ["clustered", "spread"])
 def test_lscde_lambda_path_by_preconditioned_cg_equals_direct_solves(spread, monkeypatch):
-    from statrl_drake.density import lscde
+    from statrl_drake.density import solvers
 
     rng = np.random.default_rng(6)
-    b = lscde._CG_MIN_CENTRES
+    b = solvers._CG_MIN_CENTRES
     q = np.linalg.qr(rng.standard_normal((b, b)))[0]
     # a kernel-like spectrum far from every lam (CG converges), or spread across them
     e = (
@@ -155,9 +155,9 @@ def test_lscde_lambda_path_by_preconditioned_cg_equals_direct_solves(spread, mon
     u = (u + u.T) / 2
     lams = np.logspace(-3, 1, 9)
     calls = []
-    real = lscde.cho_factor
-    monkeypatch.setattr(lscde, "cho_factor", lambda *a, **k: calls.append(1) or real(*a, **k))
-    path = lscde._alpha_path(u, h, lams)
+    real = solvers.cho_factor
+    monkeypatch.setattr(solvers, "cho_factor", lambda *a, **k: calls.append(1) or real(*a, **k))
+    path = solvers.alpha_path(u, h, lams)
     assert (len(calls) == 1) == (spread == "clustered")
     for j, lam in enumerate(lams):
         direct = q @ ((q.T @ h) / (e + lam))
@@ -187,7 +187,7 @@ def test_lscde_recovers_bimodal_conditional(bimodal_fit):
 
 def test_lscde_cv_picks_sensible_sigma(bimodal_fit):
     est, _ = bimodal_fit
-    grid = est.cv_scores_
+    grid = est.cv_losses_
     assert grid.shape == (9, 9)
     # the noise sd 0.3 is ~0.15 in standardised y units: a tiny or huge width must lose
     sd_y = est.y_scale_[0]
@@ -250,7 +250,7 @@ def test_lscde_pruned_prediction_equals_all_centres():
 
 
 def test_lscde_float32_sampler_follows_float64_weights():
-    from statrl_drake.density.lscde import _draw_centres, _inverse_cdf
+    from statrl_drake.density._sampling import _draw_centres, _inverse_cdf
 
     rng = np.random.default_rng(16)
     x, y = _linear_2d(rng, 400)
@@ -320,7 +320,7 @@ def test_gp_evidence_gradient_matches_finite_differences():
     from scipy.optimize import check_grad
 
     from statrl_drake.density.gp import _neg_log_evidence
-    from statrl_drake.density.lscde import sq_dist
+    from statrl_drake.density.kernels import sq_dist
 
     rng = np.random.default_rng(20)
     x = rng.standard_normal((40, 2))
@@ -506,9 +506,9 @@ def test_lscde_separate_widths_cv_widens_x_and_beats_shared_held_out():
     kw = dict(n_centers=150, lams=[1e-3, 1e-2, 1e-1], random_state=0)
     shared = density.LSCDE(**kw).fit(x, y)
     sep = density.LSCDE(widths="separate", **kw).fit(x, y)
-    assert sep.cv_scores_.shape == (9, 9, 3)
+    assert sep.cv_losses_.shape == (9, 9, 3)
     assert sep.sigma_y_ < shared.sigma_ < sep.sigma_
-    assert sep.cv_scores_.min() < shared.cv_scores_.min()
+    assert sep.cv_losses_.min() < shared.cv_losses_.min()
     assert sep.log_density(xt, yt).mean() > shared.log_density(xt, yt).mean()
 
 
@@ -545,7 +545,7 @@ def test_lscde_unstandardised_fit_changes_with_units_through_lam_only():
 
 
 def test_kernels_in_place_are_the_one_line_forms_bit_for_bit():
-    from statrl_drake.density.lscde import log_gauss_kernel, sq_dist
+    from statrl_drake.density.kernels import log_gauss_kernel, sq_dist
 
     rng = np.random.default_rng(21)
     a, b = rng.standard_normal((70, 9)) * 3, rng.standard_normal((40, 9))
@@ -570,5 +570,5 @@ def test_lscde_batched_cv_criterion_equals_the_per_lam_one(cv_loss, monkeypatch)
     per_lam = density.LSCDE(**kw).fit(x, y)
     monkeypatch.setattr(lscde, "_BATCHED_CRITERION_MIN_CENTRES", 1)
     batched = density.LSCDE(**kw).fit(x, y)
-    np.testing.assert_allclose(batched.cv_scores_, per_lam.cv_scores_, rtol=1e-11)
+    np.testing.assert_allclose(batched.cv_losses_, per_lam.cv_losses_, rtol=1e-11)
     assert (batched.sigma_, batched.lam_) == (per_lam.sigma_, per_lam.lam_)

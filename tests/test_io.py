@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -259,3 +262,58 @@ def test_episodes_go_through_their_own_archive(tmp_path):
     io.save(episodes, path)
     np.testing.assert_array_equal(Episodes.load(path).rewards, episodes.rewards)
     assert io.load(path).n_actions == 2
+
+
+# ------------------------------------------- files saved by an earlier version
+SAVED_030 = pathlib.Path(__file__).parent / "data" / "saved_0.3.0"
+
+
+@pytest.mark.parametrize(
+    "name", ["lscde", "lscde_per_input", "lscde_fixed", "kde", "gp", "ensemble"]
+)
+def test_files_saved_by_version_0_3_0_load_and_predict_the_same(name, tmp_path):
+    """Files written by statrl_drake 0.3.0 (its hand-written states, ``cv_scores_``) load
+    into the declared-attribute state and give the predictions stored beside them
+    (``data/saved_0.3.0/make_files.py`` wrote both)."""
+    expected = json.loads((SAVED_030 / "expected.json").read_text())
+    X, Y = np.array(expected["X"]), np.array(expected["Y"])
+    model = io.load(SAVED_030 / f"{name}.npz")
+    np.testing.assert_array_equal(model.log_density(X, Y), expected[name]["log_density"])
+    np.testing.assert_array_equal(
+        model.sample(X, np.random.default_rng(1)), expected[name]["sample"]
+    )
+    if "cv_scores_" in expected[name]:
+        old = expected[name]["cv_scores_"]
+        assert (model.cv_losses_ is None) == (old is None)
+        if old is not None:
+            np.testing.assert_array_equal(model.cv_losses_, old)
+            with pytest.warns(DeprecationWarning, match="cv_losses_"):
+                np.testing.assert_array_equal(model.cv_scores_, old)
+    # and it saves again under the new names, loading to the same model
+    io.save(model, tmp_path / "again.npz")
+    again = io.load(tmp_path / "again.npz")
+    np.testing.assert_array_equal(again.log_density(X, Y), expected[name]["log_density"])
+
+
+def test_unfitted_file_of_version_0_3_0_loads_unfitted():
+    model = io.load(SAVED_030 / "lscde_unfitted.npz")
+    assert type(model).__name__ == "LSCDE" and model.n_centers == 20
+    assert not hasattr(model, "alpha_")
+
+
+def test_declared_state_refuses_a_wrong_shape():
+    """The declaration binds the named dimensions: ``alpha_`` must have one entry per
+    centre, ``x_scale_`` one positive entry per input."""
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((40, 2))
+    model = LSCDE(n_centers=10, sigma=1.0, lam=0.1, random_state=0).fit(X, X[:, :1])
+    state = model._state()
+    bad = {**state, "fitted": {**state["fitted"], "alpha_": state["fitted"]["alpha_"][:-1]}}
+    with pytest.raises(ValueError, match=r"alpha_ has shape \(9,\), expected \(10,\)"):
+        LSCDE._from_state(bad)
+    bad = {**state, "fitted": {**state["fitted"], "x_scale_": -state["fitted"]["x_scale_"]}}
+    with pytest.raises(ValueError, match="x_scale_ must be positive"):
+        LSCDE._from_state(bad)
+    incomplete = {**state, "fitted": {k: v for k, v in state["fitted"].items() if k != "lam_"}}
+    with pytest.raises(ValueError, match="lam_ is missing"):
+        LSCDE._from_state(incomplete)

@@ -79,7 +79,7 @@ def test_auto_is_the_squared_loss_on_continuous_outputs():
     squared = EpsNeighbourKDE(random_state=0, cv_loss="squared").fit(x, y)
     assert tie_resolution(y) == 0.0 and auto.cv_loss_ == "squared"
     assert (auto.eps_, auto.h_) == (squared.eps_, squared.h_)
-    np.testing.assert_array_equal(auto.cv_scores_, squared.cv_scores_)
+    np.testing.assert_array_equal(auto.cv_losses_, squared.cv_losses_)
 
 
 def test_explicit_h_is_not_bounded_and_bad_options_raise():

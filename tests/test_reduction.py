@@ -7,7 +7,7 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from statrl_drake.density import LSCDE, EpsNeighbourKDE
-from statrl_drake.density.lscde import (
+from statrl_drake.density.kernels import (
     log_mixture_density,
     log_mixture_weights,
     mixture_criterion,
@@ -309,7 +309,7 @@ def test_badly_scaled_gram_has_the_failing_structure():
 
 
 def test_symmetric_eigh_decomposes_a_badly_scaled_gram():
-    from statrl_drake.density.lscde import symmetric_eigh
+    from statrl_drake.density.solvers import symmetric_eigh
 
     h = _badly_scaled_gram()
     e, q = symmetric_eigh(h)
@@ -323,7 +323,7 @@ def test_symmetric_eigh_falls_back_when_divide_and_conquer_fails(monkeypatch):
     ridge_path (SMI's lam path) still gives the direct solves."""
     import scipy.linalg
 
-    from statrl_drake.density import lscde as lscde_module
+    from statrl_drake.density import solvers as lscde_module
     from statrl_drake.reduction.selection import ridge_path
 
     calls = []
@@ -345,7 +345,7 @@ def test_symmetric_eigh_falls_back_when_divide_and_conquer_fails(monkeypatch):
 
 
 def test_symmetric_eigh_names_every_driver_when_all_fail(monkeypatch):
-    from statrl_drake.density import lscde as lscde_module
+    from statrl_drake.density import solvers as lscde_module
 
     def always_fails(a, *args, driver=None, **kwargs):
         raise np.linalg.LinAlgError(f"{driver} did not converge")

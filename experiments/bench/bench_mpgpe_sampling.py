@@ -36,7 +36,7 @@ from statrl_drake.experiments.bench.bench_lscde import humanoid_like
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from statrl_drake.density import LSCDE
-from statrl_drake.density.lscde import log_mixture_weights, sample_categorical, sq_dist
+from statrl_drake.density.kernels import log_mixture_weights, sample_categorical, sq_dist
 
 TOL = 1e-4
 """The truncated sampler's tolerance benchmarked by default (the default ``sampler_tol``)."""
@@ -147,7 +147,7 @@ def gemm_cost(est: LSCDE, x_dim: int, rows: int, steps: int, seed: int = 0) -> f
     """CPU seconds of the float32 weight matrix product of ``steps`` sample calls alone
     (``[x, |x|^2, 1] @ sample_coef_`` on fresh inputs, in the truncated sampler's chunks):
     what a sampler that computes every centre's weight cannot go below."""
-    from statrl_drake.density.lscde import _TRUNCATED_CHUNK_ELEMENTS
+    from statrl_drake.density._sampling import _TRUNCATED_CHUNK_ELEMENTS
 
     rng = np.random.default_rng(seed)
     width = est.sample_coef_.shape[1]
@@ -252,13 +252,13 @@ if __name__ == "__main__":
 def draw_stages(est: LSCDE, X: np.ndarray, repeats: int = 5) -> dict[str, float]:
     """CPU seconds per 1,000 rows of each stage of the exact sampler on queries ``X``.
 
-    A replica, stage by stage, of ``density.lscde._draw_centres`` (same chunks, same
+    A replica, stage by stage, of ``density._sampling._draw_centres`` (same chunks, same
     operations): the float32 product ``[x, |x|^2, 1] C``; the clamp to the smallest normal
     float32 exponent, ``exp`` and the padding's zeros; the block sums and their cumulative
     sum; the block search and the gather of each row's block; the search inside the block.
     Also ``np.multiply`` over the same weights, a pass at memory speed, for scale.
     """
-    from statrl_drake.density import lscde as L
+    from statrl_drake.density import _sampling as L
 
     xs = ((X - est.x_mean_) / est.x_scale_).astype(np.float64)
     coef, n_real = est.sample_coef_, est.active_.size

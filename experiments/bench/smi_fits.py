@@ -6,7 +6,7 @@ Every fit is the one ``table11_1`` makes (:func:`statrl_drake.experiments._ch11.
 with the table's settings: every candidate dimension, the reducer's restarts) on a fresh
 random split of the row at the book's ``n``, standardised with the training split. The
 script counts fits that raised, and, by wrapping the eigensolver that
-:func:`statrl_drake.density.lscde.symmetric_eigh` calls, how many eigendecompositions
+:func:`statrl_drake.density.solvers.symmetric_eigh` calls, how many eigendecompositions
 needed a fallback driver (divide and conquer did not converge) and how many needed the
 subnormal-flushed matrix. The rows cycle in the order given, so ``--fits 30 --rows
 auto_mpg,housing,concrete`` fits each row 10 times. Auto MPG comes first by default: its
@@ -24,7 +24,7 @@ from statrl_drake.experiments import _ch11
 from statrl_drake.experiments.table11_1 import Config, settings
 from threadpoolctl import threadpool_limits
 
-import statrl_drake.density.lscde as lscde
+import statrl_drake.density.solvers as lscde
 
 _N = {"housing": 100, "auto_mpg": 100, "concrete": 300}
 

@@ -47,7 +47,7 @@ from statrl_drake.experiments import _ch11_data, _ch11_report, stats
 from threadpoolctl import threadpool_limits
 
 from statrl_drake.density import LSCDE, EpsNeighbourKDE
-from statrl_drake.density.lscde import sq_dist
+from statrl_drake.density.kernels import sq_dist
 
 VARIANTS = {
     "default": {},

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import inspect
+import warnings
 from typing import Any, TypeVar
 
 import numpy as np
@@ -111,6 +112,19 @@ class DensityMixin(ParamsMixin):
         number is now ``cde_error``.
         """
         return float(np.mean(self.log_density(X, Y)))
+
+    @property
+    def cv_scores_(self):
+        """Deprecated name of ``cv_losses_``: the held-out losses of cross-validation (lower
+        is better, unlike :meth:`score`)."""
+        if "cv_losses_" not in vars(self):
+            raise AttributeError(f"{type(self).__name__} has no cv_losses_ (not fitted?)")
+        warnings.warn(
+            "cv_scores_ is renamed cv_losses_: it holds losses (lower is better)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.cv_losses_
 
 
 def clone(estimator: T, *, safe: bool = True) -> T:

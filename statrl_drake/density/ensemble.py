@@ -28,8 +28,9 @@ import numpy as np
 from scipy.special import logsumexp
 
 from statrl_drake.density.base import DensityMixin, clone
-from statrl_drake.density.lscde import _check_fitted, check_x, check_xy
-from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
+from statrl_drake.density.registry import register
+from statrl_drake.density.validation import check_fitted, check_x, check_xy
+from statrl_drake.io import Fitted, Saveable
 
 __all__ = ["PROPAGATION", "BootstrapEnsemble"]
 
@@ -39,6 +40,7 @@ trajectory keeps its member: TS-infinity) or afresh at random (TS-1, a draw from
 ensemble's mixture density)."""
 
 
+@register("ensemble")
 class BootstrapEnsemble(DensityMixin, Saveable):
     """``M`` copies of a conditional density estimator fitted to bootstrap resamples.
 
@@ -154,33 +156,28 @@ class BootstrapEnsemble(DensityMixin, Saveable):
         self.n_features_in_, self.n_outputs_ = X.shape[1], Y.shape[1]
         return self
 
-    _FITTED = ("members_", "member_seeds_", "n_features_in_", "n_outputs_")
+    FITTED = {
+        "members_": Fitted("object"),
+        "member_seeds_": Fitted("array", ("M",), integer=True),
+        "n_features_in_": Fitted("number", positive=True, integer=True),
+        "n_outputs_": Fitted("number", positive=True, integer=True),
+    }
+    """The fitted state saved and loaded (:class:`~statrl_drake.io.Saveable`): the fitted
+    members (the base model is a hyper-parameter)."""
 
-    def _state(self) -> dict:
-        """Hyper-parameters (the base model included) and the fitted members."""
-        return {"params": init_params(self), "fitted": fitted_attributes(self, self._FITTED)}
-
-    @classmethod
-    def _from_state(cls, state: dict) -> BootstrapEnsemble:
-        est = cls(**state["params"])
-        m = est._check_params()
-        fitted = state["fitted"]
-        if not fitted:
-            return est
-        members = fitted["members_"]
+    def _restore(self) -> None:
+        m = self._check_params()
+        members = self.members_
         if not isinstance(members, list) or len(members) != m:
             raise ValueError(f"members_ must be a list of {m} fitted models")
         for member in members:
-            if type(member) is not type(est.estimator):
+            if type(member) is not type(self.estimator):
                 raise ValueError(
                     f"members_ holds a {type(member).__name__}, expected "
-                    f"{type(est.estimator).__name__}"
+                    f"{type(self.estimator).__name__}"
                 )
-        est.members_ = members
-        est.member_seeds_ = state_array(fitted, "member_seeds_", (m,), integer=True)
-        est.n_features_in_ = state_number(fitted, "n_features_in_", positive=True, integer=True)
-        est.n_outputs_ = state_number(fitted, "n_outputs_", positive=True, integer=True)
-        return est
+        if self.member_seeds_.shape != (m,):
+            raise ValueError(f"member_seeds_ has shape {self.member_seeds_.shape}, expected ({m},)")
 
     # ---------------------------------------------------------------- inference
     def member_of_rows(self, n: int, rng=None) -> np.ndarray:
@@ -189,7 +186,7 @@ class BootstrapEnsemble(DensityMixin, Saveable):
         ``"trajectory"``: ``arange(n) % M``, no random numbers. ``"mixture"``:
         ``rng.integers(M, size=n)``.
         """
-        _check_fitted(self, "members_")
+        check_fitted(self, "members_")
         m = len(self.members_)
         if self.propagation == "trajectory":
             return np.arange(int(n)) % m
@@ -211,7 +208,7 @@ class BootstrapEnsemble(DensityMixin, Saveable):
         -------
         ndarray (n, dy)
         """
-        _check_fitted(self, "members_")
+        check_fitted(self, "members_")
         X = check_x(X, self.n_features_in_)
         rng = np.random.default_rng(rng)
         who = self.member_of_rows(X.shape[0], rng)
@@ -225,7 +222,7 @@ class BootstrapEnsemble(DensityMixin, Saveable):
 
     def member_log_density(self, X, Y) -> np.ndarray:
         """``(M, n)``: ``log p-hat_m(y_i | x_i)`` of every member."""
-        _check_fitted(self, "members_")
+        check_fitted(self, "members_")
         X = check_x(X, self.n_features_in_)
         Y = check_x(Y, self.n_outputs_, name="Y")
         if Y.shape[0] != X.shape[0]:

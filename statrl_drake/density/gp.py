@@ -16,15 +16,10 @@ from scipy.linalg import cho_solve, cholesky, solve_triangular
 from scipy.optimize import minimize
 
 from statrl_drake.density.base import DensityMixin
-from statrl_drake.density.lscde import (
-    _check_fitted,
-    _set_standardisation,
-    check_x,
-    check_xy,
-    sq_dist,
-    standardiser,
-)
-from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array
+from statrl_drake.density.kernels import sq_dist
+from statrl_drake.density.registry import register
+from statrl_drake.density.validation import check_fitted, check_x, check_xy, standardiser
+from statrl_drake.io import Fitted, Saveable
 from statrl_drake.rollout import check_count
 
 __all__ = ["GaussianProcessModel"]
@@ -34,6 +29,7 @@ _LOG_2PI = np.log(2.0 * np.pi)
 _BOUNDS = [(np.log(1e-2), np.log(1e3)), (np.log(1e-4), np.log(1e3)), (np.log(1e-6), 1.0)]
 
 
+@register("gp")
 class GaussianProcessModel(DensityMixin, Saveable):
     """GP-regression transition model with evidence-maximised hyper-parameters (§10.1.1).
 
@@ -152,52 +148,37 @@ class GaussianProcessModel(DensityMixin, Saveable):
         self.length_scale_, self.signal_variance_, self.noise_variance_ = np.exp(thetas).T
         self.log_evidence_ = evid
         d2 = sq_dist(xs, xs)
-        self._chol_, self._chol_inv_ = [], []
+        self._chol_, self._chol_inv_ = [], np.empty((dy, n, n))
         self._weights_ = np.empty((n, dy))
         eye = np.eye(n)
         for j in range(dy):
             chol = cholesky(_kernel(thetas[j], d2, noise=True), lower=True)
             self._chol_.append(chol)
-            self._chol_inv_.append(solve_triangular(chol, eye, lower=True))
+            self._chol_inv_[j] = solve_triangular(chol, eye, lower=True)
             self._weights_[:, j] = cho_solve((chol, True), ys[:, j])
         self.x_train_ = xs
         return self
 
-    _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "x_train_", "length_scale_",
-               "signal_variance_", "noise_variance_", "log_evidence_", "_weights_")  # fmt: skip
-
-    def _state(self) -> dict:
-        """Hyper-parameters and, once fitted, what prediction needs: the training inputs,
-        the weights ``K^-1 y`` and the inverse Cholesky factors (the factors themselves,
-        used only while fitting, are not saved)."""
-        fitted = fitted_attributes(self, self._FITTED)
-        if hasattr(self, "_chol_inv_"):
-            fitted["_chol_inv_"] = np.stack(self._chol_inv_)
-        return {"params": init_params(self), "fitted": fitted}
-
-    @classmethod
-    def _from_state(cls, state: dict) -> GaussianProcessModel:
-        est = cls(**state["params"])
-        fitted = state["fitted"]
-        if not fitted:
-            return est
-        est.x_train_ = state_array(fitted, "x_train_", (None, None))
-        n, dx = est.x_train_.shape
-        est._weights_ = state_array(fitted, "_weights_", (n, None))
-        dy = est._weights_.shape[1]
-        _set_standardisation(est, fitted, dx, dy)
-        for name in ("length_scale_", "signal_variance_", "noise_variance_"):
-            value = state_array(fitted, name, (dy,))
-            if np.any(value <= 0):
-                raise ValueError(f"{name} must be positive")
-            setattr(est, name, value)
-        est.log_evidence_ = state_array(fitted, "log_evidence_", (dy,), finite=False)
-        est._chol_inv_ = [m.copy() for m in state_array(fitted, "_chol_inv_", (dy, n, n))]
-        return est
+    FITTED = {
+        "x_train_": Fitted("array", ("n", "dx")),
+        "_weights_": Fitted("array", ("n", "dy")),
+        "x_mean_": Fitted("array", ("dx",)),
+        "x_scale_": Fitted("array", ("dx",), positive=True),
+        "y_mean_": Fitted("array", ("dy",)),
+        "y_scale_": Fitted("array", ("dy",), positive=True),
+        "length_scale_": Fitted("array", ("dy",), positive=True),
+        "signal_variance_": Fitted("array", ("dy",), positive=True),
+        "noise_variance_": Fitted("array", ("dy",), positive=True),
+        "log_evidence_": Fitted("array", ("dy",), finite=False),
+        "_chol_inv_": Fitted("array", ("dy", "n", "n")),
+    }
+    """The fitted state saved and loaded (:class:`~statrl_drake.io.Saveable`): what
+    prediction needs, the training inputs, the weights ``K^-1 y`` and the inverse Cholesky
+    factors (the factors themselves, used only while fitting, are not saved)."""
 
     def predict(self, X) -> tuple[np.ndarray, np.ndarray]:
         """Predictive mean and variance (noise included) in original units, each ``(n, dy)``."""
-        _check_fitted(self, "x_train_")
+        check_fitted(self, "x_train_")
         X = check_x(X, self.x_train_.shape[1])
         d2 = sq_dist((X - self.x_mean_) / self.x_scale_, self.x_train_)
         dy = self._weights_.shape[1]

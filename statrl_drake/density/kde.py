@@ -5,31 +5,27 @@ from __future__ import annotations
 import numpy as np
 
 from statrl_drake.density.base import DensityMixin
-from statrl_drake.density.lscde import (
-    _check_fitted,
-    _positive_grid,
-    _set_standardisation,
-    check_x,
-    check_xy,
+from statrl_drake.density.kernels import (
     log_mixture_density,
-    make_folds,
     mixture_criterion,
     sample_categorical,
     sq_dist,
+)
+from statrl_drake.density.registry import register
+from statrl_drake.density.validation import (
+    check_fitted,
+    check_x,
+    check_xy,
+    make_folds,
+    positive_grid,
     standardiser,
 )
-from statrl_drake.io import (
-    ModelFileError,
-    Saveable,
-    fitted_attributes,
-    init_params,
-    state_array,
-    state_number,
-)
+from statrl_drake.io import Fitted, Saveable
 
 __all__ = ["EpsNeighbourKDE"]
 
 
+@register("eps_kde")
 class EpsNeighbourKDE(DensityMixin, Saveable):
     """eps-neighbour KDE of §10.1.2.
 
@@ -109,8 +105,9 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         The lower bound applied to the ``h`` candidates (0: none).
     cv_loss_ : {"squared", "kl"} or None
         The criterion that chose ``eps_`` and ``h_`` (``None``: both were given).
-    cv_scores_ : ndarray (len(epss), len(hs)) or None
-        Mean held-out ``cv_loss_`` of every candidate pair (lower is better).
+    cv_losses_ : ndarray (len(epss), len(hs)) or None
+        Mean held-out ``cv_loss_`` of every candidate pair (lower is better; ``cv_scores_``,
+        its name before, reads it with a ``DeprecationWarning``).
     input_scales_ : ndarray (d_x,)
         The scales used (folded into ``x_scale_``, which is the deviation times them).
     x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
@@ -171,9 +168,9 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         ys = (Y - self.y_mean_) / self.y_scale_
         d2 = sq_dist(xs, xs)
         if self.eps is not None:
-            epss = _positive_grid([self.eps], "eps")
+            epss = positive_grid([self.eps], "eps")
         elif self.epss is not None:
-            epss = _positive_grid(self.epss, "epss")
+            epss = positive_grid(self.epss, "epss")
         else:
             d = np.sqrt(d2[np.triu_indices(len(xs), 1)])
             epss = np.quantile(d, [0.02, 0.05, 0.1, 0.2, 0.35, 0.5])
@@ -182,28 +179,28 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
             raise ValueError(f"cv_loss must be 'auto', 'squared' or 'kl', got {self.cv_loss!r}")
         self.h_floor_ = self._h_floor(ys)
         if self.h is not None:
-            hs = _positive_grid([self.h], "h")
+            hs = positive_grid([self.h], "h")
         else:
-            hs = np.logspace(-1.5, 0.0, 7) if self.hs is None else _positive_grid(self.hs, "hs")
+            hs = np.logspace(-1.5, 0.0, 7) if self.hs is None else positive_grid(self.hs, "hs")
             hs = hs[hs >= self.h_floor_]
             if hs.size == 0:
                 hs = np.array([self.h_floor_])
         if len(epss) > 1 or len(hs) > 1:
             folds = make_folds(len(xs), self.n_folds, rng)
             loss = "squared" if self.cv_loss == "auto" else self.cv_loss
-            scores = _cv_scores(d2, ys, folds, epss, hs, loss)
+            scores = _cv_losses(d2, ys, folds, epss, hs, loss)
             if self.cv_loss == "auto":
                 j = np.unravel_index(np.argmin(scores), scores.shape)[1]
                 if len(hs) > 1 and j == 0 and tie_resolution(ys) > 0:
                     loss = "kl"
-                    scores = _cv_scores(d2, ys, folds, epss, hs, loss)
+                    scores = _cv_losses(d2, ys, folds, epss, hs, loss)
             self.cv_loss_ = loss
-            self.cv_scores_ = scores
-            i, j = np.unravel_index(np.argmin(self.cv_scores_), self.cv_scores_.shape)
+            self.cv_losses_ = scores
+            i, j = np.unravel_index(np.argmin(self.cv_losses_), self.cv_losses_.shape)
             self.eps_, self.h_ = float(epss[i]), float(hs[j])
         else:
             self.cv_loss_ = None
-            self.cv_scores_ = None
+            self.cv_losses_ = None
             self.eps_, self.h_ = float(epss[0]), float(hs[0])
         self.x_train_, self.y_train_ = xs, ys
         return self
@@ -241,40 +238,25 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
             raise ValueError(f"h_floor must be finite and >= 0, got {self.h_floor}")
         return floor
 
-    _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "x_train_", "y_train_", "eps_",
-               "h_", "h_floor_", "cv_loss_", "cv_scores_", "input_scales_")  # fmt: skip
-
-    def _state(self) -> dict:
-        """Hyper-parameters and, once fitted, the standardised samples and widths."""
-        return {"params": init_params(self), "fitted": fitted_attributes(self, self._FITTED)}
-
-    @classmethod
-    def _from_state(cls, state: dict) -> EpsNeighbourKDE:
-        est = cls(**state["params"])
-        fitted = state["fitted"]
-        if not fitted:
-            return est
-        est.x_train_ = state_array(fitted, "x_train_", (None, None))
-        n, dx = est.x_train_.shape
-        est.y_train_ = state_array(fitted, "y_train_", (n, None))
-        _set_standardisation(est, fitted, dx, est.y_train_.shape[1])
-        est.eps_ = state_number(fitted, "eps_", positive=True)
-        est.h_ = state_number(fitted, "h_", positive=True)
-        est.h_floor_ = float(fitted["h_floor_"]) if "h_floor_" in fitted else 0.0
-        est.input_scales_ = (
-            state_array(fitted, "input_scales_", (dx,)) if "input_scales_" in fitted
-            else np.ones(dx)
-        )  # fmt: skip
-        loss = fitted.get("cv_loss_")
-        if loss not in (None, "squared", "kl"):
-            raise ModelFileError(f"cv_loss_ must be 'squared', 'kl' or None, got {loss!r}")
-        est.cv_loss_ = loss
-        cv = fitted.get("cv_scores_")
-        est.cv_scores_ = None if cv is None else state_array(fitted, "cv_scores_", finite=False)
-        return est
+    FITTED = {
+        "x_train_": Fitted("array", ("n", "dx")),
+        "y_train_": Fitted("array", ("n", "dy")),
+        "x_mean_": Fitted("array", ("dx",)),
+        "x_scale_": Fitted("array", ("dx",), positive=True),
+        "y_mean_": Fitted("array", ("dy",)),
+        "y_scale_": Fitted("array", ("dy",), positive=True),
+        "eps_": Fitted("number", positive=True),
+        "h_": Fitted("number", positive=True),
+        "h_floor_": Fitted("number", default=lambda e, d: 0.0),
+        "input_scales_": Fitted("array", ("dx",), default=lambda e, d: np.ones(d["dx"])),
+        "cv_loss_": Fitted("value", nullable=True, choices=("squared", "kl")),
+        "cv_losses_": Fitted("array", finite=False, nullable=True, old_names=("cv_scores_",)),
+    }
+    """The fitted state saved and loaded (:class:`~statrl_drake.io.Saveable`): the
+    standardised samples and widths."""
 
     def _log_weights(self, X) -> np.ndarray:
-        _check_fitted(self, "x_train_")
+        check_fitted(self, "x_train_")
         X = check_x(X, self.x_train_.shape[1])
         xs = (X - self.x_mean_) / self.x_scale_
         return _neighbour_log_weights(sq_dist(xs, self.x_train_), self.eps_)
@@ -317,7 +299,7 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
         return self.y_mean_ + self.y_scale_ * ys
 
 
-def _cv_scores(d2, ys, folds, epss, hs, loss: str) -> np.ndarray:
+def _cv_losses(d2, ys, folds, epss, hs, loss: str) -> np.ndarray:
     """Mean held-out ``loss`` ("squared" or "kl") of every ``(eps, h)`` over ``folds``."""
     scores = np.zeros((len(epss), len(hs)))
     for f in folds:

@@ -25,26 +25,52 @@ After normalisation the estimate is a Gaussian mixture in ``y``: with
 criterion, sampling) is computed from that form in log space, so a query far from all the
 centres still gets finite weights.
 
-The helpers at the bottom (input checks, standardisation, the mixture criterion) are shared
-with :mod:`statrl_drake.density.kde` and :mod:`statrl_drake.density.gp`.
+The input checks are those of :mod:`statrl_drake.density.validation`, the kernel and mixture
+arithmetic that of :mod:`statrl_drake.density.kernels` and the ridge solves those of
+:mod:`statrl_drake.density.solvers`.
 """
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, eigh
-from scipy.special import logsumexp
 
+from statrl_drake.density._sampling import (
+    _SAMPLERS,
+    _draw_centres,
+    _draw_truncated,
+    _inverse_cdf,
+    _sample_coef,
+)
 from statrl_drake.density.base import DensityMixin
-from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
+from statrl_drake.density.kernels import (
+    log_gauss_kernel,
+    log_mixture_density,
+    log_mixture_weights,
+    median_grid,
+    mixture_criterion,
+    sq_dist,
+)
+from statrl_drake.density.registry import register
+from statrl_drake.density.solvers import (
+    _BATCHED_CRITERION_MIN_CENTRES,
+    alpha_path,
+    heldout_lscde,
+    heldout_lscde_nll,
+)
+from statrl_drake.density.validation import (
+    check_fitted,
+    check_x,
+    check_xy,
+    make_folds,
+    positive_grid,
+    standardiser,
+)
+from statrl_drake.io import Fitted, Saveable
 
 __all__ = ["LSCDE"]
 
-_LOG_2PI = np.log(2.0 * np.pi)
 
-
+@register("lscde")
 class LSCDE(DensityMixin, Saveable):
     """Least-squares conditional density estimator (book §10.1.3, Sugiyama et al. 2010).
 
@@ -78,7 +104,7 @@ class LSCDE(DensityMixin, Saveable):
         each trial scored over the three ``lam`` of the grid nearest the current best
         (the whole grid again after each sweep). Every trial is one Gram product per fold
         and three solves, so the ``lam`` path costs what it costs for one shared width.
-        ``cv_scores_`` keeps the shared grid's scores; ``width_search_`` records the
+        ``cv_losses_`` keeps the shared grid's losses; ``width_search_`` records the
         search. The ridge is that of §10.1.3 with ``U-hat``'s factor
         ``prod_k sqrt(pi) sigma_yk``.
     input_widths, output_widths : array_like, optional
@@ -167,11 +193,12 @@ class LSCDE(DensityMixin, Saveable):
         The per-input search: ``initial`` and ``final`` cross-validated criterion, per
         sweep its step (in log width), moves and criterion, and ``evaluations`` (``None``
         when nothing was searched).
-    cv_scores_ : ndarray or None
-        Mean held-out criterion (``cv_loss``, standardised units, lower is better) of
+    cv_losses_ : ndarray or None
+        Mean held-out loss (``cv_loss``, standardised units, lower is better) of
         every candidate, shape ``(len(sigmas), len(lams))`` with shared widths and
         ``(len(sigmas), len(sigmas_y), len(lams))`` with separate ones; ``None`` when
-        nothing was left to choose.
+        nothing was left to choose. ``cv_scores_``, its name before, reads it with a
+        ``DeprecationWarning`` (and files saved under that name load).
     x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
         The standardisation (zeros and ones with ``standardize=False``).
 
@@ -314,11 +341,11 @@ class LSCDE(DensityMixin, Saveable):
             i, k, j = np.unravel_index(np.nanargmin(scores), scores.shape)
             if not np.isfinite(scores[i, k, j]):
                 raise RuntimeError("LSCDE cross-validation: no (sigma, lam) gave a density")
-            self.cv_scores_ = scores if separate else scores[:, 0, :]
+            self.cv_losses_ = scores if separate else scores[:, 0, :]
             self.sigma_, self.lam_ = float(sigmas[i]), float(lams[j])
             self.sigma_y_ = float(sigmas_y[k]) if separate else self.sigma_
         else:
-            self.cv_scores_ = None
+            self.cv_losses_ = None
             self.sigma_, self.lam_ = float(sigmas[0]), float(lams[0])
             self.sigma_y_ = float(sigmas_y[0]) if separate else self.sigma_
         self.width_search_ = None
@@ -349,7 +376,7 @@ class LSCDE(DensityMixin, Saveable):
         h = ky.mean(axis=0)
         del ky, kx
         u = self._u_matrix(gram, self.sigma_y_)
-        alpha = _alpha_path(u, h, [self.lam_ * lam_factor], warn=True)[:, 0]
+        alpha = alpha_path(u, h, [self.lam_ * lam_factor], warn=True)[:, 0]
         if not np.any(alpha > 0):
             raise RuntimeError(
                 f"LSCDE: all coefficients are zero for sigma={self.sigma_}, "
@@ -497,66 +524,50 @@ class LSCDE(DensityMixin, Saveable):
         w = np.exp(lw)
         return w[:dx], w[dx:], float(lams[j]), record
 
-    _FITTED = ("x_mean_", "x_scale_", "y_mean_", "y_scale_", "centers_x_", "centers_y_",
-               "sigma_", "sigma_y_", "lam_", "cv_scores_", "alpha_", "input_widths_",
-               "output_widths_")  # fmt: skip
-
-    def _state(self) -> dict:
-        """Hyper-parameters and, once fitted, what prediction needs (the pruned centres
-        and the sampling matrix are rebuilt from ``alpha_`` on load, as ``fit`` builds them)."""
-        return {"params": init_params(self), "fitted": fitted_attributes(self, self._FITTED)}
-
-    @classmethod
-    def _from_state(cls, state: dict) -> LSCDE:
-        # files written before the sampler option sampled exactly: they load as they were
-        params = {"sampler": "exact", **state["params"]}
-        est = cls(**params)
-        est._check_sampler()
-        fitted = state["fitted"]
-        if not fitted:
-            return est
-        est.centers_x_ = state_array(fitted, "centers_x_", (None, None))
-        b, dx = est.centers_x_.shape
-        est.centers_y_ = state_array(fitted, "centers_y_", (b, None))
-        dy = est.centers_y_.shape[1]
-        _set_standardisation(est, fitted, dx, dy)
-        for name in ("sigma_", "sigma_y_"):
-            setattr(est, name, state_number(fitted, name, positive=True))
-        est.lam_ = state_number(fitted, "lam_")
+    FITTED = {
+        "centers_x_": Fitted("array", ("B", "dx")),
+        "centers_y_": Fitted("array", ("B", "dy")),
+        "x_mean_": Fitted("array", ("dx",)),
+        "x_scale_": Fitted("array", ("dx",), positive=True),
+        "y_mean_": Fitted("array", ("dy",)),
+        "y_scale_": Fitted("array", ("dy",), positive=True),
+        "sigma_": Fitted("number", positive=True),
+        "sigma_y_": Fitted("number", positive=True),
+        "lam_": Fitted("number"),
         # files written before per-input widths: every width is the shared one
-        est.input_widths_ = (
-            state_array(fitted, "input_widths_", (dx,))
-            if "input_widths_" in fitted
-            else np.full(dx, est.sigma_)
-        )
-        est.output_widths_ = (
-            state_array(fitted, "output_widths_", (dy,))
-            if "output_widths_" in fitted
-            else np.full(dy, est.sigma_y_)
-        )
-        est.alpha_ = state_array(fitted, "alpha_", (b,))
-        if np.any(est.alpha_ < 0) or not np.any(est.alpha_ > 0):
+        "input_widths_": Fitted("array", ("dx",), default=lambda e, d: np.full(d["dx"], e.sigma_)),
+        "output_widths_": Fitted(
+            "array", ("dy",), default=lambda e, d: np.full(d["dy"], e.sigma_y_)
+        ),
+        "alpha_": Fitted("array", ("B",)),
+        "cv_losses_": Fitted("array", finite=False, nullable=True, old_names=("cv_scores_",)),
+        "width_search_": Fitted("value", nullable=True, default=lambda e, d: None),
+    }
+    """The fitted state saved and loaded (:class:`~statrl_drake.io.Saveable`); the pruned
+    centres and the sampling matrix are rebuilt from ``alpha_`` on load, as ``fit`` builds
+    them."""
+
+    def _restore(self) -> None:
+        self._check_sampler()
+        if np.any(self.alpha_ < 0) or not np.any(self.alpha_ > 0):
             raise ValueError("alpha_ must be non-negative with at least one positive entry")
-        cv = fitted.get("cv_scores_")
-        est.cv_scores_ = None if cv is None else state_array(fitted, "cv_scores_", finite=False)
-        est._set_active()
-        return est
+        self._set_active()
 
     def _sigma_grid(self) -> np.ndarray:
         if self.sigma is not None:
-            return _positive_grid([self.sigma], "sigma")
+            return positive_grid([self.sigma], "sigma")
         if self.sigmas is not None:
-            return _positive_grid(self.sigmas, "sigmas")
+            return positive_grid(self.sigmas, "sigmas")
         if self.widths == "separate":
-            return _median_grid(self.centers_x_)
-        return _median_grid(np.hstack([self.centers_x_, self.centers_y_]))
+            return median_grid(self.centers_x_)
+        return median_grid(np.hstack([self.centers_x_, self.centers_y_]))
 
     def _sigma_y_grid(self) -> np.ndarray:
         if self.sigma_y is not None:
-            return _positive_grid([self.sigma_y], "sigma_y")
+            return positive_grid([self.sigma_y], "sigma_y")
         if self.sigmas_y is not None:
-            return _positive_grid(self.sigmas_y, "sigmas_y")
-        return _median_grid(self.centers_y_)
+            return positive_grid(self.sigmas_y, "sigmas_y")
+        return median_grid(self.centers_y_)
 
     def _lam_grid(self) -> np.ndarray:
         if self.lam is not None:
@@ -635,14 +646,14 @@ class LSCDE(DensityMixin, Saveable):
                 h = (total_h - phi[f].sum(axis=0)) / n_tr
                 if centre_rows is not None:
                     keep = np.flatnonzero(~np.isin(centre_rows, f))
-                    alphas = _alpha_path(u[np.ix_(keep, keep)], h[keep], lams)
+                    alphas = alpha_path(u[np.ix_(keep, keep)], h[keep], lams)
                     args = (log_kx[np.ix_(f, keep)], ly[np.ix_(f, keep)], alphas, cy[keep], Ys[f])
                     if per_point:
                         points[i, f] = heldout_lscde_nll(*args, sy, per_point=True)
                         continue
                     scores[i] += heldout(*args, sy) / len(folds)
                     continue
-                alphas = _alpha_path(u, h, lams)
+                alphas = alpha_path(u, h, lams)
                 if batched:  # every lam of the fold scored at once, by two matrix products
                     crit = heldout(log_kx[f], ly[f], alphas, cy, Ys[f], sy)
                     scores[i] += crit / len(folds)
@@ -666,7 +677,7 @@ class LSCDE(DensityMixin, Saveable):
     # ---------------------------------------------------------------- inference
     def _log_weights(self, X) -> np.ndarray:
         """Standardised mixture log-weights ``log w_l(x)`` over the active centres."""
-        _check_fitted(self, "alpha_")
+        check_fitted(self, "alpha_")
         X = check_x(X, self.centers_x_.shape[1])
         xs = (X - self.x_mean_) / self.x_scale_
         log_kx = -sq_dist(xs, self.active_centers_x_) / (2.0 * self.sigma_**2)
@@ -772,7 +783,7 @@ class LSCDE(DensityMixin, Saveable):
             The bound on each row's dropped mass (zeros with ``sampler="exact"``).
         """
         rng = np.random.default_rng(rng)
-        _check_fitted(self, "alpha_")
+        check_fitted(self, "alpha_")
         self._check_sampler()
         X = check_x(X, self.centers_x_.shape[1])
         xs = (X - self.x_mean_) / self.x_scale_
@@ -821,549 +832,3 @@ by more than this (nats per held-out sample with ``cv_loss="kl"``)..."""
 _SEARCH_SE = 1.0
 """... and, with the log loss, by more than this many standard errors of the per-sample
 loss differences (a move the folds cannot tell from noise is not taken)."""
-
-_BLOCK = 64
-"""Centres per block of the two-level categorical draw in :meth:`LSCDE.sample`."""
-_CHUNK_ELEMENTS = 1 << 18
-"""Float32 weights per row chunk of :meth:`LSCDE.sample` (1 MiB: stays in L2 cache)."""
-_UNDERFLOW = 1e-20
-"""Row weight sums below this (float32) are recomputed in float64 log space."""
-_LOG_TINY32 = -87.0
-"""``exp(-87)`` is the smallest normal float32 power of e (about 1.6e-38)."""
-
-
-def _sample_coef(centers_x: np.ndarray, log_alpha: np.ndarray, sigma: float) -> np.ndarray:
-    """``C`` with ``[x, ||x||^2, 1] @ C = log alpha - max log alpha - ||x - u||^2 / (2 s^2)``.
-
-    Float32, columns padded to a multiple of ``_BLOCK`` with weight-0 (``-1e30``) centres.
-    Every real column is ``<= 0`` up to rounding, so ``exp`` never overflows.
-    """
-    b, dx = centers_x.shape
-    nb = -(-b // _BLOCK)
-    coef = np.zeros((dx + 2, nb * _BLOCK), dtype=np.float32)
-    coef[-1, b:] = -1e30
-    s2 = sigma**2
-    coef[:dx, :b] = (centers_x / s2).T
-    coef[dx, :b] = -0.5 / s2
-    coef[dx + 1, :b] = log_alpha - log_alpha.max() - (centers_x**2).sum(1) / (2.0 * s2)
-    return coef
-
-
-def _draw_centres(xs: np.ndarray, coef: np.ndarray, n_real: int, u: np.ndarray):
-    """Inverse-CDF draw of one centre per row with float32 weights ``exp([x, |x|^2, 1] C)``.
-
-    Columns from ``n_real`` on are padding and get weight 0. Returns the picks and the
-    rows whose weights underflowed (to be redone in float64).
-    """
-    n = xs.shape[0]
-    width = coef.shape[1]
-    nb = width // _BLOCK
-    xa = np.empty((n, coef.shape[0]), dtype=np.float32)
-    xa[:, :-2] = xs
-    xa[:, -2] = (xs**2).sum(1)
-    xa[:, -1] = 1.0
-    chunk = max(1, min(n, _CHUNK_ELEMENTS // width))
-    buf = np.empty((chunk, width), dtype=np.float32)
-    ones = np.ones(_BLOCK, dtype=np.float32)
-    pick = np.empty(n, dtype=np.intp)
-    lost = []
-    for start in range(0, n, chunk):
-        stop = min(n, start + chunk)
-        m = stop - start
-        w = buf[:m]
-        np.matmul(xa[start:stop], coef, out=w)
-        # Clamp to the smallest normal float32 exponent: subnormal weights (x far from a
-        # centre) make exp and the block sums ~10x slower, and weigh < 1e-14 of a kept row.
-        np.maximum(w, _LOG_TINY32, out=w)
-        np.exp(w, out=w)
-        w[:, n_real:] = 0.0
-        blocks = w.reshape(m, nb, _BLOCK)
-        cdf = np.cumsum(blocks @ ones, axis=1, dtype=np.float64)
-        total = cdf[:, -1]
-        target = u[start:stop] * total
-        # the first block whose cumulative weight reaches the target (it has weight > 0)
-        blk = np.minimum((cdf < target[:, None]).sum(1), nb - 1)
-        rows = np.arange(m)
-        below = np.where(blk > 0, cdf[rows, blk - 1], 0.0)
-        inner = blocks[rows, blk]
-        k = _inverse_cdf(inner, target - below)
-        pick[start:stop] = blk * _BLOCK + k
-        bad = np.flatnonzero(~(total >= _UNDERFLOW))
-        if bad.size:
-            lost.append(start + bad)
-    lost = np.concatenate(lost) if lost else np.empty(0, dtype=np.intp)
-    return pick, lost
-
-
-_SAMPLERS = ("exact", "truncated")
-"""The values of ``LSCDE(sampler=...)``."""
-_TRUNCATED_CHUNK_ELEMENTS = 1 << 20
-"""Float32 log-weights per row chunk of the truncated draw (4 MiB): after the matrix
-product each is read twice (maximum, comparison), so a chunk need not stay in L2 cache,
-and the product is faster on more rows at once."""
-_LOG_UNDERFLOW = float(np.log(_UNDERFLOW))
-
-
-def _draw_truncated(xs, coef: np.ndarray, n_real: int, u: np.ndarray, tol: float):
-    """Inverse-CDF draw of one centre per row from the centres whose float32 weight
-    ``exp([x, |x|^2, 1] C)`` is at least ``tol / n_real`` times the row's largest.
-
-    Returns the picks, the bound on each row's dropped mass (see
-    :meth:`LSCDE.sample_components`) and the rows whose largest weight is under
-    ``_UNDERFLOW`` (to be redone in float64; their picks and bounds are placeholders).
-    Padding columns (``-1e30``) are never kept.
-    """
-    n = xs.shape[0]
-    width = coef.shape[1]
-    xa = np.empty((n, coef.shape[0]), dtype=np.float32)
-    xa[:, :-2] = xs
-    xa[:, -2] = (xs**2).sum(1)
-    xa[:, -1] = 1.0
-    log_cut = np.float32(np.log(tol / n_real))
-    chunk = max(1, min(n, _TRUNCATED_CHUNK_ELEMENTS // width))
-    buf = np.empty((chunk, width), dtype=np.float32)
-    pick = np.zeros(n, dtype=np.intp)
-    dropped = np.zeros(n)
-    lost = []
-    for start in range(0, n, chunk):
-        stop = min(n, start + chunk)
-        m = stop - start
-        z = buf[:m]
-        np.matmul(xa[start:stop], coef, out=z)
-        top = z.max(axis=1)
-        keep = np.flatnonzero(z >= (top + log_cut)[:, None])  # row by row, ascending
-        ends = np.searchsorted(keep, np.arange(1, m + 1) * width)
-        counts = np.diff(ends, prepend=0)
-        # each row's weights relative to its largest, so every row's sum is >= 1 and the
-        # float64 cumulative sum over the chunk resolves the smallest kept weight
-        w = z.ravel()[keep]
-        w -= np.repeat(top, counts)
-        np.exp(w, out=w)
-        cdf = np.cumsum(w, dtype=np.float64)
-        hi = cdf[ends - 1]
-        lo = np.concatenate(([0.0], hi[:-1]))
-        total = hi - lo
-        # the first kept centre whose cumulative weight exceeds the target: never one
-        # of the previous row, never a zero weight; rounding past the row's end falls
-        # back to its last kept centre
-        pos = np.minimum(np.searchsorted(cdf, lo + u[start:stop] * total, side="right"), ends - 1)
-        pick[start:stop] = keep[pos] - np.arange(m) * width
-        dropped[start:stop] = (n_real - counts) * (tol / n_real) / total
-        bad = np.flatnonzero(~(top >= _LOG_UNDERFLOW))
-        if bad.size:
-            lost.append(start + bad)
-    lost = np.concatenate(lost) if lost else np.empty(0, dtype=np.intp)
-    return pick, dropped, lost
-
-
-def _inverse_cdf(w: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """First index whose cumulative weight reaches ``target`` (``w >= 0``, rows).
-
-    ``target`` is a uniform draw scaled to the row sum (:func:`_draw_centres`) or a
-    fraction of it; rounding that puts it past the row's cumulative sum falls back to the
-    row's last positive weight, so a zero-weight index is never returned.
-    """
-    cdf = np.cumsum(w, axis=1, dtype=np.float64)
-    k = (cdf < target[:, None]).sum(1)
-    last = w.shape[1] - 1 - np.argmax(w[:, ::-1] > 0, axis=1)
-    return np.minimum(k, last)
-
-
-_CHOLESKY_MAX_LAMS = 12
-"""Up to this many ``lam`` values, solve by Cholesky factorisations instead of one ``eigh``.
-
-A B x B ``eigh`` costs about 12 Cholesky factorisations of the same size (scipy/OpenBLAS,
-measured by ``experiments/bench/bench_lscde.py``)."""
-_ILL_CONDITIONED = 1e12
-_CG_MAX_ITER = 20
-"""Preconditioned CG iterations tried for one ``lam`` before factorising it directly."""
-_CG_MIN_CENTRES = 1000
-"""Below this many centres every ``lam`` is factorised: an iteration of CG costs about
-``6 B^2`` flops against ``B^3 / 3`` for a factorisation, so ``_CG_MAX_ITER`` failed
-iterations waste a third of a factorisation at ``B = 1000`` and more below."""
-_BATCHED_CRITERION_MIN_CENTRES = 1000
-"""From this many centres cross-validation scores all ``lam`` of a fold at once, in linear
-space with a log-space fallback (:func:`heldout_lscde_nll`, :func:`heldout_lscde`: two
-``(n_fold, B) x (B, n_lam)`` products); below it, one ``lam`` at a time in log space, as
-the stored ch. 10 and 11 runs were computed (the two agree to about 1e-15 relative)."""
-_CG_TOL = 1e-15
-"""CG stops at a normwise backward error ``||r|| / (||A|| ||x|| + ||h||)`` below this (with
-``||U||_inf`` for ``||U||_2``), about that of a Cholesky solve: on kernel matrices with
-``B = 1500`` the solutions agree with the factorised ones to ~1e-13 relative."""
-
-
-def _alpha_path(u: np.ndarray, h: np.ndarray, lams, warn: bool = False) -> np.ndarray:
-    """``max(0, (U + lam I)^-1 h)`` for every ``lam``; shape ``(B, len(lams))``.
-
-    Few positive ``lam``: :func:`_shifted_solves` (one Cholesky factorisation, the other
-    ``lam`` by CG preconditioned with it, a factorisation of their own where CG is slow).
-    Otherwise (or if a factorisation fails) one eigendecomposition
-    ``U = Q diag(e) Q^T`` serves the whole path,
-    ``(U + lam I)^-1 h = Q diag(1 / (e + lam)) Q^T h``; ``lam = 0`` on a singular ``U``
-    gives the minimum-norm solution. ``warn``: a RuntimeWarning when ``U + lam I`` has a
-    condition number above 1e12 (the solution is then dominated by rounding).
-    """
-    lams = np.asarray(lams, dtype=float)
-    if len(lams) <= _CHOLESKY_MAX_LAMS and np.all(lams > 0):
-        try:
-            return np.maximum(0.0, _shifted_solves(u, h, lams, warn))
-        except np.linalg.LinAlgError:
-            pass  # U + lam I numerically indefinite: the eigen path below handles it
-    e, q = symmetric_eigh(u)
-    qh = q.T @ h
-    denom = e[:, None] + lams[None, :]
-    tiny = np.finfo(float).eps * max(float(np.abs(e).max()), 1e-300) * len(e)
-    if warn:
-        for lam in lams:
-            _warn_conditioning((e.max() + lam) / max(e.min() + lam, tiny), lam)
-    inv = np.where(np.abs(denom) > tiny, 1.0 / np.where(denom == 0, 1.0, denom), 0.0)
-    return np.maximum(0.0, q @ (inv * qh[:, None]))
-
-
-def _shifted_solves(u: np.ndarray, h: np.ndarray, lams: np.ndarray, warn: bool) -> np.ndarray:
-    """``(U + lam I)^-1 h`` for a few positive ``lam``, without a factorisation per ``lam``.
-
-    The middle ``lam`` of the grid is solved by Cholesky; every other ``lam`` then by
-    conjugate gradients preconditioned with that factor and started from its solution, all
-    in one block (:func:`_block_pcg`): the preconditioned matrix has eigenvalues
-    ``(e + lam) / (e + lam0)``, all near 1 where ``e >> lam, lam0`` and near
-    ``lam / lam0`` where ``e << lam, lam0``, so CG needs a few iterations unless many
-    eigenvalues of ``U`` lie between the two. A ``lam`` whose CG does not reach the
-    backward error of a Cholesky solve (``_CG_TOL``) in ``_CG_MAX_ITER`` iterations is
-    redone in a sweep outwards from the middle, on each side: the first such ``lam`` is
-    factorised and preconditions the next ones, and so on. At most two factors are held at
-    a time. Below ``_CG_MIN_CENTRES`` centres every ``lam`` is factorised.
-    ``LinAlgError`` if a factorisation fails.
-    """
-    b = len(h)
-    out = np.empty((b, len(lams)))
-
-    def factorise(j: int):
-        a = u.copy()
-        a.flat[:: b + 1] += lams[j]
-        c = cho_factor(a, lower=True, overwrite_a=True, check_finite=False)
-        if warn:
-            d = np.abs(np.diag(c[0]))
-            _warn_conditioning((d.max() / d.min()) ** 2, lams[j])
-        out[:, j] = cho_solve(c, h, check_finite=False)
-        return c
-
-    if b < _CG_MIN_CENTRES:
-        for j in range(len(lams)):
-            factorise(j)
-        return out
-    order = np.argsort(lams, kind="stable")
-    m = (len(lams) - 1) // 2
-    mid = int(order[m])
-    mid_factor = factorise(mid)
-    norm_u = float(np.abs(u).sum(axis=1).max())
-    norm_h = float(np.linalg.norm(h))
-    # every other lam in one block with the middle factor; what it leaves unsolved is
-    # swept outwards, side by side, each failure factorised and preconditioning the rest
-    others = [int(j) for j in order if j != mid]
-    if not others:
-        return out
-    xs, ok = _block_pcg(u, lams[others], h, mid_factor, out[:, mid], norm_u, norm_h)
-    for col, j in enumerate(others):
-        if ok[col]:
-            out[:, j] = xs[:, col]
-    unsolved = {j for col, j in enumerate(others) if not ok[col]}
-    for side in (order[m + 1 :], order[:m][::-1]):
-        factor, start, pending = None, out[:, mid], [int(j) for j in side if j in unsolved]
-        while pending:
-            if factor is None:
-                factor = factorise(pending[0])
-                start, pending = out[:, pending[0]], pending[1:]
-                continue
-            xs, ok = _block_pcg(u, lams[pending], h, factor, start, norm_u, norm_h)
-            for col, j in enumerate(pending):
-                if ok[col]:
-                    out[:, j] = xs[:, col]
-            failed = [j for col, j in enumerate(pending) if not ok[col]]
-            if not failed:
-                break
-            # the failed lam nearest the factorised one gets its own factor, which then
-            # preconditions the other failed ones
-            factor = factorise(failed[0])
-            start, pending = out[:, failed[0]], failed[1:]
-    return out
-
-
-def _block_pcg(u, lams, h, factor, x0, norm_u: float, norm_h: float):
-    """CG on ``(U + lam_k I) x_k = h`` for every ``lam_k`` at once, preconditioned by
-    ``factor`` and started at ``x0``.
-
-    Each column runs its own CG; the products with ``U`` and the triangular solves are
-    done for all columns together (one pass over each B x B matrix per iteration instead of
-    one per ``lam``). Returns ``(X (B, k), converged (k,))``: a column that has not reached
-    ``_CG_TOL`` in ``_CG_MAX_ITER`` iterations, or whose CG broke down, is not converged.
-    """
-    lams = np.asarray(lams, dtype=float)
-    x = np.repeat(x0[:, None], len(lams), axis=1)
-    r = h[:, None] - (u @ x + lams * x)
-    z = cho_solve(factor, r, check_finite=False)
-    p = z.copy()
-    rz = np.einsum("ij,ij->j", r, z)
-    converged = np.zeros(len(lams), dtype=bool)
-    failed = np.zeros(len(lams), dtype=bool)
-    for iteration in range(_CG_MAX_ITER + 1):
-        # ||U||_inf bounds ||U||_2 (U is symmetric)
-        bound = _CG_TOL * ((norm_u + lams) * np.linalg.norm(x, axis=0) + norm_h)
-        converged |= ~failed & (np.linalg.norm(r, axis=0) <= bound)
-        failed |= ~converged & ~(rz > 0)
-        active = ~(converged | failed)
-        if not active.any() or iteration == _CG_MAX_ITER:
-            break
-        ap = u @ p + lams * p
-        curv = np.einsum("ij,ij->j", p, ap)
-        failed |= active & ~(curv > 0)
-        active &= ~failed
-        step = np.where(active, rz / np.where(active, curv, 1.0), 0.0)
-        x += step * p
-        r -= step * ap
-        z = cho_solve(factor, r, check_finite=False)
-        rz_new = np.einsum("ij,ij->j", r, z)
-        beta = np.where(active, rz_new / np.where(active, rz, 1.0), 0.0)
-        p *= beta
-        p += z
-        rz = np.where(active, rz_new, rz)
-    return x, converged
-
-
-_EIGH_DRIVERS = ("evd", "evr", "ev")
-"""LAPACK symmetric eigensolvers tried in turn by :func:`symmetric_eigh`."""
-
-
-def symmetric_eigh(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``eigh`` of a finite symmetric matrix that does not give up on badly scaled ones.
-
-    First LAPACK's divide and conquer (``driver="evd"``, the fastest; numpy's ``eigh`` is
-    the same family). Kernel Gram products with narrow widths have many exact zeros and
-    subnormal entries, on which its iteration can stop with "Eigenvalues did not
-    converge" (seen in about 1 of 9 SMI fits on integer-valued regression data); then
-    the relatively robust representations driver (``"evr"``) and the QR iteration
-    (``"ev"``) are tried, first on ``u`` and then on ``u`` with its subnormal entries set
-    to 0 (a change below ``2.3e-308`` per entry, far under the rounding of any entry that
-    matters). Only when all of those fail is ``LinAlgError`` raised, naming what was tried.
-
-    Returns
-    -------
-    (eigenvalues ascending, eigenvectors as columns)
-    """
-    errors = []
-    flushed = None
-    for matrix in ("as given", "subnormals flushed"):
-        if matrix == "subnormals flushed":
-            flushed = np.where(np.abs(u) < np.finfo(float).tiny, 0.0, u)
-            if np.array_equal(flushed, u):
-                break
-        a = u if flushed is None else flushed
-        for driver in _EIGH_DRIVERS:
-            try:
-                return eigh(a, driver=driver, check_finite=False)
-            except (np.linalg.LinAlgError, ValueError) as err:
-                errors.append(f"{driver} ({matrix}): {err}")
-    raise np.linalg.LinAlgError(
-        f"symmetric eigendecomposition of a {u.shape} matrix failed: " + "; ".join(errors)
-    )
-
-
-def _warn_conditioning(cond: float, lam: float) -> None:
-    if not cond < _ILL_CONDITIONED:
-        warnings.warn(
-            f"LSCDE: U-hat + lam I is ill-conditioned (condition number ~{cond:.1e} at "
-            f"lam={lam:g}); consider a larger lam",
-            RuntimeWarning,
-            stacklevel=3,
-        )
-
-
-def _median_grid(z: np.ndarray) -> np.ndarray:
-    """The median pairwise distance of the rows of ``z`` times ``logspace(-1.5, 0, 9)``."""
-    d2 = sq_dist(z, z)
-    med = np.sqrt(np.median(d2[np.triu_indices(len(z), 1)])) if len(z) > 1 else 1.0
-    return (med if med > 0 else 1.0) * np.logspace(-1.5, 0.0, 9)
-
-
-def _positive_grid(values, name: str) -> np.ndarray:
-    grid = np.atleast_1d(np.asarray(values, dtype=float))
-    if grid.ndim != 1 or grid.size == 0 or not np.all(np.isfinite(grid) & (grid > 0)):
-        raise ValueError(f"{name} must be finite and > 0, got {values}")
-    return grid
-
-
-# -------------------------------------------------- helpers shared by the estimators
-def check_xy(X, Y) -> tuple[np.ndarray, np.ndarray]:
-    """Validate a training pair: 2-D float arrays, same rows, finite, at least 2 rows."""
-    X = _as_2d(X, "X")
-    Y = _as_2d(Y, "Y")
-    if X.shape[0] != Y.shape[0]:
-        raise ValueError(f"X has {X.shape[0]} rows but Y has {Y.shape[0]}; expected equal")
-    if X.shape[0] < 2:
-        raise ValueError(f"need at least 2 samples, got {X.shape[0]}")
-    return X, Y
-
-
-def check_x(X, d: int, name: str = "X") -> np.ndarray:
-    """Validate a query array against the fitted dimension ``d``."""
-    X = _as_2d(X, name)
-    if X.shape[1] != d:
-        raise ValueError(f"{name} has shape {X.shape}, expected (n, {d}) as in fit")
-    return X
-
-
-def _as_2d(A, name: str) -> np.ndarray:
-    A = np.asarray(A, dtype=float)
-    if A.ndim == 1:
-        raise ValueError(
-            f"{name} has shape {A.shape}, expected a 2-D array (n, d); "
-            "reshape(-1, 1) for one feature"
-        )
-    if A.ndim != 2 or A.shape[1] == 0:
-        raise ValueError(f"{name} has shape {A.shape}, expected a 2-D array (n, d)")
-    if not np.all(np.isfinite(A)):
-        raise ValueError(f"{name} contains NaN or infinite values")
-    return A
-
-
-def standardiser(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-column mean and standard deviation (1 for constant columns)."""
-    mean = A.mean(axis=0)
-    scale = A.std(axis=0)
-    return mean, np.where(scale > 0, scale, 1.0)
-
-
-def make_folds(n: int, n_folds: int, rng: np.random.Generator) -> list[np.ndarray]:
-    """Random split of ``range(n)`` into ``n_folds`` near-equal held-out folds."""
-    if int(n_folds) < 2:
-        raise ValueError(f"n_folds must be >= 2, got {n_folds}")
-    if n < n_folds:
-        raise ValueError(f"cannot cross-validate {n} samples with n_folds={n_folds}")
-    return [np.sort(f) for f in np.array_split(rng.permutation(n), int(n_folds))]
-
-
-def sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Squared Euclidean distances ``||a_i - b_j||^2`` (clipped at 0).
-
-    ``max(0, (||a||^2 + ||b||^2) - (2 A) B^T)`` with two ``(n, m)`` arrays, the rest in
-    place (at the 9-joint size, 5,000 x 5,000, each temporary is 200 MB of memory traffic
-    and fresh pages); the same operations as the one-line form, so the same numbers.
-    """
-    g = (2.0 * A) @ B.T
-    out = np.add((A**2).sum(1)[:, None], (B**2).sum(1)[None, :])
-    np.subtract(out, g, out=out)
-    del g
-    return np.maximum(out, 0.0, out=out)
-
-
-def log_gauss_kernel(A: np.ndarray, B: np.ndarray, sigma: float) -> np.ndarray:
-    """``-sq_dist(A, B) / (2 sigma^2)``, the same numbers, computed in place."""
-    out = sq_dist(A, B)
-    np.negative(out, out=out)
-    np.divide(out, 2.0 * sigma**2, out=out)
-    return out
-
-
-def log_mixture_weights(log_k: np.ndarray, log_a: np.ndarray) -> np.ndarray:
-    """Row-normalised ``log(a_l k_il) - log sum_l' a_l' k_il'``."""
-    z = log_k + log_a[None, :]
-    return z - logsumexp(z, axis=1, keepdims=True)
-
-
-def log_mixture_density(log_w, centres, Y, width: float) -> np.ndarray:
-    """``log sum_l w_il N(y_i; c_l, width^2 I)``."""
-    dy = centres.shape[1]
-    log_n = -sq_dist(Y, centres) / (2.0 * width**2) - dy * (0.5 * _LOG_2PI + np.log(width))
-    return logsumexp(log_w + log_n, axis=1)
-
-
-def mixture_criterion(log_w, centres, Y, width: float) -> float:
-    """Table 11.1's error for Gaussian mixtures with weights ``exp(log_w)``.
-
-    ``∫ (sum_l w_l N(y; c_l, s^2 I))^2 dy = w^T G w``, ``G_ll' = N(c_l; c_l', 2 s^2 I)``.
-    """
-    dy = centres.shape[1]
-    w = np.exp(log_w)
-    g = np.exp(-sq_dist(centres, centres) / (4.0 * width**2)) * (4.0 * np.pi * width**2) ** (
-        -dy / 2
-    )
-    sq_int = np.einsum("il,il->i", w @ g, w)
-    dens = np.exp(log_mixture_density(log_w, centres, Y, width))
-    return float(0.5 * sq_int.mean() - dens.mean())
-
-
-def heldout_lscde(log_kx, ly, alphas, Yc, Y, sigma: float) -> np.ndarray:
-    """The LSCDE criterion of every column of ``alphas`` (B, L) on held-out pairs; (L,).
-
-    For ``p-hat(y|z) = sum_b a_b K_b(z) L_b(y) / ((sqrt(2 pi) s)^dy sum_b a_b K_b(z))`` the
-    integral ``∫ p-hat^2 dy`` is ``(K a)^T E (K a) / norm^2`` with the ``E`` of U-hat, so all
-    ``lam`` are scored with a few matrix products. Both ratios are invariant to rescaling a
-    row of ``K``, so each row is divided by its largest entry first (no underflow for far
-    queries); a pair whose active centres still underflow is scored in log space.
-    """
-    dy = Y.shape[1]
-    kx = np.exp(log_kx - log_kx.max(axis=1, keepdims=True))
-    E = (np.sqrt(np.pi) * sigma) ** dy * np.exp(-sq_dist(Yc, Yc) / (4.0 * sigma**2))
-    den = (np.sqrt(2.0 * np.pi) * sigma) ** dy * (kx @ alphas)
-    num = (kx * ly) @ alphas
-    out = np.empty(alphas.shape[1])
-    for j in range(alphas.shape[1]):
-        act = alphas[:, j] > 0
-        if not np.any(act):
-            out[j] = np.inf
-        elif np.all(den[:, j] > 1e-250):
-            w = kx * (alphas[:, j] / den[:, j, None])  # normalised before squaring
-            out[j] = np.mean(0.5 * np.sum((w @ E) * w, axis=1) - num[:, j] / den[:, j])
-        else:
-            log_w = log_mixture_weights(log_kx[:, act], np.log(alphas[act, j]))
-            out[j] = mixture_criterion(log_w, Yc[act], Y, sigma)
-    return out
-
-
-def heldout_lscde_nll(log_kx, ly, alphas, Yc, Y, sigma: float, per_point: bool = False):
-    """Held-out ``-mean log p-hat(y_i|z_i)`` of every column of ``alphas`` (B, L); (L,).
-
-    Fast path in linear space with each row of ``K`` divided by its largest entry (the
-    ratio ``p-hat`` is invariant to it); a column with an underflowing numerator or
-    denominator is redone in log space (``logsumexp`` over the centres). ``per_point``:
-    every pair's ``-log p-hat``, ``(n, L)``, instead of the mean.
-    """
-    dy = Y.shape[1]
-    const = dy * np.log(np.sqrt(2.0 * np.pi) * sigma)
-    kx = np.exp(log_kx - log_kx.max(axis=1, keepdims=True))
-    num, den = (kx * ly) @ alphas, kx @ alphas
-    out = np.empty((Y.shape[0], alphas.shape[1]))
-    for j in range(alphas.shape[1]):
-        act = alphas[:, j] > 0
-        if not np.any(act):
-            out[:, j] = np.inf
-        elif np.all(num[:, j] > 1e-290) and np.all(den[:, j] > 1e-290):
-            out[:, j] = -(np.log(num[:, j]) - np.log(den[:, j])) + const
-        else:
-            log_a = np.log(alphas[act, j])
-            log_ly = -sq_dist(Y, Yc[act]) / (2.0 * sigma**2)
-            log_num = logsumexp(log_kx[:, act] + log_ly + log_a, axis=1)
-            log_den = logsumexp(log_kx[:, act] + log_a, axis=1)
-            out[:, j] = -(log_num - log_den) + const
-    return out if per_point else out.mean(axis=0)
-
-
-def sample_categorical(log_w: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """One index per row with probabilities ``exp(log_w)`` (rows normalised)."""
-    cdf = np.cumsum(np.exp(log_w), axis=1)
-    u = rng.random(log_w.shape[0]) * cdf[:, -1]
-    return np.minimum((cdf < u[:, None]).sum(axis=1), log_w.shape[1] - 1)
-
-
-def _set_standardisation(est, fitted: dict, dx: int, dy: int) -> None:
-    """Restore ``x_mean_, x_scale_, y_mean_, y_scale_`` from a saved state (checked)."""
-    for name, d in (("x_mean_", dx), ("x_scale_", dx), ("y_mean_", dy), ("y_scale_", dy)):
-        value = state_array(fitted, name, (d,))
-        if name.endswith("scale_") and np.any(value <= 0):
-            raise ValueError(f"{name} must be positive")
-        setattr(est, name, value)
-
-
-def _check_fitted(est, attr: str) -> None:
-    if not hasattr(est, attr):
-        raise RuntimeError(f"{type(est).__name__} is not fitted; call fit(X, Y) first")

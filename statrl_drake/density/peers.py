@@ -34,20 +34,16 @@ import numpy as np
 from scipy.special import logsumexp
 
 from statrl_drake.density.base import DensityMixin
-from statrl_drake.density.lscde import (
-    _check_fitted,
-    check_x,
-    check_xy,
-    log_mixture_weights,
-    sample_categorical,
-    standardiser,
-)
+from statrl_drake.density.kernels import log_mixture_weights, sample_categorical
+from statrl_drake.density.registry import register
+from statrl_drake.density.validation import check_fitted, check_x, check_xy, standardiser
 
 __all__ = ["StatsmodelsConditionalKDE"]
 
 _LOG_2PI = np.log(2.0 * np.pi)
 
 
+@register("statsmodels_kde")
 class StatsmodelsConditionalKDE(DensityMixin):
     """statsmodels' conditional KDE with per-coordinate bandwidths (outside reference).
 
@@ -113,7 +109,7 @@ class StatsmodelsConditionalKDE(DensityMixin):
         return self
 
     def _log_weights(self, X) -> np.ndarray:
-        _check_fitted(self, "x_train_")
+        check_fitted(self, "x_train_")
         X = check_x(X, self.x_train_.shape[1])
         xs = (X - self.x_mean_) / self.x_scale_
         d2 = scaled_sq_dist(xs, self.x_train_, self.bw_x_, relative=True)

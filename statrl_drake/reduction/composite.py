@@ -16,7 +16,7 @@ import copy
 import numpy as np
 
 from statrl_drake.density.base import DensityMixin, ParamsMixin
-from statrl_drake.density.lscde import _as_2d, check_x, check_xy
+from statrl_drake.density.validation import as_2d, check_x, check_xy
 from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 
 __all__ = ["FixedProjection", "ReducedDensity"]
@@ -44,7 +44,7 @@ class FixedProjection(ParamsMixin, Saveable):
         self.components = components
 
     def fit(self, X, Y=None) -> FixedProjection:
-        X = _as_2d(X, "X")
+        X = as_2d(X, "X")
         d_x = X.shape[1]
         if self.components is None:
             W = np.eye(d_x)
@@ -99,7 +99,7 @@ class ReducedDensity(DensityMixin, Saveable):
         How ``d_z`` is chosen when the reducer chose among several (``n_components=None``):
         ``"reducer"`` keeps the reducer's choice; ``"estimator"`` fits the estimator on the
         ``z`` of every candidate in ``reducer.components_path_`` and keeps the one with the
-        lowest cross-validation score ``min(estimator.cv_scores_)`` (the estimator must
+        lowest cross-validation loss ``min(estimator.cv_losses_)`` (the estimator must
         cross-validate; Table 11.2 chooses ``d_z`` per estimator this way). An estimator
         with ``cv_loss="auto"`` (eps-KDE) that settles on different criteria for different
         ``z`` is refitted with the log-loss on every ``z``, so the scores compared are of
@@ -111,7 +111,7 @@ class ReducedDensity(DensityMixin, Saveable):
     estimator_ : fitted estimator on ``z = reducer_.transform(x)``
     n_components_ : int
     selection_scores_ : dict or None
-        ``d_z -> min(cv_scores_)`` of the estimator, when ``select="estimator"``.
+        ``d_z -> min(cv_losses_)`` of the estimator, when ``select="estimator"``.
     """
 
     def __init__(self, reducer, estimator, select: str = "reducer", prefit: bool = False) -> None:
@@ -150,11 +150,11 @@ class ReducedDensity(DensityMixin, Saveable):
         for d, W in path.items():
             self.reducer_.components_ = W
             est = copy.deepcopy(self.estimator).fit(self.reducer_.transform(X), Y)
-            cv = getattr(est, "cv_scores_", None)
+            cv = _cv_losses(est)
             if cv is None:
                 self.reducer_.components_ = chosen
                 raise ValueError(
-                    "select='estimator' needs an estimator that cross-validates (cv_scores_)"
+                    "select='estimator' needs an estimator that cross-validates (cv_losses_)"
                 )
             fits[d], scores[d] = est, float(np.min(cv))
         losses = {getattr(est, "cv_loss_", None) for est in fits.values()}
@@ -167,7 +167,7 @@ class ReducedDensity(DensityMixin, Saveable):
                     kl = copy.deepcopy(self.estimator)
                     kl.cv_loss = "kl"
                     fits[d] = kl.fit(self.reducer_.transform(X), Y)
-                    scores[d] = float(np.min(fits[d].cv_scores_))
+                    scores[d] = float(np.min(_cv_losses(fits[d])))
         best = min(scores, key=scores.get)
         self.reducer_.components_ = path[best]
         if hasattr(self.reducer_, "n_components_"):
@@ -229,3 +229,11 @@ class ReducedDensity(DensityMixin, Saveable):
     def sample(self, X, rng=None) -> np.ndarray:
         """Draw ``y ~ p-hat(y | W x_i)`` for each row of ``X``, shape ``(n, d_y)``."""
         return self.estimator_.sample(self._z(X), rng)
+
+
+def _cv_losses(est):
+    """The held-out losses of a cross-validated fit (``cv_losses_``; ``cv_scores_`` for an
+    estimator of another package that keeps the older name), ``None`` if it has neither."""
+    if getattr(est, "cv_losses_", None) is not None:
+        return est.cv_losses_
+    return vars(est).get("cv_scores_", None)

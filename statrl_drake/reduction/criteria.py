@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
-from statrl_drake.density.lscde import sq_dist
+from statrl_drake.density.kernels import sq_dist
 from statrl_drake.value.solvers import guarded_solve
 
 __all__ = ["KINDS", "SubspaceCriterion"]

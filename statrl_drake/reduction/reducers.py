@@ -48,7 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from statrl_drake.density.base import ParamsMixin
-from statrl_drake.density.lscde import _as_2d, check_x, check_xy, make_folds, standardiser
+from statrl_drake.density.validation import as_2d, check_x, check_xy, make_folds, standardiser
 from statrl_drake.io import Saveable, fitted_attributes, init_params, state_array, state_number
 from statrl_drake.reduction.criteria import SubspaceCriterion
 from statrl_drake.reduction.grassmann import geodesic_line_search, random_projection
@@ -303,7 +303,7 @@ class _SufficientReducer(ParamsMixin, Saveable):
         """``z = W (x - x_mean_) / x_scale_`` for each row, shape ``(n, n_components_)``."""
         if not hasattr(self, "components_"):
             raise RuntimeError(f"{type(self).__name__} is not fitted; call fit(X, Y) first")
-        X = check_x(_as_2d(X, "X"), self.components_.shape[1])
+        X = check_x(as_2d(X, "X"), self.components_.shape[1])
         return ((X - self.x_mean_) / self.x_scale_) @ self.components_.T
 
     def fit_transform(self, X, Y) -> np.ndarray:

@@ -14,21 +14,17 @@ centres shared by all folds (as :class:`statrl_drake.density.LSCDE` does):
   of the density-ratio fit (Suzuki & Sugiyama 2013), an estimate of
   ``-SMI(z, y) - 1/2`` plus the fit's squared error.
 
-The ``lam`` path of one ``sigma`` and fold comes from one eigendecomposition. The few lines
-of :func:`ridge_path` repeat ``statrl_drake.density.lscde._alpha_path`` (a private helper
-of a module this package does not own) without its clipping.
+The ``lam`` path of one ``sigma`` and fold comes from one eigendecomposition
+(:func:`ridge_path`: the eigen path of :func:`statrl_drake.density.solvers.alpha_path`
+without its clipping).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from statrl_drake.density.lscde import (
-    heldout_lscde,
-    heldout_lscde_nll,
-    sq_dist,
-    symmetric_eigh,
-)
+from statrl_drake.density.kernels import sq_dist
+from statrl_drake.density.solvers import heldout_lscde, heldout_lscde_nll, symmetric_eigh
 
 __all__ = ["heldout_lscde", "heldout_lscde_nll", "lscde_cv", "lsmi_cv", "ridge_path", "sigma_grid"]
 
@@ -36,7 +32,7 @@ __all__ = ["heldout_lscde", "heldout_lscde_nll", "lscde_cv", "lsmi_cv", "ridge_p
 def ridge_path(u: np.ndarray, h: np.ndarray, lams) -> np.ndarray:
     """``(u + lam I)^-1 h`` for every ``lam`` from one ``eigh``; shape ``(B, len(lams))``.
 
-    The eigendecomposition is :func:`statrl_drake.density.lscde.symmetric_eigh`, which
+    The eigendecomposition is :func:`statrl_drake.density.solvers.symmetric_eigh`, which
     falls back to other LAPACK drivers where divide and conquer does not converge (SMI's
     ``H-hat``, a product of two kernel Grams, is often full of zeros and subnormals).
     Directions with ``e + lam`` at round-off level (``lam = 0`` on a singular ``u``) are

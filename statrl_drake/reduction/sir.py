@@ -22,7 +22,8 @@ import numpy as np
 from scipy.cluster.vq import kmeans2
 
 from statrl_drake.density.base import ParamsMixin
-from statrl_drake.density.lscde import _as_2d, check_x, check_xy, standardiser, symmetric_eigh
+from statrl_drake.density.solvers import symmetric_eigh
+from statrl_drake.density.validation import as_2d, check_x, check_xy, standardiser
 from statrl_drake.reduction.reducers import component_candidates
 
 __all__ = ["SIRReducer"]
@@ -124,7 +125,7 @@ class SIRReducer(ParamsMixin):
         """``z = W (x - x_mean_) / x_scale_`` for each row, shape ``(n, n_components_)``."""
         if not hasattr(self, "components_"):
             raise RuntimeError("SIRReducer is not fitted; call fit(X, Y) first")
-        X = check_x(_as_2d(X, "X"), self.components_.shape[1])
+        X = check_x(as_2d(X, "X"), self.components_.shape[1])
         return ((X - self.x_mean_) / self.x_scale_) @ self.components_.T
 
     def fit_transform(self, X, Y) -> np.ndarray:
