@@ -42,6 +42,8 @@ from statrl_drake.search.common import (
     SearchResult,
     SearchStep,
     ascent_step,
+    check_gamma,
+    check_step_args,
     reset_nonpositive,
 )
 from statrl_drake.search.pgpe import pgpe_gradient
@@ -281,13 +283,8 @@ def m_pgpe(
     n_grad = check_count("n_artificial", n_artificial)
     n_base = check_count("n_baseline", n_baseline)
     horizon = check_count("horizon", horizon)
-    if not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
-    if not (np.isfinite(learning_rate) and learning_rate > 0):
-        raise ValueError(f"learning_rate must be a positive number, got {learning_rate}")
-    ascent_step(np.zeros(1), np.zeros(1), 1.0, step)  # validates ``step``
-    if isinstance(test_episodes, bool) or int(test_episodes) != test_episodes or test_episodes < 0:
-        raise ValueError(f"test_episodes must be a non-negative integer, got {test_episodes!r}")
+    check_gamma(gamma)
+    check_step_args(learning_rate=learning_rate, step=step, test_episodes=test_episodes)
 
     every = check_count("test_every", test_every)
     if real_episodes is not None and real_episodes.n_episodes != budget:

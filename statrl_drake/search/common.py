@@ -26,6 +26,7 @@ import numpy as np
 from statrl_drake import importance as _iw
 from statrl_drake.data import Episodes
 from statrl_drake.io import Saveable, state_array
+from statrl_drake.rollout import check_count
 
 __all__ = [
     "DEVIATION_RESET",
@@ -313,10 +314,36 @@ def check_baseline(baseline) -> None:
         )
 
 
-def positive_int(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
+positive_int = check_count
+
+
+def check_gamma(gamma: float) -> float:
+    """The discount ``gamma``, checked to lie in ``[0, 1]``."""
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+    return float(gamma)
+
+
+def check_loop_args(*, rng, n_iterations, n_episodes, horizon, gamma) -> tuple[int, int, int]:
+    """Validate the generator, the counts and the discount of a search loop; return ``(K, N,
+    T)`` as ints."""
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
+    k_max = positive_int("n_iterations", n_iterations)
+    n = positive_int("n_episodes", n_episodes)
+    horizon = positive_int("horizon", horizon)
+    check_gamma(gamma)
+    return k_max, n, horizon
+
+
+def check_step_args(*, learning_rate: float, step: str, test_episodes) -> None:
+    """Validate the step length and rule and the number of test episodes of a gradient
+    driver."""
+    if not (np.isfinite(learning_rate) and learning_rate > 0):
+        raise ValueError(f"learning_rate must be a positive number, got {learning_rate}")
+    ascent_step(np.zeros(1), np.zeros(1), 1.0, step)  # validates ``step``
+    if isinstance(test_episodes, bool) or int(test_episodes) != test_episodes or test_episodes < 0:
+        raise ValueError(f"test_episodes must be a non-negative integer, got {test_episodes!r}")
 
 
 def check_driver_args(
@@ -333,25 +360,17 @@ def check_driver_args(
     importance: bool,
     test_episodes,
 ) -> tuple[int, int, int]:
-    """Validate the arguments every search driver shares; return ``(K, N, T)`` as ints."""
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
-    k_max = positive_int("n_iterations", n_iterations)
-    n = positive_int("n_episodes", n_episodes)
-    horizon = positive_int("horizon", horizon)
-    if not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
-    if not (np.isfinite(learning_rate) and learning_rate > 0):
-        raise ValueError(f"learning_rate must be a positive number, got {learning_rate}")
+    """Validate the arguments every gradient driver shares; return ``(K, N, T)`` as ints."""
+    k_max, n, horizon = check_loop_args(
+        rng=rng, n_iterations=n_iterations, n_episodes=n_episodes, horizon=horizon, gamma=gamma
+    )
+    check_step_args(learning_rate=learning_rate, step=step, test_episodes=test_episodes)
     check_baseline(baseline)
-    ascent_step(np.zeros(1), np.zeros(1), 1.0, step)  # validates ``step``
     if truncate is not None:
         if not importance:
             raise ValueError("truncate needs importance=True (it caps the weights)")
         if not (np.isfinite(truncate) and truncate > 0):
             raise ValueError(f"truncate must be a positive number, got {truncate}")
-    if isinstance(test_episodes, bool) or int(test_episodes) != test_episodes or test_episodes < 0:
-        raise ValueError(f"test_episodes must be a non-negative integer, got {test_episodes!r}")
     return k_max, n, horizon
 
 

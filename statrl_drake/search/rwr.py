@@ -56,8 +56,8 @@ from statrl_drake.search.common import (
     SearchCallback,
     SearchResult,
     SearchStep,
+    check_loop_args,
     check_reuse,
-    positive_int,
 )
 from statrl_drake.value.model_selection import episode_folds
 from statrl_drake.value.solvers import IllConditionedWarning, guarded_solve
@@ -434,13 +434,9 @@ def rwr(
         (the smallest over subsystems); ``baselines`` and ``resets`` are 0 (RWR has
         neither). The chosen ``nu`` of every iteration reaches ``callback``.
     """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
-    k_max = positive_int("n_iterations", n_iterations)
-    n = positive_int("n_episodes", n_episodes)
-    horizon = positive_int("horizon", horizon)
-    if not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+    k_max, n, horizon = check_loop_args(
+        rng=rng, n_iterations=n_iterations, n_episodes=n_episodes, horizon=horizon, gamma=gamma
+    )
     nu = _check_nu(nu)
     if scheme not in RWR_SCHEMES:
         raise ValueError(f"scheme must be one of {RWR_SCHEMES}, got {scheme!r}")
