@@ -62,6 +62,7 @@ from statrl_drake.value.sample_reuse import (
     NU_GRID,
     ReuseStore,
     SRPIResult,
+    exact_psi,
     flat_log_weights,
     srpi,
 )
@@ -141,20 +142,8 @@ def exact_u(mdp, features: StateActionCopy, policy, horizon: int) -> np.ndarray:
     """The matrix ``U`` of eq. (5.1) on a finite MDP, with the exact ``psi`` (as in
     :func:`~statrl_drake.value.sample_reuse.generalization_error`): the occupancy of
     ``pi``'s steps ``1..T`` from the initial distribution weighting ``psi psi^T``."""
-    horizon = int(horizon)
-    if horizon < 1:
-        raise ValueError(f"horizon must be >= 1, got {horizon}")
-    table = mdp.policy_table(policy)
-    phi = features.all_actions(np.asarray(mdp.state_labels, dtype=float)[:, None])
-    p = np.asarray(mdp.transitions)
-    psi = phi - mdp.gamma * np.einsum("sak,kb->sab", p, np.einsum("sa,sab->sb", table, phi))
-    p_pi = np.einsum("sa,sak->sk", table, p)
-    d = np.asarray(mdp.initial, dtype=float)
-    occupancy = np.zeros_like(table)
-    for _ in range(horizon):
-        occupancy += d[:, None] * table
-        d = d @ p_pi
-    return np.einsum("sa,sab,sac->bc", occupancy / horizon, psi, psi)
+    psi, occupancy = exact_psi(mdp, features, policy, horizon)
+    return np.einsum("sa,sab,sac->bc", occupancy / int(horizon), psi, psi)
 
 
 def weighted_fit(

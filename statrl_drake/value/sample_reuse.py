@@ -515,6 +515,15 @@ def generalization_error(mdp, features: StateActionCopy, policy, theta, horizon:
     ``policy_table(policy)`` (a :class:`~statrl_drake.envs.TabularMDP`); ``policy`` may be a
     policy or an ``(S, A)`` table.
     """
+    psi, occupancy = exact_psi(mdp, features, policy, horizon)
+    resid = psi @ np.asarray(theta, dtype=float) - mdp.expected_reward()
+    return float(np.sum(occupancy * resid**2) / int(horizon))
+
+
+def exact_psi(mdp, features: StateActionCopy, policy, horizon: int) -> tuple:
+    """The exact ``psi (S, A, B)`` of :func:`generalization_error` on a finite MDP and the
+    summed occupancy ``(S, A)`` of ``pi``'s steps ``1..T`` from the initial distribution
+    (divide by ``T`` for the average state-action distribution)."""
     horizon = int(horizon)
     if horizon < 1:
         raise ValueError(f"horizon must be >= 1, got {horizon}")
@@ -523,14 +532,13 @@ def generalization_error(mdp, features: StateActionCopy, policy, theta, horizon:
     p = np.asarray(mdp.transitions)
     expected_next = np.einsum("sa,sab->sb", table, phi)
     psi = phi - mdp.gamma * np.einsum("sak,kb->sab", p, expected_next)
-    resid = psi @ np.asarray(theta, dtype=float) - mdp.expected_reward()
     p_pi = np.einsum("sa,sak->sk", table, p)
     d = np.asarray(mdp.initial, dtype=float)
     occupancy = np.zeros_like(table)
     for _ in range(horizon):
         occupancy += d[:, None] * table
         d = d @ p_pi
-    return float(np.sum(occupancy * resid**2) / horizon)
+    return psi, occupancy
 
 
 # ---------------------------------------------------------------- SRPI
