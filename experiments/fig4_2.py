@@ -18,6 +18,33 @@ nu is about 0.7 and nu = 1 does poorly; for N = 10 the best is about 0.4 and nu 
 than nu = 0; the IWCV estimate follows G's trend. The summary tests these on the runs:
 paired one-sided t-tests of G at the named nu, and the Spearman correlation between the mean
 IWCV and mean G curves over nu.
+
+Measured (the book's 50 runs, ``statrl run fig4_2``): at N = 50 G at nu = 1 is below G at
+nu = 0 by 0.008 +- 0.006 (p = 0.076, not significant), and several claims at N = 10 and 30
+are not significant either. Why, measured on 500 further runs (seeds 10000-10499, the
+protocol unchanged, 84 CPU s for N = 50, 100, 200 and 48 s for N = 10, 30):
+
+- at N = 50 it is power. Over 500 runs G(nu=0) - G(nu=1) = +0.0111 +- 0.0037 (p = 0.0014,
+  supported); nu = 1 is the better of the two in 70 % of the runs (median difference
+  +0.008), but the per-run differences are heavy-tailed (sd 0.082; one run -1.53, where a
+  few per-decision weight products dominate the nu = 1 fit), so the effect is 0.13 sd and
+  80 % power at 5 % needs about 340 runs. The first 50 of these 500 runs give -0.019 +-
+  0.031. A signed-rank test on the book's 50 stored runs already gives p = 0.011.
+- the shape differs from the book's at N = 50, and that is not power: the mean G curve is
+  U-shaped, lowest at nu = 0.6 (0.0733, against 0.0800 at nu = 1; G(0.7) - G(1) = -0.0062
+  +- 0.0018), where the book's keeps falling to nu = 1. The minimum moves towards 1 only
+  slowly: nu = 0.8 at N = 100 (0.0662 against 0.0684 at nu = 1) and at N = 200 (0.0630
+  against 0.0653). So this chain at N = 50 behaves like the book's N = 30. The likely
+  cause is how far apart the two random policies are, which the book leaves open. With
+  ours, the second moment of the per-step weight under the sampling policy has a median of
+  2.9 (10-90 %: 1.7-8.7), so a ten-step product has a median of about 4e4. The half of the
+  runs with the milder weights (per-step second moment at most 2.1) has its minimum at
+  nu = 0.7, the other half at 0.6.
+- at N = 10 and 30, 500 runs make the book's readings significant, except one: N = 10, nu =
+  0 below nu = 1 (-0.039 +- 0.009, p = 8e-6); N = 30, nu = 0.7 below nu = 1 (-0.0079 +-
+  0.0012) and below nu = 0 (-0.013 +- 0.002, p = 2e-12). The exception is N = 10, nu = 0.4
+  below nu = 0 (-0.0026 +- 0.0021, p = 0.11), where the curve is lowest at nu = 0.2 and
+  nearly flat over 0-0.4 (0.1221, 0.1170, 0.1195 at 0, 0.2, 0.4).
 """
 
 from __future__ import annotations
