@@ -11,7 +11,7 @@ from __future__ import annotations
 import html
 import inspect
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
@@ -458,22 +458,18 @@ class Page:
             out.append(f'<img class="fig" src="{html.escape(fig)}" alt="{html.escape(fig)}">')
         if e.summary is None:
             return out
-        claims = entry_claims(e)
-        if claims:
+        claim_rows = _claim_rows(entry_claims(e), _claim_row_html, "sub")
+        if claim_rows:
             out.append("<h3>claims" + (" (interim)" if e.interim else "") + "</h3>")
             out.append("<table><tr><th>claim</th><th>verdict</th><th>outcome</th>"
                        "<th>difference ± s.e.</th><th>p</th><th>runs</th></tr>")  # fmt: skip
-            for claim in claims:
-                out.append(_claim_row_html(claim, ""))
-                out += [_claim_row_html(c, "sub") for c in claim.comparisons]
-            out.append("</table>")
-        numbers = key_numbers(e.summary)
+            out += [*claim_rows, "</table>"]
+        numbers = [
+            f'<tr><td>{html.escape(name)}</td><td class="num">{_mean_se(mean, se)}</td></tr>'
+            for name, mean, se in key_numbers(e.summary)
+        ]
         if numbers:
-            out.append("<h3>key numbers (mean ± s.e. over runs)</h3><table>")
-            for name, mean, se in numbers:
-                value = _mean_se(mean, se)
-                out.append(f'<tr><td>{html.escape(name)}</td><td class="num">{value}</td></tr>')
-            out.append("</table>")
+            out += ["<h3>key numbers (mean ± s.e. over runs)</h3><table>", *numbers, "</table>"]
         book = book_numbers(e.summary)
         if book:
             out.append(f'<p class="meta"><b>the book\'s numbers:</b> {html.escape(book)}</p>')
@@ -530,25 +526,30 @@ class Page:
                     out += [f"![{fig}]({fig})", ""]
                 if e.summary is None:
                     continue
-                claims = entry_claims(e)
-                if claims:
+                claim_rows = _claim_rows(entry_claims(e), _claim_row_md, "↳ ")
+                if claim_rows:
                     out += ["| claim | verdict | outcome | difference ± s.e. | p | runs |",
-                            "|---|---|---|---|---|---|"]  # fmt: skip
-                    for claim in claims:
-                        out.append(_claim_row_md(claim, ""))
-                        out += [_claim_row_md(c, "↳ ") for c in claim.comparisons]
-                    out.append("")
-                numbers = key_numbers(e.summary)
+                            "|---|---|---|---|---|---|", *claim_rows, ""]  # fmt: skip
+                numbers = [
+                    f"| {_md_cell(name)} | {_mean_se(mean, se)} |"
+                    for name, mean, se in key_numbers(e.summary)
+                ]
                 if numbers:
-                    out += ["| key number | mean ± s.e. |", "|---|---|"]
-                    for name, mean, se in numbers:
-                        value = _mean_se(mean, se)
-                        out.append(f"| {_md_cell(name)} | {value} |")
-                    out.append("")
+                    out += ["| key number | mean ± s.e. |", "|---|---|", *numbers, ""]
                 book = book_numbers(e.summary)
                 if book:
                     out += [f"The book's numbers: {_md_cell(book)}", ""]
         return "\n".join(out) + "\n"
+
+
+def _claim_rows(claims: list[Claim], row: Callable[[Claim, str], str], sub: str) -> list[str]:
+    """``row(claim, "")`` of each claim, each followed by ``row(c, sub)`` of its paired
+    comparisons."""
+    out = []
+    for claim in claims:
+        out.append(row(claim, ""))
+        out += [row(c, sub) for c in claim.comparisons]
+    return out
 
 
 def _claim_marks(claims: list[Claim]) -> str:
