@@ -34,6 +34,7 @@ import numpy as np
 from statrl_drake.data import as_action_indices
 from statrl_drake.features.base import StateActionCopy, StateFeatures, as_state_batch
 from statrl_drake.io import Saveable, state_array, state_number
+from statrl_drake.rollout import check_rng
 
 __all__ = [
     "Policy",
@@ -50,14 +51,6 @@ __all__ = [
 ]
 
 
-def _as_generator(rng) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(
-            f"rng must be a numpy Generator (np.random.default_rng(seed)), got {type(rng).__name__}"
-        )
-    return rng
-
-
 def _check_params(params: np.ndarray, n: int, name: str = "params") -> np.ndarray:
     p = np.array(params, dtype=float, copy=True).reshape(-1)
     if p.shape != (n,):
@@ -68,7 +61,8 @@ def _check_params(params: np.ndarray, n: int, name: str = "params") -> np.ndarra
 
 
 class Policy(Saveable):
-    """Common interface. Subclasses set ``n_params`` and implement ``_set``/``params``."""
+    """Common interface. Subclasses set ``n_params`` and implement the ``params`` property
+    (the flat parameter vector, with a setter that validates it)."""
 
     discrete: bool
     stochastic: bool = True
@@ -76,13 +70,6 @@ class Policy(Saveable):
 
     @property
     def params(self) -> np.ndarray:
-        raise NotImplementedError
-
-    @params.setter
-    def params(self, value: np.ndarray) -> None:
-        self._set(_check_params(value, self.n_params))
-
-    def _set(self, value: np.ndarray) -> None:
         raise NotImplementedError
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -110,7 +97,7 @@ class DiscretePolicy(Policy):
         return as_action_indices(actions, m, self.n_actions)
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        rng = _as_generator(rng)
+        rng = check_rng(rng)
         probs = self.probabilities(states)
         if probs.shape[0] == 1:
             return np.array([self._inverse_cdf(probs[0].tolist(), rng.random())], np.int64)
@@ -469,7 +456,7 @@ class GaussianLinearPolicy(_LinearContinuous):
         return self._weights.copy()
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        rng = _as_generator(rng)
+        rng = check_rng(rng)
         mean = self.mean(states)
         return mean + self.sigma * rng.standard_normal(mean.shape)
 
@@ -512,14 +499,18 @@ class DeterministicLinearPolicy(_LinearContinuous):
         super().__init__(features, action_dim)
         self.n_params = self.n_basis * self.action_dim
         self.params = np.zeros(self.n_params) if theta is None else theta
+        self._set_action_scale(action_scale)
+
+    def _set_action_scale(self, action_scale) -> None:
+        """``action_scale``: optional ``(da,)`` factors, ``a = action_scale * theta^T phi(s)``,
+        so that the parameters are in units of each actuator's range (e.g. the half-widths of
+        the box)."""
         self.action_scale = None
         if action_scale is not None:
             scale = np.broadcast_to(np.asarray(action_scale, dtype=float), (self.action_dim,))
             if not np.all(np.isfinite(scale) & (scale > 0)):
                 raise ValueError(f"action_scale must be positive and finite, got {action_scale}")
             self.action_scale = scale.copy()
-        """Optional ``(da,)`` factors: ``a = action_scale * theta^T phi(s)``, so that the
-        parameters are in units of each actuator's range (e.g. the half-widths of the box)."""
 
     def mean(self, states: np.ndarray) -> np.ndarray:
         a = super().mean(states)
@@ -535,12 +526,7 @@ class DeterministicLinearPolicy(_LinearContinuous):
     def _from_state(cls, state: dict) -> DeterministicLinearPolicy:
         policy = super()._from_state(state)
         if "action_scale" in state:
-            policy = cls(
-                policy.features,
-                policy.action_dim,
-                policy.params,
-                state_array(state, "action_scale", (policy.action_dim,)),
-            )
+            policy._set_action_scale(state_array(state, "action_scale", (policy.action_dim,)))
         return policy
 
     @property
@@ -691,7 +677,7 @@ class GaussianPrior(Saveable):
         the prior as ``param_sampler``; a Drake env draws ``sample(1, episode_rng)[0]`` per
         episode, a batched numpy env ``sample(N, rng)`` once.
         """
-        rng = _as_generator(rng)
+        rng = check_rng(rng)
         if int(n) != n or n < 0:
             raise ValueError(f"n must be a non-negative integer, got {n}")
         return self._eta + self._tau * rng.standard_normal((int(n), self.n_dim))
@@ -773,19 +759,19 @@ class IndependentPolicies:
         for j, p in enumerate(self.policies):
             yield p, s[:, self.state_index[j]], None if a is None else a[:, self.action_index[j]]
 
-    def sample(self, states, rng) -> np.ndarray:
+    def _joint_actions(self, states, act) -> np.ndarray:
+        """The actions ``act(policy_j, states_j)`` of every subsystem, in their slots."""
         s = np.atleast_2d(np.asarray(states, dtype=float))
         out = np.zeros((s.shape[0], self.action_dim))
         for j, (p, sj, _) in enumerate(self._slices(s)):
-            out[:, self.action_index[j]] = p.sample(sj, rng)
+            out[:, self.action_index[j]] = act(p, sj)
         return out
 
+    def sample(self, states, rng) -> np.ndarray:
+        return self._joint_actions(states, lambda p, s: p.sample(s, rng))
+
     def mean(self, states) -> np.ndarray:
-        s = np.atleast_2d(np.asarray(states, dtype=float))
-        out = np.zeros((s.shape[0], self.action_dim))
-        for j, (p, sj, _) in enumerate(self._slices(s)):
-            out[:, self.action_index[j]] = p.mean(sj)
-        return out
+        return self._joint_actions(states, lambda p, s: p.mean(s))
 
     def log_prob(self, states, actions) -> np.ndarray:
         return sum(p.log_prob(sj, aj) for p, sj, aj in self._slices(states, actions))

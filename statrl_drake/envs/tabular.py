@@ -22,7 +22,7 @@ import numpy as np
 from statrl_drake.data import Episodes, as_action_indices
 from statrl_drake.features.base import as_state_batch
 from statrl_drake.policies import DiscretePolicy
-from statrl_drake.rollout import episode_params
+from statrl_drake.rollout import check_rng, episode_params
 
 __all__ = ["TabularMDP", "PolicyLike"]
 
@@ -30,14 +30,6 @@ PolicyLike = DiscretePolicy | np.ndarray
 """A discrete policy object or an ``(S, A)`` table of action probabilities."""
 
 _ROW_TOL = 1e-9
-
-
-def _as_generator(rng: np.random.Generator) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(
-            f"rng must be a numpy Generator (np.random.default_rng(seed)), got {type(rng).__name__}"
-        )
-    return rng
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -336,7 +328,7 @@ class TabularMDP:
     # --------------------------------------------------------------- sampling
     def sample_initial_indices(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` initial-state indices drawn from ``p0`` (zero-based), shape ``(n,)``."""
-        u = _as_generator(rng).random(int(n))
+        u = check_rng(rng).random(int(n))
         return np.searchsorted(self._p0_cdf, u, side="right")
 
     def sample_initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -390,7 +382,7 @@ class TabularMDP:
             episode (drawn after the start states), for a policy with
             ``sample_with_params``; stored in ``policy_params``.
         """
-        rng = _as_generator(rng)
+        rng = check_rng(rng)
         self._check_policy(policy)
         n, t_max = int(n_episodes), int(horizon)
         if n < 1:
