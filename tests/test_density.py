@@ -19,9 +19,11 @@ def _one_blas_thread():
         yield
 
 
-ESTIMATORS = [
-    name for name in ("LSCDE", "EpsNeighbourKDE", "GaussianProcessModel") if hasattr(density, name)
-]
+REGISTRY = density.registered()
+ESTIMATORS = sorted(REGISTRY)
+"""Every registered estimator, by its registry name: the compliance tests below run on each
+(a class that is not registered fails ``test_every_estimator_is_registered``; one without a
+small configuration in ``_SMALL`` fails ``test_every_registered_estimator_is_configured``)."""
 
 
 def _bimodal(rng, n):
@@ -43,13 +45,81 @@ def _linear_2d(rng, n):
     return x, y
 
 
-def _make(name, **kw):
-    small = {
-        "LSCDE": dict(n_centers=60, lams=[1e-2, 1e-1, 1.0], random_state=0),
-        "EpsNeighbourKDE": dict(random_state=0),
-        "GaussianProcessModel": dict(random_state=0),
-    }[name]
-    return getattr(density, name)(**{**small, **kw})
+def _lscde(random_state=0):
+    return density.LSCDE(n_centers=60, lams=[1e-2, 1e-1, 1.0], random_state=random_state)
+
+
+_SMALL = {
+    "lscde": _lscde,
+    "eps_kde": lambda random_state=0: density.EpsNeighbourKDE(random_state=random_state),
+    "gp": lambda random_state=0: density.GaussianProcessModel(random_state=random_state),
+    "ensemble": lambda random_state=0: density.BootstrapEnsemble(
+        density.LSCDE(n_centers=40, lams=[0.1]), n_members=3, random_state=random_state
+    ),
+    # the bandwidth rule that is fast at these sizes (likelihood CV takes seconds)
+    "statsmodels_kde": lambda random_state=0: REGISTRY["statsmodels_kde"](bw="normal_reference"),
+    "fit_on_subsample": lambda random_state=0: density.FitOnSubsample(
+        _lscde(random_state), n_samples=100, random_state=random_state
+    ),
+    "in_units": lambda random_state=0: density.InUnits(_lscde(random_state), 180 / np.pi),
+}
+"""A small, fast configuration of every registered estimator (``random_state`` seeds all
+of its randomness)."""
+
+_DETERMINISTIC = {"statsmodels_kde"}
+"""Registered estimators that draw no random numbers in ``fit`` (no ``random_state``)."""
+_NO_CDE_ERROR = {"ensemble"}
+"""Registered estimators without Table 11.1's squared-loss error: the integral of the square
+of a mixture of members has no closed form from the members' own."""
+
+
+def _make(name, random_state=0):
+    return _SMALL[name](random_state=random_state)
+
+
+def test_every_registered_estimator_is_configured():
+    assert set(_SMALL) == set(REGISTRY), "give every registered estimator a _SMALL entry"
+
+
+def test_every_estimator_is_registered():
+    """Every public conditional density estimator class defined in statrl_drake.density
+    (a DensityMixin subclass) is in the registry, and every registered class that can be
+    saved is in io.CLASSES under its own module."""
+    import importlib
+    import pkgutil
+
+    from statrl_drake import io
+    from statrl_drake.density.base import DensityMixin
+
+    found = set()
+    for info in pkgutil.iter_modules(density.__path__):
+        module = importlib.import_module(f"statrl_drake.density.{info.name}")
+        for value in vars(module).values():
+            if (
+                isinstance(value, type)
+                and issubclass(value, DensityMixin)
+                and value is not DensityMixin
+                and value.__module__ == module.__name__
+                and not value.__name__.startswith("_")
+            ):
+                found.add(value)
+    assert found == set(REGISTRY.values())
+    for cls in REGISTRY.values():
+        if issubclass(cls, io.Saveable):
+            assert io.CLASSES[cls.__name__] == cls.__module__
+    assert {"LSCDE", "EpsNeighbourKDE", "GaussianProcessModel", "BootstrapEnsemble"} <= set(
+        io.CLASSES
+    )
+
+
+def test_make_estimator_builds_by_name_and_names_the_choices():
+    est = density.make_estimator("lscde", n_centers=7, random_state=2)
+    assert type(est) is density.LSCDE and (est.n_centers, est.random_state) == (7, 2)
+    assert not hasattr(est, "alpha_")
+    with pytest.raises(ValueError, match="unknown estimator 'lscdee'; registered: .*eps_kde"):
+        density.make_estimator("lscdee")
+    with pytest.raises(TypeError):
+        density.make_estimator("gp", n_centers=3)
 
 
 # ----------------------------------------------------------------------- LSCDE
@@ -361,11 +431,12 @@ def test_eps_kde_is_local_kde():
 # ------------------------------------------------- compliance, all estimators
 @pytest.mark.parametrize("name", ESTIMATORS)
 def test_compliance_init_stores_only_and_fit_returns_self(name):
-    cls = getattr(density, name)
+    cls = REGISTRY[name]
     est = _make(name)
     params = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
     assert set(vars(est)) == set(params)
-    assert "random_state" in params
+    deep = est.get_params(deep=True)
+    assert name in _DETERMINISTIC or any(k.split("__")[-1] == "random_state" for k in deep)
     rng = np.random.default_rng(10)
     x, y = _linear_2d(rng, 120)
     assert est.fit(x, y) is est
@@ -415,6 +486,9 @@ def test_compliance_random_state_reproducible(name):
 
 @pytest.mark.parametrize("name", ESTIMATORS)
 def test_compliance_cde_error_matches_quadrature(name):
+    if name in _NO_CDE_ERROR:
+        assert not hasattr(REGISTRY[name], "cde_error")
+        return
     rng = np.random.default_rng(13)
     x, y = _bimodal(rng, 150)
     est = _make(name).fit(x, y)
