@@ -47,7 +47,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -114,6 +114,33 @@ ridge grids and the standardisation (3 splits of the UCI rows: a wider or an abs
 grid moved the error by at most 0.15 either way; fitting in raw units was far worse on
 Housing and Auto MPG, -1.02 and -0.38 against -1.48 and -1.81).
 """
+
+
+@dataclass
+class TableMethods:
+    """The fields of the chapter-11 tables' Configs that say which methods run and with what
+    options (Tables 11.1 / 11.2 and the CDE panel subclass their Configs from it)."""
+
+    methods: tuple[str, ...] = METHODS
+    """Which methods to run: the book's six (default) and any of ``OUTSIDE_METHODS``."""
+    dims: list[int] | None = None
+    """Candidate dimensions of z for the reduced methods; None: 1 .. d_x."""
+    reducer_options: dict | None = None
+    """Options of the SCE / SMI reducers (None: the package's defaults)."""
+    lscde_options: dict | None = field(default_factory=lambda: dict(TABLE_LSCDE_OPTIONS))
+    """Options of LSCDE: every training pair a centre (:data:`TABLE_LSCDE_OPTIONS` says
+    why); None: the package's defaults (100 centres)."""
+    kde_options: dict | None = None
+    """Options of eps-KDE (None: the package's defaults)."""
+
+    def settings(self) -> MethodSettings:
+        """The settings :func:`evaluate_split` runs the methods with."""
+        return MethodSettings(
+            dims=self.dims,
+            reducer_options=self.reducer_options,
+            lscde_options=self.lscde_options,
+            kde_options=self.kde_options,
+        )
 
 
 def make_estimator(kind: str, seed: int, settings: MethodSettings):

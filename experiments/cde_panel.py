@@ -58,7 +58,7 @@ import contextlib
 import dataclasses
 import io
 import pathlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from statrl_drake.experiments import _ch11_methods, _ch11_report
@@ -180,7 +180,7 @@ def load_panel(name: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 @dataclass
-class Config:
+class Config(_ch11_methods.TableMethods):
     """Settings of the panel (defaults: Table 11.1's protocol, 10 splits)."""
 
     n_trials: int = 10
@@ -190,18 +190,8 @@ class Config:
     n_train: int | None = None
     """Training samples per data set; None: each set's ``n`` (100, or 60 of 96)."""
     methods: tuple[str, ...] = METHODS
-    """Methods (keys of ``_ch11_methods.ALL_METHODS``)."""
-    dims: list[int] | None = None
-    """Candidate dimensions of z for the reduced methods; None: 1 .. d_x."""
-    reducer_options: dict | None = None
-    """Options of the SCE reducer (None: the package's defaults)."""
-    lscde_options: dict | None = field(
-        default_factory=lambda: dict(_ch11_methods.TABLE_LSCDE_OPTIONS)
-    )
-    """Options of every LSCDE (per-input adds ``widths="per_input"``): every training pair
-    a centre, as in the tables."""
-    kde_options: dict | None = None
-    """Options of eps-KDE (None: the package's defaults)."""
+    """Methods (keys of ``_ch11_methods.ALL_METHODS``); the other method fields are the
+    tables' (per-input LSCDE adds ``widths="per_input"`` to ``lscde_options``)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -211,19 +201,14 @@ class Config:
             n_train=30,
             methods=("none_lscde", "none_lscdepi", "none_kde", "sir_lscde"),
             dims=[1, 2],
-            lscde_options={"n_centers": 20, "n_folds": 3, "lams": [0.01, 0.1, 1.0],
-                           "width_sweeps": 1},  # fmt: skip
+            lscde_options={
+                "n_centers": 20,
+                "n_folds": 3,
+                "lams": [0.01, 0.1, 1.0],
+                "width_sweeps": 1,
+            },  # fmt: skip
             kde_options={"n_folds": 3},
         )
-
-
-def _settings(config: Config) -> _ch11_methods.MethodSettings:
-    return _ch11_methods.MethodSettings(
-        dims=config.dims,
-        reducer_options=config.reducer_options,
-        lscde_options=config.lscde_options,
-        kde_options=config.kde_options,
-    )
 
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:
@@ -243,7 +228,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
         X, Y = load_panel(name)
         n_train = PANEL[name].n_train if config.n_train is None else config.n_train
         out[name] = _ch11_methods.evaluate_split(
-            X, Y, n_train, None, np.random.default_rng(stream), _settings(config),
+            X, Y, n_train, None, np.random.default_rng(stream), config.settings(),
             config.methods,
         )  # fmt: skip
         if progress is not None:
@@ -253,8 +238,10 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
 
 def _values(trials, ds, method, key):
     return np.array(
-        [t[ds][method][key] if "failed" not in t[ds].get(method, {"failed": 1}) else np.nan
-         for t in trials]  # fmt: skip
+        [
+            t[ds][method][key] if "failed" not in t[ds].get(method, {"failed": 1}) else np.nan
+            for t in trials
+        ]  # fmt: skip
     )
 
 
@@ -371,7 +358,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     ax.set_title(f"mean and s.e. over {len(trials)} splits (unit-range y)")
     ax.legend(fontsize=8)
     cpu = summary["cpu_seconds"]
-    for k, m in enumerate(config.methods):
+    for m in config.methods:
         vals = [cpu[ds][m]["mean"] if m in cpu[ds] else np.nan for ds in datasets]
         bx.semilogy(x, vals, "o-", label=_ch11_report.METHOD_LABELS.get(m, m))
     bx.set_xticks(x, datasets, rotation=30)

@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from statrl_drake.experiments import _ch11_data, _ch11_methods, _ch11_report
@@ -69,8 +69,9 @@ REPRODUCES = (
 
 
 @dataclass
-class Config:
-    """Settings of the UCI rows of Tables 11.1 and 11.2 (defaults: the book's protocol)."""
+class Config(_ch11_methods.TableMethods):
+    """Settings of the UCI rows of Tables 11.1 and 11.2 (defaults: the book's protocol; the
+    methods' fields are :class:`~statrl_drake.experiments._ch11_methods.TableMethods`')."""
 
     n_trials: int = 10
     """Runs (random splits); the book: 10."""
@@ -80,21 +81,6 @@ class Config:
     """Training samples per data set; None: the book's n (100, 100, 300)."""
     n_test: int | None = None
     """Held-out samples; None: all samples not used for fitting (the book)."""
-    methods: tuple[str, ...] = _ch11_methods.METHODS
-    """Which methods to run: the book's six (default) and any of
-    ``_ch11_methods.OUTSIDE_METHODS``."""
-    dims: list[int] | None = None
-    """Candidate dimensions of z; None: 1 .. d_x."""
-    reducer_options: dict | None = None
-    """Options of the SCE / SMI reducers (None: the package's defaults)."""
-    lscde_options: dict | None = field(
-        default_factory=lambda: dict(_ch11_methods.TABLE_LSCDE_OPTIONS)
-    )
-    """Options of LSCDE: every training pair a centre
-    (:data:`statrl_drake.experiments._ch11_methods.TABLE_LSCDE_OPTIONS`
-    says why); None: the package's defaults (100 centres)."""
-    kde_options: dict | None = None
-    """Options of eps-KDE (None: the package's defaults)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -107,15 +93,6 @@ class Config:
             lscde_options={"n_centers": 20, "n_folds": 3, "lams": [0.01, 0.1, 1.0]},
             kde_options={"n_folds": 3},
         )
-
-
-def settings(config) -> _ch11_methods.MethodSettings:
-    return _ch11_methods.MethodSettings(
-        dims=config.dims,
-        reducer_options=config.reducer_options,
-        lscde_options=config.lscde_options,
-        kde_options=config.kde_options,
-    )
 
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:
@@ -132,7 +109,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
             n_train,
             config.n_test,
             np.random.default_rng(stream),
-            settings(config),
+            config.settings(),
             config.methods,
         )
         if progress is not None:

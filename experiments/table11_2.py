@@ -49,11 +49,10 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from statrl_drake.experiments import _ch11_data, _ch11_methods, _ch11_report
-from statrl_drake.experiments.table11_1 import settings
 
 NAME = "table11_2"
 REPRODUCES = (
@@ -63,8 +62,9 @@ REPRODUCES = (
 
 
 @dataclass
-class Config:
-    """Settings of the humanoid rows of Tables 11.1 and 11.2 (defaults: the book's)."""
+class Config(_ch11_methods.TableMethods):
+    """Settings of the humanoid rows of Tables 11.1 and 11.2 (defaults: the book's; the
+    methods' fields are :class:`~statrl_drake.experiments._ch11_methods.TableMethods`')."""
 
     n_trials: int = 10
     """Runs (fresh data and a random split each); the book: 10."""
@@ -78,21 +78,6 @@ class Config:
     """Control steps per episode of the data collection (our choice)."""
     start_spread: float = 0.3
     """Half-width [rad] of the uniform start angles around the standing pose (our choice)."""
-    methods: tuple[str, ...] = _ch11_methods.METHODS
-    """Which methods to run: the book's six (default) and any of
-    ``_ch11_methods.OUTSIDE_METHODS``."""
-    dims: list[int] | None = None
-    """Candidate dimensions of z; None: 1 .. d_x."""
-    reducer_options: dict | None = None
-    """Options of the SCE / SMI reducers (None: the package's defaults)."""
-    lscde_options: dict | None = field(
-        default_factory=lambda: dict(_ch11_methods.TABLE_LSCDE_OPTIONS)
-    )
-    """Options of LSCDE: every training pair a centre
-    (:data:`statrl_drake.experiments._ch11_methods.TABLE_LSCDE_OPTIONS`
-    says why); None: the package's defaults (100 centres)."""
-    kde_options: dict | None = None
-    """Options of eps-KDE (None: the package's defaults)."""
 
     def quick(self) -> Config:
         return dataclasses.replace(
@@ -135,7 +120,7 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
             joints, n_samples, config.episode_length, collect_rng, config.start_spread
         )
         out[row_key(joints)] = _ch11_methods.evaluate_split(
-            X, Y, n_train, None, split_rng, settings(config), config.methods
+            X, Y, n_train, None, split_rng, config.settings(), config.methods
         )
         if progress is not None:
             progress(len(out), len(config.joints))
