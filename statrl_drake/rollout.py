@@ -227,10 +227,18 @@ class BatchedEnv:
         n = check_count("n_episodes", n_episodes)
         t_max = check_count("horizon", self.default_horizon if horizon is None else horizon)
         s0 = self.start_states(n, rng, initial_states)
+        return self.run_batch(policy, s0, t_max, rng, param_sampler)
+
+    def run_batch(
+        self, policy, s0: np.ndarray, horizon: int, rng: np.random.Generator, param_sampler
+    ) -> Episodes:
+        """The episodes of :meth:`rollout` from its checked start states ``s0 (N, ds)``:
+        :func:`rollout_batched` with the task's ``step``, ``episode_rewards`` and
+        ``clip_actions`` (a task whose batch is simulated elsewhere overrides this)."""
         return rollout_batched(
             policy,
             s0,
-            t_max,
+            horizon,
             rng,
             self.step,
             self.episode_rewards,

@@ -196,6 +196,18 @@ def test_joint_limits_hold_under_extreme_targets(env9):
     assert np.isclose(info.commands, a_low).any() and np.isclose(info.commands, a_high).any()
 
 
+def _random_linear_rollout(env2, seed: int):
+    """Two 30-step episodes of the 2-joint task's linear policy, each with its own standard
+    normal parameters: ``(episodes, info)``."""
+    return env2.rollout_with_info(
+        env2.linear_policy(),
+        2,
+        30,
+        np.random.default_rng(seed),
+        param_sampler=FunctionSampler(lambda r: r.normal(size=8)),
+    )
+
+
 def test_two_joint_variant_keeps_the_rest_of_the_body_still(env2):
     """The 7 other joints are welded at the start angles: the plant has 2 degrees of
     freedom, and the left hand and head do not move while the right arm swings."""
@@ -205,14 +217,7 @@ def test_two_joint_variant_keeps_the_rest_of_the_body_still(env2):
         "right_shoulder_pitch_v",
         "right_elbow_pitch_v",
     )
-    policy = env2.linear_policy()
-    episodes, info = env2.rollout_with_info(
-        policy,
-        2,
-        30,
-        np.random.default_rng(0),
-        param_sampler=FunctionSampler(lambda r: r.normal(size=8)),
-    )
+    _, info = _random_linear_rollout(env2, seed=0)
     assert np.ptp(info.states[..., 0]) > 0.5  # the arm moved
     handle, context = drake_plant(env2.scenario)
     plant = handle.plant
@@ -322,14 +327,7 @@ def test_reward_equals_the_formula_at_known_configurations(env9):
 
 
 def test_rollout_rewards_are_distance_and_cost_of_the_logs(env2):
-    policy = env2.linear_policy()
-    episodes, info = env2.rollout_with_info(
-        policy,
-        2,
-        30,
-        np.random.default_rng(4),
-        param_sampler=FunctionSampler(lambda r: r.normal(size=8)),
-    )
+    episodes, info = _random_linear_rollout(env2, seed=4)
     d = env2.hand_distance(info.states[:, 1:])
     q = info.states[:, :-1, :2]
     c = np.sum(((info.commands - q) * DEG) ** 2, axis=-1)

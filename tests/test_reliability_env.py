@@ -60,19 +60,26 @@ def _cartpole(limits: Limits | None = None, **kwargs) -> DrakeEnv:
     return DrakeEnv(scenario, **kwargs)
 
 
-def test_an_extreme_start_state_is_outside_the_cartpole_bounds_and_stops_at_once():
-    env = make_env("cartpole")
+def _spun_rollout(
+    env: DrakeEnv, n_episodes: int, horizon: int, within: float, from_episode: int = 1
+) -> SimulationDiverged:
+    """The error of a rollout whose episodes from ``from_episode`` on start with the pole
+    spinning, which must stop within ``within`` seconds (a hang guard, not a speed test)."""
     start = time.perf_counter()
     with pytest.raises(SimulationDiverged) as info:
         env.rollout(
             UniformPolicy(3),
-            3,
-            20,
+            n_episodes,
+            horizon,
             np.random.default_rng(0),
-            initial_state_sampler=_spinning_start(env),
+            initial_state_sampler=_spinning_start(env, from_episode=from_episode),
         )
-    assert time.perf_counter() - start < 5
-    err = info.value
+    assert time.perf_counter() - start < within
+    return info.value
+
+
+def test_an_extreme_start_state_is_outside_the_cartpole_bounds_and_stops_at_once():
+    err = _spun_rollout(make_env("cartpole"), 3, 20, within=5)
     assert isinstance(err, RolloutError)
     assert err.episode == 1 and err.episodes is not None and err.episodes.n_episodes == 1
     assert "pole_hinge" in str(err) and "velocity" in str(err) and "state_bounds" in str(err)
@@ -80,17 +87,7 @@ def test_an_extreme_start_state_is_outside_the_cartpole_bounds_and_stops_at_once
 
 def test_the_step_budget_stops_an_integrator_that_shrinks_its_steps():
     env = _cartpole(Limits(state_bounds=[]), max_steps_per_period=20)
-    start = time.perf_counter()
-    with pytest.raises(SimulationDiverged) as info:
-        env.rollout(
-            UniformPolicy(3),
-            2,
-            10,
-            np.random.default_rng(0),
-            initial_state_sampler=_spinning_start(env),
-        )
-    assert time.perf_counter() - start < 5
-    err = info.value
+    err = _spun_rollout(env, 2, 10, within=5)
     assert err.episode == 1 and err.episodes.n_episodes == 1
     assert "200 simulator steps" in str(err) and "max_steps_per_period" in str(err)
 
@@ -98,16 +95,7 @@ def test_the_step_budget_stops_an_integrator_that_shrinks_its_steps():
 def test_the_default_budget_stops_an_unbounded_scenario_in_seconds():
     env = _cartpole(Limits(state_bounds=[]))
     assert env.max_steps_per_period == Limits().max_steps_per_period
-    start = time.perf_counter()
-    with pytest.raises(SimulationDiverged):
-        env.rollout(
-            UniformPolicy(3),
-            1,
-            3,
-            np.random.default_rng(0),
-            initial_state_sampler=_spinning_start(env, from_episode=0),
-        )
-    assert time.perf_counter() - start < 30
+    _spun_rollout(env, 1, 3, within=30, from_episode=0)
 
 
 def test_a_state_leaving_its_bounds_mid_episode_names_the_time():

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import errno
-import importlib
 import io as pyio
 import json
 import os
@@ -22,15 +21,6 @@ from statrl_drake import configs, experiments, runner, runs
 from statrl_drake.cli import main
 
 TESTS_DIR = pathlib.Path(__file__).resolve().parent
-
-
-@pytest.fixture
-def toy(monkeypatch: pytest.MonkeyPatch):
-    monkeypatch.syspath_prepend(str(TESTS_DIR))
-    monkeypatch.delenv("STATRL_TOY_FAIL_SEEDS", raising=False)
-    monkeypatch.setattr(experiments, "_EXTRA", {})
-    experiments.register("toy", "_toy_experiment")
-    return importlib.import_module("_toy_experiment")
 
 
 @pytest.fixture
@@ -375,25 +365,21 @@ def test_a_sigterm_that_comes_back_as_a_plain_keyboard_interrupt_exits_143(
     assert "terminated (SIGTERM)" in capsys.readouterr().err
 
 
+def _bash(command: str) -> subprocess.CompletedProcess:
+    """``command`` run by bash (for ``$PIPESTATUS``), its output captured as text."""
+    return subprocess.run(
+        command, shell=True, executable="/bin/bash", capture_output=True, text=True, timeout=120
+    )
+
+
 def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
     """``statrl list | head -1`` and the like: the reader is gone before statrl writes (``true``
     exits at once); statrl prints no BrokenPipeError and exits as a tool killed by SIGPIPE."""
     runner.run_experiment("fig1_8", quick=True, out_dir=tmp_path, progress=False)
-    process = subprocess.run(
-        f"{sys.executable} -m statrl_drake.cli show {tmp_path}; echo $? >&2",
-        shell=True,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    process = _bash(f"{sys.executable} -m statrl_drake.cli show {tmp_path}; echo $? >&2")
     assert process.stderr.strip() == "0"  # nothing but the exit code, whole output read
-    process = subprocess.run(
-        f"{sys.executable} -m statrl_drake.cli show {tmp_path} | true; echo $PIPESTATUS >&2",
-        shell=True,
-        executable="/bin/bash",
-        capture_output=True,
-        text=True,
-        timeout=120,
+    process = _bash(
+        f"{sys.executable} -m statrl_drake.cli show {tmp_path} | true; echo $PIPESTATUS >&2"
     )
     assert process.stderr.strip() == str(128 + signal.SIGPIPE)
 
@@ -401,14 +387,7 @@ def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
 def test_statrl_list_into_head_ends_quietly():
     """``statrl list | head -1``, the probe itself: the listing is longer than one line, so
     head exits while statrl may still be writing."""
-    process = subprocess.run(
-        f"{sys.executable} -m statrl_drake.cli list | head -1; echo $PIPESTATUS >&2",
-        shell=True,
-        executable="/bin/bash",
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    process = _bash(f"{sys.executable} -m statrl_drake.cli list | head -1; echo $PIPESTATUS >&2")
     assert len(process.stdout.splitlines()) == 1 and process.stdout.startswith("fig")
     assert process.stderr.strip() in ("0", str(128 + signal.SIGPIPE)), process.stderr
 
@@ -584,59 +563,6 @@ def test_the_outputs_list_is_data_too(toy, tmp_path):
     runner.run_experiment(toy, out_dir=out, quick=True, progress=False, fresh=True)
     assert outside.read_text() == "keep" and (out / "sub").is_dir()
     assert (out / "toy.png").exists()  # removed, then written again
-
-
-# ------------------------------------------------------------ a sampler failing mid-rollout
-@pytest.fixture(scope="module")
-def car():
-    from statrl_drake.drake.tasks import make_env
-
-    return make_env("mountain_car")
-
-
-def _gibbs(env):
-    import numpy as np
-
-    from statrl_drake.features.base import GaussianKernel, StateActionCopy
-    from statrl_drake.policies import GibbsPolicy
-
-    centers = np.random.default_rng(0).uniform(-1.0, 1.0, size=(4, env.observation_dim))
-    return GibbsPolicy(StateActionCopy(GaussianKernel(centers, 1.0), env.n_actions))
-
-
-@pytest.mark.parametrize("which", ["param_sampler", "initial_state_sampler"])
-@pytest.mark.parametrize("bad", ["nan", "raises", "misshapen"])
-def test_a_sampler_failing_after_the_first_episode_keeps_the_finished_ones(car, which, bad):
-    """Before: a NaN from the third draw was a bare ValueError and the two finished
-    episodes were lost (the draws were outside the rollout's error handling)."""
-    import numpy as np
-
-    from statrl_drake.drake.env import InvalidSampleError, RolloutError
-    from statrl_drake.rollout import FunctionSampler, SamplerError
-
-    policy = _gibbs(car)
-    good = np.full(policy.n_params, 0.1) if which == "param_sampler" else np.array([-0.5, 0.0])
-    calls = []
-
-    def draw(rng):
-        calls.append(1)
-        if len(calls) < 3:
-            return good
-        if bad == "raises":
-            raise RuntimeError("out of rows")
-        return np.full(good.size, np.nan) if bad == "nan" else good[:1]
-
-    with pytest.raises(InvalidSampleError, match="mountain_car: episode 2: ") as caught:
-        car.rollout(policy, 4, 3, np.random.default_rng(0), **{which: FunctionSampler(draw)})
-    error = caught.value
-    assert isinstance(error, RolloutError) and isinstance(error, SamplerError)
-    assert isinstance(error, ValueError)  # what a bad draw was before
-    assert error.episode == 2 and error.episodes.n_episodes == 2
-    message = {"nan": "NaN", "raises": "out of rows", "misshapen": ""}[bad]
-    assert message in str(error)
-    again = car.rollout(policy, 2, 3, np.random.default_rng(0), **{which: FunctionSampler(
-        lambda rng: good)})  # fmt: skip
-    np.testing.assert_array_equal(error.episodes.states, again.states)
 
 
 # ------------------------------------------------------------ memory of repeated runs

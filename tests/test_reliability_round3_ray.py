@@ -4,7 +4,6 @@ line and exit 2 within a bounded time, and exit 143."""
 from __future__ import annotations
 
 import contextlib
-import importlib
 import os
 import pathlib
 import signal
@@ -16,19 +15,11 @@ import time
 
 import pytest
 
-from statrl_drake import backends, experiments, runner
+from statrl_drake import backends, runner
 from statrl_drake.cli import main
 
 pytest.importorskip("ray")
 TESTS_DIR = pathlib.Path(__file__).resolve().parent
-
-
-@pytest.fixture
-def toy(monkeypatch: pytest.MonkeyPatch):
-    monkeypatch.syspath_prepend(str(TESTS_DIR))
-    monkeypatch.setattr(experiments, "_EXTRA", {})
-    experiments.register("toy", "_toy_experiment")
-    return importlib.import_module("_toy_experiment")
 
 
 def _free_port() -> int:
@@ -74,21 +65,19 @@ _CLI_RUN = textwrap.dedent(
 )
 
 
-@pytest.mark.slow  # starts a local Ray cluster (~10-30 s)
-def test_sigterm_on_a_run_with_its_own_local_cluster_exits_143(tmp_path):
-    """Before: 130, as if Ctrl-C (ray.wait turns the handler's exception into a plain
-    KeyboardInterrupt)."""
+def _start_toy_run(tmp_path, sleep: int, **popen) -> tuple[subprocess.Popen, pathlib.Path]:
+    """``statrl run toy`` of 4 trials of ``sleep`` seconds on a local Ray cluster of its own,
+    in a subprocess; returns once its trials file exists (the trials are running)."""
     script = tmp_path / "run_toy.py"
     script.write_text(_CLI_RUN.format(tests_dir=str(TESTS_DIR)))
     out = tmp_path / "run"
     env = dict(os.environ, PYTHONPATH=str(TESTS_DIR), RAY_USAGE_STATS_ENABLED="0")
     env.pop("RAY_ADDRESS", None)
-    argv = ["run", "toy", "--trials", "4", "--set", "sleep=3", "--backend", "ray"]
+    argv = ["run", "toy", "--trials", "4", "--set", f"sleep={sleep}", "--backend", "ray"]
     process = subprocess.Popen(
         [sys.executable, str(script), *argv, "--out", str(out), "--no-progress"],
-        stderr=subprocess.PIPE,
         env=env,
-        start_new_session=True,
+        **popen,
     )
     try:
         deadline = time.monotonic() + 180
@@ -96,6 +85,22 @@ def test_sigterm_on_a_run_with_its_own_local_cluster_exits_143(tmp_path):
             assert process.poll() is None, f"the run exited with {process.returncode}"
             assert time.monotonic() < deadline, "the run did not start in 180 s"
             time.sleep(0.1)
+    except BaseException:
+        if popen.get("start_new_session"):
+            os.killpg(process.pid, signal.SIGKILL)  # the run and its cluster
+        else:
+            process.kill()
+        process.wait()
+        raise
+    return process, out
+
+
+@pytest.mark.slow  # starts a local Ray cluster (~10-30 s)
+def test_sigterm_on_a_run_with_its_own_local_cluster_exits_143(tmp_path):
+    """Before: 130, as if Ctrl-C (ray.wait turns the handler's exception into a plain
+    KeyboardInterrupt)."""
+    process, _ = _start_toy_run(tmp_path, 3, stderr=subprocess.PIPE, start_new_session=True)
+    try:
         time.sleep(2)  # trials running on the cluster
         process.send_signal(signal.SIGTERM)
         _, stderr = process.communicate(timeout=120)
@@ -142,24 +147,9 @@ def _running(pid: int) -> bool:
 def test_a_sigkilled_driver_takes_its_local_cluster_with_it(tmp_path):
     """Before: Ray's dashboard and runtime-env agents outlived the driver by about a minute
     (they see their raylet die, then wait 60 s to report it to the dead head)."""
-    script = tmp_path / "run_toy.py"
-    script.write_text(_CLI_RUN.format(tests_dir=str(TESTS_DIR)))
-    out = tmp_path / "run"
-    env = dict(os.environ, PYTHONPATH=str(TESTS_DIR), RAY_USAGE_STATS_ENABLED="0")
-    env.pop("RAY_ADDRESS", None)
-    argv = ["run", "toy", "--trials", "4", "--set", "sleep=5", "--backend", "ray"]
-    process = subprocess.Popen(
-        [sys.executable, str(script), *argv, "--out", str(out), "--no-progress"],
-        stderr=subprocess.DEVNULL,
-        env=env,
-    )
+    process, _ = _start_toy_run(tmp_path, 5, stderr=subprocess.DEVNULL)
     left = {}
     try:
-        deadline = time.monotonic() + 180
-        while not (out / runner.TRIALS_FILE).exists():
-            assert process.poll() is None, f"the run exited with {process.returncode}"
-            assert time.monotonic() < deadline, "the run did not start in 180 s"
-            time.sleep(0.1)
         time.sleep(2)  # the agents are up, trials running
         tree = _descendants(process.pid)
         assert any("Agent" in line for line in tree.values()), tree

@@ -3,12 +3,13 @@
 import numpy as np
 import pytest
 
+from statrl_drake.drake.errors import InvalidSampleError, RolloutError
 from statrl_drake.drake.pool import RolloutPool
 from statrl_drake.drake.tasks import make_env
 from statrl_drake.envs.toy import LinearToyTask
 from statrl_drake.features.base import GaussianKernel, LinearStateFeatures, StateActionCopy
 from statrl_drake.policies import DeterministicLinearPolicy, GaussianPrior, GibbsPolicy
-from statrl_drake.rollout import FixedSamples, FunctionSampler, Sampler, draw_params
+from statrl_drake.rollout import FixedSamples, FunctionSampler, Sampler, SamplerError, draw_params
 
 
 @pytest.fixture(scope="module")
@@ -105,3 +106,33 @@ def test_a_pool_splits_fixed_rows_and_start_states_with_the_episodes(car):
     np.testing.assert_array_equal(pooled.policy_params, rows)
     np.testing.assert_array_equal(pooled.states, serial.states)
     np.testing.assert_array_equal(pooled.actions, serial.actions)
+
+
+@pytest.mark.parametrize("which", ["param_sampler", "initial_state_sampler"])
+@pytest.mark.parametrize("bad", ["nan", "raises", "misshapen"])
+def test_a_sampler_failing_after_the_first_episode_keeps_the_finished_ones(car, which, bad):
+    """Before: a NaN from the third draw was a bare ValueError and the two finished
+    episodes were lost (the draws were outside the rollout's error handling)."""
+    policy = _gibbs(car)
+    good = np.full(policy.n_params, 0.1) if which == "param_sampler" else np.array([-0.5, 0.0])
+    calls = []
+
+    def draw(rng):
+        calls.append(1)
+        if len(calls) < 3:
+            return good
+        if bad == "raises":
+            raise RuntimeError("out of rows")
+        return np.full(good.size, np.nan) if bad == "nan" else good[:1]
+
+    with pytest.raises(InvalidSampleError, match="mountain_car: episode 2: ") as caught:
+        car.rollout(policy, 4, 3, np.random.default_rng(0), **{which: FunctionSampler(draw)})
+    error = caught.value
+    assert isinstance(error, RolloutError) and isinstance(error, SamplerError)
+    assert isinstance(error, ValueError)  # what a bad draw was before
+    assert error.episode == 2 and error.episodes.n_episodes == 2
+    message = {"nan": "NaN", "raises": "out of rows", "misshapen": ""}[bad]
+    assert message in str(error)
+    again = car.rollout(policy, 2, 3, np.random.default_rng(0), **{which: FunctionSampler(
+        lambda rng: good)})  # fmt: skip
+    np.testing.assert_array_equal(error.episodes.states, again.states)

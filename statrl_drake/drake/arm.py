@@ -322,15 +322,8 @@ class TwoJointArm(RobotTask):
         _, q = self.value_iteration()
         return q >= q.max(axis=1, keepdims=True) - tol
 
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int,
-        rng: np.random.Generator,
-        *,
-        initial_states: np.ndarray | None = None,
-        param_sampler=None,
+    def run_episodes(
+        self, policy, n_episodes, horizon, rng, *, initial_states, param_sampler
     ) -> Episodes:
         """``n_episodes`` of ``horizon`` moves, batched (states in degrees).
 
@@ -339,11 +332,7 @@ class TwoJointArm(RobotTask):
         parameter vector per episode (before the moves), which the policy acts with through
         ``sample_with_params``, recorded as ``policy_params``.
         """
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError("rng must be a numpy Generator")
-        n, t_max = int(n_episodes), int(horizon)
-        if n < 1 or t_max < 1:
-            raise ValueError("n_episodes and horizon must be >= 1")
+        n, t_max = n_episodes, horizon
         idx = np.empty((n, t_max + 1), dtype=np.int64)
         if initial_states is None:
             idx[:, 0] = rng.choice(self.n_states, size=n, p=self.initial)

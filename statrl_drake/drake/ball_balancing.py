@@ -576,22 +576,14 @@ class BallBalancing(RobotTask):
         plant.SetPositionsAndVelocities(plant_context, x)
         return True
 
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int | None,
-        rng,
-        *,
-        initial_states=None,
-        param_sampler=None,
+    def run_episodes(
+        self, policy, n_episodes, horizon, rng, *, initial_states, param_sampler
     ) -> Episodes:
         """``n_episodes`` episodes of ``policy`` (e.g. :func:`book_policy`) -> Episodes.
 
         ``initial_states`` is refused (see :attr:`initial_states_unavailable_reason`);
         ``param_sampler`` as in :meth:`rollout_with_info`.
         """
-        self._check_initial_states(initial_states)
         return self.rollout_with_info(
             policy, n_episodes, horizon, rng, param_sampler=param_sampler
         )[0]

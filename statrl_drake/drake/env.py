@@ -576,29 +576,18 @@ class DrakeEnv:
         return episodes
 
     def rollout_with_info(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int | None,
-        rng: np.random.Generator,
-        *,
-        param_sampler: Sampler | None = None,
-        initial_state_sampler: Sampler | None = None,
-        initial_states: np.ndarray | None = None,
+        self, policy, n_episodes: int, horizon: int | None, rng: np.random.Generator, **samplers
     ) -> tuple[Episodes, RolloutInfo]:
-        """:meth:`rollout`, also returning the logged plant states and commands."""
+        """:meth:`rollout`, also returning the logged plant states and commands.
+
+        ``samplers``: :meth:`rollout`'s keywords (``param_sampler``,
+        ``initial_state_sampler``, ``initial_states``), as :meth:`rollout_seeded` takes them.
+        """
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
         n = _positive_int("n_episodes", n_episodes)
         seeds = rng.integers(0, 2**63 - 1, size=n)
-        return self.rollout_seeded(
-            policy,
-            seeds,
-            horizon,
-            param_sampler=param_sampler,
-            initial_state_sampler=initial_state_sampler,
-            initial_states=initial_states,
-        )
+        return self.rollout_seeded(policy, seeds, horizon, **samplers)
 
     def rollout_seeded(
         self,

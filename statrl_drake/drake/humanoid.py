@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -199,59 +199,43 @@ def reach_reward(
     return np.exp(-distance_scale * d) - cost_weight * np.minimum(cost, cost_cap)
 
 
-def _reach(data: StepData, target: np.ndarray, cost: np.ndarray, **constants) -> np.ndarray:
-    distance = np.linalg.norm(right_hand_position(data.positions) - target, axis=-1)
-    return reach_reward(distance, cost, **constants)
+def _reach_reward_with(control_cost: Callable[[StepData], np.ndarray], name: str, doc: str):
+    """The registered reaching reward ``name`` whose control cost ``c`` is ``control_cost``:
+    :func:`reach_reward` of the right hand's distance to the target and that cost."""
+
+    def reward(
+        data: StepData,
+        target_x: float = 0.0,
+        target_y: float = 0.0,
+        target_z: float = 0.0,
+        distance_scale: float = 10.0,
+        cost_weight: float = 0.0005,
+        cost_cap: float = 10000.0,
+    ) -> np.ndarray:
+        target = np.array([target_x, target_y, target_z])
+        distance = np.linalg.norm(right_hand_position(data.positions) - target, axis=-1)
+        return reach_reward(distance, control_cost(data), distance_scale, cost_weight, cost_cap)
+
+    reward.__name__ = reward.__qualname__ = name
+    reward.__doc__ = doc
+    return register_reward(name)(reward)
 
 
-@register_reward("humanoid_reach")
-def humanoid_reach(
-    data: StepData,
-    target_x: float = 0.0,
-    target_y: float = 0.0,
-    target_z: float = 0.0,
-    distance_scale: float = 10.0,
-    cost_weight: float = 0.0005,
-    cost_cap: float = 10000.0,
-) -> np.ndarray:
+humanoid_reach = _reach_reward_with(
+    angle_control_cost,
+    "humanoid_reach",
     """The reaching reward with :func:`angle_control_cost` (the tasks' default).
 
     ``d`` is the distance [m] from the right hand (after the transition) to the target
     ``(target_x, target_y, target_z)``; ``c`` the squared target-angle errors in degrees^2
     when the targets were commanded.
-    """
-    target = np.array([target_x, target_y, target_z])
-    return _reach(
-        data,
-        target,
-        angle_control_cost(data),
-        distance_scale=distance_scale,
-        cost_weight=cost_weight,
-        cost_cap=cost_cap,
-    )
-
-
-@register_reward("humanoid_reach_torque")
-def humanoid_reach_torque(
-    data: StepData,
-    target_x: float = 0.0,
-    target_y: float = 0.0,
-    target_z: float = 0.0,
-    distance_scale: float = 10.0,
-    cost_weight: float = 0.0005,
-    cost_cap: float = 10000.0,
-) -> np.ndarray:
-    """The reaching reward with :func:`torque_control_cost` (an alternative reading of c)."""
-    target = np.array([target_x, target_y, target_z])
-    return _reach(
-        data,
-        target,
-        torque_control_cost(data),
-        distance_scale=distance_scale,
-        cost_weight=cost_weight,
-        cost_cap=cost_cap,
-    )
-
+    """,
+)
+humanoid_reach_torque = _reach_reward_with(
+    torque_control_cost,
+    "humanoid_reach_torque",
+    """The reaching reward with :func:`torque_control_cost` (an alternative reading of c).""",
+)
 
 _REACH_REWARDS = ("humanoid_reach", "humanoid_reach_torque")
 

@@ -358,15 +358,8 @@ class KheperaNavigation(RobotTask):
             "collided": np.array(hits, dtype=bool),
         }
 
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int | None,
-        rng,
-        *,
-        initial_states=None,
-        param_sampler=None,
+    def run_episodes(
+        self, policy, n_episodes, horizon, rng, *, initial_states, param_sampler
     ) -> Episodes:
         """``n_episodes`` episodes of ``horizon`` moves from random free poses -> Episodes.
 
@@ -378,12 +371,8 @@ class KheperaNavigation(RobotTask):
 
         ``initial_states`` is refused (see :attr:`initial_states_unavailable_reason`).
         """
-        self._check_initial_states(initial_states)
-        horizon = self.horizon if horizon is None else int(horizon)
-        if int(n_episodes) < 1 or horizon < 1:
-            raise ValueError(f"need n_episodes >= 1 and horizon >= 1, got {n_episodes}, {horizon}")
         runs, thetas = [], []
-        for k, child in enumerate(rng.spawn(int(n_episodes))):
+        for k, child in enumerate(rng.spawn(n_episodes)):
             acting = policy
             if param_sampler is not None:
                 try:  # a failed draw keeps the episodes finished before it

@@ -21,8 +21,23 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import LeafSystem
 
 from statrl_drake.envs.model import ModelEnv
+from statrl_drake.rollout import check_count
 
-__all__ = ["ModelPlant", "simulate_open_loop"]
+__all__ = ["ModelPlant", "check_model_env", "check_period", "simulate_open_loop"]
+
+
+def check_model_env(model_env) -> ModelEnv:
+    """``model_env`` itself; a ``TypeError`` unless it is a :class:`ModelEnv`."""
+    if not isinstance(model_env, ModelEnv):
+        raise TypeError(f"model_env must be a ModelEnv, got {type(model_env).__name__}")
+    return model_env
+
+
+def check_period(period) -> float:
+    """``period`` as a float; a ``ValueError`` unless it is a positive number of seconds."""
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(f"period must be a positive number, got {period}")
+    return float(period)
 
 
 class ModelPlant(LeafSystem):
@@ -64,20 +79,11 @@ class ModelPlant(LeafSystem):
         seed: int = 0,
     ) -> None:
         super().__init__()
-        if not isinstance(model_env, ModelEnv):
-            raise TypeError(f"model_env must be a ModelEnv, got {type(model_env).__name__}")
-        for name, value in (
-            ("batch_size", batch_size),
-            ("state_dim", state_dim),
-            ("action_dim", action_dim),
-        ):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        if not (math.isfinite(period) and period > 0):
-            raise ValueError(f"period must be a positive number, got {period}")
-        self.model_env = model_env
-        self.batch_size, self.state_dim = int(batch_size), int(state_dim)
-        self.action_dim, self.period = int(action_dim), float(period)
+        self.model_env = check_model_env(model_env)
+        self.batch_size = check_count("batch_size", batch_size)
+        self.state_dim = check_count("state_dim", state_dim)
+        self.action_dim = check_count("action_dim", action_dim)
+        self.period = check_period(period)
         self.rng = np.random.default_rng(seed)
         self._actions = self.DeclareVectorInputPort("actions", self.batch_size * self.action_dim)
         self._state = self.DeclareDiscreteState(self.batch_size * self.state_dim)

@@ -23,25 +23,16 @@ end time, so after it the context holds ``(s_{t+1}, a_t)``, which the driver log
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from statrl_drake.data import Episodes
-from statrl_drake.drake.model_plant import ModelPlant
+from statrl_drake.drake.model_plant import ModelPlant, check_model_env, check_period
 from statrl_drake.envs.model import ModelEnv
-from statrl_drake.rollout import check_count, check_rng, draw_params
+from statrl_drake.rollout import BatchedEnv, check_count, episode_params
 
 __all__ = ["BatchedPolicySystem", "ModelDiagram", "ModelLoop"]
-
-
-def _check_size(name: str, value, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        kind = "positive" if minimum == 1 else "non-negative"
-        raise ValueError(f"{name} must be a {kind} integer, got {value!r}")
-    return int(value)
 
 
 class BatchedPolicySystem(LeafSystem):
@@ -88,13 +79,17 @@ class BatchedPolicySystem(LeafSystem):
         period: float = 1.0,
     ) -> None:
         super().__init__()
-        self.batch_size = _check_size("batch_size", batch_size)
-        self.state_dim = _check_size("state_dim", state_dim)
-        self.action_dim = _check_size("action_dim", action_dim)
-        self.n_params = _check_size("n_params", n_params, minimum=0)
-        if not (math.isfinite(period) and period > 0):
-            raise ValueError(f"period must be a positive number, got {period}")
-        self.period = float(period)
+        self.batch_size = check_count("batch_size", batch_size)
+        self.state_dim = check_count("state_dim", state_dim)
+        self.action_dim = check_count("action_dim", action_dim)
+        if (
+            isinstance(n_params, bool)
+            or not isinstance(n_params, (int, np.integer))
+            or n_params < 0
+        ):
+            raise ValueError(f"n_params must be a non-negative integer, got {n_params!r}")
+        self.n_params = int(n_params)
+        self.period = check_period(period)
         self.policy = None
         self.rng = np.random.default_rng(0)
         m = self.batch_size
@@ -163,36 +158,30 @@ class BatchedPolicySystem(LeafSystem):
 
 
 class ModelLoop:
-    """One built diagram, :class:`ModelPlant` <-> :class:`BatchedPolicySystem`, and its
-    Simulator, for a fixed batch shape ``(M, ds, da, B)``. Reused by every rollout.
+    """A :class:`ModelPlant` and a :class:`BatchedPolicySystem` of the same batch shape
+    ``(M, ds, da)`` wired in a feedback loop, built once with its Simulator and reused by
+    every rollout.
 
     Attributes ``plant``, ``policy_system``, ``diagram`` and ``simulator`` are the Drake
     objects; :meth:`run` rewinds the simulator and runs one batch.
     """
 
-    def __init__(
-        self,
-        model_env: ModelEnv,
-        batch_size: int,
-        state_dim: int,
-        action_dim: int,
-        n_params: int = 0,
-        period: float = 1.0,
-    ) -> None:
+    def __init__(self, plant: ModelPlant, policy_system: BatchedPolicySystem) -> None:
+        shape = (plant.batch_size, plant.state_dim, plant.action_dim)
+        if shape != (policy_system.batch_size, policy_system.state_dim, policy_system.action_dim):
+            raise ValueError(
+                f"the plant's batch shape (M, ds, da) = {shape} differs from the policy system's"
+            )
         builder = DiagramBuilder()
-        self.plant = builder.AddNamedSystem(
-            "model_plant", ModelPlant(model_env, batch_size, state_dim, action_dim, period)
-        )
-        self.policy_system = builder.AddNamedSystem(
-            "policy", BatchedPolicySystem(batch_size, state_dim, action_dim, n_params, period)
-        )
+        self.plant = builder.AddNamedSystem("model_plant", plant)
+        self.policy_system = builder.AddNamedSystem("policy", policy_system)
         builder.Connect(self.policy_system.get_output_port(0), self.plant.get_input_port(0))
         builder.Connect(self.plant.get_output_port(0), self.policy_system.get_input_port(0))
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
-        self.batch_size, self.state_dim = int(batch_size), int(state_dim)
-        self.action_dim, self.n_params = int(action_dim), int(n_params)
-        self.period = float(period)
+        self.batch_size, self.state_dim, self.action_dim = shape
+        self.n_params = policy_system.n_params
+        self.period = plant.period
 
     def run(
         self,
@@ -240,11 +229,15 @@ class ModelLoop:
         return states, actions
 
 
-class ModelDiagram:
+class ModelDiagram(BatchedEnv):
     """:meth:`ModelEnv.rollout <statrl_drake.model_based.ModelEnv.rollout>` simulated in Drake.
 
     Builds one :class:`ModelLoop` per batch shape on first use and keeps it, so repeated
     rollouts of the same size (the updates of M-PGPE) only rewrite the context.
+    :meth:`rollout`'s arguments, random draws and result are those of ``ModelEnv.rollout``
+    (same seed, same Episodes). The policy must have ``action_dim``. ``logp_behavior``
+    (stochastic policies without ``param_sampler``) is computed from the logs, per step on
+    the same arrays as the numpy loop.
 
     Parameters
     ----------
@@ -255,51 +248,34 @@ class ModelDiagram:
     """
 
     def __init__(self, model_env: ModelEnv, period: float = 1.0) -> None:
-        if not isinstance(model_env, ModelEnv):
-            raise TypeError(f"model_env must be a ModelEnv, got {type(model_env).__name__}")
-        if not (math.isfinite(period) and period > 0):
-            raise ValueError(f"period must be a positive number, got {period}")
-        self.model_env = model_env
-        self.period = float(period)
+        self.model_env = check_model_env(model_env)
+        self.period = check_period(period)
         self._loops: dict[tuple[int, int, int, int], ModelLoop] = {}
 
     def loop(self, batch_size: int, state_dim: int, action_dim: int, n_params: int) -> ModelLoop:
         """The (cached) diagram for this batch shape."""
         key = (int(batch_size), int(state_dim), int(action_dim), int(n_params))
         if key not in self._loops:
-            self._loops[key] = ModelLoop(self.model_env, *key, period=self.period)
+            m, ds, da, b = key
+            self._loops[key] = ModelLoop(
+                ModelPlant(self.model_env, m, ds, da, self.period),
+                BatchedPolicySystem(m, ds, da, b, self.period),
+            )
         return self._loops[key]
 
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int,
-        rng: np.random.Generator,
-        *,
-        initial_states: np.ndarray | None = None,
-        param_sampler=None,
-    ) -> Episodes:
-        """Roll ``n_episodes`` artificial episodes of ``horizon`` steps through the diagram.
+    def start_states(
+        self, n: int, rng: np.random.Generator, initial_states: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The model env's start states (:meth:`ModelEnv.start_states`)."""
+        return self.model_env.start_states(n, rng, initial_states)
 
-        Arguments, random draws and result are those of :meth:`ModelEnv.rollout
-        <statrl_drake.envs.model.ModelEnv.rollout>` (same seed, same Episodes). The policy
-        must have ``action_dim``. ``logp_behavior`` (stochastic policies without
-        ``param_sampler``) is computed from the logs, per step on the same arrays as the
-        numpy loop.
-        """
+    def run_batch(
+        self, policy, s0: np.ndarray, horizon: int, rng: np.random.Generator, param_sampler
+    ) -> Episodes:
+        """The artificial episodes from ``s0 (N, ds)`` through the diagram."""
         env = self.model_env
-        check_rng(rng)
-        n, t_max = check_count("n_episodes", n_episodes), check_count("horizon", horizon)
-        s0 = env.start_states(n, rng, initial_states)
-        thetas = None
-        if param_sampler is not None:
-            if not hasattr(policy, "sample_with_params"):
-                raise TypeError(
-                    "param_sampler needs a policy with sample_with_params, got "
-                    f"{type(policy).__name__}"
-                )
-            thetas = draw_params(param_sampler, n, rng)
+        n = s0.shape[0]
+        thetas = episode_params(policy, param_sampler, n, rng)
         da = getattr(policy, "action_dim", None)
         if da is None:
             raise TypeError(
@@ -307,14 +283,14 @@ class ModelDiagram:
             )
         n_params = 0 if thetas is None else thetas.shape[1]
         loop = self.loop(n, s0.shape[1], da, n_params)
-        states, raw = loop.run(policy, s0, t_max, rng, thetas)
+        states, raw = loop.run(policy, s0, horizon, rng, thetas)
         actions = env.clip_actions(raw)
         logp = None
         log_prob = getattr(policy, "log_prob", None)
         if thetas is None and getattr(policy, "stochastic", True) and log_prob is not None:
-            logp = np.empty((n, t_max))
+            logp = np.empty((n, horizon))
             try:
-                for t in range(t_max):
+                for t in range(horizon):
                     logp[:, t] = log_prob(states[:, t], raw[:, t].copy())
             except NotImplementedError:
                 logp = None
