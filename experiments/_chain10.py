@@ -126,11 +126,9 @@ METHOD_LABELS = {
 
 
 def _model(name: str, seed: int):
-    from statrl_drake import density
+    from statrl_drake.density import make_estimator
 
-    if name == "m_pgpe_lscde":
-        return density.LSCDE(random_state=seed)
-    return density.GaussianProcessModel(random_state=seed)
+    return make_estimator("lscde" if name == "m_pgpe_lscde" else "gp", random_state=seed)
 
 
 def iw_pgpe_schedule(env, policy, prior, config, k: int, test_rows, rng,

@@ -139,83 +139,34 @@ def collect_budget(env, prior: GaussianPrior, n_episodes: int, horizon: int, rng
     raise ValueError(f"collection must be 'random' or 'policy', got {collection!r}")
 
 
-class FitOnSubsample:
-    """A model fitted to ``n`` transitions drawn without replacement from those it is given
-    (all when there are fewer); prediction is the wrapped model's."""
-
-    def __init__(self, model, n: int, seed: int) -> None:
-        self.model, self.n, self.seed = model, int(n), seed
-
-    def fit(self, X, Y):
-        X, Y = np.asarray(X), np.asarray(Y)
-        if X.shape[0] > self.n:
-            keep = np.sort(np.random.default_rng(self.seed).choice(X.shape[0], self.n, False))
-            X, Y = X[keep], Y[keep]
-        self.model.fit(X, Y)
-        return self
-
-    def sample(self, X, rng):
-        return self.model.sample(X, rng)
-
-    def log_density(self, X, Y):
-        return self.model.log_density(X, Y)
-
-    def __getattr__(self, name):
-        if name == "model":
-            raise AttributeError(name)
-        return getattr(self.model, name)
-
-
-class InDegrees:
-    """A model fitted and sampled in degrees (and degrees per second) for data given in
-    radians: inputs and outputs are multiplied by ``180 / pi`` on the way in, outputs
-    divided on the way out; ``log_density`` carries the Jacobian."""
-
-    factor = 180.0 / np.pi
-
-    def __init__(self, model) -> None:
-        self.model = model
-
-    def fit(self, X, Y):
-        self.model.fit(self.factor * np.asarray(X), self.factor * np.asarray(Y))
-        return self
-
-    def sample(self, X, rng):
-        return self.model.sample(self.factor * np.asarray(X), rng) / self.factor
-
-    def log_density(self, X, Y):
-        d = np.shape(Y)[1]
-        f = self.factor
-        return self.model.log_density(f * np.asarray(X), f * np.asarray(Y)) + d * np.log(f)
-
-    def __getattr__(self, name):
-        if name == "model":
-            raise AttributeError(name)
-        return getattr(self.model, name)
-
-
 def make_model(method: str, seed: int, *, lscde_centers: int, gp_train: int,
                model_units: str = "standardized", lscde_widths: str = "shared",
                fit_samples: int | None = None):  # fmt: skip
     """The transition model of an M-PGPE method: LSCDE with ``lscde_centers`` centres and
-    ``lscde_widths`` kernel widths, in ``model_units`` (``"standardized"`` or
-    ``"degrees"``), fitted to ``fit_samples`` of its transitions (all for ``None``); or the
-    GP on a subset of ``gp_train`` pairs."""
-    from statrl_drake import density
+    ``lscde_widths`` kernel widths, in ``model_units`` (``"standardized"``, or
+    ``"degrees"``: :class:`~statrl_drake.density.InUnits` with ``180 / pi``), fitted to
+    ``fit_samples`` of its transitions (:class:`~statrl_drake.density.FitOnSubsample`
+    seeded ``seed + 1``; all for ``None``); or the GP on a subset of ``gp_train`` pairs."""
+    from statrl_drake.density import make_estimator
 
     if method == "m_pgpe_lscde":
         degrees = model_units == "degrees"
-        model = density.LSCDE(
+        model = make_estimator(
+            "lscde",
             n_centers=lscde_centers,
             random_state=seed,
             widths=lscde_widths,
             standardize=not degrees,
         )
         if degrees:
-            model = InDegrees(model)
-        return model if fit_samples is None else FitOnSubsample(model, fit_samples, seed + 1)
+            model = make_estimator("in_units", estimator=model, factor=180.0 / np.pi)
+        if fit_samples is None:
+            return model
+        return make_estimator(
+            "fit_on_subsample", estimator=model, n_samples=fit_samples, random_state=seed + 1
+        )
     if method == "m_pgpe_gp":
-        return density.GaussianProcessModel(max_train_samples=gp_train, random_state=seed)
+        return make_estimator("gp", max_train_samples=gp_train, random_state=seed)
     raise ValueError(f"unknown model-based method {method!r}")
 
 
@@ -255,7 +206,9 @@ def run_m_pgpe(method: str, env, prior, real, config, rng, progress=None) -> dic
         callback=None if progress is None else _updates_done(progress),
     )
     seconds = time.perf_counter() - start
-    model = result.model  # the fitted clone
+    from statrl_drake.density import innermost
+
+    model = innermost(result.model)  # the fitted clone (inside its subsample/unit wrappers)
     model_returns = np.concatenate([[np.nan], result.search.returns])  # row 0: no update yet
     out = {
         "iterations": result.test_iterations.tolist(),

@@ -274,15 +274,18 @@ def make_task(name: str, horizon: int) -> Task:
 
 # ------------------------------------------------------------------------ models
 def make_model(kind: str, config: Config, seed: int):
-    from statrl_drake.density import LSCDE, BootstrapEnsemble, GaussianProcessModel
+    from statrl_drake.density import make_estimator
 
     lscde = dict(n_centers=config.lscde_centers, sigmas=config.lscde_sigmas, lams=config.lscde_lams)
     if kind == "lscde":
-        return LSCDE(random_state=seed, **lscde)
+        return make_estimator("lscde", random_state=seed, **lscde)
     if kind == "ensemble":
-        return BootstrapEnsemble(LSCDE(**lscde), config.ensemble_members, random_state=seed)
+        members = make_estimator("lscde", **lscde)
+        return make_estimator(
+            "ensemble", estimator=members, n_members=config.ensemble_members, random_state=seed
+        )
     if kind == "gp":
-        return GaussianProcessModel(max_train_samples=config.gp_train, random_state=seed)
+        return make_estimator("gp", max_train_samples=config.gp_train, random_state=seed)
     raise ValueError(f"unknown model {kind!r}")
 
 

@@ -146,11 +146,9 @@ class Config:
 
 
 def _model(name: str, seed: int):
-    from statrl_drake import density
+    from statrl_drake.density import make_estimator
 
-    if name == "lscde":
-        return density.LSCDE(random_state=seed)
-    return density.GaussianProcessModel(random_state=seed)
+    return make_estimator("lscde" if name == "lscde" else "gp", random_state=seed)
 
 
 def run_variant(variant: str, config: Config, rng: np.random.Generator) -> dict:

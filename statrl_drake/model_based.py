@@ -24,7 +24,6 @@ A model is anything with ``fit(X, Y) -> self``, ``sample(X, rng) -> (n, ds)`` (o
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -225,9 +224,10 @@ def m_pgpe(
         ``sample_initial_states(n, rng)`` and optionally the boxes (:meth:`ModelEnv.like`).
     model
         A transition model (``fit``/``sample``). A clone of it is fitted and returned as
-        ``result.model``: a deep copy, so any model or wrapper of one is cloned with its
-        hyper-parameters and seed and the fit is the one the caller's object would give;
-        the caller's object is never modified.
+        ``result.model``: :func:`statrl_drake.density.clone` (meta-estimators such as
+        :class:`~statrl_drake.density.FitOnSubsample` clone what they wrap; a model without
+        ``get_params`` is deep-copied), so the fit is the one the caller's object would
+        give with its hyper-parameters and seed, and the caller's object is never modified.
     policy
         The deterministic policy with ``sample_with_params`` (``n_params == prior.n_dim``).
     prior : GaussianPrior
@@ -294,7 +294,9 @@ def m_pgpe(
 
     prior = prior.copy()
     test_rng = rng.spawn(1)[0] if test_episodes else None
-    model = copy.deepcopy(model)  # a wrapper may forward get_params to what it wraps
+    from statrl_drake.density.base import clone
+
+    model = clone(model, safe=False)
     # The model env first: a task without a reward on observations fails before any real
     # episode is spent (the model is fitted in place below).
     sim = ModelEnv.like(real_env, model) if model_env is None else model_env(model)
