@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from statrl_drake.experiments import stats
-from statrl_drake.experiments.stats import mean_se, pyplot
+from statrl_drake.experiments.stats import mean_se, pyplot, save_figure
 
 from statrl_drake.value import IllConditionedWarning
 
@@ -343,7 +343,5 @@ def plot_pi(summary: dict, title: str, ylabel: str, path) -> list:
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
     return [path]

@@ -30,6 +30,7 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 from statrl_drake.envs import book_maze, chain_walk_ch4, chain_walk_ch5
 from statrl_drake.envs.tabular import TabularMDP
@@ -208,10 +209,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     tasks = summary["tasks"]
     rows = (
@@ -243,8 +241,6 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     fig.suptitle(
         f"LSPI (ch. 2) over {len(trials)} trials; solid: Bellman residual, dashed: fixed point"
     )
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / "ch2_lspi.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]

@@ -40,6 +40,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 from statrl_drake.features import GaussianKernel, StateActionCopy, gaussian_grid_centers
 from statrl_drake.policies import GibbsPolicy
@@ -232,10 +233,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     tasks = summary["tasks"]
     fig, axes = plt.subplots(1, len(tasks), figsize=(4.3 * len(tasks), 3.6), squeeze=False)
@@ -250,10 +248,8 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         ax.set_ylabel("test sum of rewards")
         ax.grid(alpha=0.3)
     fig.suptitle(f"On-policy LSPI, Gibbs improvement, {len(trials)} trials ({config.backend})")
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / "classic_lspi.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]
 
 

@@ -28,9 +28,10 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 from statrl_drake.experiments.stats import mean_se
 
-from statrl_drake.density import LSCDE, EpsNeighbourKDE
+from statrl_drake.density import make_estimator
 from statrl_drake.reduction import (
     FixedProjection,
     ReducedDensity,
@@ -105,7 +106,7 @@ def make_data(dataset: str, n: int, noise_sd: float, rng: np.random.Generator):
 
 
 def _estimator(name: str, seed: int):
-    return LSCDE(random_state=seed) if name == "lscde" else EpsNeighbourKDE(random_state=seed)
+    return make_estimator("lscde" if name == "lscde" else "eps_kde", random_state=seed)
 
 
 def run_trial(config: Config, seed: int, progress=None) -> dict:
@@ -179,10 +180,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     cols = list(config.datasets)
     fig, axes = plt.subplots(4, len(cols), figsize=(5.0 * len(cols), 13.0), squeeze=False)
@@ -229,8 +227,6 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     for ax in axes.ravel():
         ax.grid(alpha=0.3)
     fig.suptitle(f"Figure 11.2 ({len(trials)} runs; mean and standard error)")
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / "fig11_2.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    stats.save_figure(fig, path, dpi=110)
     return [path]

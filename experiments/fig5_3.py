@@ -53,8 +53,6 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(f"Chain walk, N = {config.n_episodes}, T = {config.horizon}, {len(trials)} trials")
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / f"{NAME}.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]

@@ -30,6 +30,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 NAME = "fig6_2"
 REPRODUCES = (
@@ -173,10 +174,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     keys = list(summary["q"])
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
@@ -196,8 +194,6 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         ax.set_ylabel("Q (symlog)")
         ax.legend(fontsize=8)
     fig.suptitle("Fig. 6.2: mean (squared) gambles, median (absolute) plays safe")
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / f"{NAME}.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]

@@ -22,6 +22,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 NAME = "fig6_5"
 REPRODUCES = "Fig. 6.5 (§6.3): acrobot training rewards with Laplacian noise against the height"
@@ -139,10 +140,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     from statrl_drake.drake.rewards import acrobot_height_reward
 
@@ -160,8 +158,6 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         ax.legend(fontsize=8, loc="upper left")
         ax.grid(alpha=0.3)
     fig.suptitle(f"Fig. 6.5: {len(height)} training samples (start: {config.start})")
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / f"{NAME}.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]

@@ -39,6 +39,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 from statrl_drake.sumie import brush as B
 from statrl_drake.sumie import dp as DP
@@ -174,10 +175,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     m = np.array(config.candidates)
     ret = np.array([summary["dp"][str(k)]["return"] for k in m])
@@ -200,8 +198,6 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     a2.grid(alpha=0.3, which="both")
     shapes = f"{config.n_shapes} shape" + ("s" if config.n_shapes != 1 else "")
     fig.suptitle(f"Figure 7.10: RL vs DP, {config.style} style, mean over {shapes}")
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / "fig7_10.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]

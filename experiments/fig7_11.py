@@ -35,7 +35,7 @@ import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
-from statrl_drake.experiments import _sumie
+from statrl_drake.experiments import _sumie, stats
 
 from statrl_drake.sumie import brush as B
 from statrl_drake.sumie import dp as DP
@@ -141,10 +141,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     lib = S.training_library(n=max(config.shape_indices) + 1)
     shapes = [lib[i] for i in config.shape_indices]
@@ -169,6 +166,5 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     fig.suptitle("Figure 7.11: strokes by RL (after k updates) and by DP (M candidates)")
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = pathlib.Path(out_dir) / "fig7_11.png"
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    stats.save_figure(fig, path, dpi=130, tight=False)
     return [path]

@@ -23,7 +23,7 @@ import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
-from statrl_drake.experiments import _sumie
+from statrl_drake.experiments import _sumie, stats
 
 from statrl_drake.sumie import env as E
 from statrl_drake.sumie import render as R
@@ -101,10 +101,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     shapes = S.new_shapes(config.n_shapes, config.shape_seed)
     t = trials[0]
@@ -132,6 +129,5 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     fig.suptitle("Figure 7.12: the learned brush on shapes not seen in training")
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = pathlib.Path(out_dir) / "fig7_12.png"
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    stats.save_figure(fig, path, dpi=130, tight=False)
     return [path]

@@ -25,7 +25,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import _sumie
+from statrl_drake.experiments import _sumie, stats
 
 from statrl_drake.sumie import brush as B
 from statrl_drake.sumie import env as E
@@ -111,10 +111,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     t = trials[0]
     rgb = P.sample_photo(config.width)
@@ -139,6 +136,5 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     fig.suptitle(f"Figure 7.13: photo conversion ({summary['n_strokes']} strokes)")
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = out / "fig7_13.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path, tight=False)
     return [path, out / "fig7_13_painting.png"]

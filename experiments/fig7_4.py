@@ -36,6 +36,7 @@ import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 from statrl_drake.envs.lq import LinearStateFeatures, natural_gradient_lq
 from statrl_drake.policies import GaussianLinearPolicy
@@ -274,11 +275,7 @@ def _field(config: Config):
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = stats.pyplot()
     task = _task(config)
     mm, ss, j, am, asg, directions = _field(config)
     mu_star = summary["optimum"]["mu"]
@@ -321,8 +318,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
             gaps.append(-padded)
         gaps = np.array(gaps)
         it = np.arange(gaps.shape[1])
-        mean = gaps.mean(axis=0)
-        se = gaps.std(axis=0) / np.sqrt(max(len(gaps), 1))
+        mean, se = stats.mean_se(gaps)
         ax.plot(it, mean, color=color, label=f"{method} (sampled, mean of {len(gaps)})")
         ax.fill_between(it, np.maximum(mean - se, 1e-8), mean + se, color=color, alpha=0.2)
         exact = exact_ascent(config, method, config.starts[0])
@@ -352,8 +348,4 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         f"Figure 7.4: T = {config.horizon}, s_1 ~ N(0, {config.initial_std}^2), "
         f"eps = {config.lr_ordinary} (ordinary) / {config.lr_natural} (natural)"
     )
-    fig.tight_layout()
-    path = pathlib.Path(out_dir) / "fig7_4.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    return [stats.save_figure(fig, pathlib.Path(out_dir) / "fig7_4.png")]

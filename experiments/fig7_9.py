@@ -34,6 +34,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 from statrl_drake.sumie import env as E
 from statrl_drake.sumie import shapes as S
@@ -140,10 +141,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     for style, color in zip(config.styles, ("C0", "C3"), strict=False):
@@ -158,8 +156,6 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     ax.set_title(f"Figure 7.9: mean and sd over {summary['n_trials']} trials")
     ax.legend(loc="lower right")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / "fig7_9.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]

@@ -25,6 +25,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 from statrl_drake.drake.ball_balancing import BallBalancing, with_options
 from statrl_drake.drake.scenario import load_scenario
@@ -93,10 +94,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     path = pathlib.Path(out_dir) / "fig8_4.png"
     trial = trials[0]
@@ -111,7 +109,5 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]

@@ -237,10 +237,7 @@ def _claims_of(config: Config, curves: dict, book: list[str]) -> list[dict]:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     path = pathlib.Path(out_dir) / "fig8_5.png"
     fig, (ax, ax_nu) = plt.subplots(
@@ -265,9 +262,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         ax_nu.set_ylabel("nu chosen")
         ax_nu.grid(alpha=0.3)
     ax_nu.set_xlabel(f"iteration (policy updates, {config.n_episodes} new episodes each)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]
 
 

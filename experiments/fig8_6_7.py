@@ -126,10 +126,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     paths = []
     trial = trials[0]
@@ -161,9 +158,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         label = _ch8.METHOD_LABELS[method]
         fell = "" if r["fell_at"] < 0 else f", ball off the tray at step {r['fell_at']}"
         axes[0].set_title(f"{label} after {config.n_iterations} iterations{fell}", fontsize=9)
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
+        stats.save_figure(fig, path)
         paths.append(path)
     return paths
 

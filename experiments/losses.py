@@ -28,6 +28,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 NAME = "losses"
 REPRODUCES = "§6.4: one noisy data set fitted under every loss (squared ... CVaR), side by side"
@@ -142,10 +143,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     t = trials[0]
     s, r, hit = np.array(t["s"]), np.array(t["r"]), np.array(t["outlier"], dtype=bool)
@@ -164,8 +162,6 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     for ax in axes[:, 0]:
         ax.set_ylabel("reward / Q(s)")
     fig.suptitle("§6.4 losses on one data set (x: outliers; dashed: noise-free median)")
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / f"{NAME}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    stats.save_figure(fig, path, dpi=110)
     return [path]

@@ -46,6 +46,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
+from statrl_drake.experiments import stats
 
 NAME = "own_robot"
 REPRODUCES = (
@@ -161,17 +162,17 @@ def horizon_of(config: Config, env) -> int:
 
 def make_model(config: Config, seed: int):
     """The unfitted transition model ``config.model``."""
-    from statrl_drake import density
+    from statrl_drake.density import make_estimator
 
     if config.model == "lscde":
-        return density.LSCDE(n_centers=config.lscde_centers, random_state=seed)
+        return make_estimator("lscde", n_centers=config.lscde_centers, random_state=seed)
     if config.model == "gp":
-        return density.GaussianProcessModel(max_train_samples=config.gp_train, random_state=seed)
+        return make_estimator("gp", max_train_samples=config.gp_train, random_state=seed)
     if config.model == "kde":
-        return density.EpsNeighbourKDE(random_state=seed)
+        return make_estimator("eps_kde", random_state=seed)
     from statrl_drake.reduction import ReducedDensity, SCEReducer
 
-    lscde = density.LSCDE(n_centers=config.lscde_centers, random_state=seed)
+    lscde = make_estimator("lscde", n_centers=config.lscde_centers, random_state=seed)
     return ReducedDensity(SCEReducer(random_state=seed), lscde)
 
 
@@ -401,10 +402,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = stats.pyplot()
 
     panels = [("m_pgpe", "M-PGPE update"), ("pgpe", "real episodes (PGPE)"),
               ("plan", "round (real data refits)")]  # fmt: skip
@@ -433,10 +431,8 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         f"{summary['horizon']} steps{boxed}; {summary['n_trials']} run(s), mean ± s.e.",
         fontsize=9,
     )
-    fig.tight_layout()
     path = pathlib.Path(out_dir) / f"{NAME}.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stats.save_figure(fig, path)
     return [path]
 
 
