@@ -145,19 +145,17 @@ class TableMethods:
 
 def make_estimator(kind: str, seed: int, settings: MethodSettings):
     """A fresh LSCDE, eps-KDE or statsmodels KDE (each chooses its own widths in ``fit``)."""
-    from statrl_drake import density
+    from statrl_drake.density import make_estimator
 
     if kind == "lscde":
-        return density.LSCDE(random_state=seed, **(settings.lscde_options or {}))
+        return make_estimator("lscde", random_state=seed, **(settings.lscde_options or {}))
     if kind == "kde":
-        return density.EpsNeighbourKDE(random_state=seed, **(settings.kde_options or {}))
+        return make_estimator("eps_kde", random_state=seed, **(settings.kde_options or {}))
     if kind == "smkde":
-        from statrl_drake.density.peers import StatsmodelsConditionalKDE
-
-        return StatsmodelsConditionalKDE()
+        return make_estimator("statsmodels_kde")
     if kind == "lscdepi":
         options = {**(settings.lscde_options or {}), "widths": "per_input"}
-        return density.LSCDE(random_state=seed, **options)
+        return make_estimator("lscde", random_state=seed, **options)
     raise ValueError(f"unknown estimator {kind!r}; expected one of {ESTIMATORS}")
 
 
