@@ -29,6 +29,41 @@ Full run: ``statrl run fig7_10`` (1 trial). Measured with the graded reward (the
 (``--set reward=capped``) an earlier run gave 27.50 for RL, for the initial policy and
 for DP at every ``M``: any stroke that keeps near the axis without being blocked earns the
 limit there.
+
+Why RL ends below DP here (the book: RL 26.44 above DP's best 26.27), measured by short
+diagnostic runs on the three evaluation shapes (96 moves). REINFORCE was trained as in a
+trial, seed 0 (15 CPU s; greedy return 24.19), and DP run at 5-60 candidates (at most 1.2
+CPU s a stroke). Mean per move:
+
+=======  ======  =====  =========  =======  =========  =======
+stroke   reward  E_loc  E_posture  Delta w  Delta phi  Delta d
+=======  ======  =====  =========  =======  =========  =======
+initial  0.855   0.023  0.349      0.576    0.347      0.124
+RL       0.879   0.086  0.213      0.491    0.108      0.038
+DP, 20   0.881   0.062  0.236      0.564    0.100      0.043
+DP, 40   0.899   0.096  0.145      0.290    0.073      0.072
+DP, 60   0.915   0.083  0.117      0.213    0.080      0.057
+=======  ======  =====  =========  =======  =========  =======
+
+No move of any of them is blocked or lands on covered paper. What DP gains over RL is in
+``Delta omega``, the change of the direction of motion: (0.491 - 0.213) / 3 = 0.093 of the
+0.096 gap in ``E_posture``. ``Delta x`` is a relative change, (x_t - x_{t-1})^2 / (|x_t|
++ |x_{t-1}|)^2, and 1 when x stays exactly 0. A tiny direction that flips sign costs as
+much as a large one. Once its candidates are dense enough (40 and up), DP finds paths whose
+direction changes far less from move to move.
+
+RL cannot, and that is not training length. Its greedy return after 25, 50, 100, 150 and
+200 updates is 24.12, 24.19, 24.02, 23.94 and 24.46 (46 CPU s). It is the policy. A direct
+search (Powell, 250-390 evaluations) over the six mean weights of the deterministic linear
+policy, scored on these three shapes themselves, finds at best 24.79 (from RL's 200-update
+weights) and 24.52 (from zero). Both are below DP's 25.13 at 60 candidates. Powell is a
+local search, so this shows only that no mean linear in ``(omega, phi, d, kappa1, kappa2,
+l)`` near these weights draws strokes like DP's.
+
+How the book's RL got to 26.44 (96 % of the limit) is not recoverable from the text. Its
+printed reward is an unbounded quotient, and the graded reading is ours. With the capped
+reading every method earns the limit. Rerunning DP at 180 and 240 candidates (139-166 s a
+stroke, 3 strokes each) would only repeat the numbers above.
 """
 
 from __future__ import annotations
