@@ -10,6 +10,7 @@ planners, runs receding-horizon test episodes, and summarises and plots the numb
 from __future__ import annotations
 
 import pathlib
+from dataclasses import dataclass
 
 import numpy as np
 from statrl_drake.experiments import stats
@@ -24,6 +25,32 @@ LABELS = {
     **{f"{p}_{m}": f"{p.upper()}-MPC ({m.upper() if m != 'exact' else 'exact model'})"
        for p in PLANNERS for m in MODELS},
 }  # fmt: skip
+
+
+@dataclass
+class PlannerFields:
+    """The CEM and MPPI settings of the planning experiments' Configs (which subclass it,
+    and may give ``temperature`` another default)."""
+
+    elite_fraction: float = 0.1
+    """CEM: the fraction of the population kept as elites."""
+    init_std: float = 0.5
+    """CEM: the initial standard deviation, as a fraction of the box's half-width."""
+    temperature: float = 0.3
+    """MPPI: the temperature, in units of the return."""
+    noise_std: float = 0.3
+    """MPPI: the perturbation standard deviation, as a fraction of the box's half-width."""
+
+
+@dataclass
+class ModelPlannerFields(PlannerFields):
+    """:class:`PlannerFields` and where the planners simulate their models."""
+
+    plan_path: str = "numpy"
+    """Where the planners simulate a learned or exact model: ``"numpy"``
+    (:class:`~statrl_drake.planning.ModelEnvReturns`) or ``"drake"`` (the model as the
+    stochastic Drake plant, :class:`~statrl_drake.planning.DrakePlantReturns`); the same
+    seed gives the same plans on both."""
 
 
 def split(method: str) -> tuple[str, str] | None:

@@ -46,7 +46,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import stats
+from statrl_drake.experiments import _planning, stats
 
 NAME = "own_robot"
 REPRODUCES = (
@@ -65,7 +65,7 @@ LABELS = {
 
 
 @dataclass
-class Config:
+class Config(_planning.PlannerFields):
     """Settings; the scenario's horizon is used where ``horizon`` is 0."""
 
     n_trials: int = 5
@@ -115,14 +115,8 @@ class Config:
     """Candidate action sequences per planner iteration."""
     plan_iterations: int = 2
     """Planner iterations per decision."""
-    elite_fraction: float = 0.1
-    """CEM: the fraction of the population kept as elites."""
-    init_std: float = 0.5
-    """CEM: the initial standard deviation, as a fraction of the box's half-width."""
     temperature: float = 1.0
     """MPPI: the temperature, in units of the return."""
-    noise_std: float = 0.3
-    """MPPI: the perturbation standard deviation, as a fraction of the box's half-width."""
 
     def __post_init__(self) -> None:
         bad = [m for m in self.methods if m not in METHODS]

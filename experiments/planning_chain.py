@@ -79,7 +79,7 @@ POLICY_METHODS = ("m_pgpe_lscde", "m_pgpe_gp", "iw_pgpe")
 
 
 @dataclass
-class Config:
+class Config(_planning.ModelPlannerFields):
     """Settings (defaults: the budget and M-PGPE protocol of Figures 10.4/10.5)."""
 
     n_trials: int = 100
@@ -114,19 +114,6 @@ class Config:
     """Planner iterations per decision."""
     n_samples: int = 4
     """Model trajectories per candidate (K)."""
-    elite_fraction: float = 0.1
-    """CEM: the fraction of the population kept as elites."""
-    init_std: float = 0.5
-    """CEM: the initial standard deviation, as a fraction of the box's half-width."""
-    temperature: float = 0.3
-    """MPPI: the temperature, in units of the return."""
-    noise_std: float = 0.3
-    """MPPI: the perturbation standard deviation, as a fraction of the box's half-width."""
-    plan_path: str = "numpy"
-    """Where the planners simulate a learned or exact model: ``"numpy"``
-    (:class:`~statrl_drake.planning.ModelEnvReturns`) or ``"drake"`` (the model as the
-    stochastic Drake plant, :class:`~statrl_drake.planning.DrakePlantReturns`); the same
-    seed gives the same plans on both."""
 
     def __post_init__(self) -> None:
         _planning.check_config(self, POLICY_METHODS)

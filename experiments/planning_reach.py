@@ -79,7 +79,7 @@ OTHER_METHODS = ("m_pgpe_lscde", "m_pgpe_gp", "random")
 
 
 @dataclass
-class Config:
+class Config(_planning.ModelPlannerFields):
     """Settings (defaults: Figure 10.9's budget and M-PGPE protocol, the 60-degree window)."""
 
     n_trials: int = 10
@@ -124,19 +124,8 @@ class Config:
     """Planner iterations per decision on the exact Drake plant."""
     n_samples: int = 1
     """Model trajectories per candidate (K)."""
-    elite_fraction: float = 0.1
-    """CEM: the fraction of the population kept as elites."""
-    init_std: float = 0.5
-    """CEM: the initial standard deviation, as a fraction of the box's half-width."""
     temperature: float = 0.1
     """MPPI: the temperature, in units of the return."""
-    noise_std: float = 0.3
-    """MPPI: the perturbation standard deviation, as a fraction of the box's half-width."""
-    plan_path: str = "numpy"
-    """Where the planners simulate a learned or exact model: ``"numpy"``
-    (:class:`~statrl_drake.planning.ModelEnvReturns`) or ``"drake"`` (the model as the
-    stochastic Drake plant, :class:`~statrl_drake.planning.DrakePlantReturns`); the same
-    seed gives the same plans on both."""
 
     def __post_init__(self) -> None:
         _planning.check_config(self, OTHER_METHODS)
