@@ -34,6 +34,13 @@ def estimates(returns, thetas, baseline, behavior=None, target=TARGET):
     return np.array(out)
 
 
+def run_pgpe(prior, n_iterations, n_episodes, learning_rate, seed, **options):
+    """:func:`pgpe` on the toy task with horizon ``T`` and discount ``GAMMA``."""
+    return pgpe(ENV, POLICY, prior, n_iterations=n_iterations, n_episodes=n_episodes,
+                horizon=T, gamma=GAMMA, learning_rate=learning_rate,
+                rng=np.random.default_rng(seed), **options)  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def on_policy():
     return runs(TARGET, seed=0)
@@ -134,18 +141,7 @@ def test_tau_reset_rule():
 
 def test_driver_resets_a_deviation_driven_negative():
     # A huge plain step drives tau far below zero in the first update.
-    res = pgpe(
-        ENV,
-        POLICY,
-        GaussianPrior([-0.6], 0.2),
-        n_iterations=3,
-        n_episodes=10,
-        horizon=T,
-        gamma=GAMMA,
-        learning_rate=100.0,
-        step="plain",
-        rng=np.random.default_rng(0),
-    )
+    res = run_pgpe(GaussianPrior([-0.6], 0.2), 3, 10, 100.0, seed=0, step="plain")
     assert res.resets.sum() >= 1
     assert np.all(res.params[1:, 1] > 0)
     assert DEVIATION_RESET in res.params[1:, 1]
@@ -162,18 +158,7 @@ def test_driver_resets_a_deviation_driven_negative():
 def test_pgpe_ob_reaches_the_optimal_gain(variant, tolerance):
     """From the poor start eta = -1.6 to the best linear gain theta* = -0.625 (T = 10)."""
     theta_star, j_star = ENV.optimal_linear_gain(T)
-    res = pgpe(
-        ENV,
-        POLICY,
-        GaussianPrior([-1.6], 1.0),
-        n_iterations=200,
-        n_episodes=20,
-        horizon=T,
-        gamma=GAMMA,
-        learning_rate=0.05,
-        rng=np.random.default_rng(1),
-        **variant,
-    )
+    res = run_pgpe(GaussianPrior([-1.6], 1.0), 200, 20, 0.05, seed=1, **variant)
     # The fixed-length step keeps eta jittering around the optimum: average the last 50.
     eta = res.params[-50:, 0].mean()
     assert ENV.expected_return_linear(eta, T) > tolerance * j_star
@@ -183,19 +168,7 @@ def test_pgpe_ob_reaches_the_optimal_gain(variant, tolerance):
 
 
 def test_driver_bookkeeping_and_reuse_window():
-    res = pgpe(
-        ENV,
-        POLICY,
-        GaussianPrior([-1.0], 1.0),
-        n_iterations=6,
-        n_episodes=4,
-        horizon=T,
-        gamma=GAMMA,
-        learning_rate=0.1,
-        reuse=3,
-        rng=np.random.default_rng(2),
-        test_episodes=5,
-    )
+    res = run_pgpe(GaussianPrior([-1.0], 1.0), 6, 4, 0.1, seed=2, reuse=3, test_episodes=5)
     np.testing.assert_array_equal(res.n_samples, [4, 8, 12, 12, 12, 12])
     assert res.params.shape == (7, 2) and res.test_returns.shape == (7,)
     assert res.gradient_norms.shape == (6,) and res.n_iterations == 6
@@ -209,18 +182,8 @@ def test_driver_bookkeeping_and_reuse_window():
 def test_callback_stops_and_inputs_are_not_modified():
     prior = GaussianPrior([-1.0], 1.0)
     seen = []
-    res = pgpe(
-        ENV,
-        POLICY,
-        prior,
-        n_iterations=50,
-        n_episodes=4,
-        horizon=T,
-        gamma=GAMMA,
-        learning_rate=0.1,
-        rng=np.random.default_rng(3),
-        callback=lambda step: seen.append(step.iteration) or step.iteration == 4,
-    )
+    stop_at_4 = lambda step: seen.append(step.iteration) or step.iteration == 4  # noqa: E731
+    res = run_pgpe(prior, 50, 4, 0.1, seed=3, callback=stop_at_4)
     assert res.n_iterations == 5 and seen == [0, 1, 2, 3, 4]
     np.testing.assert_array_equal(prior.params, [-1.0, 1.0])
 
