@@ -70,8 +70,10 @@ __all__ = [
     "PlantHandle",
     "RolloutError",
     "RolloutInfo",
+    "SeededRollout",
     "SimulationDiverged",
     "add_plant",
+    "episode_seeds",
     "fresh_integrator",
     "make_observer",
 ]
@@ -113,8 +115,99 @@ class RolloutInfo:
     frames: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
 
 
+def episode_seeds(n_episodes: int, rng: np.random.Generator) -> np.ndarray:
+    """One seed per episode, drawn from ``rng``: episode ``k`` of a Drake rollout runs on
+    ``np.random.default_rng(seeds[k])`` alone, wherever it is simulated."""
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
+    n = _positive_int("n_episodes", n_episodes)
+    return rng.integers(0, 2**63 - 1, size=n)
+
+
+class SeededRollout:
+    """The rollout of the Drake tasks run by the rollout engine: one seed per episode drawn
+    from the caller's Generator (:func:`episode_seeds`), then the episodes of those seeds
+    (:meth:`episodes_of_seeds`), simulated by a :class:`DrakeEnv` or split across the
+    workers of a :class:`~statrl_drake.drake.pool.RolloutPool` with the same result."""
+
+    def rollout(
+        self,
+        policy,
+        n_episodes: int,
+        horizon: int | None,
+        rng: np.random.Generator,
+        *,
+        param_sampler: Sampler | None = None,
+        initial_state_sampler: Sampler | None = None,
+        initial_states: np.ndarray | None = None,
+    ) -> Episodes:
+        """Simulate ``n_episodes`` episodes of ``horizon`` control steps.
+
+        Parameters
+        ----------
+        policy:
+            A policy of :mod:`statrl_drake.policies` (or anything with ``n_params``,
+            ``params`` and ``sample``) matching the action space. It is copied, never
+            modified.
+        n_episodes, horizon:
+            ``N >= 1`` episodes of ``T >= 1`` steps; ``horizon=None`` uses the scenario's.
+        rng:
+            numpy Generator; it draws one seed per episode.
+        param_sampler:
+            Optional sampler of policy parameters, ``sample(n, rng) -> (n, B)``
+            (:class:`~statrl_drake.rollout.Sampler`, e.g. a
+            :class:`~statrl_drake.policies.GaussianPrior`). Each episode draws its own,
+            ``param_sampler.sample(1, episode_rng)[0]``, with its generator, after its start
+            state (PGPE draws the policy parameters per episode); the draws go into
+            ``Episodes.policy_params``. Without it every episode uses ``policy.params``.
+        initial_state_sampler:
+            Optional sampler of plant states ``[q; v]`` (the same protocol), asked for one
+            per episode with the episode's generator before anything else; the scenario's
+            ``initial_state`` box otherwise (:meth:`DrakeEnv.sample_initial_plant_state`).
+        initial_states:
+            Optional ``(N, nx)`` plant states, one per episode (then nothing is drawn for
+            them): the start states given outright, as the numpy envs take them.
+
+        Returns
+        -------
+        Episodes
+            ``states`` are observations ``(N, T+1, ds)``; ``actions`` the action indices
+            (discrete) or the applied commands including noise (box); ``rewards`` from the
+            scenario's reward of each next state; ``logp_behavior`` the behaviour
+            log-density of each action (``None`` for deterministic box policies).
+
+        Raises
+        ------
+        RolloutError
+            If an episode fails; it names the episode and time and carries the episodes
+            finished before (``.episodes``). Its subclasses say why:
+            :class:`SimulationDiverged` for a non-finite state, a state outside the
+            scenario's ``limits.state_bounds`` or an episode over its step budget
+            (``limits.max_steps_per_period``); :class:`InvalidActionError` (also a
+            ``ValueError``) for a policy that raised or returned an action the task cannot
+            apply (NaN, outside the action set); :class:`InvalidSampleError` (also a
+            ``ValueError``) for a sampler that raised or gave a NaN or misshapen row; a
+            plain :class:`RolloutError` for another failure of the simulator.
+        ValueError, TypeError
+            Before any episode runs, for a policy that does not fit the task (checked on a
+            probe observation) or bad arguments.
+        """
+        return self.episodes_of_seeds(
+            policy,
+            episode_seeds(n_episodes, rng),
+            horizon,
+            param_sampler=param_sampler,
+            initial_state_sampler=initial_state_sampler,
+            initial_states=initial_states,
+        )
+
+    def episodes_of_seeds(self, policy, seeds: np.ndarray, horizon: int | None, **samplers):
+        """The :class:`Episodes` of one episode per seed (the keywords of :meth:`rollout`)."""
+        raise NotImplementedError
+
+
 # ---------------------------------------------------------------- the engine
-class DrakeEnv:
+class DrakeEnv(SeededRollout):
     """A robot task of ``systems/<task>.yaml`` simulated by Drake.
 
     Parameters
@@ -502,78 +595,9 @@ class DrakeEnv:
         return [f"{e.joint}.{e.quantity}" for e in self.scenario.observation]
 
     # -------------------------------------------------------------- rollouts
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int | None,
-        rng: np.random.Generator,
-        *,
-        param_sampler: Sampler | None = None,
-        initial_state_sampler: Sampler | None = None,
-        initial_states: np.ndarray | None = None,
-    ) -> Episodes:
-        """Simulate ``n_episodes`` episodes of ``horizon`` control steps.
-
-        Parameters
-        ----------
-        policy:
-            A policy of :mod:`statrl_drake.policies` (or anything with ``n_params``,
-            ``params`` and ``sample``) matching the action space. It is copied, never
-            modified.
-        n_episodes, horizon:
-            ``N >= 1`` episodes of ``T >= 1`` steps; ``horizon=None`` uses the scenario's.
-        rng:
-            numpy Generator; it draws one seed per episode.
-        param_sampler:
-            Optional sampler of policy parameters, ``sample(n, rng) -> (n, B)``
-            (:class:`~statrl_drake.rollout.Sampler`, e.g. a
-            :class:`~statrl_drake.policies.GaussianPrior`). Each episode draws its own,
-            ``param_sampler.sample(1, episode_rng)[0]``, with its generator, after its start
-            state (PGPE draws the policy parameters per episode); the draws go into
-            ``Episodes.policy_params``. Without it every episode uses ``policy.params``.
-        initial_state_sampler:
-            Optional sampler of plant states ``[q; v]`` (the same protocol), asked for one
-            per episode with the episode's generator before anything else; the scenario's
-            ``initial_state`` box otherwise (:meth:`sample_initial_plant_state`).
-        initial_states:
-            Optional ``(N, nx)`` plant states, one per episode (then nothing is drawn for
-            them): the start states given outright, as the numpy envs take them.
-
-        Returns
-        -------
-        Episodes
-            ``states`` are observations ``(N, T+1, ds)``; ``actions`` the action indices
-            (discrete) or the applied commands including noise (box); ``rewards`` from the
-            scenario's reward of each next state; ``logp_behavior`` the behaviour
-            log-density of each action (``None`` for deterministic box policies).
-
-        Raises
-        ------
-        RolloutError
-            If an episode fails; it names the episode and time and carries the episodes
-            finished before (``.episodes``). Its subclasses say why:
-            :class:`SimulationDiverged` for a non-finite state, a state outside the
-            scenario's ``limits.state_bounds`` or an episode over its step budget
-            (``limits.max_steps_per_period``); :class:`InvalidActionError` (also a
-            ``ValueError``) for a policy that raised or returned an action the task cannot
-            apply (NaN, outside the action set); :class:`InvalidSampleError` (also a
-            ``ValueError``) for a sampler that raised or gave a NaN or misshapen row; a
-            plain :class:`RolloutError` for another failure of the simulator.
-        ValueError, TypeError
-            Before any episode runs, for a policy that does not fit the task (checked on a
-            probe observation) or bad arguments.
-        """
-        episodes, _ = self.rollout_with_info(
-            policy,
-            n_episodes,
-            horizon,
-            rng,
-            param_sampler=param_sampler,
-            initial_state_sampler=initial_state_sampler,
-            initial_states=initial_states,
-        )
-        return episodes
+    def episodes_of_seeds(self, policy, seeds: np.ndarray, horizon: int | None, **samplers):
+        """:meth:`rollout_seeded`'s episodes."""
+        return self.rollout_seeded(policy, seeds, horizon, **samplers)[0]
 
     def rollout_with_info(
         self, policy, n_episodes: int, horizon: int | None, rng: np.random.Generator, **samplers
@@ -583,11 +607,7 @@ class DrakeEnv:
         ``samplers``: :meth:`rollout`'s keywords (``param_sampler``,
         ``initial_state_sampler``, ``initial_states``), as :meth:`rollout_seeded` takes them.
         """
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
-        n = _positive_int("n_episodes", n_episodes)
-        seeds = rng.integers(0, 2**63 - 1, size=n)
-        return self.rollout_seeded(policy, seeds, horizon, **samplers)
+        return self.rollout_seeded(policy, episode_seeds(n_episodes, rng), horizon, **samplers)
 
     def rollout_seeded(
         self,

@@ -15,7 +15,7 @@ import os
 import numpy as np
 
 from statrl_drake.data import Episodes
-from statrl_drake.drake.env import DrakeEnv
+from statrl_drake.drake.env import DrakeEnv, SeededRollout
 from statrl_drake.drake.tasks import TASKS
 from statrl_drake.rollout import FixedSamples, Sampler, check_count
 
@@ -56,7 +56,7 @@ def _share(sampler, size: int):
     return sampler
 
 
-class RolloutPool:
+class RolloutPool(SeededRollout):
     """Episodes simulated by worker processes, each holding its own built diagram.
 
     ``pool.rollout(policy, n, T, rng)`` returns exactly what ``DrakeEnv(source).rollout``
@@ -87,21 +87,19 @@ class RolloutPool:
             initargs=(self.source, os.getpid()),
         )
 
-    def rollout(
+    def episodes_of_seeds(
         self,
         policy,
-        n_episodes: int,
+        seeds: np.ndarray,
         horizon: int | None,
-        rng: np.random.Generator,
         *,
         param_sampler: Sampler | None = None,
         initial_state_sampler: Sampler | None = None,
         initial_states: np.ndarray | None = None,
     ) -> Episodes:
-        """:meth:`DrakeEnv.rollout <statrl_drake.drake.env.DrakeEnv.rollout>` over the
-        workers, with the same arguments and the same result."""
-        n = check_count("n_episodes", n_episodes)
-        seeds = rng.integers(0, 2**63 - 1, size=n)
+        """:meth:`DrakeEnv.rollout_seeded <statrl_drake.drake.env.DrakeEnv.rollout_seeded>`
+        over the workers, each simulating a share of the seeds: the same episodes."""
+        n = seeds.size
         if initial_states is not None:
             initial_states = np.asarray(initial_states, dtype=float)
             if initial_states.ndim != 2 or initial_states.shape[0] != n:

@@ -356,10 +356,7 @@ def _validate(s: Scenario, origin: str) -> None:
         fail(origin, "observation", "at least one observed quantity is needed")
     for i, obs in enumerate(s.observation):
         where = f"observation[{i}]"
-        if not obs.joint:
-            fail(origin, f"{where}.joint", "is empty")
-        if obs.quantity not in QUANTITIES:
-            fail(origin, f"{where}.quantity", f"{obs.quantity!r} is not one of {QUANTITIES}")
+        _check_joint_quantity(obs, where, origin)
         if obs.units not in UNITS:
             fail(origin, f"{where}.units", f"{obs.units!r} is not one of {UNITS}")
         if obs.wrap not in WRAPS:
@@ -390,6 +387,14 @@ def _validate(s: Scenario, origin: str) -> None:
     _validate_reward(s, origin)
     _validate_simulator(s.simulator, origin)
     _validate_limits(s.limits, origin)
+
+
+def _check_joint_quantity(entry: ObservationEntry | StateBound, where: str, origin: str) -> None:
+    """An entry naming one coordinate: a joint and ``position`` or ``velocity``."""
+    if not entry.joint:
+        fail(origin, f"{where}.joint", "is empty")
+    if entry.quantity not in QUANTITIES:
+        fail(origin, f"{where}.quantity", f"{entry.quantity!r} is not one of {QUANTITIES}")
 
 
 def _kinematic_section(s: Scenario) -> str:
@@ -475,10 +480,7 @@ def _validate_limits(limits: Limits, origin: str) -> None:
               f"must be an integer in [1, {MAX_STEPS_PER_PERIOD}], got {steps!r}")  # fmt: skip
     for i, bound in enumerate(limits.state_bounds):
         where = f"limits.state_bounds[{i}]"
-        if not bound.joint:
-            fail(origin, f"{where}.joint", "is empty")
-        if bound.quantity not in QUANTITIES:
-            fail(origin, f"{where}.quantity", f"{bound.quantity!r} is not one of {QUANTITIES}")
+        _check_joint_quantity(bound, where, origin)
         b = bound.bounds
         if len(b) != 2 or any(math.isnan(v) for v in b) or not b[0] < b[1]:
             fail(origin, f"{where}.bounds", f"must be [low, high] with low < high, got {b}")
