@@ -48,24 +48,18 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _ch3, stats
+from statrl_drake.experiments import _ch3, fig3_3, stats
 
 from statrl_drake.envs.gridworld import two_room_grid
 
 NAME = "fig3_4"
 REPRODUCES = "Figure 3.4: grid-world greedy policies of GGK, OGK, GLE, DW; optimal fractions"
 
-Config = _ch3.GridConfig
+Config = fig3_3.Config
+run_trial = fig3_3.run_trial  # the same trials as Figure 3.3
+summarize = fig3_3.summarize
 
 _ARROWS = {0: (0.0, -1.0), 1: (0.0, 1.0), 2: (1.0, 0.0), 3: (-1.0, 0.0)}  # N S E W in (x, y)
-
-
-def run_trial(config: Config, seed: int, progress=None) -> dict:
-    return _ch3.grid_trial(config, seed, progress)
-
-
-def summarize(config: Config, trials: list[dict]) -> dict:
-    return _ch3.grid_summary(config, trials)
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:

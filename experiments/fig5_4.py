@@ -11,20 +11,14 @@ from __future__ import annotations
 
 import pathlib
 
-from statrl_drake.experiments import _ch5, stats
+from statrl_drake.experiments import _ch5, fig5_3, stats
 
 NAME = "fig5_4"
 REPRODUCES = "Figure 5.4: box plots of G for AL (argmin J), PL (k = 1) and OPT, chain walk"
 
-Config = _ch5.DesignConfig
-
-
-def run_trial(config: Config, seed: int, progress=None) -> dict:
-    return _ch5.design_trial(config, seed)
-
-
-def summarize(config: Config, trials: list[dict]) -> dict:
-    return _ch5.summarize_design(config, trials)
+Config = fig5_3.Config
+run_trial = fig5_3.run_trial
+summarize = fig5_3.summarize
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
