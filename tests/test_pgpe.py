@@ -309,7 +309,9 @@ def test_gaussian_prior_density_score_and_sampling():
 
 # ------------------------------------------- several updates per batch (§10.3.1.3)
 def reference_schedule(prior, n_batches, k, updates, rng, learning_rate=0.1):
-    """IW-PGPE-OB with every batch reused, written plainly with the public estimator."""
+    """IW-PGPE-OB with every batch reused, written plainly with the public estimator: its
+    score matrix, the log-density difference as weights, the step along the unscaled
+    estimate (the arithmetic of ``pgpe(gradient="scores")``)."""
     prior = prior.copy()
     thetas, returns, log_q, params = [], [], [], [prior.params]
     for _ in range(n_batches):
@@ -319,9 +321,8 @@ def reference_schedule(prior, n_batches, k, updates, rng, learning_rate=0.1):
         log_q.append(prior.log_prob(ep.policy_params))
         th, r, lq = (np.concatenate(x) for x in (thetas, returns, log_q))
         for _ in range(updates):
-            log_w = importance.log_prior_ratio(prior.log_prob(th), lq)
-            g = pgpe_gradient(r, th, prior, "optimal", log_w).grad
-            step = learning_rate * g / np.linalg.norm(g)
+            g = pgpe_gradient(r, th, prior, "optimal", prior.log_prob(th) - lq).grad
+            step = ascent_step(g, g, learning_rate)
             prior.params, _ = reset_nonpositive(prior.params + step, slice(1, 2))
             params.append(prior.params)
     return np.array(params)
@@ -430,25 +431,6 @@ def test_iw_pgpe_schedule_is_pgpe_with_the_schedule_settings():
 
 
 # ------------------------------------- gradient="scores": the per-sample estimator's arithmetic
-def reference_scores_run(prior, n_batches, k, updates, rng, learning_rate=0.1):
-    """IW-PGPE-OB with every batch reused through :func:`pgpe_gradient`'s score matrix, the
-    plain log-density difference as weights and the step along the unscaled estimate."""
-    prior = prior.copy()
-    thetas, returns, log_q, params = [], [], [], [prior.params]
-    for _ in range(n_batches):
-        ep = ENV.rollout(POLICY, k, T, rng, param_sampler=prior.copy())
-        thetas.append(ep.policy_params)
-        returns.append(ep.returns(GAMMA))
-        log_q.append(prior.log_prob(ep.policy_params))
-        th, r, lq = (np.concatenate(x) for x in (thetas, returns, log_q))
-        for _ in range(updates):
-            g = pgpe_gradient(r, th, prior, "optimal", prior.log_prob(th) - lq).grad
-            step = ascent_step(g, g, learning_rate)
-            prior.params, _ = reset_nonpositive(prior.params + step, slice(1, 2))
-            params.append(prior.params)
-    return np.array(params)
-
-
 @pytest.mark.parametrize(("n_batches", "k", "updates"), [(1, 20, 30), (3, 4, 5)])
 def test_scores_gradient_is_the_per_sample_estimator_to_the_bit(n_batches, k, updates):
     """The fixed budget of §10.3.1.2 (one batch, many updates) and a schedule."""
@@ -456,7 +438,7 @@ def test_scores_gradient_is_the_per_sample_estimator_to_the_bit(n_batches, k, up
     res = pgpe(ENV, POLICY, prior, n_iterations=n_batches, n_episodes=k, horizon=T,
                gamma=GAMMA, learning_rate=0.1, reuse="all", updates_per_batch=updates,
                gradient="scores", rng=np.random.default_rng(4))  # fmt: skip
-    ref = reference_scores_run(prior, n_batches, k, updates, np.random.default_rng(4))
+    ref = reference_schedule(prior, n_batches, k, updates, np.random.default_rng(4))
     np.testing.assert_array_equal(res.params, ref)
     assert res.params.shape == (n_batches * updates + 1, 2)
 
