@@ -40,11 +40,14 @@ def sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 def log_gauss_kernel(A: np.ndarray, B: np.ndarray, sigma: float) -> np.ndarray:
-    """``-sq_dist(A, B) / (2 sigma^2)``, the same numbers, computed in place."""
+    """``-sq_dist(A, B) / (2 sigma^2)``, the same numbers, computed in place.
+
+    One division by ``-2 sigma^2`` instead of a negation and a division: IEEE division is
+    correctly rounded and symmetric in sign, so ``x / -c == -(x / c)`` bit for bit, with one
+    pass less over the ``(n, m)`` array.
+    """
     out = sq_dist(A, B)
-    np.negative(out, out=out)
-    np.divide(out, 2.0 * sigma**2, out=out)
-    return out
+    return np.divide(out, -2.0 * sigma**2, out=out)
 
 
 def log_mixture_weights(log_k: np.ndarray, log_a: np.ndarray) -> np.ndarray:

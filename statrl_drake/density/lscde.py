@@ -485,9 +485,8 @@ class LSCDE(DensityMixin, Saveable):
     def _u_matrix(self, gram: np.ndarray, sigma: float) -> np.ndarray:
         """``U-hat`` from the x-kernel Gram average: the analytic y-integral of §10.1.3."""
         u = sq_dist(self.centers_y_, self.centers_y_)
-        # _u_factor(u, sigma) * gram, in place in the same order
-        np.negative(u, out=u)
-        np.divide(u, 4.0 * sigma**2, out=u)
+        # _u_factor(u, sigma) * gram, in place in the same order (x / -c == -x / c exactly)
+        np.divide(u, -4.0 * sigma**2, out=u)
         np.exp(u, out=u)
         np.multiply((np.sqrt(np.pi) * sigma) ** self.centers_y_.shape[1], u, out=u)
         return np.multiply(u, gram, out=u)
