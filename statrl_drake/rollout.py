@@ -29,6 +29,7 @@ from statrl_drake.data import Episodes
 
 __all__ = [
     "BatchedEnv",
+    "CheckedRollout",
     "Env",
     "FixedSamples",
     "FunctionSampler",
@@ -164,25 +165,12 @@ def start_states_1d(initial_states, n: int, sample) -> np.ndarray:
     return s0
 
 
-class BatchedEnv:
-    """Base of the numpy tasks whose episodes all advance together through
-    :func:`rollout_batched` (the toy, LQ and continuous chain tasks, :class:`ModelEnv`).
+class CheckedRollout:
+    """The Env protocol's ``rollout`` written once: it checks the Generator, the number of
+    episodes and the horizon (``None``: :attr:`default_horizon`), then hands them to the
+    task's :meth:`run_episodes`."""
 
-    A subclass supplies ``step(states, actions, rng)``, ``sample_initial_states(n, rng)`` and
-    ``episode_rewards(states (N, T+1, ds), actions (N, T, da)) -> (N, T)``; optionally
-    ``clip_actions(actions)`` (the applied action, recorded in ``Episodes.actions``),
-    ``start_states`` (default: a 1-D task's, :func:`start_states_1d`) and
-    ``default_horizon`` (the horizon of ``rollout(..., horizon=None)``).
-    """
-
-    clip_actions: Callable[[np.ndarray], np.ndarray] | None = None
     default_horizon: int | None = None
-
-    def start_states(
-        self, n: int, rng: np.random.Generator, initial_states: np.ndarray | None = None
-    ) -> np.ndarray:
-        """``(n, 1)`` start states: ``initial_states`` checked, or drawn."""
-        return start_states_1d(initial_states, n, lambda k: self.sample_initial_states(k, rng))
 
     def rollout(
         self,
@@ -194,7 +182,7 @@ class BatchedEnv:
         initial_states: np.ndarray | None = None,
         param_sampler: Sampler | None = None,
     ) -> Episodes:
-        """Run ``n_episodes`` episodes of ``horizon`` steps at once (a loop over time only).
+        """Run ``n_episodes`` episodes of ``horizon`` steps (:meth:`run_episodes`).
 
         Parameters
         ----------
@@ -207,15 +195,17 @@ class BatchedEnv:
         n_episodes, horizon
             ``N >= 1`` and ``T >= 1`` (``horizon=None``: the task's ``default_horizon``).
         rng
-            Draws, in this order, the start states, the per-episode parameters, then per step
-            the actions (stochastic policies) and the dynamics' randomness.
+            Draws everything random: for the batched numpy tasks, in this order, the start
+            states, the per-episode parameters, then per step the actions (stochastic
+            policies) and the dynamics' randomness; a task that draws per episode says so.
         initial_states
-            Optional start states instead of the task's distribution (``(N,)`` or ``(N, 1)``
-            for a 1-D task, else ``(N, ds)``).
+            Optional start states instead of the task's distribution (for a 1-D task
+            ``(N,)`` or ``(N, 1)``, else ``(N, ds)``; a Drake task's are plant states).
         param_sampler
-            A :class:`Sampler`, ``sample(n, rng) -> (n, B)``, asked once for all episodes
-            (e.g. a :class:`~statrl_drake.policies.GaussianPrior`): each episode runs its own
-            parameter vector, drawn at its start (§9.1), stored in ``Episodes.policy_params``;
+            A :class:`Sampler`, ``sample(n, rng) -> (n, B)`` (e.g. a
+            :class:`~statrl_drake.policies.GaussianPrior`; the batched tasks ask it once for
+            all episodes): each episode runs its own parameter vector, drawn at its start
+            (§9.1), stored in ``Episodes.policy_params``;
             ``logp_behavior`` is then ``None`` (the density importance weighting needs is
             the prior's, not the policy's).
 
@@ -226,8 +216,44 @@ class BatchedEnv:
         check_rng(rng)
         n = check_count("n_episodes", n_episodes)
         t_max = check_count("horizon", self.default_horizon if horizon is None else horizon)
-        s0 = self.start_states(n, rng, initial_states)
-        return self.run_batch(policy, s0, t_max, rng, param_sampler)
+        return self.run_episodes(
+            policy, n, t_max, rng, initial_states=initial_states, param_sampler=param_sampler
+        )
+
+    def run_episodes(
+        self, policy, n_episodes: int, horizon: int, rng: np.random.Generator, *,
+        initial_states, param_sampler,
+    ) -> Episodes:  # fmt: skip
+        """The :class:`~statrl_drake.data.Episodes` of :meth:`rollout`'s checked arguments."""
+        raise NotImplementedError
+
+
+class BatchedEnv(CheckedRollout):
+    """Base of the numpy tasks whose episodes all advance together through
+    :func:`rollout_batched` (the toy, LQ and continuous chain tasks, :class:`ModelEnv`).
+
+    A subclass supplies ``step(states, actions, rng)``, ``sample_initial_states(n, rng)`` and
+    ``episode_rewards(states (N, T+1, ds), actions (N, T, da)) -> (N, T)``; optionally
+    ``clip_actions(actions)`` (the applied action, recorded in ``Episodes.actions``),
+    ``start_states`` (default: a 1-D task's, :func:`start_states_1d`) and
+    ``default_horizon`` (the horizon of ``rollout(..., horizon=None)``).
+    """
+
+    clip_actions: Callable[[np.ndarray], np.ndarray] | None = None
+
+    def start_states(
+        self, n: int, rng: np.random.Generator, initial_states: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``(n, 1)`` start states: ``initial_states`` checked, or drawn."""
+        return start_states_1d(initial_states, n, lambda k: self.sample_initial_states(k, rng))
+
+    def run_episodes(
+        self, policy, n_episodes, horizon, rng, *, initial_states, param_sampler
+    ) -> Episodes:
+        """All episodes at once (a loop over time only): the start states (``initial_states``
+        checked, or drawn), then :meth:`run_batch`."""
+        s0 = self.start_states(n_episodes, rng, initial_states)
+        return self.run_batch(policy, s0, horizon, rng, param_sampler)
 
     def run_batch(
         self, policy, s0: np.ndarray, horizon: int, rng: np.random.Generator, param_sampler

@@ -584,6 +584,7 @@ class BallBalancing(RobotTask):
         ``initial_states`` is refused (see :attr:`initial_states_unavailable_reason`);
         ``param_sampler`` as in :meth:`rollout_with_info`.
         """
+        self.check_initial_states(initial_states)
         return self.rollout_with_info(
             policy, n_episodes, horizon, rng, param_sampler=param_sampler
         )[0]

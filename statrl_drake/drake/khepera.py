@@ -371,6 +371,7 @@ class KheperaNavigation(RobotTask):
 
         ``initial_states`` is refused (see :attr:`initial_states_unavailable_reason`).
         """
+        self.check_initial_states(initial_states)
         runs, thetas = [], []
         for k, child in enumerate(rng.spawn(n_episodes)):
             acting = policy

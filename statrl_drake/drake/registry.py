@@ -26,10 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from statrl_drake.data import Episodes
 from statrl_drake.drake.env import DrakeEnv
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
-from statrl_drake.rollout import Sampler, check_count, check_rng
+from statrl_drake.rollout import CheckedRollout
 
 __all__ = [
     "TASKS",
@@ -75,16 +74,18 @@ class Replay:
     on_frame: Callable | None = None
 
 
-class RobotTask:
+class RobotTask(CheckedRollout):
     """A registered task that its own class runs, not the rollout engine: a scenario with a
     kinematic section (``differential_drive``, ``grid``) or an observer of its own
     (``ball_on_tray``). It offers the Env protocol's rollout and spaces, and says what it
     cannot do.
 
     Subclasses set :attr:`scenario_name`, :attr:`reward_unavailable_reason`,
-    :attr:`gym_control_loop`, and implement :meth:`run_episodes` (what :meth:`rollout` runs
-    once it has checked its arguments), :meth:`sample_initial_states`, :meth:`gym_env` (when
-    it has a control loop) and :meth:`replay`.
+    :attr:`gym_control_loop`, and implement ``run_episodes`` (what the Env protocol's
+    ``rollout``, :class:`~statrl_drake.rollout.CheckedRollout`, runs once it has checked its
+    arguments; a task that cannot start from given observations refuses ``initial_states``
+    there, :meth:`check_initial_states`), :meth:`sample_initial_states`, :meth:`gym_env`
+    (when it has a control loop) and :meth:`replay`.
     """
 
     scenario_name: str = ""
@@ -114,7 +115,7 @@ class RobotTask:
             "observations, so it cannot be learned with a transition model"
         )
 
-    def _check_initial_states(self, initial_states) -> None:
+    def check_initial_states(self, initial_states) -> None:
         """A :class:`ValueError` if ``initial_states`` is given to a task that cannot start
         from observations (:attr:`initial_states_unavailable_reason`)."""
         why = self.initial_states_unavailable_reason
@@ -124,39 +125,10 @@ class RobotTask:
                 f"(initial_states): {why}"
             )
 
-    def rollout(
-        self,
-        policy,
-        n_episodes: int,
-        horizon: int | None,
-        rng: np.random.Generator,
-        *,
-        initial_states: np.ndarray | None = None,
-        param_sampler: Sampler | None = None,
-    ) -> Episodes:
-        """``n_episodes`` episodes of ``horizon`` steps (``None``: the scenario's), the
-        rollout of the Env protocol (:class:`statrl_drake.rollout.Env`).
-
-        ``initial_states`` gives one start state per episode (refused, with the reason, by a
-        task whose observation does not determine its state:
-        :attr:`initial_states_unavailable_reason`); ``param_sampler`` draws one parameter
-        vector of ``policy`` per episode (a :class:`~statrl_drake.rollout.Sampler`),
-        recorded as ``policy_params``. The episodes are the task's :meth:`run_episodes`.
-        """
-        check_rng(rng)
-        n = check_count("n_episodes", n_episodes)
-        t_max = check_count("horizon", self.horizon if horizon is None else horizon)
-        self._check_initial_states(initial_states)
-        return self.run_episodes(
-            policy, n, t_max, rng, initial_states=initial_states, param_sampler=param_sampler
-        )
-
-    def run_episodes(
-        self, policy, n_episodes: int, horizon: int, rng: np.random.Generator, *,
-        initial_states, param_sampler,
-    ) -> Episodes:  # fmt: skip
-        """The :class:`Episodes` of :meth:`rollout`'s checked arguments."""
-        raise NotImplementedError
+    @property
+    def default_horizon(self) -> int:
+        """The episode length of ``rollout(..., horizon=None)``: the scenario's."""
+        return self.horizon
 
     def reward(self, states, actions, next_states) -> np.ndarray:
         """The reward on observations; a :class:`ScenarioError` saying why there is none."""
