@@ -38,6 +38,7 @@ from statrl_drake.search.common import (
     DEVIATION_RESET,
     GradientEstimate,
     SearchCallback,
+    SearchHistory,
     SearchResult,
     SearchStep,
     ascent_step,
@@ -321,10 +322,8 @@ def m_pgpe(
         return float(np.mean(episodes.returns(gamma)))
 
     b = prior.n_dim
-    history = {k: [] for k in ("returns", "norms", "baselines", "resets")}
-    params = [prior.params]
-    test = [evaluate()] if test_rng is not None else None
-    test_iterations = [0] if test is not None else []
+    history = SearchHistory(prior.params, evaluate() if test_rng is not None else None)
+    test_iterations = [0] if test_rng is not None else []
     for k in range(1, k_max + 1):
         grad_batch = artificial.rollout(policy, n_grad, horizon, rng, param_sampler=prior.copy())
         base_batch = artificial.rollout(policy, n_base, horizon, rng, param_sampler=prior.copy())
@@ -336,34 +335,19 @@ def m_pgpe(
         delta = ascent_step(grad, grad, learning_rate, step)
         new, n_reset = reset_nonpositive(prior.params + delta, slice(b, 2 * b), tau_reset)
         prior.params = new
-        params.append(prior.params)
-        history["returns"].append(float(np.mean(returns)))
-        history["norms"].append(float(np.linalg.norm(grad)))
-        history["baselines"].append(xi)
-        history["resets"].append(n_reset)
         score = None
-        if test is not None and (k % every == 0 or k == k_max):
+        if test_rng is not None and (k % every == 0 or k == k_max):
             score = evaluate()
-            test.append(score)
             test_iterations.append(k)
+        history.add(prior.params, float(np.mean(returns)), float(np.linalg.norm(grad)),
+                    baseline=xi, effective_sample_size=float(n_grad), n_samples=n_grad,
+                    resets=n_reset, test_return=score)  # fmt: skip
         if callback is not None:
             estimate = GradientEstimate(grad, xi, n_grad, float(n_grad), 0.0)
             if callback(SearchStep(k - 1, prior, estimate, score)):
                 break
-    k_done = len(history["returns"])
-    search = SearchResult(
-        params=np.array(params),
-        returns=np.array(history["returns"]),
-        gradient_norms=np.array(history["norms"]),
-        max_log_weights=np.zeros(k_done),
-        baselines=np.array(history["baselines"]),
-        effective_sample_sizes=np.full(k_done, float(n_grad)),
-        n_samples=np.full(k_done, n_grad, dtype=np.int64),
-        resets=np.array(history["resets"], dtype=np.int64),
-        test_returns=None if test is None else np.array(test),
-    )
     return ModelBasedResult(
-        search=search,
+        search=history.result(),
         real_episodes=real,
         model=model,
         test_iterations=np.array(test_iterations, dtype=np.int64),

@@ -32,6 +32,7 @@ __all__ = [
     "DEVIATION_RESET",
     "GradientEstimate",
     "SearchCallback",
+    "SearchHistory",
     "SearchResult",
     "SearchStep",
     "ReuseWindow",
@@ -205,6 +206,48 @@ class SearchResult(Saveable):
         if unknown:
             raise ValueError(f"unknown fields {sorted(unknown)}")
         return cls(**fields)
+
+
+class SearchHistory:
+    """The rows of a :class:`SearchResult`, appended update by update as a driver runs."""
+
+    def __init__(self, params: np.ndarray, test_return: float | None = None) -> None:
+        """``params``: the parameters before the first update; ``test_return``: their test
+        return (``None``: the run has no test episodes)."""
+        self.params = [params]
+        self.test = None if test_return is None else [test_return]
+        self._rows: list[tuple] = []
+
+    def add(self, params: np.ndarray, mean_return: float, gradient_norm: float, *,
+            max_log_weight: float = 0.0, baseline: float = 0.0,
+            effective_sample_size: float, n_samples: int, resets: int = 0,
+            test_return: float | None = None) -> None:  # fmt: skip
+        """One update's row (``test_return`` is kept if given: runs may test only some)."""
+        self.params.append(params)
+        self._rows.append((mean_return, gradient_norm, max_log_weight, baseline,
+                           effective_sample_size, n_samples, resets))  # fmt: skip
+        if test_return is not None:
+            self.test.append(test_return)
+
+    @property
+    def last_test(self) -> float | None:
+        """The latest test return (``None`` without test episodes)."""
+        return None if self.test is None else self.test[-1]
+
+    def result(self) -> SearchResult:
+        columns = list(zip(*self._rows, strict=True)) or [()] * 7
+        floats = [np.array(c, dtype=float) for c in columns[:5]]
+        return SearchResult(
+            params=np.array(self.params),
+            returns=floats[0],
+            gradient_norms=floats[1],
+            max_log_weights=floats[2],
+            baselines=floats[3],
+            effective_sample_sizes=floats[4],
+            n_samples=np.array(columns[5], dtype=np.int64),
+            resets=np.array(columns[6], dtype=np.int64),
+            test_returns=None if self.test is None else np.array(self.test),
+        )
 
 
 def ascent_step(

@@ -36,6 +36,7 @@ from statrl_drake.search.common import (
     DEVIATION_RESET,
     GradientEstimate,
     SearchCallback,
+    SearchHistory,
     SearchResult,
     SearchStep,
     ascent_step,
@@ -455,11 +456,12 @@ def pgpe(
     tau_index = slice(b, 2 * b)
     store = _SampleStore(window, k_max, n, b)
     test_rng = rng.spawn(1)[0] if test_episodes else None
-    params = [prior.params]
-    returns, norms, log_scales, baselines, ess, counts, resets = [], [], [], [], [], [], []
-    test = None
-    if test_rng is not None:
-        test = [_evaluate(env, policy, prior, int(test_episodes), horizon, gamma, test_rng)]
+    history = SearchHistory(
+        prior.params,
+        None
+        if test_rng is None
+        else _evaluate(env, policy, prior, int(test_episodes), horizon, gamma, test_rng),
+    )
 
     for k in range(k_max):
         episodes = env.rollout(policy, n, horizon, rng, param_sampler=prior.copy())
@@ -497,39 +499,22 @@ def pgpe(
             new_params, n_reset = reset_nonpositive(prior.params + delta, tau_index, tau_reset)
             prior.params = new_params
 
-            params.append(prior.params)
-            returns.append(batch_mean)
-            norms.append(float(np.linalg.norm(grad)))
-            log_scales.append(m)
-            baselines.append(xi)
-            ess.append(n_eff)
-            counts.append(used)
-            resets.append(n_reset)
-            if test is not None:
-                test.append(
-                    _evaluate(env, policy, prior, int(test_episodes), horizon, gamma, test_rng)
-                )
+            tested = None
+            if test_rng is not None:
+                tested = _evaluate(env, policy, prior, int(test_episodes), horizon, gamma, test_rng)
+            history.add(prior.params, batch_mean, float(np.linalg.norm(grad)), max_log_weight=m,
+                        baseline=xi, effective_sample_size=n_eff, n_samples=used,
+                        resets=n_reset, test_return=tested)  # fmt: skip
             if callback is not None:
                 row = k * n_updates + u
                 estimate = GradientEstimate(grad, xi, used, n_eff, m)
-                tested = None if test is None else test[-1]
                 if callback(SearchStep(row, prior, estimate, tested)):
                     stop = True
                     break
         if stop:
             break
 
-    return SearchResult(
-        params=np.array(params),
-        returns=np.array(returns),
-        gradient_norms=np.array(norms),
-        max_log_weights=np.array(log_scales),
-        baselines=np.array(baselines),
-        effective_sample_sizes=np.array(ess),
-        n_samples=np.array(counts, dtype=np.int64),
-        resets=np.array(resets, dtype=np.int64),
-        test_returns=None if test is None else np.array(test),
-    )
+    return history.result()
 
 
 def iw_pgpe_schedule(

@@ -45,6 +45,7 @@ from statrl_drake.search.common import (
     GradientEstimate,
     ReuseWindow,
     SearchCallback,
+    SearchHistory,
     SearchResult,
     SearchStep,
     ascent_step,
@@ -256,9 +257,10 @@ def reinforce(
     policy = copy.deepcopy(policy)
     sigma_index = [-1] if isinstance(policy, GaussianLinearPolicy) else []
     test_rng = rng.spawn(1)[0] if test_episodes else None
-    params = [policy.params]
-    returns, norms, log_scales, baselines, ess, counts, resets = [], [], [], [], [], [], []
-    test = [_evaluate(env, policy, test_episodes, horizon, gamma, test_rng)] if test_rng else None
+    history = SearchHistory(
+        policy.params,
+        _evaluate(env, policy, test_episodes, horizon, gamma, test_rng) if test_rng else None,
+    )
 
     for k in range(k_max):
         batch = env.rollout(policy, n, horizon, rng)
@@ -291,30 +293,17 @@ def reinforce(
         new_params, n_reset = reset_nonpositive(policy.params + delta, sigma_index, sigma_reset)
         policy.params = new_params
 
-        params.append(policy.params)
-        returns.append(float(np.mean(batch.returns(gamma))))
-        norms.append(float(np.linalg.norm(direction)))
-        log_scales.append(m)
-        baselines.append(xi)
-        ess.append(n_eff)
-        counts.append(episodes.n_episodes)
-        resets.append(n_reset)
-        if test is not None:
-            test.append(_evaluate(env, policy, test_episodes, horizon, gamma, test_rng))
+        tested = None
+        if test_rng:
+            tested = _evaluate(env, policy, test_episodes, horizon, gamma, test_rng)
+        history.add(policy.params, float(np.mean(batch.returns(gamma))),
+                    float(np.linalg.norm(direction)), max_log_weight=m, baseline=xi,
+                    effective_sample_size=n_eff, n_samples=episodes.n_episodes,
+                    resets=n_reset, test_return=tested)  # fmt: skip
         if callback is not None:
             estimate = GradientEstimate(direction, xi, episodes.n_episodes, n_eff, m)
-            step_info = SearchStep(k, policy, estimate, None if test is None else test[-1])
+            step_info = SearchStep(k, policy, estimate, tested)
             if callback(step_info):
                 break
 
-    return SearchResult(
-        params=np.array(params),
-        returns=np.array(returns),
-        gradient_norms=np.array(norms),
-        max_log_weights=np.array(log_scales),
-        baselines=np.array(baselines),
-        effective_sample_sizes=np.array(ess),
-        n_samples=np.array(counts, dtype=np.int64),
-        resets=np.array(resets, dtype=np.int64),
-        test_returns=None if test is None else np.array(test),
-    )
+    return history.result()

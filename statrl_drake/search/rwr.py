@@ -54,6 +54,7 @@ from statrl_drake.data import Episodes
 from statrl_drake.policies import GaussianLinearPolicy, IndependentPolicies
 from statrl_drake.search.common import (
     SearchCallback,
+    SearchHistory,
     SearchResult,
     SearchStep,
     check_loop_args,
@@ -452,11 +453,12 @@ def rwr(
     parts = _parts(policy)
     test_rng, fold_rng = rng.spawn(2)
     history: list[list[Episodes]] = []  # per batch, per subsystem
-    params = [policy.params]
-    returns, changes, max_lw, ess, counts = [], [], [], [], []
-    test = None
-    if test_episodes:
-        test = [_test_return(env, policy, test_episodes, horizon, gamma, test_rng)]
+    results = SearchHistory(
+        policy.params,
+        _test_return(env, policy, test_episodes, horizon, gamma, test_rng)
+        if test_episodes
+        else None,
+    )
 
     for k in range(k_max):
         batch = env.rollout(policy, n, horizon, rng)
@@ -493,27 +495,16 @@ def rwr(
             flat = log_w[:, -1] if scheme == "episodic" else _iw.flatten(log_w[:, -1], nu_j)
             top = max(top, float(np.max(flat)))
             n_eff = min(n_eff, _iw.effective_sample_size(flat))
-        params.append(policy.params)
-        returns.append(float(np.mean(batch.returns(gamma))))
-        changes.append(float(np.linalg.norm(policy.params - old)))
-        max_lw.append(top)
-        ess.append(n_eff)
-        counts.append(sum(h[0].n_episodes for h in history))
-        if test is not None:
-            test.append(_test_return(env, policy, test_episodes, horizon, gamma, test_rng))
+        tested = None
+        if test_episodes:
+            tested = _test_return(env, policy, test_episodes, horizon, gamma, test_rng)
+        results.add(policy.params, float(np.mean(batch.returns(gamma))),
+                    float(np.linalg.norm(policy.params - old)), max_log_weight=top,
+                    effective_sample_size=n_eff, n_samples=sum(h[0].n_episodes for h in history),
+                    test_return=tested)  # fmt: skip
         if callback is not None:
             info = {"nu": chosen, "iwcv_scores": scores_all}
-            if callback(SearchStep(k, policy, None, None if test is None else test[-1], info)):
+            if callback(SearchStep(k, policy, None, tested, info)):
                 break
 
-    return SearchResult(
-        params=np.array(params),
-        returns=np.array(returns),
-        gradient_norms=np.array(changes),
-        max_log_weights=np.array(max_lw),
-        baselines=np.zeros(len(returns)),
-        effective_sample_sizes=np.array(ess),
-        n_samples=np.array(counts, dtype=np.int64),
-        resets=np.zeros(len(returns), dtype=np.int64),
-        test_returns=None if test is None else np.array(test),
-    )
+    return results.result()
