@@ -86,6 +86,16 @@ def run_method(
             tick()
         return value
 
+    def tested(result, test_return) -> dict:
+        """The learned rows' test returns at ``iterations``, by ``test_return``."""
+        scored(0.0)
+        curve = [
+            scored(test_return(env, result.params[it], config.test_episodes, horizon, gamma,
+                               test_rng))
+            for it in iterations
+        ]  # fmt: skip
+        return {"iterations": iterations, "test_return": curve, "final": result.params[-1].tolist()}
+
     if method == "cma_es":
         from statrl_drake.search.cmaes import cma_es
 
@@ -127,16 +137,7 @@ def run_method(
             reuse="all",
             importance=True,
         )
-        scored(0.0)
-        curve = [
-            scored(
-                test_return_gaussian(
-                    env, result.params[it], config.test_episodes, horizon, gamma, test_rng
-                )
-            )
-            for it in iterations
-        ]
-        return {"iterations": iterations, "test_return": curve, "final": result.params[-1].tolist()}
+        return tested(result, test_return_gaussian)
     settings = {
         "pgpe_ob": dict(reuse=None, importance=False, truncate=None),
         "niw_pgpe_ob": dict(reuse=config.reuse, importance=False, truncate=None),
@@ -157,16 +158,7 @@ def run_method(
         baseline="optimal",
         **settings,
     )
-    scored(0.0)
-    curve = [
-        scored(
-            test_return_prior(
-                env, result.params[it], config.test_episodes, horizon, gamma, test_rng
-            )
-        )
-        for it in iterations
-    ]
-    return {"iterations": iterations, "test_return": curve, "final": result.params[-1].tolist()}
+    return tested(result, test_return_prior)
 
 
 def run_trial(task: str, config, seed: int, progress=None) -> dict:
