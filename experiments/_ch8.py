@@ -20,6 +20,8 @@ Returns are the sum of the two axes' discounted returns (``gamma`` 0.99, ``T`` 2
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from statrl_drake.drake.ball_balancing import (
@@ -46,6 +48,40 @@ METHOD_LABELS = {
 _NU = {"niw": 0.0, "piw": 1.0, "rrr": "iwcv", "rwr": 0.0}
 
 
+@dataclass
+class LearningFields:
+    """The settings :func:`run_method` learns with, shared by the ch. 8 experiments' Configs
+    (which subclass it; defaults: the book's protocol)."""
+
+    n_iterations: int = 10
+    """Policy updates (the book's axis: 10)."""
+    n_episodes: int = 10
+    """New episodes per iteration (N = 10)."""
+    horizon: int = 20
+    """Decisions per episode (T = 20, 4 s)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    sigma: float = 0.1
+    """Initial policy deviation (the book's sigma_1); CMA-ES's initial step size."""
+    mean_scale: float = 1.0
+    """Multiplies the book's initial mean ``mu_1`` (and CMA-ES's start). The scaled protocol
+    ``mean_scale=0.1, sigma=0.01`` starts from the book's policy shrunk tenfold, small
+    enough to keep the ball on this tray (see :mod:`statrl_drake.experiments.fig8_5`)."""
+    n_folds: int = 5
+    """Folds of the IWCV choice of nu (K = 5)."""
+    test_episodes: int = 20
+    """Fresh test episodes per evaluation (the book: 20)."""
+    interpolation: str = "book"
+    """Desired joint path between decisions: the book's ``a_t + u adot_t`` as printed, or
+    ``continuous`` (``a_{t-1} + u adot_t``); see :mod:`statrl_drake.drake.ball_balancing`."""
+    pitch_axis_sign: float = 1.0
+    """Orientation of ``x_pitch`` (1: tray +x, -1: tray -x, the roll axis' convention);
+    see :attr:`statrl_drake.drake.scenario.BallOnTraySpec.pitch_axis_sign`."""
+    kernel_centers: str = "printed"
+    """The 9 kernel centres: ``printed`` (§8.3 as printed) or ``grid`` (the 3 x 3 grid it
+    nearly is); see :data:`statrl_drake.drake.ball_balancing.GRID_CENTERS`."""
+
+
 def make_env(interpolation: str, pitch_axis_sign: float) -> BallBalancing:
     """The task with target ``interpolation`` (``book`` or ``continuous``) and
     ``pitch_axis_sign`` (orientation of ``x_pitch``)."""
@@ -66,8 +102,8 @@ def deterministic_policy(centers: str = "printed") -> IndependentPolicies:
 
 
 def run_method(method: str, env: BallBalancing, config, seed: int, progress=None) -> dict:
-    """Learn with ``method`` under the settings of a Figure 8.5 / 8.6 config; test returns
-    after every update (index 0: the initial policy)."""
+    """Learn with ``method`` under ``config``'s :class:`LearningFields`; test returns after
+    every update (index 0: the initial policy)."""
     rng = np.random.default_rng(seed)
     mu = initial_mean(config.mean_scale)
     if method == "cma_es":

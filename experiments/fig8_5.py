@@ -89,40 +89,14 @@ REPRODUCES = "Figure 8.5: ball balancing with a 7-DOF arm, NIW / PIW / RRR (RWR 
 
 
 @dataclass
-class Config:
-    """Settings of Figure 8.5 (defaults: the book's protocol)."""
+class Config(_ch8.LearningFields):
+    """Settings of Figure 8.5 (defaults: the book's protocol; the learning settings are
+    :class:`~statrl_drake.experiments._ch8.LearningFields`')."""
 
     n_trials: int = 10
     """Independent runs (the book: 10)."""
-    n_iterations: int = 10
-    """Policy updates (the book's axis: 10)."""
-    n_episodes: int = 10
-    """New episodes per iteration (N = 10)."""
-    horizon: int = 20
-    """Decisions per episode (T = 20, 4 s)."""
-    gamma: float = 0.99
-    """Discount factor."""
-    sigma: float = 0.1
-    """Initial policy deviation (the book's sigma_1); CMA-ES's initial step size."""
-    mean_scale: float = 1.0
-    """Multiplies the book's initial mean ``mu_1`` (and CMA-ES's start). The scaled protocol
-    ``mean_scale=0.1, sigma=0.01`` starts from the book's policy shrunk tenfold, small
-    enough to keep the ball on this tray (see the module docstring)."""
-    n_folds: int = 5
-    """Folds of the IWCV choice of nu (K = 5)."""
-    test_episodes: int = 20
-    """Fresh test episodes per evaluation (the book: 20)."""
     methods: tuple[str, ...] = ("niw", "piw", "rrr", "rwr", "cma_es")
     """Which methods to run (the first three are the book's)."""
-    interpolation: str = "book"
-    """Desired joint path between decisions: the book's ``a_t + u adot_t`` as printed, or
-    ``continuous`` (``a_{t-1} + u adot_t``); see :mod:`statrl_drake.drake.ball_balancing`."""
-    pitch_axis_sign: float = 1.0
-    """Orientation of ``x_pitch`` (1: tray +x, -1: tray -x, the roll axis' convention);
-    see :attr:`statrl_drake.drake.scenario.BallOnTraySpec.pitch_axis_sign`."""
-    kernel_centers: str = "printed"
-    """The 9 kernel centres: ``printed`` (§8.3 as printed) or ``grid`` (the 3 x 3 grid it
-    nearly is); see :data:`statrl_drake.drake.ball_balancing.GRID_CENTERS`."""
 
     def quick(self) -> Config:
         return dataclasses.replace(

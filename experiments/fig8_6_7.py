@@ -31,29 +31,13 @@ METHODS = ("niw", "rrr")
 
 
 @dataclass
-class Config:
+class Config(_ch8.LearningFields):
     """Settings of Figures 8.6-8.7 (the book shows one typical example of each)."""
 
     n_trials: int = 1
-    """Independent learning runs (each gives one example episode per method)."""
-    n_iterations: int = 10
-    """Policy updates before the example (the book: after the 10th)."""
-    n_episodes: int = 10
-    horizon: int = 20
-    gamma: float = 0.99
-    sigma: float = 0.1
-    mean_scale: float = 1.0
-    """Multiplies the book's initial mean ``mu_1`` (as in :mod:`~statrl_drake.experiments.
-    fig8_5`: ``mean_scale=0.1, sigma=0.01`` is its scaled protocol)."""
-    n_folds: int = 5
-    test_episodes: int = 20
-    """Fresh episodes scoring each final policy."""
-    interpolation: str = "book"
-    pitch_axis_sign: float = 1.0
-    """Orientation of ``x_pitch`` (1: tray +x, -1: tray -x, the roll axis' convention)."""
-    kernel_centers: str = "printed"
-    """The 9 kernel centres: ``printed`` (§8.3 as printed) or ``grid`` (the 3 x 3 grid it
-    nearly is); see :data:`statrl_drake.drake.ball_balancing.GRID_CENTERS`."""
+    """Independent learning runs (each gives one example episode per method); the example
+    is the policy after ``n_iterations`` updates (the book: after the 10th), scored on
+    ``test_episodes`` fresh episodes."""
 
     def quick(self) -> Config:
         return dataclasses.replace(self, n_iterations=1, n_episodes=5, horizon=5, test_episodes=2)
