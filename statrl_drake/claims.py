@@ -24,6 +24,7 @@ __all__ = [
     "book_numbers",
     "claim_outcome",
     "entry_claims",
+    "final_numbers",
     "flatten_claims",
     "key_numbers",
 ]
@@ -140,9 +141,7 @@ def entry_claims(entry: Any) -> list[Claim]:
 def key_numbers(summary: Mapping) -> list[tuple[str, float, float | None]]:
     """``(name, mean, se)`` of the summary's final numbers (what ``statrl show`` prints),
     else its scalar top-level numbers."""
-    from statrl_drake import runs
-
-    rows = runs._finals(summary)
+    rows = final_numbers(summary)
     if rows:
         return rows
     scalars = []
@@ -189,3 +188,44 @@ def format_number(value: float | None) -> str:
     if value != 0 and (abs(value) < 1e-3 or abs(value) >= 1e5):
         return f"{value:.3g}"
     return f"{value:.4g}"
+
+
+def final_numbers(summary: Mapping) -> list[tuple[str, float, float | None]]:
+    """The final numbers of a summary, what ``statrl show`` prints: ``(method, mean, se)``
+    from ``final_mean``/``final_se`` maps, per-method entries holding ``final_mean``, a
+    ``final`` map of numbers, else the last points of curves with their standard errors."""
+    means, ses = summary.get("final_mean"), summary.get("final_se")
+    if isinstance(means, Mapping):
+        ses = ses if isinstance(ses, Mapping) else {}
+        return [(k, v, _number_or_none(ses.get(k))) for k, v in means.items() if is_number(v)]
+    rows = [
+        (key, value["final_mean"], _number_or_none(value.get("final_se")))
+        for key, value in summary.items()
+        if isinstance(value, Mapping) and is_number(value.get("final_mean"))
+    ]
+    final = summary.get("final")
+    if not rows and isinstance(final, Mapping):
+        rows = [(k, v, None) for k, v in final.items() if is_number(v)]
+    if not rows:
+        rows = _curve_ends(summary)
+    return rows
+
+
+def _curve_ends(summary: Mapping) -> list[tuple[str, float, float | None]]:
+    """The last points of curves stored as ``KEY`` -> (group ->) method -> list, with their
+    standard errors in ``KEY_se`` of the same shape (``returns`` / ``returns_se``)."""
+    rows: list[tuple[str, float, float | None]] = []
+
+    def walk(values: Any, ses: Any, name: str) -> None:
+        if isinstance(values, Mapping):
+            for key, value in values.items():
+                se = ses.get(key) if isinstance(ses, Mapping) else None
+                walk(value, se, f"{name}/{key}" if name else str(key))
+        elif isinstance(values, list) and values and is_number(values[-1]):
+            se = ses[-1] if isinstance(ses, list) and ses and is_number(ses[-1]) else None
+            rows.append((name, values[-1], se))
+
+    for key, value in summary.items():
+        if isinstance(value, Mapping) and isinstance(summary.get(f"{key}_se"), Mapping):
+            walk(value, summary[f"{key}_se"], "")
+    return rows

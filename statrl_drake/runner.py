@@ -134,9 +134,8 @@ __all__ = [
     "trial_seeds",
 ]
 
-# Kept for code written against the runner before it was split (no part of its API).
+# Kept for code (and tests) written against the runner before it was split; not its API.
 _fields_hash = fields_hash
-_write_outputs = rundir.write_outputs
 
 PROGRESS_INTERVAL = 0.25
 """Seconds between two progress reports of one trial that reach the main process."""

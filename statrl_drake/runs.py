@@ -31,7 +31,6 @@ or not at all.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import pathlib
 from collections.abc import Mapping
@@ -41,6 +40,7 @@ from typing import Any
 
 from statrl_drake import configs, protocol, rundir
 from statrl_drake._files import loads_json
+from statrl_drake.claims import final_numbers, is_number
 from statrl_drake.records import TRIALS_FILE, TrialsFileError, read_trials
 
 __all__ = [
@@ -334,7 +334,7 @@ def format_summary(summary: Mapping) -> str:
       supported        a beats b  (difference 0.5 ± 0.1, p = 0.01, 10 runs)
     """
     lines = _header(summary.get("meta"))
-    finals = _finals(summary)
+    finals = final_numbers(summary)
     if finals:
         lines.append("final (mean ± s.e. over trials)")
         width = max(len(name) for name, _, _ in finals)
@@ -375,46 +375,6 @@ def _header(meta: Any) -> list[str]:
     return [text]
 
 
-def _finals(summary: Mapping) -> list[tuple[str, float, float | None]]:
-    """``(method, mean, se)`` from ``final_mean``/``final_se`` maps, per-method entries
-    holding ``final_mean``, or a ``final`` map of numbers."""
-    means, ses = summary.get("final_mean"), summary.get("final_se")
-    if isinstance(means, Mapping):
-        ses = ses if isinstance(ses, Mapping) else {}
-        return [(k, v, _number_or_none(ses.get(k))) for k, v in means.items() if _is_number(v)]
-    rows = [
-        (key, value["final_mean"], _number_or_none(value.get("final_se")))
-        for key, value in summary.items()
-        if isinstance(value, Mapping) and _is_number(value.get("final_mean"))
-    ]
-    final = summary.get("final")
-    if not rows and isinstance(final, Mapping):
-        rows = [(k, v, None) for k, v in final.items() if _is_number(v)]
-    if not rows:
-        rows = _curve_ends(summary)
-    return rows
-
-
-def _curve_ends(summary: Mapping) -> list[tuple[str, float, float | None]]:
-    """The last points of curves stored as ``KEY`` -> (group ->) method -> list, with their
-    standard errors in ``KEY_se`` of the same shape (``returns`` / ``returns_se``)."""
-    rows: list[tuple[str, float, float | None]] = []
-
-    def walk(values: Any, ses: Any, name: str) -> None:
-        if isinstance(values, Mapping):
-            for key, value in values.items():
-                se = ses.get(key) if isinstance(ses, Mapping) else None
-                walk(value, se, f"{name}/{key}" if name else str(key))
-        elif isinstance(values, list) and values and _is_number(values[-1]):
-            se = ses[-1] if isinstance(ses, list) and ses and _is_number(ses[-1]) else None
-            rows.append((name, values[-1], se))
-
-    for key, value in summary.items():
-        if isinstance(value, Mapping) and isinstance(summary.get(f"{key}_se"), Mapping):
-            walk(value, summary[f"{key}_se"], "")
-    return rows
-
-
 def _tests(claims: Any, indent: str = "  ") -> list[str]:
     """One line per claim tested by :mod:`statrl_drake.experiments.stats` (``paired``,
     ``unpaired`` or ``best``), given as a list or as a mapping of names to claims."""
@@ -427,11 +387,11 @@ def _tests(claims: Any, indent: str = "  ") -> list[str]:
         if not (isinstance(claim, Mapping) and "claim" in claim and "verdict" in claim):
             continue
         line = f"{indent}{claim['verdict']!s:<16} {claim['claim']}"
-        if _is_number(claim.get("mean_difference")):
+        if is_number(claim.get("mean_difference")):
             line += f"  (difference {_number(claim['mean_difference'])}"
-            if _is_number(claim.get("se_difference")):
+            if is_number(claim.get("se_difference")):
                 line += f" ± {_number(claim['se_difference'])}"
-            if _is_number(claim.get("p_value")):
+            if is_number(claim.get("p_value")):
                 line += f", p = {_number(claim['p_value'])}"
             runs = claim.get("n_runs")
             if isinstance(runs, list):  # unpaired: the two groups' sizes
@@ -453,14 +413,6 @@ def _checks(claims: Any, where: str) -> list[str]:
         elif isinstance(value, Mapping):
             lines += _checks(value, f"{where}{key}.")
     return lines
-
-
-def _number_or_none(value: Any) -> float | None:
-    return value if _is_number(value) else None
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _number(value: float) -> str:
