@@ -129,3 +129,45 @@ def test_a_failed_draw_on_a_robot_task_keeps_the_finished_episodes():
     with pytest.raises(InvalidSampleError, match="episode 1") as caught:
         BallBalancing().rollout(policy, 2, 2, rng, param_sampler=_NaNAfterFirst(policy.params))
     assert caught.value.episodes.n_episodes == 1
+
+
+BATCHED = [LinearToyTask, LinearQuadraticTask, ContinuousChainWalk]
+
+
+@pytest.mark.parametrize("cls", BATCHED, ids=lambda c: c.__name__)
+def test_batched_tasks_roll_out_through_their_step_and_episode_rewards(cls):
+    """rollout.BatchedEnv: the rows of a rollout are the task's own step and rewards."""
+    from statrl_drake.features import LinearStateFeatures
+    from statrl_drake.policies import DeterministicLinearPolicy
+    from statrl_drake.rollout import BatchedEnv
+
+    env = cls()
+    assert isinstance(env, BatchedEnv)
+    policy = DeterministicLinearPolicy(LinearStateFeatures(1), theta=[-0.3])
+    ep = env.rollout(policy, 4, 5, np.random.default_rng(3), initial_states=np.full(4, 2.0))
+    # Replay the draws: one noise draw per step, no draw for a deterministic policy.
+    rng = np.random.default_rng(3)
+    s = np.full((4, 1), 2.0)
+    for t in range(5):
+        a = policy.sample(s)
+        a = a if env.clip_actions is None else env.clip_actions(a)
+        np.testing.assert_array_equal(ep.actions[:, t], a)
+        s = env.step(s, a, rng)
+        np.testing.assert_array_equal(ep.states[:, t + 1], s)
+    np.testing.assert_array_equal(ep.rewards, env.episode_rewards(ep.states, ep.actions))
+    assert ep.logp_behavior is None  # a deterministic policy has no density
+
+
+def test_batched_task_defaults_and_errors():
+    from statrl_drake.features import LinearStateFeatures
+    from statrl_drake.policies import DeterministicLinearPolicy
+
+    policy = DeterministicLinearPolicy(LinearStateFeatures(1), theta=[0.0])
+    chain = ContinuousChainWalk(horizon=7)
+    assert chain.rollout(policy, 2, None, np.random.default_rng(0)).horizon == 7
+    with pytest.raises(ValueError, match="horizon must be a positive integer, got None"):
+        LinearToyTask().rollout(policy, 2, None, np.random.default_rng(0))
+    unstable = DeterministicLinearPolicy(LinearStateFeatures(1), theta=[1e200])
+    with pytest.raises(FloatingPointError, match="the state overflowed"):
+        with np.errstate(over="ignore", invalid="ignore"):
+            LinearQuadraticTask().rollout(unstable, 2, 4, np.random.default_rng(0))
