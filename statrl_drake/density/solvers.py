@@ -25,8 +25,14 @@ _CHOLESKY_MAX_LAMS = 12
 A B x B ``eigh`` costs about 12 Cholesky factorisations of the same size (scipy/OpenBLAS,
 measured by ``experiments/bench/bench_lscde.py``)."""
 _ILL_CONDITIONED = 1e12
-_CG_MAX_ITER = 20
-"""Preconditioned CG iterations tried for one ``lam`` before factorising it directly."""
+_CG_MAX_ITER = 40
+"""Preconditioned CG iterations tried for one ``lam`` before factorising it directly.
+
+An iteration on the block of the other ``lam`` costs about ``4 B^2`` flops per ``lam``
+against ``B^3 / 3`` for a factorisation. On the 9-joint humanoid's synthetic data
+(``bench_lscde``, 2,500 samples and centres, 9 x 9 grid, 5 folds) 20 iterations left 5
+``lam`` to their own factorisations (51 in all), 40 none (46: one per width and fold and
+the final fit), and the cross-validation took 10 % less CPU time with the same choice."""
 _CG_MIN_CENTRES = 1000
 """Below this many centres every ``lam`` is factorised: an iteration of CG costs about
 ``6 B^2`` flops against ``B^3 / 3`` for a factorisation, so ``_CG_MAX_ITER`` failed
