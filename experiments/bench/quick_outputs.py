@@ -47,6 +47,8 @@ TIMING_KEYS = frozenset(
         "dp_time_growth",  # fig7_10: ratios of CPU times
         "speedup",
         "speedup_at_dp_best",
+        "cpu",  # pets_compare: CPU seconds up to each real episode
+        "cpu_mean",
     }
 )
 
