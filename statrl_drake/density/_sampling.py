@@ -1,7 +1,7 @@
 """Drawing LSCDE's mixture components in float32 (:meth:`LSCDE.sample_components`).
 
 The log-weights of every active centre are one matrix product ``[x, ||x||^2, 1] @ C``
-(:func:`sample_coef`); the exact draw inverts their cumulative sums in two levels (blocks of
+(``_sample_coef``); the exact draw inverts their cumulative sums in two levels (blocks of
 ``_BLOCK`` centres, then a centre), the truncated one searches only the centres whose weight
 passes a cut relative to the row's largest.
 """
@@ -46,10 +46,7 @@ def _draw_centres(xs: np.ndarray, coef: np.ndarray, n_real: int, u: np.ndarray):
     n = xs.shape[0]
     width = coef.shape[1]
     nb = width // _BLOCK
-    xa = np.empty((n, coef.shape[0]), dtype=np.float32)
-    xa[:, :-2] = xs
-    xa[:, -2] = (xs**2).sum(1)
-    xa[:, -1] = 1.0
+    xa = _augmented(xs)
     chunk = max(1, min(n, _CHUNK_ELEMENTS // width))
     buf = np.empty((chunk, width), dtype=np.float32)
     ones = np.ones(_BLOCK, dtype=np.float32)
@@ -103,10 +100,7 @@ def _draw_truncated(xs, coef: np.ndarray, n_real: int, u: np.ndarray, tol: float
     """
     n = xs.shape[0]
     width = coef.shape[1]
-    xa = np.empty((n, coef.shape[0]), dtype=np.float32)
-    xa[:, :-2] = xs
-    xa[:, -2] = (xs**2).sum(1)
-    xa[:, -1] = 1.0
+    xa = _augmented(xs)
     log_cut = np.float32(np.log(tol / n_real))
     chunk = max(1, min(n, _TRUNCATED_CHUNK_ELEMENTS // width))
     buf = np.empty((chunk, width), dtype=np.float32)
@@ -155,3 +149,13 @@ def _inverse_cdf(w: np.ndarray, target: np.ndarray) -> np.ndarray:
     k = (cdf < target[:, None]).sum(1)
     last = w.shape[1] - 1 - np.argmax(w[:, ::-1] > 0, axis=1)
     return np.minimum(k, last)
+
+
+def _augmented(xs: np.ndarray) -> np.ndarray:
+    """``[x, ||x||^2, 1]`` per row in float32, the left factor of ``_sample_coef``'s
+    log-weights."""
+    xa = np.empty((xs.shape[0], xs.shape[1] + 2), dtype=np.float32)
+    xa[:, :-2] = xs
+    xa[:, -2] = (xs**2).sum(1)
+    xa[:, -1] = 1.0
+    return xa

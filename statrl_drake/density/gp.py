@@ -18,7 +18,13 @@ from scipy.optimize import minimize
 from statrl_drake.density.base import DensityMixin
 from statrl_drake.density.kernels import sq_dist
 from statrl_drake.density.registry import register
-from statrl_drake.density.validation import check_fitted, check_x, check_xy, standardiser
+from statrl_drake.density.validation import (
+    STANDARDISATION,
+    check_fitted,
+    check_x,
+    check_xy,
+    standardiser,
+)
 from statrl_drake.io import Fitted, Saveable
 from statrl_drake.rollout import check_count
 
@@ -162,10 +168,7 @@ class GaussianProcessModel(DensityMixin, Saveable):
     FITTED = {
         "x_train_": Fitted("array", ("n", "dx")),
         "_weights_": Fitted("array", ("n", "dy")),
-        "x_mean_": Fitted("array", ("dx",)),
-        "x_scale_": Fitted("array", ("dx",), positive=True),
-        "y_mean_": Fitted("array", ("dy",)),
-        "y_scale_": Fitted("array", ("dy",), positive=True),
+        **STANDARDISATION,
         "length_scale_": Fitted("array", ("dy",), positive=True),
         "signal_variance_": Fitted("array", ("dy",), positive=True),
         "noise_variance_": Fitted("array", ("dy",), positive=True),

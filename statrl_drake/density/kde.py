@@ -13,6 +13,7 @@ from statrl_drake.density.kernels import (
 )
 from statrl_drake.density.registry import register
 from statrl_drake.density.validation import (
+    STANDARDISATION,
     check_fitted,
     check_x,
     check_xy,
@@ -241,10 +242,7 @@ class EpsNeighbourKDE(DensityMixin, Saveable):
     FITTED = {
         "x_train_": Fitted("array", ("n", "dx")),
         "y_train_": Fitted("array", ("n", "dy")),
-        "x_mean_": Fitted("array", ("dx",)),
-        "x_scale_": Fitted("array", ("dx",), positive=True),
-        "y_mean_": Fitted("array", ("dy",)),
-        "y_scale_": Fitted("array", ("dy",), positive=True),
+        **STANDARDISATION,
         "eps_": Fitted("number", positive=True),
         "h_": Fitted("number", positive=True),
         "h_floor_": Fitted("number", default=lambda e, d: 0.0),

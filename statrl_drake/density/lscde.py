@@ -59,6 +59,7 @@ from statrl_drake.density.solvers import (
     heldout_lscde_nll,
 )
 from statrl_drake.density.validation import (
+    STANDARDISATION,
     check_fitted,
     check_x,
     check_xy,
@@ -423,10 +424,7 @@ class LSCDE(DensityMixin, Saveable):
     FITTED = {
         "centers_x_": Fitted("array", ("B", "dx")),
         "centers_y_": Fitted("array", ("B", "dy")),
-        "x_mean_": Fitted("array", ("dx",)),
-        "x_scale_": Fitted("array", ("dx",), positive=True),
-        "y_mean_": Fitted("array", ("dy",)),
-        "y_scale_": Fitted("array", ("dy",), positive=True),
+        **STANDARDISATION,
         "sigma_": Fitted("number", positive=True),
         "sigma_y_": Fitted("number", positive=True),
         "lam_": Fitted("number"),

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from statrl_drake.io import Fitted
+
 __all__ = [
+    "STANDARDISATION",
     "as_2d",
     "check_fitted",
     "check_x",
@@ -81,3 +84,14 @@ def check_fitted(est, attr: str) -> None:
     """``RuntimeError`` unless ``est`` has the fitted attribute ``attr``."""
     if not hasattr(est, attr):
         raise RuntimeError(f"{type(est).__name__} is not fitted; call fit(X, Y) first")
+
+
+STANDARDISATION = {
+    "x_mean_": Fitted("array", ("dx",)),
+    "x_scale_": Fitted("array", ("dx",), positive=True),
+    "y_mean_": Fitted("array", ("dy",)),
+    "y_scale_": Fitted("array", ("dy",), positive=True),
+}
+"""The declared fitted state of a per-coordinate standardisation (:func:`standardiser` of
+the inputs and the outputs), for an estimator's ``FITTED`` (:class:`statrl_drake.io.Saveable`);
+the dimensions ``dx`` and ``dy`` are bound by the attributes declared before it."""
