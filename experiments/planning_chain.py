@@ -139,7 +139,7 @@ def _model(name: str, seed: int):
 
 
 def run_variant(variant: str, config: Config, rng: np.random.Generator) -> dict:
-    from statrl_drake.experiments._chain10 import iw_pgpe_fixed_budget
+    from statrl_drake.experiments import _chain10
 
     from statrl_drake.envs.continuous_chain import ContinuousChainWalk, six_gaussian_policy
     from statrl_drake.model_based import ModelEnv, UniformBoxPolicy, m_pgpe
@@ -171,9 +171,10 @@ def run_variant(variant: str, config: Config, rng: np.random.Generator) -> dict:
             out[f"m_pgpe_{name}"] = {"return": float(result.test_returns[-1]),
                                      "start": float(result.test_returns[0])}  # fmt: skip
     if "iw_pgpe" in config.methods:
-        curve = iw_pgpe_fixed_budget(
+        curve = _chain10.iw_pgpe_schedule(
             env, six_gaussian_policy(np.zeros(6)), GaussianPrior(np.zeros(6), np.ones(6)),
-            config, np.random.default_rng(rng.integers(2**63)),
+            config, config.budget, _chain10.iterations(config),
+            np.random.default_rng(rng.integers(2**63)), gradient="scores",
         )  # fmt: skip
         out["iw_pgpe"] = {"return": float(curve[-1]), "start": float(curve[0])}
     for method in config.methods:
