@@ -280,6 +280,7 @@ class Page:
     def __init__(self, manifest, sections, tally, checks, figures) -> None:
         self.manifest, self.sections, self.tally = manifest, sections, tally
         self.checks, self.figures = checks, figures
+        self.stored = {e.name for s in sections for e in s.entries}
 
     # ----------------------------------------------------------- shared rows
     def _top_rows(self) -> list[tuple[str, list[int]]]:
@@ -331,6 +332,7 @@ class Page:
             facts.append(("see also", e.meta["see_also"]))
         if e.meta.get("cause"):
             facts.append(("measured cause", e.meta["cause"]))
+        facts += self._variant_facts(e.experiment, e.overrides)
         facts.append(("command", e.command()))
         check = self.checks.get(e.name)
         if check is not None and check.status != "ok":
@@ -345,6 +347,29 @@ class Page:
             why = f" ({e.summary_error})" if e.summary_error else ""
             facts.append(("numbers", f"none yet: too few finished runs to summarise{why}"))
         return facts
+
+    def _variant_facts(self, experiment: str, overrides: Mapping) -> list[tuple[str, str]]:
+        """Which setting an entry ran, and where the other is: the book's printed setting
+        names its documented variants, a variant names the book's setting."""
+        from statrl_drake.experiments import variants
+
+        documented = variants.variants_of(experiment)
+        if not documented:
+            return []
+        ran = variants.matching_variant(experiment, overrides)
+        if ran is None:
+            return [
+                ("documented variant", f"{v.what}: {v.command()} --out results/{v.entry}"
+                 f" ({self._where(v.entry)})")
+                for v in documented
+            ]  # fmt: skip
+        return [
+            ("the book's setting", f"{ran.book}: statrl run {experiment} --out "
+             f"results/{experiment} ({self._where(experiment)})")
+        ]  # fmt: skip
+
+    def _where(self, name: str) -> str:
+        return f"stored: results/{name}" if name in self.stored else "not stored yet"
 
     # ------------------------------------------------------------------ HTML
     def html(self) -> str:
@@ -439,6 +464,8 @@ class Page:
         if not s.entries:
             out.append('<p><span class="badge b-pending">not yet run</span> '
                        + html.escape(s.pending or "no stored run") + "</p>")  # fmt: skip
+            for key, value in self._variant_facts(s.experiment, {}):
+                out.append(f"<p>{html.escape(key)}: {html.escape(value)}</p>")
             return out
         for e in s.entries:
             out += self._entry_html(e, len(s.entries) > 1)
@@ -514,6 +541,8 @@ class Page:
                     out += [_doc_md(p), ""]
             if not s.entries:
                 out += [f"**Not yet run.** {s.pending or 'No stored run.'}", ""]
+                for key, value in self._variant_facts(s.experiment, {}):
+                    out += [f"- **{key}**: {value}", ""]
                 continue
             for e in s.entries:
                 if len(s.entries) > 1 or e.name != e.experiment:

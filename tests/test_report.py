@@ -125,3 +125,18 @@ def test_the_report_page(results, tmp_path, capsys):
 def test_report_usage_errors(tmp_path, capsys):
     assert cli.main(["report", "--results", str(tmp_path / "none"), "--out", str(tmp_path)]) == 2
     assert "not a directory" in capsys.readouterr().err
+
+
+def test_the_page_names_the_documented_variant_or_the_books_setting(results, tmp_path):
+    report.build_report(results, tmp_path / "page")
+    md = (tmp_path / "page" / "index.md").read_text()
+    fig4_7 = md[md.index('<a id="fig4_7"></a>') : md.index('<a id="fig4_11"></a>')]
+    assert "**documented variant**" in fig4_7
+    assert "statrl run fig4_7 --set temperature=inverse --out results/fig4_7_inverse" in fig4_7
+    assert "(not stored yet)" in fig4_7
+    sections = _report_page.build_sections(report.load_entries(results),
+                                           report.read_manifest(results))  # fmt: skip
+    page = _report_page.Page({}, sections, {}, {}, {})
+    (fact,) = page._variant_facts("fig10_9", {"target_window": "60", "n_trials": "2"})
+    assert fact[0] == "the book's setting" and "statrl run fig10_9 --out results/fig10_9" in fact[1]
+    assert page._variant_facts("fig1_8", {}) == []  # no documented variant: nothing
