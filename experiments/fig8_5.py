@@ -186,24 +186,12 @@ def _claims_of(config: Config, curves: dict, book: list[str]) -> list[dict]:
         test["book_expects"] = "not supported"
         claims.append(test)
     if "piw" in book:
-        claims.append(
-            stats.paired(
-                _at(curves, "piw", 4),
-                _at(curves, "piw", 5),
-                "PIW drops at the 5th update: return after 4 > after 5",
-                "piw@4",
-                "piw@5",
-            )  # fmt: skip
-        )
-        claims.append(
-            stats.paired(
-                _at(curves, "piw", 4),
-                _at(curves, "piw", 0),
-                "PIW improves first: return after 4 updates > initial",
-                "piw@4",
-                "piw@0",
-            )  # fmt: skip
-        )
+        for later, earlier, claim in (
+            (4, 5, "PIW drops at the 5th update: return after 4 > after 5"),
+            (4, 0, "PIW improves first: return after 4 updates > initial"),
+        ):
+            claims.append(stats.paired(_at(curves, "piw", later), _at(curves, "piw", earlier),
+                                       claim, f"piw@{later}", f"piw@{earlier}"))  # fmt: skip
     if len(book) > 1 and "rrr" in book:
         final = {m: _at(curves, m, k_end) for m in book}
         claims.append(stats.best(final, "rrr", f"RRR is the best after {k_end} updates"))

@@ -63,28 +63,12 @@ def test_the_search_protocol_callback_and_result():
     assert result.test_returns.shape == (4,) and np.all(result.effective_sample_sizes > 1)
 
 
-def test_bad_inputs():
+@pytest.mark.parametrize(
+    ("x0", "sigma0", "message"), [(np.zeros(2), 1.0, "x0"), (np.zeros(1), 0.0, "sigma0")]
+)
+def test_bad_inputs(x0, sigma0, message):
     env = peer_benchmark_lq()
     policy = DeterministicLinearPolicy(LinearStateFeatures(1), 1)
-    with pytest.raises(ValueError, match="x0"):
-        cma_es(
-            env,
-            policy,
-            x0=np.zeros(2),
-            sigma0=1.0,
-            episode_budget=10,
-            horizon=5,
-            gamma=0.9,
-            rng=np.random.default_rng(0),
-        )
-    with pytest.raises(ValueError, match="sigma0"):
-        cma_es(
-            env,
-            policy,
-            x0=np.zeros(1),
-            sigma0=0.0,
-            episode_budget=10,
-            horizon=5,
-            gamma=0.9,
-            rng=np.random.default_rng(0),
-        )
+    with pytest.raises(ValueError, match=message):
+        cma_es(env, policy, x0=x0, sigma0=sigma0, episode_budget=10, horizon=5, gamma=0.9,
+               rng=np.random.default_rng(0))  # fmt: skip
