@@ -271,7 +271,7 @@ def test_step_rules():
 
 
 # --------------------------------------------------------------------- drivers
-def _run(task, **kw):
+def _run(task, policy=None, **kw):
     settings = dict(
         n_iterations=30,
         n_episodes=20,
@@ -281,7 +281,7 @@ def _run(task, **kw):
         rng=np.random.default_rng(3),
     )
     settings.update(kw)
-    return reinforce(task, _policy(-0.1, 1.0), **settings)
+    return reinforce(task, _policy(-0.1, 1.0) if policy is None else policy, **settings)
 
 
 @pytest.mark.parametrize(
@@ -351,16 +351,7 @@ def test_driver_resets_a_negative_sigma_and_stops_on_callback(task):
 
 def test_driver_does_not_modify_the_policy(task):
     policy = _policy(-0.1, 1.0)
-    reinforce(
-        task,
-        policy,
-        n_iterations=2,
-        n_episodes=5,
-        horizon=4,
-        gamma=GAMMA,
-        learning_rate=0.1,
-        rng=np.random.default_rng(0),
-    )
+    _run(task, policy, n_iterations=2, n_episodes=5, horizon=4, rng=np.random.default_rng(0))
     np.testing.assert_array_equal(policy.params, [-0.1, 1.0])
 
 
