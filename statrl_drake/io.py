@@ -11,10 +11,12 @@ JSON string ``{"format": "statrl_drake", "format_version": 1, "class": name, "st
 ...}``. The state is the object's own ``_state()`` dict, with every numpy array replaced
 by ``{"$array": key}`` (the key of its array in the archive) and every nested object by
 ``{"$class": name, "state": ...}``. Each class says in one place what its state is:
-``_state(self) -> dict`` and ``_from_state(cls, state) -> obj``, the inverse, which
-validates what it is given (shapes, finiteness, ranges). Only the classes of
-:data:`CLASSES` are saved or loaded, each by its name, so loading never runs code the file
-names. :class:`~statrl_drake.data.Episodes` keep their own archive (:meth:`Episodes.save`);
+the fitted attributes it declares in ``FITTED`` (:class:`Fitted`: kind, shape, checks,
+defaults and older names), from which :class:`Saveable` writes ``_state(self) -> dict``
+and its inverse ``_from_state(cls, state) -> obj``, which validates what it is given
+(shapes, finiteness, ranges); a class with other state writes the two itself. Only the
+classes of :data:`CLASSES` are saved or loaded, each by its name, so loading never runs
+code the file names. :class:`~statrl_drake.data.Episodes` keep their own archive (:meth:`Episodes.save`);
 :func:`save` and :func:`load` accept them too.
 
 ``save`` checks the state by rebuilding the object from it in memory before writing, so it
