@@ -218,6 +218,30 @@ def save(fig, path: pathlib.Path) -> list:
     return [stats.save_figure(fig, path, dpi=110)]
 
 
+def plot_kernel_curves(summary: dict, key: str, ylabel: str, title: str, path, ylim=None):
+    """GGK's and OGK's ``summary[key][method]`` against the number of kernels, with the
+    band of ``summary[key + "_se"]`` where there is one (Figures 3.7, 3.13 and 3.14)."""
+    plt = stats.pyplot()
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    k = summary["n_kernels"]
+    for method, style in (("ggk", "o-"), ("ogk", "s--")):
+        if method not in summary[key]:
+            continue
+        mean = np.asarray(summary[key][method])
+        ax.plot(k, mean, style, label=METHOD_LABELS[method])
+        se = summary.get(f"{key}_se", {}).get(method)
+        if se is not None:
+            ax.fill_between(k, mean - np.asarray(se), mean + np.asarray(se), alpha=0.2)
+    ax.set_xlabel("number of kernels")
+    ax.set_ylabel(ylabel)
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(title, fontsize=10)
+    return save(fig, pathlib.Path(path))
+
+
 # ------------------------------------------------------------------ the robot arm (§3.3.1)
 ARM_METHODS = ("ggk", "ogk")
 

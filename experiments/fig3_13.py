@@ -37,7 +37,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _khepera, stats
+from statrl_drake.experiments import _ch3, _khepera, stats
 
 NAME = "fig3_13"
 REPRODUCES = "Figure 3.13: Khepera exploration vs number of kernels, GGK vs OGK (Drake)"
@@ -98,20 +98,8 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = stats.pyplot()
-    fig, ax = plt.subplots(figsize=(5.2, 3.8))
-    k = summary["n_kernels"]
-    for method, style in (("ggk", "o-"), ("ogk", "s--")):
-        if method not in summary["exploration"]:
-            continue
-        mean = np.asarray(summary["exploration"][method])
-        ax.plot(k, mean, style, label=_khepera.METHOD_LABELS[method])
-        se = summary["exploration_se"][method]
-        if se is not None:
-            ax.fill_between(k, mean - np.asarray(se), mean + np.asarray(se), alpha=0.2)
-    ax.set_xlabel("number of kernels")
-    ax.set_ylabel(f"average amount of exploration ({summary['test_steps']} steps)")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    ax.set_title(f"Khepera, test arena, {len(trials)} runs (mean +- s.e.)", fontsize=10)
-    return _khepera.save(fig, pathlib.Path(out_dir) / f"{NAME}.png")
+    return _ch3.plot_kernel_curves(
+        summary, "exploration", f"average amount of exploration ({summary['test_steps']} steps)",
+        f"Khepera, test arena, {len(trials)} runs (mean +- s.e.)",
+        pathlib.Path(out_dir) / f"{NAME}.png",
+    )  # fmt: skip

@@ -20,7 +20,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments import _khepera, fig3_13, stats
+from statrl_drake.experiments import _ch3, fig3_13, stats
 
 NAME = "fig3_14"
 REPRODUCES = "Figure 3.14: Khepera computation time vs number of kernels, GGK vs OGK"
@@ -56,15 +56,7 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = stats.pyplot()
-    fig, ax = plt.subplots(figsize=(5.2, 3.8))
-    k = summary["n_kernels"]
-    for method, style in (("ggk", "o-"), ("ogk", "s--")):
-        if method in summary["seconds"]:
-            ax.plot(k, summary["seconds"][method], style, label=_khepera.METHOD_LABELS[method])
-    ax.set_xlabel("number of kernels")
-    ax.set_ylabel("computation time [s] (basis + LSPI)")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    ax.set_title(f"Khepera, {len(trials)} runs", fontsize=10)
-    return _khepera.save(fig, pathlib.Path(out_dir) / f"{NAME}.png")
+    return _ch3.plot_kernel_curves(
+        summary, "seconds", "computation time [s] (basis + LSPI)",
+        f"Khepera, {len(trials)} runs (mean +- s.e.)", pathlib.Path(out_dir) / f"{NAME}.png",
+    )  # fmt: skip

@@ -102,21 +102,8 @@ def summarize(config: Config, trials: list[dict]) -> dict:
 
 
 def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Path) -> list:
-    plt = stats.pyplot()
-    fig, ax = plt.subplots(figsize=(5.2, 3.8))
-    k = summary["n_kernels"]
-    for method, style in (("ggk", "o-"), ("ogk", "s--")):
-        if method not in summary["success_rate"]:
-            continue
-        mean = np.asarray(summary["success_rate"][method])
-        se = summary["success_rate_se"][method]
-        ax.plot(k, mean, style, label=_ch3.METHOD_LABELS[method])
-        if se is not None:
-            ax.fill_between(k, mean - np.asarray(se), mean + np.asarray(se), alpha=0.2)
-    ax.set_xlabel("number of kernels")
-    ax.set_ylabel("fraction of successful trials")
-    ax.set_ylim(-0.02, 1.02)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    ax.set_title(f"Two-joint arm, {len(trials)} runs (mean +- s.e.)", fontsize=10)
-    return _ch3.save(fig, pathlib.Path(out_dir) / f"{NAME}.png")
+    return _ch3.plot_kernel_curves(
+        summary, "success_rate", "fraction of successful trials",
+        f"Two-joint arm, {len(trials)} runs (mean +- s.e.)",
+        pathlib.Path(out_dir) / f"{NAME}.png", ylim=(-0.02, 1.02),
+    )  # fmt: skip
