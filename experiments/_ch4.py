@@ -39,27 +39,22 @@ LABELS = {"nu0": "nu = 0 (NIW)", "nu1": "nu = 1 (PIW)", "srpi": "SRPI (nu by IWC
 
 
 # ---------------------------------------------------------------- SRPI learners
-def run_learners(
-    features,
-    gamma,
-    make_collect,
-    evaluate,
-    n_iterations,
-    tau,
-    initial_theta,
-    methods,
-    nus,
-    n_folds,
-    seed,
-    progress=None,
-) -> dict:
-    """The three learners from one initial policy; ``make_collect()`` gives each a collector
-    with the same random stream, ``evaluate(policy)`` the performance of a policy.
+def run_learners(config, features, gamma, make_collect, evaluate, tau, initial_theta, seed,
+                 progress=None) -> dict:  # fmt: skip
+    """The learners ``config.methods`` from one initial policy, ``config.n_iterations``
+    rounds each, SRPI's ``nu`` chosen from ``config.nus`` by ``config.n_folds``-fold IWCV
+    (the fields of the chain-walk and Drake SRPI Configs alike); ``make_collect()`` gives
+    each a collector with the same random stream, ``evaluate(policy)`` the performance of a
+    policy, ``tau(round)`` the Gibbs temperature.
 
     ``progress(done, total)`` (optional) is told of every collection round and every
     evaluation: ``total = len(methods) * (2 * n_iterations + 1)``."""
     from statrl_drake.policies import GibbsPolicy
     from statrl_drake.value import srpi
+
+    n_iterations, methods, nus, n_folds = (
+        config.n_iterations, config.methods, config.nus, config.n_folds
+    )  # fmt: skip
 
     total = len(methods) * (2 * n_iterations + 1)
     steps = itertools.count(1)

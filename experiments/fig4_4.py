@@ -86,19 +86,9 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
             collect_rng = np.random.default_rng(collect_seed)
             return lambda policy, it: mdp.rollout(policy, n, config.horizon, collect_rng)
 
-        out[str(n)] = _ch4.run_learners(
-            features,
-            mdp.gamma,
-            make_collect,
-            lambda p: mdp.expected_return(p, horizon=config.horizon),
-            config.n_iterations,
-            temperature(config),
-            initial_theta,
-            config.methods,
-            config.nus,
-            config.n_folds,
-            seed,
-        )
+        exact = lambda p: mdp.expected_return(p, horizon=config.horizon)  # noqa: E731
+        out[str(n)] = _ch4.run_learners(config, features, mdp.gamma, make_collect, exact,
+                                        temperature(config), initial_theta, seed)  # fmt: skip
         out[str(n)]["centers"] = centers.tolist()
     return out
 

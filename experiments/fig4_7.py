@@ -120,20 +120,8 @@ def run_trial(config: Config, seed: int, progress=None) -> dict:
         )
         return float(np.mean(test.returns(config.gamma)))
 
-    return _ch4.run_learners(
-        features,
-        config.gamma,
-        make_collect,
-        evaluate,
-        config.n_iterations,
-        temperature(config),
-        initial_theta,
-        config.methods,
-        config.nus,
-        config.n_folds,
-        seed,
-        progress,
-    )
+    return _ch4.run_learners(config, features, config.gamma, make_collect, evaluate,
+                             temperature(config), initial_theta, seed, progress)  # fmt: skip
 
 
 def summarize(config: Config, trials: list[dict]) -> dict:
