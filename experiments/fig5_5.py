@@ -11,6 +11,37 @@ PL with the current policy. "Decreasing N": (5, 5, 3, 3, 3, 1, 1) episodes per r
 trials. The book's claims, tested here at its 1 % level with paired one-sided t-tests
 after the 7th round: AL beats PL for both strategies; "decreasing N" beats "fixed N" for
 both methods.
+
+Measured on the first 100 of the book's 1,000 runs (``statrl run fig5_5 --trials 100``,
+root seed 0; about 2.6 CPU s a run at load average ~11). After the 7th round
+"decreasing N" does not beat "fixed N". For AL the difference is -0.055 +- 0.057
+(6.884 against 6.939; one-sided p = 0.83). For PL fixed N is ahead: -0.214 +- 0.078
+(6.720 against 6.934). AL beats PL under decreasing N (+0.165 +- 0.082, p = 0.024, not
+at the book's 1 %) but not under fixed N (+0.006 +- 0.052, p = 0.46).
+
+Why, measured on the same runs:
+
+- decreasing N is ahead while its batches are larger, and not when the book tests it. Its
+  schedule front-loads the budget (13 episodes after 3 rounds, against 9). AL's
+  decreasing - fixed difference per round is +0.47, +0.35, +0.27, +0.13, +0.12, +0.07,
+  -0.06 (one-sided p < 0.001, 0.001, 0.003, 0.04, 0.05, 0.14, 0.83). PL's is +0.06, +0.49,
+  +0.08, -0.07, -0.07, -0.09, -0.21.
+- its one-episode rounds add nothing. Between rounds 6 and 7 (one episode under decreasing
+  N, three under fixed N), the return changes by -0.006 +- 0.041 (AL) and -0.002 +-
+  0.047 (PL) under decreasing N, against +0.123 +- 0.051 and +0.121 +- 0.052 under fixed
+  N. One 10-step episode from a nearly greedy policy (PL's epsilon is 0.021 in round 7;
+  AL's candidates average 0.16) barely moves the importance-weighted fit of 20 earlier
+  episodes.
+- both are near the ceiling by then. The optimal policy at the final epsilon (0.15 / 8)
+  returns 7.155; the medians after round 7 are 7.05-7.10, and 24-40 % of the runs end
+  with the optimal greedy action in every state. That leaves little room for any schedule
+  to show.
+
+So the book's reading holds for AL during learning (rounds 1-4 at 5 %) and goes at the
+round it names. The book's own list ``{5, 5, 3, 3, 1, 1}`` also ends with two one-episode
+rounds, so this is not an artefact of our seven-round reading of it
+(:mod:`statrl_drake.experiments._ch5`). The 1,000 runs (about 45 CPU min here) would narrow the
+round-7 differences to about +-0.02 (AL) and +-0.025 (PL).
 """
 
 from __future__ import annotations
