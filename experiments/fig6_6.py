@@ -185,7 +185,8 @@ def _check(config: Config) -> None:
 
 
 @functools.lru_cache(maxsize=2)
-def _camera(pixel_noise: float, glare_prob: float):
+def acrobot_camera(pixel_noise: float, glare_prob: float):
+    """The acrobot camera of the camera reward model, one per setting and process."""
     from statrl_drake.drake.camera import AcrobotCamera
 
     return AcrobotCamera(pixel_noise=pixel_noise, glare_prob=glare_prob)
@@ -199,7 +200,7 @@ def training_rewards(config: Config, env_name: str, episodes, info, rng) -> np.n
         from statrl_drake.envs.reward_noise import laplacian_outliers
 
         return laplacian_outliers(episodes.rewards, rng, config.noise_prob, config.noise_std)[0]
-    camera = _camera(config.camera_pixel_noise, config.camera_glare_prob)
+    camera = acrobot_camera(config.camera_pixel_noise, config.camera_glare_prob)
     return camera.rewards(info.states[:, 1:], rng)
 
 

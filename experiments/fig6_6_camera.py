@@ -66,7 +66,7 @@ def height_errors(config: Config, rng: np.random.Generator) -> np.ndarray:
 
     from statrl_drake.policies import GibbsPolicy
 
-    camera = fig6_6._camera(config.camera_pixel_noise, config.camera_glare_prob)
+    camera = fig6_6.acrobot_camera(config.camera_pixel_noise, config.camera_glare_prob)
     features = features_for("acrobot")
     policy = GibbsPolicy(features, np.zeros(features.n_features), tau=1.0)
     _, info = make_env("acrobot").rollout_with_info(
@@ -152,7 +152,7 @@ def artifacts(config: Config, trials: list[dict], summary: dict, out_dir: pathli
         policy, 1, min(config.test_horizon, 72), np.random.default_rng(0)
     )
     frames = info.states[0, 1::3][:24]
-    camera = fig6_6._camera(config.camera_pixel_noise, config.camera_glare_prob)
+    camera = fig6_6.acrobot_camera(config.camera_pixel_noise, config.camera_glare_prob)
     sheet = out_dir / f"{NAME}_frames.png"
     contact_sheet(camera, frames, sheet, np.random.default_rng(1))
     paths = [sheet]

@@ -80,7 +80,9 @@ def _check_same_shape(target: np.ndarray, behavior: np.ndarray, names: tuple[str
         )
 
 
-def _check_log_weights(log_w, name: str = "log_w") -> np.ndarray:
+def check_log_weights(log_w, name: str = "log_w") -> np.ndarray:
+    """``log_w`` as a float array of log-weights: each finite or ``-inf`` (weight 0);
+    ``ValueError`` naming ``name`` for a scalar, NaN or ``+inf``."""
     a = np.asarray(log_w, dtype=float)
     if a.ndim == 0:
         raise ValueError(f"{name} must be an array of log-weights, got a scalar")
@@ -171,7 +173,7 @@ def flatten(log_w, nu: float) -> np.ndarray:
     nu : float
         Flattening parameter in ``[0, 1]``.
     """
-    a = _check_log_weights(log_w)
+    a = check_log_weights(log_w)
     if not (np.isfinite(nu) and 0.0 <= nu <= 1.0):
         raise ValueError(f"nu must be in [0, 1], got {nu}")
     if nu == 0.0:
@@ -189,7 +191,7 @@ def truncate(log_w, c: float) -> np.ndarray:
     c : float
         The cap, ``c > 0`` (the book uses ``c = 2`` for IW-PGPE-OB on the 9-DOF humanoid).
     """
-    a = _check_log_weights(log_w)
+    a = check_log_weights(log_w)
     if not (np.isfinite(c) and c > 0):
         raise ValueError(f"the truncation cap c must be a positive finite number, got {c}")
     return np.minimum(a, np.log(c))
@@ -213,7 +215,7 @@ def weights(log_w, normalize: bool = False) -> np.ndarray:
     numpy.ndarray
         Same shape as ``log_w``.
     """
-    a = _check_log_weights(log_w)
+    a = check_log_weights(log_w)
     if not normalize:
         with np.errstate(over="ignore"):
             w = np.exp(a)
@@ -239,7 +241,7 @@ def effective_sample_size(log_w) -> float:
     Computed as ``exp(2 logsumexp(log_w) - logsumexp(2 log_w))``, so no weight is ever
     exponentiated on its own.
     """
-    a = _check_log_weights(log_w).ravel()
+    a = check_log_weights(log_w).ravel()
     if a.size == 0:
         raise ValueError("log_w is empty")
     top = np.max(a)

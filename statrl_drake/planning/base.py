@@ -12,13 +12,16 @@ from statrl_drake.planning.models import BoxClip, as_open_loop
 __all__ = ["Plan", "SequencePlanner"]
 
 
-def _count(name: str, value, minimum: int = 1) -> int:
+def check_integer(name: str, value, minimum: int = 1) -> int:
+    """``value`` as an int, ``ValueError`` naming ``name`` unless it is an integer >=
+    ``minimum``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
 
 
-def _positive(name: str, value) -> float:
+def check_positive(name: str, value) -> float:
+    """``value`` as a float, ``ValueError`` naming ``name`` unless finite and positive."""
     if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
         raise ValueError(f"{name} must be a positive number, got {value!r}")
     return float(value)
@@ -90,10 +93,10 @@ class SequencePlanner:
         self.action_low, self.action_high = low, high
         self.action_dim = low.size
         self._box = BoxClip(low, high)
-        self.horizon = _count("horizon", horizon)
-        self.population = _count("population", population)
-        self.iterations = _count("iterations", iterations)
-        self.n_samples = _count("n_samples", n_samples)
+        self.horizon = check_integer("horizon", horizon)
+        self.population = check_integer("population", population)
+        self.iterations = check_integer("iterations", iterations)
+        self.n_samples = check_integer("n_samples", n_samples)
         if not 0.0 <= gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {gamma}")
         self.gamma = float(gamma)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from statrl_drake.planning.base import Plan, SequencePlanner, _count, _positive
+from statrl_drake.planning.base import Plan, SequencePlanner, check_integer, check_positive
 
 __all__ = ["CEMPlanner"]
 
@@ -60,10 +60,10 @@ class CEMPlanner(SequencePlanner):
             n_samples=n_samples,
             gamma=gamma,
         )
-        self.elites = _count("elites", elites)
+        self.elites = check_integer("elites", elites)
         if self.elites > self.population:
             raise ValueError(f"elites ({elites}) must be <= population ({population})")
-        self.init_std = _positive("init_std", init_std)
+        self.init_std = check_positive("init_std", init_std)
         if not (0 <= min_std <= self.init_std):
             raise ValueError(f"min_std must be in [0, init_std], got {min_std}")
         self.min_std = float(min_std)

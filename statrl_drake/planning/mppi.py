@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from statrl_drake.planning.base import Plan, SequencePlanner, _positive
+from statrl_drake.planning.base import Plan, SequencePlanner, check_positive
 from statrl_drake.planning.models import Tiled
 
 __all__ = ["MPPIPlanner", "softmax_weights"]
@@ -55,8 +55,8 @@ class MPPIPlanner(SequencePlanner):
             n_samples=n_samples,
             gamma=gamma,
         )
-        self.temperature = _positive("temperature", temperature)
-        self.noise_std = _positive("noise_std", noise_std)
+        self.temperature = check_positive("temperature", temperature)
+        self.noise_std = check_positive("noise_std", noise_std)
         self._scale: Tiled | None = None
         self._scale_key: tuple | None = None  # what _scale was built from
 

@@ -475,7 +475,7 @@ def scaled_weights(log_weights, n: int):
     lw = np.asarray(log_weights, dtype=float)
     if lw.shape != (n,):
         raise ValueError(f"log_weights has shape {lw.shape}, expected ({n},), one per episode")
-    m = float(np.max(_iw._check_log_weights(lw, "log_weights")))
+    m = float(np.max(_iw.check_log_weights(lw, "log_weights")))
     if m == -np.inf:
         return np.zeros(n), m, 0.0
     return np.exp(lw - m), m, _iw.effective_sample_size(lw)

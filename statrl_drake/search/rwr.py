@@ -138,7 +138,7 @@ def aiw_coefficients(
     if log_weights is None:
         lw = np.zeros((n, t))
     else:
-        lw = _iw._check_log_weights(log_weights, "log_weights")
+        lw = _iw.check_log_weights(log_weights, "log_weights")
         if lw.shape != (n, t):
             raise ValueError(f"log_weights has shape {lw.shape}, expected {(n, t)} like rewards")
     if scheme == "episodic":

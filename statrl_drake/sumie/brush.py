@@ -133,7 +133,7 @@ _BEHIND = 72
 RIM = np.linspace(-0.5 * np.pi, 0.5 * np.pi, 16)
 
 
-def _wrap(angle):
+def wrap_angle(angle):
     """Angles into ``(-pi, pi]``."""
     return np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
 
@@ -311,12 +311,12 @@ def start_state(bank: ShapeBank, shape_index, style: str, capacity: int = 64) ->
     """Footprints at the start points, moving along the axis (``omega = 0``), with the radius
     and tip Actions 2 and 3 give there; ``capacity`` circles are remembered for the
     coverage label (a ring: the oldest are forgotten first)."""
-    _check_style(style)
+    check_style(style)
     k = np.atleast_1d(np.asarray(shape_index, dtype=np.intp))
     n = k.shape[0]
     c = bank.start_points(k)
     idx, s, th, delta = bank.nearest(k, c)
-    r, tip, ok = _posture(bank, k, c, idx, delta, style)
+    r, tip, ok = posture(bank, k, c, idx, delta, style)
     if not np.all(ok):
         raise ValueError(f"no valid footprint at the start point of shapes {k[~ok].tolist()}")
     heading = np.arctan2(c[:, 1] - tip[:, 1], c[:, 0] - tip[:, 0])
@@ -342,23 +342,25 @@ def start_state(bank: ShapeBank, shape_index, style: str, capacity: int = 64) ->
 
 def start_valid(bank: ShapeBank, style: str) -> np.ndarray:
     """Which shapes of the bank admit a footprint at their start point ``(K,)`` bool."""
-    _check_style(style)
+    check_style(style)
     k = np.arange(len(bank))
     c = bank.start_points(k)
     idx, _, _, delta = bank.nearest(k, c)
-    return _posture(bank, k, c, idx, delta, style)[2]
+    return posture(bank, k, c, idx, delta, style)[2]
 
 
-def _check_style(style: str) -> None:
+def check_style(style: str) -> None:
+    """Raise ``ValueError`` unless ``style`` is one of :data:`STYLES`."""
     if style not in STYLES:
         raise ValueError(f"style must be one of {STYLES}, got {style!r}")
 
 
-def _d(delta, r):
+def relative_offset(delta, r):
+    """The offset ``delta`` in units of the radius ``r``, clipped to ``[-2, 2]``."""
     return np.clip(delta / np.maximum(r, 1e-9), -2.0, 2.0)
 
 
-def _posture(bank, k, c, index, delta, style):
+def posture(bank, k, c, index, delta, style):
     """Actions 2 and 3 at centre ``c``: ``(radius, tip, valid)``."""
     inside = bank.signed_distance(k, c)
     if style == "upright":
@@ -376,9 +378,9 @@ def _posture(bank, k, c, index, delta, style):
 def features(bank: ShapeBank, state: BrushState) -> np.ndarray:
     """The six state features ``(omega, phi, d, kappa1, kappa2, l)`` of the footprints."""
     k = state.shape
-    omega = _wrap(state.velocity_angle - state.axis_angle)
-    phi = _wrap(state.heading - state.axis_angle)
-    d = _d(state.delta, state.radius)
+    omega = wrap_angle(state.velocity_angle - state.axis_angle)
+    phi = wrap_angle(state.heading - state.axis_angle)
+    d = relative_offset(state.delta, state.radius)
     kappa1 = bank.at_arc(k, bank.kappa, state.arc)
     kappa2 = bank.at_arc(k, bank.kappa, state.arc + state.radius / 3.0)
     return np.stack([omega, phi, d, kappa1, kappa2, state.label], 1)
@@ -398,7 +400,8 @@ def location_energy(omega, d, style: str) -> np.ndarray:
     return tau1 * np.abs(omega) + tau2 * (np.abs(d) + 5.0 * over)
 
 
-def _check_reward(reward: str) -> None:
+def check_reward(reward: str) -> None:
+    """Raise ``ValueError`` unless ``reward`` is one of :data:`REWARDS`."""
     if reward not in REWARDS:
         raise ValueError(f"reward must be one of {REWARDS}, got {reward!r}")
 
@@ -407,7 +410,7 @@ def bounded(gain: np.ndarray, energy: np.ndarray, reward: str = DEFAULT_REWARD) 
     """The book's quotient ``gain / energy`` read as a reward in ``[0, 1]`` (module docstring):
     ``min(1, gain / energy)`` (``"capped"``) or ``gain / (gain + energy)``, i.e. ``q / (1 +
     q)`` of the quotient ``q`` (``"graded"``); both are 1 when ``energy = 0``."""
-    _check_reward(reward)
+    check_reward(reward)
     if reward == "graded":
         total = gain + energy
         return np.where(total > 0, gain / np.where(total > 0, total, 1.0), 1.0)
@@ -436,7 +439,9 @@ def reward_of(
     return np.where(blocked | (new[:, 5] == 0), 0.0, value)
 
 
-def _uncovered(state: BrushState, c: np.ndarray, r: np.ndarray, beta: np.ndarray) -> np.ndarray:
+def uncovered_fraction(
+    state: BrushState, c: np.ndarray, r: np.ndarray, beta: np.ndarray
+) -> np.ndarray:
     """Fraction of the leading rim of the circle ``(c, r)`` moving in direction ``beta``
     outside every remembered circle of each stroke."""
     ang = beta[:, None] + RIM[None, :]
@@ -476,8 +481,8 @@ def step(
     keeps its footprint and features. ``state`` is not modified. ``reward``: the reading of
     the reward (:data:`REWARDS`, module docstring).
     """
-    _check_style(style)
-    _check_reward(reward)
+    check_style(style)
+    check_reward(reward)
     a = np.asarray(action, dtype=float).reshape(-1)
     n = state.shape.shape[0]
     if a.shape[0] != n or not np.all(np.isfinite(a)):
@@ -487,8 +492,8 @@ def step(
     beta = state.axis_angle + a
     c = state.centre + (state.radius / 3.0)[:, None] * np.stack([np.cos(beta), np.sin(beta)], 1)
     idx, s1, th1, delta1 = bank.nearest(k, c, state.near)
-    r, tip, ok = _posture(bank, k, c, idx, delta1, style)
-    label = (_uncovered(state, c, np.maximum(r, 0), beta) >= NEW_AREA).astype(float)
+    r, tip, ok = posture(bank, k, c, idx, delta1, style)
+    label = (uncovered_fraction(state, c, np.maximum(r, 0), beta) >= NEW_AREA).astype(float)
     new = state.copy()
     go = np.flatnonzero(ok)
     new.centre[go] = c[go]

@@ -8,7 +8,7 @@ DP discretises the brush's continuous choices: at each step ``t`` there is a fix
 - at each stage, ``M`` candidate centres spread evenly across the stroke's section,
   ``P(s_t) + delta n(s_t)`` with ``delta`` from ``-0.9 w_R`` to ``0.9 w_L``; each candidate's
   radius and tip come from Actions 2 and 3 of the chosen style, exactly as for the agent
-  (:func:`statrl_drake.sumie.brush._posture`); invalid ones are excluded.
+  (:func:`statrl_drake.sumie.brush.posture`); invalid ones are excluded.
 
 The reward of a move needs the previous move too (``omega`` is the direction of motion and
 ``E_posture`` its change), so the DP runs over pairs of consecutive candidates: a Viterbi
@@ -81,12 +81,12 @@ def _candidates(bank, k, s, m, style):
     flat = centres.reshape(-1, 2)
     kf = np.full(flat.shape[0], k, np.intp)
     idx, arc, theta, dl = bank.nearest(kf, flat)
-    r, tip, ok = _b._posture(bank, kf, flat, idx, dl, style)
+    r, tip, ok = _b.posture(bank, kf, flat, idx, dl, style)
     heading = np.arctan2(flat[:, 1] - tip[:, 1], flat[:, 0] - tip[:, 0])
     feats = np.stack(
         [
-            _b._wrap(heading - theta),
-            _b._d(dl, r),
+            _b.wrap_angle(heading - theta),
+            _b.relative_offset(dl, r),
             bank.at_arc(kf, bank.kappa, arc),
             bank.at_arc(kf, bank.kappa, arc + np.maximum(r, 0) / 3.0),
             theta,
@@ -107,7 +107,7 @@ def _move_terms(c_prev, c_next, f_next, r_next, r_prev):
     """``omega`` of moves ``prev -> next`` (M, M) and their leading-rim coverage label."""
     v = c_next[None, :, :] - c_prev[:, None, :]
     beta = np.arctan2(v[..., 1], v[..., 0])
-    omega = _b._wrap(beta - f_next[None, :, 4])
+    omega = _b.wrap_angle(beta - f_next[None, :, 4])
     ang = beta[..., None] + _b.RIM
     px = c_next[None, :, 0, None] + r_next[None, :, None] * np.cos(ang)
     py = c_next[None, :, 1, None] + r_next[None, :, None] * np.sin(ang)
@@ -129,8 +129,8 @@ def dp_stroke(
 ) -> DPResult:
     """The DP's best stroke of at most ``n_moves`` moves on one shape, over pair states,
     for the reward reading ``reward`` (:mod:`.brush`)."""
-    _b._check_style(style)
-    _b._check_reward(reward)
+    _b.check_style(style)
+    _b.check_reward(reward)
     m = int(n_candidates)
     if m < 1:
         raise ValueError(f"n_candidates must be >= 1, got {n_candidates}")
@@ -219,7 +219,7 @@ def evaluate_footprints(
     f = c.shape[0]
     k = np.full(f, int(shape_index), np.intp)
     idx, arc, theta, delta = bank.nearest(k, c)
-    r, tip, ok = _b._posture(bank, k, c, idx, delta, style)
+    r, tip, ok = _b.posture(bank, k, c, idx, delta, style)
     state = _b.start_state(bank, k[:1], style, capacity=f + 1)
     state.centre[0], state.radius[0], state.tip[0] = c[0], r[0], tip[0]
     state.heading[0] = np.arctan2(c[0, 1] - tip[0, 1], c[0, 0] - tip[0, 0])
@@ -241,7 +241,7 @@ def evaluate_footprints(
         new_state.velocity_angle[0] = beta
         new_state.near[0], new_state.arc[0] = idx[t + 1], arc[t + 1]
         new_state.axis_angle[0], new_state.delta[0] = theta[t + 1], delta[t + 1]
-        label = _b._uncovered(
+        label = _b.uncovered_fraction(
             state, c[t + 1 : t + 2], np.maximum(r[t + 1 : t + 2], 0), np.array([beta])
         )
         new_state.label[0] = float(label[0] >= _b.NEW_AREA)

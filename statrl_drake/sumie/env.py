@@ -85,8 +85,8 @@ class BrushEnv:
         reward: str = _b.DEFAULT_REWARD,
     ) -> None:
         self.bank = shapes if isinstance(shapes, _b.ShapeBank) else _b.ShapeBank.of(shapes)
-        _b._check_style(style)
-        _b._check_reward(reward)
+        _b.check_style(style)
+        _b.check_reward(reward)
         self.style = style
         self.reward = reward
         self.capacity = int(capacity)

@@ -60,8 +60,8 @@ class BrushSystem(LeafSystem):
         reward: str = _b.DEFAULT_REWARD,
     ):
         super().__init__()
-        _b._check_style(style)
-        _b._check_reward(reward)
+        _b.check_style(style)
+        _b.check_reward(reward)
         self.reward = reward
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"period must be positive, got {period}")
