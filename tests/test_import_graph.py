@@ -144,6 +144,47 @@ def test_the_package_has_no_import_cycle():
     assert cycles(graph) == [], "import cycles"
 
 
+def _private_uses(name: str, path: Path) -> list[str]:
+    """``module._member`` names that ``name`` takes from another ``statrl_drake`` module:
+    imported (``from m import _x``) or read from an imported module (``m._x``); private
+    *modules* (``experiments._ch3``) are not members."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    found, aliases = [], set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("statrl_drake"):
+            for alias in node.names:
+                aliases.add(alias.asname or alias.name)
+                private = alias.name.startswith("_") and not alias.name.startswith("__")
+                if private and node.module != "statrl_drake.experiments":
+                    found.append(f"{node.module}.{alias.name}")
+        elif isinstance(node, ast.Import):
+            aliases |= {a.asname or a.name.split(".")[0] for a in node.names
+                        if a.name.startswith("statrl_drake")}  # fmt: skip
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                and node.value.id in aliases and node.attr.startswith("_")
+                and not node.attr.startswith("__")):  # fmt: skip
+            found.append(f"{node.value.id}.{node.attr}")
+    return found
+
+
+def test_no_private_member_is_used_across_modules():
+    # drake/ and density/ are checked by their own tests; bench scripts may time internals.
+    skip = ("statrl_drake.drake", "statrl_drake.density", "statrl_drake.experiments.bench")
+    uses = {
+        name: found
+        for name, path in _modules().items()
+        if not name.startswith(skip) and (found := _private_uses(name, path))
+    }
+    assert uses == {}, uses
+
+
+def test_private_uses_are_found(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text("from statrl_drake.a import _x, y\nfrom statrl_drake import b\nb._z\n")
+    assert _private_uses("statrl_drake.m", path) == ["statrl_drake.a._x", "b._z"]
+
+
 @pytest.mark.parametrize("half", [0, 1])
 def test_every_module_imports_first_in_a_fresh_interpreter(half):
     # Each module first, in a fresh interpreter per half of the list (the modules imported
