@@ -76,6 +76,7 @@ from statrl_drake.backends import (
 )
 from statrl_drake.configs import MAX_TRIALS, ConfigError, apply_overrides, check_config
 from statrl_drake.lifetime import die_with_parent
+from statrl_drake.machine import machine_info
 from statrl_drake.protocol import (
     ExperimentProtocolError,
     ResumeMismatchError,
@@ -418,7 +419,6 @@ def run_trials(
     return dict(sorted(results.items()))
 
 
-
 def run_experiment(
     module_or_name: ModuleType | str,
     config: Any = None,
@@ -596,6 +596,7 @@ def _run_into(
             "config_hash": digest,
             "trial_seconds": round(sum(float(r.get("seconds", 0)) for r in done.values()), 3),
             "version": _version(),
+            "machine": machine_info(),
         }
         resumed = len(todo) < len(seeds)
         with _stored_trial_errors(resumed, trials_path, name, "summarize"):
@@ -689,7 +690,6 @@ def _stored_trial_errors(
             f"({type(err).__name__}: {text}); they may be damaged or written by another "
             "version of the experiment: rerun with fresh=True (--fresh) to recompute them"
         ) from err
-
 
 
 def _summarize(
