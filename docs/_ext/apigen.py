@@ -65,6 +65,7 @@ AREAS: list[tuple[str, str, list[str]]] = [
             "statrl_drake.rundir",
             "statrl_drake.backends",
             "statrl_drake.lifetime",
+            "statrl_drake.machine",
             "statrl_drake.runs",
             "statrl_drake.report",
             "statrl_drake.claims",
