@@ -167,14 +167,8 @@ def curve_claims(methods, trials, label: str, improving: bool = True) -> list[di
 def plot_returns(ax, summary_part: dict, methods, title: str, ylabel: str) -> None:
     x = np.array(summary_part["total_episodes"])
     for m in methods:
-        ax.errorbar(
-            x,
-            summary_part["returns"][m],
-            yerr=summary_part["returns_se"][m],
-            marker="o",
-            ms=3,
-            capsize=2,
-            label=LABELS[m],
+        stats.errorbar(
+            ax, x, summary_part["returns"][m], summary_part["returns_se"][m], label=LABELS[m]
         )
     ax.set_xlabel("total number of episodes")
     ax.set_ylabel(ylabel)
@@ -185,15 +179,7 @@ def plot_returns(ax, summary_part: dict, methods, title: str, ylabel: str) -> No
 
 def plot_nu(ax, summary_part: dict, title: str) -> None:
     x = np.array(summary_part["total_episodes"][1:])
-    ax.errorbar(
-        x,
-        summary_part["nu_mean"],
-        yerr=summary_part["nu_se"],
-        marker="o",
-        ms=3,
-        capsize=2,
-        color="C2",
-    )
+    stats.errorbar(ax, x, summary_part["nu_mean"], summary_part["nu_se"], color="C2")
     ax.set_ylim(-0.05, 1.05)
     ax.set_xlabel("total number of episodes")
     ax.set_ylabel("flattening parameter nu (mean)")

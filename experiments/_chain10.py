@@ -320,13 +320,11 @@ def schedule_plot(name: str, variant: str, config: ScheduleConfig, trials: list[
     path = pathlib.Path(out_dir) / f"{name}.png"
     fig, ax = stats.pyplot().subplots(figsize=(6.2, 4.0))
     for label in summary["schedules"]:
-        ax.errorbar(
+        stats.errorbar(
+            ax,
             summary["trajectories"][label],
             summary["curve_mean"][label],
-            yerr=summary["curve_se"][label],
-            marker="o",
-            ms=3,
-            capsize=2,
+            summary["curve_se"][label],
             label=f"{label} (final {summary['final_mean'][label]:.2f})",
         )
     ax.set_xlabel("real trajectories used (each batch followed by its updates)")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from statrl_drake.experiments.stats import mean_se, pyplot, save_figure
+from statrl_drake.experiments.stats import errorbar, mean_se, pyplot, save_figure
 
 
 def summarize_curves(methods, curves_by_method: dict, iterations) -> dict:
@@ -46,14 +46,12 @@ def plot_curves(
     fig, ax = pyplot().subplots(figsize=figsize)
     x = np.array(summary["iterations"])
     for method in summary["methods"]:
-        ax.errorbar(
+        errorbar(
+            ax,
             x,
             summary["curve_mean"][method],
-            yerr=summary["curve_se"][method],
+            summary["curve_se"][method],
             fmt=":" if method in dotted else "-",
-            marker="o",
-            ms=3,
-            capsize=2,
             label=labels[method],
         )
     ax.set_xlabel(xlabel)

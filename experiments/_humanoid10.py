@@ -347,13 +347,11 @@ def plot_methods(config, summary: dict, title: str, path: pathlib.Path) -> list:
         if m == "iw_pgpe":
             top = ax.twiny()
             axis = top
-        axis.errorbar(
+        stats.errorbar(
+            axis,
             x,
             s["curve_mean"],
-            yerr=s["curve_se"],
-            marker="o",
-            ms=3,
-            capsize=2,
+            s["curve_se"],
             color=colours[m],
             label=METHOD_LABELS[m] + (schedule if m == "iw_pgpe" else "") + ", real robot",
         )
@@ -425,15 +423,7 @@ def plot_schedules(config, summary: dict, title: str, path: pathlib.Path) -> lis
     fig, ax = stats.pyplot().subplots(figsize=(6.4, 4.2))
     for name in summary["schedules"]:
         s = summary[name]
-        ax.errorbar(
-            s["trajectories"],
-            s["curve_mean"],
-            yerr=s["curve_se"],
-            marker="o",
-            ms=3,
-            capsize=2,
-            label=name,
-        )
+        stats.errorbar(ax, s["trajectories"], s["curve_mean"], s["curve_se"], label=name)
     ax.set_xlabel(
         f"real trajectories gathered ({config.updates_per_batch} updates after each batch)"
     )

@@ -189,14 +189,8 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         entry = summary[dataset]
         ax = axes[0, c]
         for r, label in (("sce", "SCE"), ("smi", "SMI")):
-            ax.errorbar(
-                n,
-                entry["dr_error"][r]["mean"],
-                yerr=entry["dr_error"][r]["se"],
-                marker="o",
-                ms=3,
-                capsize=2,
-                label=label,
+            stats.errorbar(
+                ax, n, entry["dr_error"][r]["mean"], entry["dr_error"][r]["se"], label=label
             )
         ax.set_title(DATASET_LABELS[dataset], fontsize=10)
         ax.set_xlabel("sample size n")
@@ -211,13 +205,11 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
             ax = axes[row, c]
             for r in REDUCTIONS:
                 key = f"{r}_{est}"
-                ax.errorbar(
+                stats.errorbar(
+                    ax,
                     n,
                     entry["cde_error"][key]["mean"],
-                    yerr=entry["cde_error"][key]["se"],
-                    marker="o",
-                    ms=3,
-                    capsize=2,
+                    entry["cde_error"][key]["se"],
                     label=LABELS[(r, est)],
                     ls=":" if r == "true" else "-",
                 )

@@ -235,7 +235,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         for ax, key, title in ((row[0], "G", "true G"), (row[1], "G_iwcv", "5-fold IWCV estimate")):
             mean = [summary[key][str(n)][k] for k in summary["nus"]]
             se = [summary[key + "_se"][str(n)][k] for k in summary["nus"]]
-            ax.errorbar(nus, mean, yerr=se, marker="o", ms=3, capsize=2)
+            stats.errorbar(ax, nus, mean, se)
             ax.set_title(f"{title}, N = {n}")
             ax.set_xlabel("flattening parameter nu")
             ax.set_ylabel("generalisation error")

@@ -77,7 +77,7 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
             continue
         mean = [summary["G"][str(n)][m] for n in ns]
         se = [summary["G_se"][str(n)][m] for n in ns]
-        ax.errorbar(ns, mean, yerr=se, marker="o", ms=3, capsize=2, label=fig4_2.G_LABELS[m])
+        stats.errorbar(ax, ns, mean, se, label=fig4_2.G_LABELS[m])
     ax.set_xlabel("number of episodes N")
     ax.set_ylabel("true generalisation error G")
     ax.set_title(f"Chain walk, T = {config.horizon}, {len(trials)} trials")

@@ -37,13 +37,11 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
     fig, axes = plt.subplots(1, 2, figsize=(10.4, 3.9))
     for ax, key, title in ((axes[0], "G", "true G"), (axes[1], "J", "estimate J")):
         for i, letters in enumerate(summary["policies"]):
-            ax.errorbar(
+            stats.errorbar(
+                ax,
                 k + 0.08 * (i - 1),
                 summary[key][letters],
-                yerr=summary[f"{key}_sd"][letters],
-                marker="o",
-                ms=3,
-                capsize=2,
+                summary[f"{key}_sd"][letters],
                 label=f"pi{i + 1} = {letters}",
             )
         ax.set_xticks(k, [f"{e:g}" for e in summary["epsilons"]] if len(k) < 5 else k)

@@ -161,8 +161,8 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         ax = fig.add_subplot(1, 2, i + 1)
         for method in METHODS:
             cell = summary[panel][method]
-            ax.errorbar(n, cell["return_mean"], yerr=cell["return_se"], fmt=styles[method],
-                        marker="o", ms=3, capsize=2, label=method)  # fmt: skip
+            stats.errorbar(ax, n, cell["return_mean"], cell["return_se"], fmt=styles[method],
+                           label=method)  # fmt: skip
         ax.axhline(summary["optimal_return"], color="0.5", lw=0.8, label="best linear policy")
         ax.set_xlabel("number of episodes N")
         ax.set_ylabel("return of the learned policy")

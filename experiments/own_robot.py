@@ -407,8 +407,8 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         methods = [m for m in ("cem", "mppi") if m in config.methods] if key == "plan" else [key]
         for m in methods:
             x = summary["curve_x"][m]
-            ax.errorbar(x, summary["curve_mean"][m], yerr=summary["curve_se"][m], marker="o",
-                        ms=3, capsize=2, label=f"{LABELS[m]}, real")  # fmt: skip
+            stats.errorbar(ax, x, summary["curve_mean"][m], summary["curve_se"][m],
+                           label=f"{LABELS[m]}, real")  # fmt: skip
         if key == "m_pgpe":
             ax.errorbar(summary["curve_x"]["m_pgpe"], summary["model_curve_mean"],
                         yerr=summary["model_curve_se"], fmt=":", marker="s", ms=3, capsize=2,

@@ -10,7 +10,8 @@ of two methods are *paired* by run.
   with a one-sided t-test of the claimed direction.
 - :func:`mark_best`: the book's marks in tables and curves, the best mean and the methods
   a two-sided paired t-test cannot tell from it.
-- :func:`pyplot` and :func:`save_figure`: figures drawn off-screen and written to a file.
+- :func:`pyplot`, :func:`errorbar` and :func:`save_figure`: figures drawn off-screen in one
+  style and written to a file.
 
 Verdicts of a claim: ``"supported"`` (the claimed direction is significant at ``alpha``),
 ``"contradicted"`` (the opposite direction is), ``"not significant"`` (neither), or
@@ -28,6 +29,7 @@ import numpy as np
 __all__ = [
     "ALPHA",
     "best",
+    "errorbar",
     "mark_best",
     "mean_se",
     "paired",
@@ -256,6 +258,12 @@ def pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def errorbar(ax, x, mean, se, **style):
+    """``mean +- se`` against ``x`` on the axes ``ax``, in the experiments' style (round
+    markers of size 3, caps of 2 points); ``style`` adds or overrides matplotlib keywords."""
+    return ax.errorbar(x, mean, yerr=se, **{"marker": "o", "ms": 3, "capsize": 2, **style})
 
 
 def save_figure(fig, path: pathlib.Path, dpi: int = 120, *, tight: bool = True):
