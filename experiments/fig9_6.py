@@ -6,6 +6,31 @@ IW-REINFORCE-OB, NIW-PGPE-OB, PGPE-OB and IW-PGPE-OB; CMA-ES with the same episo
 an extra, outside line. 10 trials; the return of each is measured on 50 fresh test episodes.
 The book's reading: IW-PGPE-OB improves fastest, PGPE-OB improves slowly, NIW-PGPE-OB falls
 behind late. Policy and protocol details: :mod:`statrl_drake.experiments._reaching`.
+
+The summary holds curves but no tested claims. The book's protocol has not been run here
+yet: a run of all five methods draws 5 x (300 training + 11 x 50 test) = 4,250 episodes of
+100 Drake steps, plus the importance weights of every reused episode at each update.
+
+A probe (``statrl run fig9_6 --trials 3 --set n_iterations=50 --set test_episodes=10
+--set 'methods=["niw_pgpe_ob","pgpe_ob","iw_pgpe_ob"]'``; 187-336 s wall a run at load
+average ~11, about 1 CPU min) gave these test returns at iterations 0 / 50, runs 1-3:
+
+- IW-PGPE-OB: -43.4 / -39.2, -43.2 / -40.0, -35.2 / -27.7;
+- PGPE-OB: -43.2 / -41.1, -43.5 / -42.1, -41.3 / -30.4;
+- NIW-PGPE-OB: -39.3 / -28.2, -44.1 / -42.1, -38.0 / -11.3.
+
+IW-PGPE-OB ends above PGPE-OB in all three runs (+1.9, +2.1, +2.7), as in the book.
+NIW-PGPE-OB ends above IW-PGPE-OB in two of the three (by 11.0 and 16.4), against the
+book's reading. It is too early to call either way, for two reasons. First, the
+differences are within the test noise of 10 episodes: at iteration 0 all three methods
+score the same prior, and their scores differ by up to 6.1. Second, the book places
+NIW's fall "at the later iterations", beyond these 50 updates. After 50 updates every
+prior still has a mean deviation of 0.62-0.84 (1 at the start). Its mean policy alone
+scores about the same as draws from it (IW-PGPE-OB run 1: -29.5 from the mean, -33.3 from
+20 prior draws), so the exploration width does not hide what the means learned.
+
+Settling it needs the default protocol (100 updates, 50 test episodes) with the 10 runs:
+about 7x the probe's episodes a run, so an estimated 7-10 CPU min a run (not measured).
 """
 
 from __future__ import annotations
