@@ -21,10 +21,11 @@ average ~11, about 1 CPU min) gave these test returns at iterations 0 / 50, runs
 
 IW-PGPE-OB ends above PGPE-OB in all three runs (+1.9, +2.1, +2.7), as in the book.
 NIW-PGPE-OB ends above IW-PGPE-OB in two of the three (by 11.0 and 16.4), against the
-book's reading. It is too early to call either way, for two reasons. First, the
-differences are within the test noise of 10 episodes: at iteration 0 all three methods
-score the same prior, and their scores differ by up to 6.1. Second, the book places
-NIW's fall "at the later iterations", beyond these 50 updates. After 50 updates every
+book's reading. It is too early to call either way. IW-PGPE-OB's lead over PGPE-OB is
+within the test noise of 10 episodes: at iteration 0 all three methods score the same
+prior, and their scores differ by up to 6.1. NIW-PGPE-OB's lead is larger than that, but
+it comes from 2 of 3 runs, and the book places NIW's fall "at the later iterations",
+beyond these 50 updates. After 50 updates every
 prior still has a mean deviation of 0.62-0.84 (1 at the start). Its mean policy alone
 scores about the same as draws from it (IW-PGPE-OB run 1: -29.5 from the mean, -33.3 from
 20 prior draws), so the exploration width does not hide what the means learned.
