@@ -50,7 +50,7 @@ about 2 CPU s a fit):
 So the low absolute rates come from the kernel basis (too few kernels for 22 goals and
 2,078 states, at an unreported width) rather than from LSPI or the task's refused moves.
 At sigma 10 GGK's success is 0.45-0.91. Whether GGK then stays above OGK by the
-book's margin at every k would need the full 30 runs at that width (~100 CPU s a run).
+book's margin at every k would need the full 30 runs at that width (about 32 CPU s a run).
 """
 
 from __future__ import annotations
