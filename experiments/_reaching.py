@@ -121,22 +121,14 @@ def run_method(
             episodes = env.rollout(policy, 1, horizon, test_rng)  # deterministic task
             curve.append(scored(float(episodes.returns(gamma)[0])))
         return {"iterations": iterations, "test_return": curve, "final": result.params[-1].tolist()}
+    # Both gradient methods: the optimal baseline, the config's steps and budget.
+    learning = dict(n_iterations=config.n_iterations, n_episodes=config.n_episodes,
+                    horizon=horizon, gamma=gamma, learning_rate=config.learning_rate, rng=rng,
+                    baseline="optimal")  # fmt: skip
     if method == "iw_reinforce_ob":
         policy = GaussianLinearPolicy(features(env), env.action_dim)
         policy.params = np.append(eta0, 1.0)
-        result = reinforce(
-            env,
-            policy,
-            n_iterations=config.n_iterations,
-            n_episodes=config.n_episodes,
-            horizon=horizon,
-            gamma=gamma,
-            learning_rate=config.learning_rate,
-            rng=rng,
-            baseline="optimal",
-            reuse="all",
-            importance=True,
-        )
+        result = reinforce(env, policy, reuse="all", importance=True, **learning)
         return tested(result, test_return_gaussian)
     settings = {
         "pgpe_ob": dict(reuse=None, importance=False, truncate=None),
@@ -145,19 +137,7 @@ def run_method(
         "iw_pgpe_ob_truncated": dict(reuse=config.reuse, importance=True, truncate=2.0),
     }[method]
     prior = GaussianPrior(eta0, np.ones_like(eta0))
-    result = pgpe(
-        env,
-        deterministic_policy(env),
-        prior,
-        n_iterations=config.n_iterations,
-        n_episodes=config.n_episodes,
-        horizon=horizon,
-        gamma=gamma,
-        learning_rate=config.learning_rate,
-        rng=rng,
-        baseline="optimal",
-        **settings,
-    )
+    result = pgpe(env, deterministic_policy(env), prior, **settings, **learning)
     return tested(result, test_return_prior)
 
 

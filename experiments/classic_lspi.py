@@ -152,6 +152,30 @@ def features_for(task: str) -> StateActionCopy:
     return StateActionCopy(GaussianKernel(spec.centers, spec.sigma), 3)
 
 
+def tested_gibbs_iteration(env, features, gamma, collect_batch, tau, n_iterations, test_n,
+                           test_horizon, rng, **options) -> tuple:  # fmt: skip
+    """Online Gibbs policy iteration, ``n_iterations`` rounds at temperature ``tau(round)``,
+    on the batches ``collect_batch(policy, round)``; each policy is first scored on
+    ``test_n`` fresh episodes of ``test_horizon`` steps (their mean sum of rewards), and so
+    is the learned one. ``options`` go to :func:`~statrl_drake.value.policy_iteration`.
+    Returns ``(result, test_returns)``. Small batches give ill-conditioned designs, which
+    the guarded solver regularises: their warnings are silenced."""
+    test_returns: list[float] = []
+
+    def collect(policy, iteration):
+        test = env.rollout(policy, test_n, test_horizon, rng)
+        test_returns.append(float(np.mean(test.rewards.sum(axis=1))))
+        return collect_batch(policy, iteration)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IllConditionedWarning)
+        result = policy_iteration(features, gamma, collect=collect, rule="gibbs", tau=tau,
+                                  max_iterations=n_iterations, tol=0.0, **options)  # fmt: skip
+    test = env.rollout(result.policy, test_n, test_horizon, rng)
+    test_returns.append(float(np.mean(test.rewards.sum(axis=1))))
+    return result, test_returns
+
+
 def learn(task: str, config: Config, rng: np.random.Generator, env=None, tick=None) -> dict:
     """One LSPI run on ``task``: the learning curve and the final parameters; ``tick()``
     (optional) after each policy-iteration round's collection."""
@@ -164,31 +188,19 @@ def learn(task: str, config: Config, rng: np.random.Generator, env=None, tick=No
     )
     test_n = _scaled(spec.test_episodes, config.episode_scale)
     test_horizon = _scaled(spec.test_horizon, config.horizon_scale)
-    test_returns: list[float] = []
 
-    def collect(policy, iteration):
-        # Test the policy about to be evaluated, then collect its training episodes.
-        test = env.rollout(policy, test_n, test_horizon, rng)
-        test_returns.append(float(np.mean(test.rewards.sum(axis=1))))
+    def collect_batch(policy, iteration):
         batch = env.rollout(policy, n, horizon, rng)
         if tick is not None:
             tick()
         return batch
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", IllConditionedWarning)
-        result = policy_iteration(
-            features,
-            spec.gamma,
-            collect=collect,
-            rule="gibbs",
-            tau=lambda it: spec.temperature(task, it, config.temperature),
-            max_iterations=config.n_iterations,
-            tol=0.0,
-        )
+    result, test_returns = tested_gibbs_iteration(
+        env, features, spec.gamma, collect_batch,
+        lambda it: spec.temperature(task, it, config.temperature), config.n_iterations,
+        test_n, test_horizon, rng,
+    )  # fmt: skip
     final = result.policy
-    test = env.rollout(final, test_n, test_horizon, rng)
-    test_returns.append(float(np.mean(test.rewards.sum(axis=1))))
     return {
         "test_return": test_returns,
         "train_return": result.returns,

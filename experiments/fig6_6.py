@@ -98,12 +98,16 @@ from __future__ import annotations
 import dataclasses
 import functools
 import pathlib
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from statrl_drake.experiments import stats
-from statrl_drake.experiments.classic_lspi import features_for, make_env, task_spec
+from statrl_drake.experiments.classic_lspi import (
+    features_for,
+    make_env,
+    task_spec,
+    tested_gibbs_iteration,
+)
 
 NAME = "fig6_6"
 REPRODUCES = (
@@ -219,35 +223,20 @@ def schedule(config: Config):
 def learn(config: Config, env_name: str, method: str, rng: np.random.Generator,
           progress=None) -> dict:  # fmt: skip
     """One run of LSPI or LAPI in one reward model: the test curve and the final policy."""
-    from statrl_drake.value import IllConditionedWarning, policy_iteration
-
     spec = task_spec(config.task)
     env = make_env(config.task)
-    features = features_for(config.task)
-    test_returns: list[float] = []
 
-    def collect(policy, iteration):
-        test = env.rollout(policy, config.test_episodes, config.test_horizon, rng)
-        test_returns.append(float(np.mean(test.rewards.sum(axis=1))))
+    def collect_batch(policy, iteration):
         train, info = env.rollout_with_info(policy, config.n_episodes, config.horizon, rng)
         if progress is not None:
             progress(iteration)
         return train.replace(rewards=training_rewards(config, env_name, train, info, rng))
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", IllConditionedWarning)
-        result = policy_iteration(
-            features,
-            spec.gamma,
-            collect=collect,
-            rule="gibbs",
-            tau=schedule(config),
-            max_iterations=config.n_iterations,
-            tol=0.0,
-            loss=METHODS[method],
-        )
-    test = env.rollout(result.policy, config.test_episodes, config.test_horizon, rng)
-    test_returns.append(float(np.mean(test.rewards.sum(axis=1))))
+    result, test_returns = tested_gibbs_iteration(
+        env, features_for(config.task), spec.gamma, collect_batch, schedule(config),
+        config.n_iterations, config.test_episodes, config.test_horizon, rng,
+        loss=METHODS[method],
+    )  # fmt: skip
     solve = [f.solver.solve_time for f in result.fits if f.solver is not None]
     return {
         "test_return": test_returns,
