@@ -4,6 +4,33 @@
 100 importance-weighted PGPE-OB updates after each batch. 10 runs. The book's reading: the
 schedule 5 x 10 performs well (it is the one Figure 10.9 uses). Protocol:
 :mod:`statrl_drake.experiments._humanoid10`.
+
+Why 5 x 10 does not come out best here, measured by a reduction: ``statrl run fig10_8
+--trials 2``, run from the campaign's commit (35bea81), so its runs are the first two of the
+campaign's; 1,517 s wall a run at load average ~11. Test return (50 fresh trajectories)
+of the start prior and of the final one, run 1:
+
+========  =======  =====  ======================
+schedule  updates  start  final (mean deviation)
+========  =======  =====  ======================
+1 x 50    5,000    -1.07  -0.87 (0.67)
+5 x 10    1,000    -1.12  -1.24 (1.55)
+10 x 5    500      -1.04  -1.09 (0.44)
+25 x 2    200      -1.03  -0.95 (0.92)
+50 x 1    100      -1.19  -0.77 (0.67)
+========  =======  =====  ======================
+
+- no schedule learns much from 50 trajectories. The finals differ from their starts by
+  -0.12 to +0.42. The "start" column is one and the same prior, scored five times: the
+  test noise alone spreads it over 0.16 (-1.03 to -1.19). Figure 10.9's IW-PGPE (5 x 10,
+  10 runs, README) ends at -0.72 +- 0.08. On the same budget M-PGPE reaches +0.04 to
+  +0.08, with the 60-degree window.
+  So the ranking of the finals rests on differences of the order of the test noise.
+- the schedules differ above all in how many updates they make. Every update is a step of
+  fixed length (the normalised step, ``learning_rate`` 0.1). 100 updates after each batch
+  give 1 x 50 fifty times the steps of 50 x 1, from the same 50 trajectories.
+- 5 x 10 is the one schedule whose prior widened (mean deviation 1.0 to 1.55), and its test
+  return fell while it did. The other schedules narrowed theirs (0.44-0.92).
 """
 
 from __future__ import annotations
