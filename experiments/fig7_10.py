@@ -49,8 +49,8 @@ No move of any of them is blocked or lands on covered paper. What DP gains over 
 ``Delta omega``, the change of the direction of motion: (0.491 - 0.213) / 3 = 0.093 of the
 0.096 gap in ``E_posture``. ``Delta x`` is a relative change,
 ``(x_t - x_{t-1})^2 / (|x_t| + |x_{t-1}|)^2``, and 1 when x stays exactly 0. A tiny
-direction that flips sign costs as much as a large one. Once its candidates are dense enough (40 and up), DP finds paths whose
-direction changes far less from move to move.
+direction that flips sign costs as much as a large one. Once its candidates are dense
+enough (40 and up), DP finds paths whose direction changes far less from move to move.
 
 RL cannot, and that is not training length. Its greedy return after 25, 50, 100, 150 and
 200 updates is 24.12, 24.19, 24.02, 23.94 and 24.46 (46 CPU s). It is the policy. A direct
