@@ -4,28 +4,18 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import OneParameterPolicy
 
 from statrl_drake.drake import make_env
 from statrl_drake.drake.ball_batting import BallBatting, ball_batting_features, ballistic_carry
 from statrl_drake.drake.env import add_plant
-from statrl_drake.policies import DiscretePolicy, UniformPolicy
+from statrl_drake.policies import UniformPolicy
 
 
-class Switch(DiscretePolicy):
-    """Swing (action 1) while phi1 >= threshold, then flick the bat (action 0)."""
+class Switch(OneParameterPolicy):
+    """Swing (action 1) while phi1 >= threshold ``params[0]``, then flick the bat (action 0)."""
 
-    n_actions, n_params = 2, 1
-
-    def __init__(self, threshold):
-        self._p = np.array([float(threshold)])
-
-    @property
-    def params(self):
-        return self._p.copy()
-
-    @params.setter
-    def params(self, value):
-        self._p = np.asarray(value, dtype=float).reshape(1)
+    n_actions = 2
 
     def probabilities(self, states):
         s = np.atleast_2d(states)

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import check_rollouts_follow_the_seed
 
 from statrl_drake.envs.classic import (
     BookMountainCar,
@@ -202,13 +203,7 @@ def test_rollout_determinism(make):
     env = make()
     theta = np.random.default_rng(9).normal(size=env.book_features().n_features)
     policy = GibbsPolicy(env.book_features(), theta, tau=2.0)
-    a = env.rollout(policy, 10, 30, np.random.default_rng(5))
-    b = env.rollout(policy, 10, 30, np.random.default_rng(5))
-    c = env.rollout(policy, 10, 30, np.random.default_rng(6))
-    for name in ("states", "actions", "rewards", "logp_behavior"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    assert not np.array_equal(a.states, c.states)
-    assert not np.array_equal(a.actions, c.actions)
+    check_rollouts_follow_the_seed(env, policy, 10, 30, seed=5, actions_differ=True)
 
 
 def test_logp_behavior_per_policy_kind():

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import pathlib
 import subprocess
 import sys
 
@@ -13,18 +12,12 @@ import pytest
 from statrl_drake import experiments, runner
 from statrl_drake.cli import main
 
-TESTS_DIR = pathlib.Path(__file__).resolve().parent
-
 
 @pytest.fixture
-def toy(monkeypatch: pytest.MonkeyPatch):
-    """Register the toy experiment as `toy` and a missing module as `ghost`, for one test."""
-    monkeypatch.syspath_prepend(str(TESTS_DIR))
-    monkeypatch.delenv("STATRL_TOY_FAIL_SEEDS", raising=False)
-    monkeypatch.setattr(experiments, "_EXTRA", {})
-    experiments.register("toy", "_toy_experiment")
+def toy(toy):
+    """The suite's toy experiment, with a missing module registered as `ghost` beside it."""
     experiments.register("ghost", "experiments._no_such_experiment")
-    return experiments.load("toy")
+    return toy
 
 
 def test_list_shows_what_each_experiment_reproduces(toy, capsys):

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import OneParameterPolicy, check_rollouts_follow_the_seed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
@@ -14,7 +15,6 @@ from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.drake.tasks import make_env
 from statrl_drake.features.base import GaussianKernel, StateActionCopy
 from statrl_drake.policies import (
-    DiscretePolicy,
     GaussianLinearPolicy,
     GibbsPolicy,
     UniformPolicy,
@@ -32,22 +32,12 @@ def mountain_car():
     return make_env("mountain_car")
 
 
-class IndexFromParams(DiscretePolicy):
+class IndexFromParams(OneParameterPolicy):
     """Takes action ``round(params[0])`` always: a policy whose behaviour is its parameter."""
 
-    n_params = 1
-
     def __init__(self, n_actions: int, index: int = 0) -> None:
+        super().__init__(index)
         self.n_actions = n_actions
-        self._p = np.array([float(index)])
-
-    @property
-    def params(self):
-        return self._p.copy()
-
-    @params.setter
-    def params(self, value):
-        self._p = np.asarray(value, dtype=float).reshape(1)
 
     def probabilities(self, states):
         p = np.zeros((np.atleast_2d(states).shape[0], self.n_actions))
@@ -106,12 +96,7 @@ def test_engine_decides_at_k_times_period_from_time_zero(cartpole):
 
 # ------------------------------------------------------------- determinism
 def test_same_seed_same_episodes_different_seeds_differ(cartpole):
-    a = cartpole.rollout(book_gibbs(), 3, 30, np.random.default_rng(7))
-    b = cartpole.rollout(book_gibbs(), 3, 30, np.random.default_rng(7))
-    c = cartpole.rollout(book_gibbs(), 3, 30, np.random.default_rng(8))
-    for name in ("states", "actions", "rewards", "logp_behavior"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    assert not np.allclose(a.states, c.states)
+    check_rollouts_follow_the_seed(cartpole, book_gibbs(), 3, 30, seed=7)
 
 
 def test_each_episode_starts_from_its_own_initial_state(cartpole):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import pathlib
 import signal
 import subprocess
@@ -11,6 +10,7 @@ import textwrap
 import time
 
 import pytest
+from _helpers import kill_group
 
 
 def test_the_package_exports_the_engine_simulation_diverged():
@@ -66,8 +66,4 @@ def test_rollout_pool_workers_die_when_their_parent_is_killed(tmp_path):
             time.sleep(0.1)
         assert not any(_alive(pid) for pid in workers), "a worker outlived its parent"
     finally:
-        try:
-            os.killpg(parent.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        parent.wait()
+        kill_group(parent)

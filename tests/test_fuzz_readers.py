@@ -16,7 +16,6 @@ have their own fuzz test (``tests/test_reliability_scenario.py``).
 
 from __future__ import annotations
 
-import importlib
 import io as pyio
 import json
 import pathlib
@@ -26,7 +25,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from statrl_drake import experiments, io, runner, runs
+from statrl_drake import io, runner, runs
 from statrl_drake.cli import main
 from statrl_drake.data import Episodes, EpisodesFileError
 from statrl_drake.density import LSCDE
@@ -200,13 +199,10 @@ def _fuzz_run_files(run_dir, tmp_path, name: str, n: int, seed: int) -> None:
 
 
 @pytest.fixture
-def toy(monkeypatch: pytest.MonkeyPatch):
-    monkeypatch.syspath_prepend(str(TESTS_DIR))
-    monkeypatch.setattr(experiments, "_EXTRA", {})
-    experiments.register("toy", "_toy_experiment")
-    module = importlib.import_module("_toy_experiment")
-    monkeypatch.setattr(module, "plot", lambda config, trials, summary, out_dir: [])
-    return module
+def toy(toy, monkeypatch: pytest.MonkeyPatch):
+    """The suite's toy experiment, drawing no figures."""
+    monkeypatch.setattr(toy, "plot", lambda config, trials, summary, out_dir: [])
+    return toy
 
 
 @pytest.mark.parametrize("name", [runner.CONFIG_FILE, runner.TRIALS_FILE])

@@ -7,6 +7,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from _helpers import check_every_flipped_byte
 
 from statrl_drake import io
 from statrl_drake.density import LSCDE
@@ -51,26 +52,15 @@ def saved(tmp_path):
 
 
 def test_every_flipped_byte_loads_the_same_policy_or_raises_model_file_error(saved, tmp_path):
-    raw = saved.read_bytes()
     original = _policy()
     states = np.linspace(-1, 2, 7)[:, None]
+
+    def check_loaded(loaded, offset):
+        assert isinstance(loaded, GibbsPolicy), f"byte {offset} changed the class"
+        np.testing.assert_array_equal(loaded.probabilities(states), original.probabilities(states))
+
     damaged = tmp_path / "damaged.npz"
-    raised = 0
-    for offset in range(len(raw)):
-        flipped = bytearray(raw)
-        flipped[offset] ^= 0xFF
-        damaged.write_bytes(bytes(flipped))
-        try:
-            loaded = io.load(damaged)
-        except ModelFileError as error:
-            assert str(damaged) in str(error) and "\n" not in str(error)
-            raised += 1
-        else:  # a byte the archive does not check (a timestamp, padding)
-            assert isinstance(loaded, GibbsPolicy), f"byte {offset} changed the class"
-            np.testing.assert_array_equal(
-                loaded.probabilities(states), original.probabilities(states)
-            )
-    assert raised > len(raw) // 2
+    check_every_flipped_byte(saved, damaged, io.load, ModelFileError, check_loaded, one_line=True)
 
 
 def test_a_plain_npy_file_and_garbage_are_refused(tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _helpers import check_every_flipped_byte
 
 from statrl_drake.data import Episodes, EpisodesFileError
 
@@ -30,21 +31,12 @@ def test_every_flipped_byte_loads_the_same_episodes_or_raises_episodes_file_erro
     good = tmp_path / "good.npz"
     original = _episodes()
     original.save(good)
-    raw = good.read_bytes()
+
+    def check_loaded(loaded, offset):
+        assert _same(loaded, original), f"byte {offset} changed the data silently"
+
     damaged = tmp_path / "damaged.npz"
-    raised = 0
-    for offset in range(len(raw)):
-        flipped = bytearray(raw)
-        flipped[offset] ^= 0xFF
-        damaged.write_bytes(bytes(flipped))
-        try:
-            loaded = Episodes.load(damaged)
-        except EpisodesFileError as error:
-            assert str(damaged) in str(error)
-            raised += 1
-        else:  # a byte the archive does not check (a timestamp, a comment, padding)
-            assert _same(loaded, original), f"byte {offset} changed the data silently"
-    assert raised > len(raw) // 2
+    check_every_flipped_byte(good, damaged, Episodes.load, EpisodesFileError, check_loaded)
 
 
 def test_a_plain_npy_file_is_refused(tmp_path):

@@ -17,6 +17,7 @@ import textwrap
 import time
 
 import pytest
+from _helpers import file_lines, kill_group, run_quietly
 
 from statrl_drake import experiments, runner
 from statrl_drake.cli import main
@@ -25,23 +26,10 @@ TESTS_DIR = pathlib.Path(__file__).resolve().parent
 
 
 @pytest.fixture
-def toy(monkeypatch: pytest.MonkeyPatch):
-    """The toy experiment, importable by name here and in spawned workers, registered as
-    `toy` and `toy_progress` for the CLI."""
-    monkeypatch.syspath_prepend(str(TESTS_DIR))
-    monkeypatch.delenv("STATRL_TOY_FAIL_SEEDS", raising=False)
-    monkeypatch.setattr(experiments, "_EXTRA", {})
-    experiments.register("toy", "_toy_experiment")
+def toy(toy):
+    """The suite's toy experiment, with `toy_progress` registered beside it for the CLI."""
     experiments.register("toy_progress", "_toy_progress_experiment")
-    return importlib.import_module("_toy_experiment")
-
-
-def _lines(path: pathlib.Path) -> list[str]:
-    return path.read_text().splitlines() if path.exists() else []
-
-
-def _run(module, out_dir, config=None, **kwargs) -> runner.RunResult:
-    return runner.run_experiment(module, config, out_dir=out_dir, progress=False, **kwargs)
+    return toy
 
 
 # --------------------------------------------------------------------------- killed runs
@@ -109,7 +97,7 @@ def test_killing_statrl_run_leaves_no_process_holding_its_output(toy, tmp_path, 
     os.close(write_end)
     try:
         deadline = time.monotonic() + 60
-        while len(_lines(out / "trials.jsonl")) < 1:  # workers are up and trials run
+        while len(file_lines(out / "trials.jsonl")) < 1:  # workers are up and trials run
             assert process.poll() is None, "the run ended early"
             assert time.monotonic() < deadline, "no trial finished in 60 s"
             time.sleep(0.05)
@@ -121,11 +109,7 @@ def test_killing_statrl_run_leaves_no_process_holding_its_output(toy, tmp_path, 
         assert _session_processes(process.pid) == []
     finally:
         os.close(read_end)
-        try:
-            os.killpg(process.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        process.wait()
+        kill_group(process)
     if sig == signal.SIGTERM:  # the clean path of Ctrl-C: a message, the 128 + signal code
         assert process.returncode == 128 + signal.SIGTERM
         assert b"terminated" in output and b"rerun to resume" in output
@@ -180,15 +164,11 @@ def test_the_lock_is_held_until_the_last_output_is_written(toy, tmp_path):
             assert process.poll() is None and time.monotonic() < deadline
             time.sleep(0.02)
         with pytest.raises(runner.RunLockedError):  # while the first run plots
-            _run(toy, out, toy.Config(n_trials=2), fresh=True)
+            run_quietly(toy, out, toy.Config(n_trials=2), fresh=True)
         assert process.wait(timeout=60) == 0
     finally:
-        try:
-            os.killpg(process.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        process.wait()
-    assert (out / "toy.png").exists() and len(_lines(out / "trials.jsonl")) == 2
+        kill_group(process)
+    assert (out / "toy.png").exists() and len(file_lines(out / "trials.jsonl")) == 2
 
 
 def test_plot_and_artifacts_run_under_the_lock(toy, tmp_path, monkeypatch):
@@ -208,13 +188,13 @@ def test_plot_and_artifacts_run_under_the_lock(toy, tmp_path, monkeypatch):
     plot, artifacts = toy.plot, toy.artifacts
     monkeypatch.setattr(toy, "plot", lambda *a: (probe_lock(), plot(*a))[1])
     monkeypatch.setattr(toy, "artifacts", lambda *a: (probe_lock(), artifacts(*a))[1])
-    result = _run(toy, tmp_path, n_trials=2)
+    result = run_quietly(toy, tmp_path, n_trials=2)
     assert held == [True, True]
     assert result.figures == [tmp_path / "toy.png"] and result.artifacts == [tmp_path / "seeds.txt"]
 
 
 def test_a_plot_killed_mid_write_leaves_the_previous_figure_whole(toy, tmp_path, monkeypatch):
-    _run(toy, tmp_path, n_trials=2)
+    run_quietly(toy, tmp_path, n_trials=2)
     before = (tmp_path / "toy.png").read_bytes()
 
     def dies_mid_write(config, trials, summary, out_dir):
@@ -223,7 +203,7 @@ def test_a_plot_killed_mid_write_leaves_the_previous_figure_whole(toy, tmp_path,
 
     monkeypatch.setattr(toy, "plot", dies_mid_write)
     with pytest.raises(KeyboardInterrupt):
-        _run(toy, tmp_path, n_trials=2)
+        run_quietly(toy, tmp_path, n_trials=2)
     assert (tmp_path / "toy.png").read_bytes() == before
     assert json.loads((tmp_path / "summary.json").read_text())["n"] == 2
     monkeypatch.undo()
@@ -242,7 +222,7 @@ def test_outputs_in_subdirectories_and_a_stale_staging_dir(toy, tmp_path, monkey
         return [path]
 
     monkeypatch.setattr(toy, "artifacts", nested)
-    result = _run(toy, tmp_path, n_trials=1)
+    result = run_quietly(toy, tmp_path, n_trials=1)
     assert result.artifacts == [tmp_path / "figures" / "nested.txt"]
     assert (tmp_path / "figures" / "nested.txt").read_text() == "ok"
     assert not (tmp_path / ".staging-left-by-a-kill").exists()
@@ -280,7 +260,7 @@ def test_a_damaged_trials_file_is_one_line_exit_2_and_is_not_touched(toy, tmp_pa
     out = ["--out", str(tmp_path), "--trials", "3"]
     assert main(["run", "toy", "--no-progress", *out]) == 0
     trials = tmp_path / "trials.jsonl"
-    lines = _lines(trials)
+    lines = file_lines(trials)
     damage(lines)
     trials.write_text("\n".join(lines) + "\n")
     before = trials.read_bytes()
@@ -293,13 +273,13 @@ def test_a_damaged_trials_file_is_one_line_exit_2_and_is_not_touched(toy, tmp_pa
 
 
 def test_a_nan_in_a_stored_record_is_refused_by_the_runner(toy, tmp_path):
-    _run(toy, tmp_path, n_trials=2)
+    run_quietly(toy, tmp_path, n_trials=2)
     trials = tmp_path / "trials.jsonl"
-    lines = _lines(trials)
+    lines = file_lines(trials)
     lines[0] = lines[0].replace('"mean":', '"mean":NaN,"x":')
     trials.write_text("\n".join(lines) + "\n")
     with pytest.raises(runner.TrialsFileError, match="line 1 .*NaN"):
-        _run(toy, tmp_path, n_trials=2)
+        run_quietly(toy, tmp_path, n_trials=2)
 
 
 def test_out_naming_a_file_is_one_line_exit_2(toy, tmp_path, capsys):
@@ -467,14 +447,16 @@ def test_a_trial_that_kills_its_pool_worker_fails_alone(crashing_toy, tmp_path, 
     seeds = runner.trial_seeds(0, 5)
     config = crashing_toy.Config(n_trials=5, n_steps=2, crash_seeds=(seeds[1],))
     with pytest.raises(runner.TrialError, match=rf"trial 1 \(seed {seeds[1]}\)") as caught:
-        _run(crashing_toy, tmp_path / "run", config, workers=workers, backend="process")
+        run_quietly(crashing_toy, tmp_path / "run", config, workers=workers, backend="process")
     assert [failure.index for failure in caught.value.failures] == [1]
     assert "WorkerCrashedError" in caught.value.failures[0].error
     assert "exit code 3" in caught.value.failures[0].error
-    records = [json.loads(line) for line in _lines(tmp_path / "run" / "trials.jsonl")]
+    records = [json.loads(line) for line in file_lines(tmp_path / "run" / "trials.jsonl")]
     assert sorted(r["index"] for r in records) == [0, 2, 3, 4]
     # the rerun trials are the ones a pool without the crash computes
-    whole = _run(crashing_toy, tmp_path / "whole", crashing_toy.Config(n_trials=5, n_steps=2))
+    whole = run_quietly(
+        crashing_toy, tmp_path / "whole", crashing_toy.Config(n_trials=5, n_steps=2)
+    )
     assert {r["index"]: r["result"] for r in records} == {
         i: t for i, t in enumerate(whole.trials) if i != 1
     }

@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import json
-import os
 import pathlib
-import signal
 import subprocess
 import sys
 import textwrap
@@ -15,26 +12,11 @@ import time
 
 import numpy as np
 import pytest
+from _helpers import file_lines, kill_group, run_quietly
 
 from statrl_drake import runner
 
 TESTS_DIR = pathlib.Path(__file__).resolve().parent
-
-
-@pytest.fixture
-def toy(monkeypatch: pytest.MonkeyPatch):
-    """The toy experiment module, importable by name here and in spawned workers."""
-    monkeypatch.syspath_prepend(str(TESTS_DIR))
-    monkeypatch.delenv("STATRL_TOY_FAIL_SEEDS", raising=False)
-    return importlib.import_module("_toy_experiment")
-
-
-def _run(toy, out_dir, config=None, **kwargs) -> runner.RunResult:
-    return runner.run_experiment(toy, config, out_dir=out_dir, progress=False, **kwargs)
-
-
-def _lines(path: pathlib.Path) -> list[str]:
-    return path.read_text().splitlines() if path.exists() else []
 
 
 def _without_meta(summary: dict) -> dict:
@@ -127,8 +109,8 @@ def test_run_trials_rejects_bad_arguments(toy):
 
 
 def test_run_writes_trials_config_summary_and_figures(toy, tmp_path):
-    result = _run(toy, tmp_path, n_trials=3, root_seed=4)
-    records = [json.loads(line) for line in _lines(tmp_path / "trials.jsonl")]
+    result = run_quietly(toy, tmp_path, n_trials=3, root_seed=4)
+    records = [json.loads(line) for line in file_lines(tmp_path / "trials.jsonl")]
     seeds = runner.trial_seeds(4, 3)
     assert sorted(r["index"] for r in records) == [0, 1, 2]
     assert all(set(r) == {"config_hash", "index", "result", "seconds", "seed"} for r in records)
@@ -153,96 +135,96 @@ def test_run_writes_trials_config_summary_and_figures(toy, tmp_path):
 
 
 def test_same_root_seed_gives_same_trials(toy, tmp_path):
-    first = _run(toy, tmp_path / "a", root_seed=3)
-    second = _run(toy, tmp_path / "b", root_seed=3)
-    other = _run(toy, tmp_path / "c", root_seed=4)
+    first = run_quietly(toy, tmp_path / "a", root_seed=3)
+    second = run_quietly(toy, tmp_path / "b", root_seed=3)
+    other = run_quietly(toy, tmp_path / "c", root_seed=4)
     assert first.trials == second.trials
     assert _without_meta(first.summary) == _without_meta(second.summary)
     assert first.trials != other.trials
 
 
 def test_serial_equals_parallel(toy, tmp_path):
-    serial = _run(toy, tmp_path / "serial", n_trials=4, root_seed=2)
-    parallel = _run(toy, tmp_path / "parallel", n_trials=4, root_seed=2, workers=2)
+    serial = run_quietly(toy, tmp_path / "serial", n_trials=4, root_seed=2)
+    parallel = run_quietly(toy, tmp_path / "parallel", n_trials=4, root_seed=2, workers=2)
     assert serial.trials == parallel.trials
     assert _without_meta(serial.summary) == _without_meta(parallel.summary)
 
 
 def test_quick_applies_config_quick(toy, tmp_path):
-    result = _run(toy, tmp_path, quick=True)
+    result = run_quietly(toy, tmp_path, quick=True)
     assert len(result.trials) == 2 and len(result.trials[0]["draws"]) == 1
     assert result.summary["meta"]["quick"] is True
 
 
 def test_rerun_recomputes_nothing(toy, tmp_path):
     config = toy.Config(n_trials=4, side_log=str(tmp_path / "side.log"))
-    first = _run(toy, tmp_path / "run", config)
-    second = _run(toy, tmp_path / "run", config)
-    assert len(_lines(tmp_path / "side.log")) == 4
-    assert len(_lines(tmp_path / "run" / "trials.jsonl")) == 4
+    first = run_quietly(toy, tmp_path / "run", config)
+    second = run_quietly(toy, tmp_path / "run", config)
+    assert len(file_lines(tmp_path / "side.log")) == 4
+    assert len(file_lines(tmp_path / "run" / "trials.jsonl")) == 4
     assert first.trials == second.trials
 
 
 def test_more_trials_extend_a_run(toy, tmp_path):
     config = toy.Config(side_log=str(tmp_path / "side.log"))
-    _run(toy, tmp_path / "run", config, n_trials=3)
-    extended = _run(toy, tmp_path / "run", config, n_trials=5)
-    assert len(_lines(tmp_path / "side.log")) == 5
-    assert extended.trials == _run(toy, tmp_path / "whole", n_trials=5).trials
-    fewer = _run(toy, tmp_path / "run", config, n_trials=2)
+    run_quietly(toy, tmp_path / "run", config, n_trials=3)
+    extended = run_quietly(toy, tmp_path / "run", config, n_trials=5)
+    assert len(file_lines(tmp_path / "side.log")) == 5
+    assert extended.trials == run_quietly(toy, tmp_path / "whole", n_trials=5).trials
+    fewer = run_quietly(toy, tmp_path / "run", config, n_trials=2)
     assert fewer.trials == extended.trials[:2]
-    assert len(_lines(tmp_path / "run" / "trials.jsonl")) == 5
+    assert len(file_lines(tmp_path / "run" / "trials.jsonl")) == 5
 
 
 def test_truncated_last_line_is_ignored_and_recomputed(toy, tmp_path, capsys):
     config = toy.Config(n_trials=4, side_log=str(tmp_path / "side.log"))
-    whole = _run(toy, tmp_path / "run", config)
+    whole = run_quietly(toy, tmp_path / "run", config)
     trials_path = tmp_path / "run" / "trials.jsonl"
     text = trials_path.read_text()
     last = text.splitlines()[-1]
     trials_path.write_text(text[: len(text) - len(last) // 2 - 1])  # cut the last line in half
-    resumed = _run(toy, tmp_path / "run", config)
+    resumed = run_quietly(toy, tmp_path / "run", config)
     assert "truncated" in capsys.readouterr().err
     assert resumed.trials == whole.trials
-    assert len(_lines(tmp_path / "side.log")) == 5  # the cut trial only
-    assert json.loads(last)["seed"] == int(_lines(tmp_path / "side.log")[-1])
-    assert all(json.loads(line) for line in _lines(trials_path))
-    assert len(_lines(trials_path)) == 4
+    assert len(file_lines(tmp_path / "side.log")) == 5  # the cut trial only
+    assert json.loads(last)["seed"] == int(file_lines(tmp_path / "side.log")[-1])
+    assert all(json.loads(line) for line in file_lines(trials_path))
+    assert len(file_lines(trials_path)) == 4
 
 
 def test_last_record_without_newline_is_kept(toy, tmp_path):
     config = toy.Config(n_trials=3, side_log=str(tmp_path / "side.log"))
-    whole = _run(toy, tmp_path / "run", config)
+    whole = run_quietly(toy, tmp_path / "run", config)
     trials_path = tmp_path / "run" / "trials.jsonl"
     trials_path.write_text(trials_path.read_text().rstrip("\n"))
-    assert _run(toy, tmp_path / "run", config).trials == whole.trials
-    assert len(_lines(tmp_path / "side.log")) == 3
+    assert run_quietly(toy, tmp_path / "run", config).trials == whole.trials
+    assert len(file_lines(tmp_path / "side.log")) == 3
     assert trials_path.read_text().endswith("}\n")
 
 
 def test_damaged_middle_line_raises(toy, tmp_path):
-    _run(toy, tmp_path, n_trials=3)
-    lines = _lines(tmp_path / "trials.jsonl")
+    run_quietly(toy, tmp_path, n_trials=3)
+    lines = file_lines(tmp_path / "trials.jsonl")
     lines[1] = lines[1][:10]
     (tmp_path / "trials.jsonl").write_text("\n".join(lines) + "\n")
     with pytest.raises(ValueError, match="line 2 is not a valid trial record"):
-        _run(toy, tmp_path, n_trials=3)
+        run_quietly(toy, tmp_path, n_trials=3)
 
 
 def test_config_mismatch_raises_unless_fresh(toy, tmp_path):
-    _run(toy, tmp_path, toy.Config(n_draws=3), n_trials=2)
+    run_quietly(toy, tmp_path, toy.Config(n_draws=3), n_trials=2)
     with pytest.raises(runner.ResumeMismatchError, match=r"n_draws: 3 -> 4.*fresh"):
-        _run(toy, tmp_path, toy.Config(n_draws=4), n_trials=2)
-    assert len(_lines(tmp_path / "trials.jsonl")) == 2  # nothing mixed in
-    result = _run(toy, tmp_path, toy.Config(n_draws=4), n_trials=2, fresh=True)
+        run_quietly(toy, tmp_path, toy.Config(n_draws=4), n_trials=2)
+    assert len(file_lines(tmp_path / "trials.jsonl")) == 2  # nothing mixed in
+    result = run_quietly(toy, tmp_path, toy.Config(n_draws=4), n_trials=2, fresh=True)
     assert len(result.trials[0]["draws"]) == 4
-    assert len(_lines(tmp_path / "trials.jsonl")) == 2
+    assert len(file_lines(tmp_path / "trials.jsonl")) == 2
 
 
 def test_root_seed_mismatch_raises(toy, tmp_path):
-    _run(toy, tmp_path, n_trials=2, root_seed=0)
+    run_quietly(toy, tmp_path, n_trials=2, root_seed=0)
     with pytest.raises(runner.ResumeMismatchError, match="another root seed"):
-        _run(toy, tmp_path, n_trials=2, root_seed=1)
+        run_quietly(toy, tmp_path, n_trials=2, root_seed=1)
 
 
 @pytest.mark.parametrize("workers", [1, 2])
@@ -251,25 +233,25 @@ def test_failing_trial_is_named_and_the_others_are_kept(toy, tmp_path, monkeypat
     monkeypatch.setenv("STATRL_TOY_FAIL_SEEDS", str(seeds[2]))
     config = toy.Config(n_trials=4, side_log=str(tmp_path / "side.log"))
     with pytest.raises(runner.TrialError, match=rf"trial 2 \(seed {seeds[2]}\)") as caught:
-        _run(toy, tmp_path / "run", config, workers=workers)
+        run_quietly(toy, tmp_path / "run", config, workers=workers)
     assert [failure.index for failure in caught.value.failures] == [2]
     assert "toy failure" in str(caught.value)
-    records = [json.loads(line) for line in _lines(tmp_path / "run" / "trials.jsonl")]
+    records = [json.loads(line) for line in file_lines(tmp_path / "run" / "trials.jsonl")]
     assert sorted(r["index"] for r in records) == [0, 1, 3]
     assert not (tmp_path / "run" / "summary.json").exists()
 
     monkeypatch.delenv("STATRL_TOY_FAIL_SEEDS")
-    result = _run(toy, tmp_path / "run", config, workers=workers)
-    assert _lines(tmp_path / "side.log")[-1] == str(seeds[2])
-    assert len(_lines(tmp_path / "side.log")) == 4
-    assert result.trials == _run(toy, tmp_path / "whole", n_trials=4).trials
+    result = run_quietly(toy, tmp_path / "run", config, workers=workers)
+    assert file_lines(tmp_path / "side.log")[-1] == str(seeds[2])
+    assert len(file_lines(tmp_path / "side.log")) == 4
+    assert result.trials == run_quietly(toy, tmp_path / "whole", n_trials=4).trials
 
 
 def test_nan_in_a_result_is_rejected(toy, tmp_path):
     seed = runner.trial_seeds(0, 2)[1]
     with pytest.raises(runner.TrialError, match=r"trial 1 .*result\['mean'\] is nan"):
-        _run(toy, tmp_path, toy.Config(n_trials=2, nan_seeds=(seed,)))
-    assert len(_lines(tmp_path / "trials.jsonl")) == 1
+        run_quietly(toy, tmp_path, toy.Config(n_trials=2, nan_seeds=(seed,)))
+    assert len(file_lines(tmp_path / "trials.jsonl")) == 1
 
 
 def test_a_locked_out_dir_is_refused(toy, tmp_path):
@@ -277,21 +259,21 @@ def test_a_locked_out_dir_is_refused(toy, tmp_path):
     with open(tmp_path / ".lock", "w") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
         with pytest.raises(runner.RunLockedError, match="in use by another run"):
-            _run(toy, tmp_path, n_trials=1)
-    _run(toy, tmp_path, n_trials=1)
+            run_quietly(toy, tmp_path, n_trials=1)
+    run_quietly(toy, tmp_path, n_trials=1)
 
 
 def test_bad_arguments_are_named(toy, tmp_path):
     with pytest.raises(ValueError, match="n_trials must be an int >= 1, got 0"):
-        _run(toy, tmp_path, n_trials=0)
+        run_quietly(toy, tmp_path, n_trials=0)
     with pytest.raises(ValueError, match="workers must be an int >= 1, got 0"):
-        _run(toy, tmp_path, workers=0)
+        run_quietly(toy, tmp_path, workers=0)
     with pytest.raises(ValueError, match="root_seed must be an int >= 0, got -1"):
-        _run(toy, tmp_path, root_seed=-1)
+        run_quietly(toy, tmp_path, root_seed=-1)
     with pytest.raises(TypeError, match="config must be a _toy_experiment.Config, got dict"):
-        _run(toy, tmp_path, {"n_trials": 2})
+        run_quietly(toy, tmp_path, {"n_trials": 2})
     with pytest.raises(runner.ExperimentProtocolError, match="lacks Config, run_trial, summ"):
-        _run(json, tmp_path)
+        run_quietly(json, tmp_path)
 
 
 # --------------------------------------------------------------------------- kill and resume
@@ -321,7 +303,7 @@ def _start_killable_run(tmp_path: pathlib.Path, workers: int) -> subprocess.Pope
 
 def _wait_for_lines(path: pathlib.Path, n: int, process: subprocess.Popen, timeout: float) -> None:
     deadline = time.monotonic() + timeout
-    while len(_lines(path)) < n:
+    while len(file_lines(path)) < n:
         if process.poll() is not None:
             pytest.fail(f"the run exited with {process.returncode} before writing {n} trials")
         if time.monotonic() > deadline:
@@ -336,19 +318,18 @@ def test_resume_after_sigkill_loses_and_repeats_nothing(toy, tmp_path, workers):
     try:
         _wait_for_lines(trials_path, 3, process, timeout=60)
     finally:
-        os.killpg(process.pid, signal.SIGKILL)
-        process.wait()
+        kill_group(process)
     kept = runner.read_trials(trials_path)
     assert 3 <= len(kept) < 8
-    computed_before = len(_lines(tmp_path / "side.log"))
+    computed_before = len(file_lines(tmp_path / "side.log"))
 
     config = toy.Config(n_trials=8, sleep=0.25, side_log=str(tmp_path / "side.log"))
-    resumed = _run(toy, tmp_path / "run", config, workers=workers)
-    recomputed = [int(seed) for seed in _lines(tmp_path / "side.log")[computed_before:]]
+    resumed = run_quietly(toy, tmp_path / "run", config, workers=workers)
+    recomputed = [int(seed) for seed in file_lines(tmp_path / "side.log")[computed_before:]]
     seeds = runner.trial_seeds(0, 8)
     assert sorted(recomputed) == sorted(seeds[i] for i in range(8) if i not in kept)
     assert sorted(runner.read_trials(trials_path)) == list(range(8))
-    assert resumed.trials == _run(toy, tmp_path / "whole", n_trials=8).trials
+    assert resumed.trials == run_quietly(toy, tmp_path / "whole", n_trials=8).trials
 
 
 def test_apply_overrides_converts_and_rejects():

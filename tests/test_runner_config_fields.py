@@ -2,26 +2,13 @@
 
 from __future__ import annotations
 
-import importlib
 import json
 import pathlib
 
 import pytest
+from _helpers import run_quietly
 
 from statrl_drake import protocol, runner
-
-TESTS_DIR = pathlib.Path(__file__).resolve().parent
-
-
-@pytest.fixture
-def toy(monkeypatch: pytest.MonkeyPatch):
-    monkeypatch.syspath_prepend(str(TESTS_DIR))
-    monkeypatch.delenv("STATRL_TOY_FAIL_SEEDS", raising=False)
-    return importlib.import_module("_toy_experiment")
-
-
-def _run(toy, out_dir, config=None, **kwargs) -> runner.RunResult:
-    return runner.run_experiment(toy, config, out_dir=out_dir, progress=False, **kwargs)
 
 
 def _as_if_written_before(out_dir: pathlib.Path, drop=(), add=None) -> str:
@@ -46,11 +33,11 @@ def _as_if_written_before(out_dir: pathlib.Path, drop=(), add=None) -> str:
 def test_a_stored_config_lacking_a_field_counts_as_having_its_default(toy, tmp_path):
     side = tmp_path / "side.log"
     config = toy.Config(n_trials=3, side_log=str(side))
-    first = _run(toy, tmp_path / "run", config)
+    first = run_quietly(toy, tmp_path / "run", config)
     old_hash = _as_if_written_before(tmp_path / "run", drop=("nan_seeds",))
     assert old_hash != runner.config_hash("toy", config)
     side.unlink()
-    resumed = _run(toy, tmp_path / "run", config, n_trials=4)
+    resumed = run_quietly(toy, tmp_path / "run", config, n_trials=4)
     assert len(side.read_text().split()) == 1  # only the new trial 3 was computed
     assert resumed.trials[:3] == first.trials
     digest = runner.config_hash("toy", config)
@@ -58,24 +45,24 @@ def test_a_stored_config_lacking_a_field_counts_as_having_its_default(toy, tmp_p
     assert {record["config_hash"] for record in records.values()} == {digest}
     stored = json.loads((tmp_path / "run" / runner.CONFIG_FILE).read_text())
     assert stored["config"]["nan_seeds"] == [] and stored["config_hash"] == digest
-    _run(toy, tmp_path / "run", config, n_trials=4)  # and it resumes again
+    run_quietly(toy, tmp_path / "run", config, n_trials=4)  # and it resumes again
     assert len(side.read_text().split()) == 1
 
 
 def test_a_new_field_away_from_its_default_still_refuses(toy, tmp_path):
-    _run(toy, tmp_path, toy.Config(n_trials=2))
+    run_quietly(toy, tmp_path, toy.Config(n_trials=2))
     _as_if_written_before(tmp_path, drop=("nan_seeds",))
     with pytest.raises(
         runner.ResumeMismatchError, match=r"fields differ: nan_seeds: \[\] -> \[7\]"
     ):
-        _run(toy, tmp_path, toy.Config(n_trials=2, nan_seeds=(7,)))
+        run_quietly(toy, tmp_path, toy.Config(n_trials=2, nan_seeds=(7,)))
 
 
 def test_a_stored_field_the_config_no_longer_has_still_refuses(toy, tmp_path):
-    _run(toy, tmp_path, toy.Config(n_trials=2))
+    run_quietly(toy, tmp_path, toy.Config(n_trials=2))
     _as_if_written_before(tmp_path, add={"retired": 5})
     with pytest.raises(runner.ResumeMismatchError, match=r"fields differ: retired: 5 -> None"):
-        _run(toy, tmp_path, toy.Config(n_trials=2))
+        run_quietly(toy, tmp_path, toy.Config(n_trials=2))
 
 
 def test_complete_config_fields_fills_defaults_only_where_missing(toy):

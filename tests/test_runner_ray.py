@@ -19,6 +19,7 @@ import textwrap
 import time
 
 import pytest
+from _helpers import file_lines, kill_group, run_quietly
 
 from statrl_drake import backends, cli, experiments, runner
 
@@ -59,10 +60,6 @@ def toy(monkeypatch: pytest.MonkeyPatch):
     return importlib.import_module("_toy_remote_experiment")
 
 
-def _run(module, out_dir, config=None, **kwargs) -> runner.RunResult:
-    return runner.run_experiment(module, config, out_dir=out_dir, progress=False, **kwargs)
-
-
 def _records(path: pathlib.Path) -> list[dict]:
     """The lines of ``trials.jsonl`` without their timing, in the file's order."""
     lines = [json.loads(line) for line in path.read_text().splitlines()]
@@ -72,10 +69,6 @@ def _records(path: pathlib.Path) -> list[dict]:
 def _untimed(summary: dict) -> dict:
     meta = {k: v for k, v in summary["meta"].items() if k not in META_TIMING}
     return dict(summary, meta=meta)
-
-
-def _lines(path: pathlib.Path) -> list[str]:
-    return path.read_text().splitlines() if path.exists() else []
 
 
 # --------------------------------------------------------------------------- identity
@@ -101,7 +94,7 @@ def test_same_trials_and_summary_on_every_backend(cluster, toy, tmp_path, name, 
     }
     records, summaries = {}, {}
     for backend, options in runs.items():
-        result = _run(name, tmp_path / backend, quick=True, n_trials=n_trials, **options)
+        result = run_quietly(name, tmp_path / backend, quick=True, n_trials=n_trials, **options)
         records[backend] = sorted(_records(result.trials_path), key=lambda r: r["index"])
         summaries[backend] = _untimed(json.loads(result.summary_path.read_text()))
     assert [r["index"] for r in records["serial"]] == list(range(n_trials))
@@ -122,7 +115,7 @@ def test_a_failed_trial_is_named_and_the_others_are_kept_on_ray(cluster, toy, tm
     fail_file.write_text(f"{seeds[2]}\n")
     config = toy.Config(n_trials=4, side_log=str(tmp_path / "side.log"), fail_file=str(fail_file))
     with pytest.raises(runner.TrialError, match=rf"trial 2 \(seed {seeds[2]}\)") as caught:
-        _run(toy, tmp_path / "run", config, backend="ray")
+        run_quietly(toy, tmp_path / "run", config, backend="ray")
     assert [failure.index for failure in caught.value.failures] == [2]
     failure = caught.value.failures[0]
     assert failure.error == f"RuntimeError: toy failure for seed {seeds[2]}"
@@ -130,16 +123,16 @@ def test_a_failed_trial_is_named_and_the_others_are_kept_on_ray(cluster, toy, tm
     assert sorted(r["index"] for r in _records(tmp_path / "run" / "trials.jsonl")) == [0, 1, 3]
 
     fail_file.unlink()  # rerun: only the failed trial is computed
-    result = _run(toy, tmp_path / "run", config, backend="ray")
-    assert _lines(tmp_path / "side.log")[3:] == [str(seeds[2])]
-    assert result.trials == _run(toy, tmp_path / "serial", config).trials
+    result = run_quietly(toy, tmp_path / "run", config, backend="ray")
+    assert file_lines(tmp_path / "side.log")[3:] == [str(seeds[2])]
+    assert result.trials == run_quietly(toy, tmp_path / "serial", config).trials
 
 
 def test_a_non_finite_result_fails_its_trial_on_ray(cluster, toy, tmp_path):
     seed = runner.trial_seeds(0, 3)[1]
     config = toy.Config(n_trials=3, nan_seeds=(seed,))
     with pytest.raises(runner.TrialError, match=r"trial 1 .*result\['mean'\] is nan"):
-        _run(toy, tmp_path, config, backend="ray")
+        run_quietly(toy, tmp_path, config, backend="ray")
     assert sorted(r["index"] for r in _records(tmp_path / "trials.jsonl")) == [0, 2]
 
 
@@ -199,25 +192,24 @@ def test_a_run_killed_on_ray_resumes_losing_and_repeating_nothing(cluster, toy, 
     trials_path = out_dir / "trials.jsonl"
     try:
         deadline = time.monotonic() + 90
-        while len(_lines(trials_path)) < 3:
+        while len(file_lines(trials_path)) < 3:
             assert process.poll() is None, f"the run exited with {process.returncode}"
             assert time.monotonic() < deadline, "the run wrote fewer than 3 trials in 90 s"
             time.sleep(0.02)
     finally:
-        os.killpg(process.pid, signal.SIGKILL)
-        process.wait()
+        kill_group(process)
     kept = runner.read_trials(trials_path)
     assert 3 <= len(kept) < 8
     _wait_for_idle_cluster(timeout=30)  # the dead driver's tasks are gone
 
     config = toy.Config(n_trials=8, sleep=0.3, side_log=str(side_log))
-    before = len(_lines(side_log))  # trials computed by the killed run, kept or not
-    resumed = _run(toy, out_dir, config, backend="ray")
-    recomputed = [int(seed) for seed in _lines(side_log)[before:]]
+    before = len(file_lines(side_log))  # trials computed by the killed run, kept or not
+    resumed = run_quietly(toy, out_dir, config, backend="ray")
+    recomputed = [int(seed) for seed in file_lines(side_log)[before:]]
     seeds = runner.trial_seeds(0, 8)
     assert sorted(recomputed) == sorted(seeds[i] for i in range(8) if i not in kept)
     assert sorted(runner.read_trials(trials_path)) == list(range(8))
-    assert resumed.trials == _run(toy, tmp_path / "serial", config).trials
+    assert resumed.trials == run_quietly(toy, tmp_path / "serial", config).trials
 
 
 # --------------------------------------------------------------------------- CLI, errors
@@ -281,7 +273,7 @@ def test_sigterm_stops_a_cli_run_on_ray_like_ctrl_c(cluster, tmp_path):
     )
     try:
         deadline = time.monotonic() + 90
-        while len(_lines(out_dir / "trials.jsonl")) < 2:
+        while len(file_lines(out_dir / "trials.jsonl")) < 2:
             assert process.poll() is None, f"the run exited with {process.returncode}"
             assert time.monotonic() < deadline, "the run wrote fewer than 2 trials in 90 s"
             time.sleep(0.02)
@@ -302,7 +294,7 @@ def test_a_trial_that_kills_its_worker_fails_alone_on_ray(cluster, toy, tmp_path
     seeds = runner.trial_seeds(0, 3)
     config = toy.Config(n_trials=3, crash_seeds=(seeds[1],))
     with pytest.raises(runner.TrialError, match=rf"trial 1 \(seed {seeds[1]}\)") as caught:
-        _run(toy, tmp_path, config, backend="ray")
+        run_quietly(toy, tmp_path, config, backend="ray")
     assert [failure.index for failure in caught.value.failures] == [1]
     assert caught.value.failures[0].error.startswith("WorkerCrashedError: The worker died")
     assert sorted(r["index"] for r in _records(tmp_path / "trials.jsonl")) == [0, 2]

@@ -12,6 +12,7 @@ from collections import deque
 
 import numpy as np
 import pytest
+from _helpers import check_rollouts_follow_the_seed
 
 from statrl_drake.data import Episodes
 from statrl_drake.envs import (
@@ -262,12 +263,7 @@ def test_policy_evaluation_matches_monte_carlo(chain5: TabularMDP) -> None:
 # --------------------------------------------------------------------- rollouts
 def test_rollout_is_deterministic_per_seed(chain5: TabularMDP, maze: GridMaze) -> None:
     for mdp, policy in ((chain5, _gibbs_on_chain(0)), (maze, UniformPolicy(4))):
-        a = mdp.rollout(policy, 50, 20, np.random.default_rng(5))
-        b = mdp.rollout(policy, 50, 20, np.random.default_rng(5))
-        c = mdp.rollout(policy, 50, 20, np.random.default_rng(6))
-        for name in ("states", "actions", "rewards", "logp_behavior"):
-            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-        assert not np.array_equal(a.states, c.states)
+        check_rollouts_follow_the_seed(mdp, policy, 50, 20, seed=5)
 
 
 def test_rollout_output_is_a_valid_episode_batch(chain5: TabularMDP) -> None:
