@@ -95,6 +95,16 @@ def check_log_weights(log_w, name: str = "log_w") -> np.ndarray:
     return a
 
 
+def _log_ratios(names: tuple[str, str], target, behavior, ndim: int) -> np.ndarray:
+    """``log target - log behavior`` of two log-density arrays of ``ndim`` dimensions and one
+    shape, checked and named ``names`` in errors (the target may be ``-inf``, the behaviour
+    may not)."""
+    t = _check_log_density(names[0], target, ndim)
+    b = _check_behavior(names[1], behavior, ndim)
+    _check_same_shape(t, b, names)
+    return t - b
+
+
 def log_episode_weights(logp_target, logp_behavior) -> np.ndarray:
     """Log of the per-episode importance weight (book §4.1.2).
 
@@ -112,10 +122,9 @@ def log_episode_weights(logp_target, logp_behavior) -> np.ndarray:
     -------
     numpy.ndarray, shape (N,)
     """
-    target = _check_log_density("logp_target", logp_target, 2)
-    behavior = _check_behavior("logp_behavior", logp_behavior, 2)
-    _check_same_shape(target, behavior, ("logp_target", "logp_behavior"))
-    return np.sum(target - behavior, axis=1)
+    return np.sum(
+        _log_ratios(("logp_target", "logp_behavior"), logp_target, logp_behavior, 2), axis=1
+    )
 
 
 def log_per_decision_weights(logp_target, logp_behavior) -> np.ndarray:
@@ -134,10 +143,9 @@ def log_per_decision_weights(logp_target, logp_behavior) -> np.ndarray:
         Column ``t`` is ``sum_{t'=1}^{t} (log pi - log pi')``; the last column equals
         :func:`log_episode_weights`.
     """
-    target = _check_log_density("logp_target", logp_target, 2)
-    behavior = _check_behavior("logp_behavior", logp_behavior, 2)
-    _check_same_shape(target, behavior, ("logp_target", "logp_behavior"))
-    return np.cumsum(target - behavior, axis=1)
+    return np.cumsum(
+        _log_ratios(("logp_target", "logp_behavior"), logp_target, logp_behavior, 2), axis=1
+    )
 
 
 def log_prior_ratio(log_p_target, log_p_behavior) -> np.ndarray:
@@ -153,10 +161,7 @@ def log_prior_ratio(log_p_target, log_p_behavior) -> np.ndarray:
     -------
     numpy.ndarray, shape (N,)
     """
-    target = _check_log_density("log_p_target", log_p_target, 1)
-    behavior = _check_behavior("log_p_behavior", log_p_behavior, 1)
-    _check_same_shape(target, behavior, ("log_p_target", "log_p_behavior"))
-    return target - behavior
+    return _log_ratios(("log_p_target", "log_p_behavior"), log_p_target, log_p_behavior, 1)
 
 
 def flatten(log_w, nu: float) -> np.ndarray:

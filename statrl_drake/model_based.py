@@ -32,7 +32,7 @@ import numpy as np
 from statrl_drake.data import Episodes
 from statrl_drake.envs.model import ModelEnv, check_box
 from statrl_drake.io import Saveable, state_array
-from statrl_drake.policies import GaussianPrior
+from statrl_drake.policies import GaussianPrior, ParameterFree
 from statrl_drake.rollout import check_count, check_rng
 from statrl_drake.search.common import (
     DEVIATION_RESET,
@@ -79,13 +79,12 @@ def collect_transitions(episodes: Episodes) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([tr.states, tr.actions], axis=1), tr.next_states.copy()
 
 
-class UniformBoxPolicy:
+class UniformBoxPolicy(ParameterFree):
     """Actions drawn uniformly from the box ``[low, high]``: the book's random data
     collection (§10.3.1.2). Stochastic with the uniform density."""
 
     stochastic = True
     discrete = False
-    n_params = 0
 
     def __init__(self, low, high) -> None:
         low, high = check_box("low", low, "high", high)
@@ -93,10 +92,6 @@ class UniformBoxPolicy:
             raise ValueError("UniformBoxPolicy needs finite low and high")
         self.low, self.high = np.broadcast_arrays(low, high)
         self.action_dim = self.low.size
-
-    @property
-    def params(self) -> np.ndarray:
-        return np.zeros(0)
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         m = np.asarray(states).shape[0]

@@ -48,6 +48,7 @@ __all__ = [
     "DeterministicLinearPolicy",
     "GaussianPrior",
     "IndependentPolicies",
+    "ParameterFree",
 ]
 
 
@@ -341,27 +342,42 @@ class TabularPolicy(DiscretePolicy):
         return cls(probs, state_number(state, "offset", integer=True))
 
 
-class UniformPolicy(DiscretePolicy):
-    """Uniformly random actions, the usual exploratory behaviour policy.
+class ParameterFree:
+    """Mixin of a policy without parameters: ``n_params = 0``, an empty ``params``, and a
+    ``params`` setter that accepts only an empty vector (what a search over no parameters
+    writes back) and refuses anything else naming the class.
 
-    >>> UniformPolicy(4).probabilities([[1.0]])
-    array([[0.25, 0.25, 0.25, 0.25]])
+    >>> UniformPolicy(2).params = [1.0]
+    Traceback (most recent call last):
+    ...
+    ValueError: UniformPolicy has no parameters, got 1 values
     """
 
     n_params = 0
-
-    def __init__(self, n_actions: int) -> None:
-        if int(n_actions) < 1:
-            raise ValueError(f"n_actions must be >= 1, got {n_actions}")
-        self.n_actions = int(n_actions)
 
     @property
     def params(self) -> np.ndarray:
         return np.zeros(0)
 
     @params.setter
-    def params(self, value: np.ndarray) -> None:
-        _check_params(value, 0)
+    def params(self, value) -> None:
+        if np.size(value):
+            raise ValueError(
+                f"{type(self).__name__} has no parameters, got {np.size(value)} values"
+            )
+
+
+class UniformPolicy(ParameterFree, DiscretePolicy):
+    """Uniformly random actions, the usual exploratory behaviour policy.
+
+    >>> UniformPolicy(4).probabilities([[1.0]])
+    array([[0.25, 0.25, 0.25, 0.25]])
+    """
+
+    def __init__(self, n_actions: int) -> None:
+        if int(n_actions) < 1:
+            raise ValueError(f"n_actions must be >= 1, got {n_actions}")
+        self.n_actions = int(n_actions)
 
     def probabilities(self, states: np.ndarray) -> np.ndarray:
         m = as_state_batch(states).shape[0]

@@ -10,6 +10,7 @@ from statrl_drake.policies import (
     GaussianLinearPolicy,
     GibbsPolicy,
     GreedyPolicy,
+    ParameterFree,
     TabularPolicy,
     UniformPolicy,
 )
@@ -135,3 +136,17 @@ def test_one_state_sampling_draws_what_the_batched_rule_draws():
     np.testing.assert_array_equal(singles, expected)
     assert one.random() == batched.random()  # the streams are in the same place
     assert len(set(singles)) > 1
+
+
+def test_parameter_free_policies_take_only_an_empty_parameter_vector():
+    from statrl_drake.drake.humanoid import RandomTargetPolicy
+    from statrl_drake.model_based import UniformBoxPolicy
+    from statrl_drake.planning.mpc import RecedingHorizonPolicy
+
+    for cls in (UniformPolicy, UniformBoxPolicy, RandomTargetPolicy, RecedingHorizonPolicy):
+        assert issubclass(cls, ParameterFree) and cls.n_params == 0
+    policy = UniformBoxPolicy([-1.0, 0.0], [1.0, 2.0])
+    policy.params = np.zeros(0)
+    assert policy.params.shape == (0,)
+    with pytest.raises(ValueError, match="UniformBoxPolicy has no parameters, got 2 values"):
+        policy.params = [0.0, 1.0]

@@ -30,22 +30,13 @@ import argparse
 import time
 from collections import defaultdict
 
-import numpy as np
+from statrl_drake.experiments.bench.bench_lscde import humanoid_like
 from threadpoolctl import threadpool_info, threadpool_limits
 
 import statrl_drake.reduction.grassmann as grassmann
 import statrl_drake.reduction.reducers as reducers
 from statrl_drake.reduction import SCEReducer
 from statrl_drake.reduction.criteria import SubspaceCriterion
-
-
-def humanoid_like(n: int, dx: int, dy: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Synthetic (s, a) -> s' data with §11.3.2's bimodal Gaussian noise."""
-    rng = np.random.default_rng(seed)
-    x = rng.standard_normal((n, dx))
-    a = rng.standard_normal((dx, dy)) / np.sqrt(dx)
-    shift = np.where(rng.random((n, dy)) < 0.6, 0.0, -0.087)
-    return x, np.tanh(x @ a) + shift + 0.034 * rng.standard_normal((n, dy))
 
 
 class StageTimer:

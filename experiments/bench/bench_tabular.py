@@ -11,10 +11,10 @@ weighting needs.
 from __future__ import annotations
 
 import argparse
-import time
 from collections.abc import Callable
 
 import numpy as np
+from statrl_drake.experiments.bench.bench_classic import time_rollout as best_rollout_time
 
 from statrl_drake.envs import TabularMDP, chain_walk_ch5
 from statrl_drake.features.base import (
@@ -38,13 +38,7 @@ def time_rollout(
     mdp: TabularMDP, policy: DiscretePolicy, n_episodes: int, horizon: int, repeats: int
 ) -> float:
     """Best-of-``repeats`` steps/s of ``mdp.rollout`` (steps = episodes x horizon)."""
-    best = np.inf
-    for k in range(repeats):
-        rng = np.random.default_rng(k)
-        start = time.perf_counter()
-        mdp.rollout(policy, n_episodes, horizon, rng)
-        best = min(best, time.perf_counter() - start)
-    return n_episodes * horizon / best
+    return n_episodes * horizon / best_rollout_time(mdp, policy, n_episodes, horizon, repeats)
 
 
 def main(argv: list[str] | None = None) -> dict[str, float]:

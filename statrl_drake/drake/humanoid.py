@@ -42,7 +42,7 @@ from statrl_drake.drake.registry import register_task
 from statrl_drake.drake.rewards import StepData, register_reward
 from statrl_drake.drake.scenario import Scenario, ScenarioError, load_scenario
 from statrl_drake.features import ConstantFeature, FeatureConcat, LinearStateFeatures
-from statrl_drake.policies import DeterministicLinearPolicy
+from statrl_drake.policies import DeterministicLinearPolicy, ParameterFree
 
 __all__ = [
     "JOINTS",
@@ -534,7 +534,7 @@ class HumanoidReach9DofNoisy(HumanoidReach9Dof):
     scenario_name = "humanoid_9dof_noisy"
 
 
-class RandomTargetPolicy:
+class RandomTargetPolicy(ParameterFree):
     """Targets drawn uniformly around the current angles: ``a_i ~ U[q_i - w, q_i + w]``.
 
     The random data collection of §10.3.2.2 (``w`` = 5 in the book's degrees, the default
@@ -550,7 +550,6 @@ class RandomTargetPolicy:
 
     stochastic = True
     discrete = False
-    n_params = 0
 
     def __init__(self, env: HumanoidReach, half_width: float = math.radians(5.0)) -> None:
         if not (math.isfinite(half_width) and half_width > 0):
@@ -562,15 +561,6 @@ class RandomTargetPolicy:
         self.index = np.array([observed[j] for j in env.command_joints])
         self.half_width = float(half_width)
         self.action_dim = len(self.index)
-
-    @property
-    def params(self) -> np.ndarray:
-        return np.zeros(0)
-
-    @params.setter
-    def params(self, value) -> None:
-        if np.asarray(value).size:
-            raise ValueError("RandomTargetPolicy has no parameters")
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         q = np.asarray(states, dtype=float)[:, self.index]

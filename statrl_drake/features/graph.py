@@ -335,6 +335,13 @@ class GraphFeatures(StateFeatures):
         if off_node not in OFF_NODE:
             raise ValueError(f"off_node must be one of {OFF_NODE}, got {off_node!r}")
 
+    @staticmethod
+    def _check_n_basis(n_basis: int, n: int) -> int:
+        """``n_basis`` as an int, refused unless in ``[1, n]`` (``n`` nodes)."""
+        if not 1 <= int(n_basis) <= n:
+            raise ValueError(f"n_basis must be in [1, {n}], got {n_basis}")
+        return int(n_basis)
+
     def __call__(self, states: np.ndarray) -> np.ndarray:
         idx, _ = self.graph.locate(states, exact=self.off_node == "error")
         return self.node_values[idx]
@@ -477,9 +484,7 @@ class GraphLaplacianEigenbasis(GraphFeatures):
     ) -> None:
         self._check_off_node(off_node)
         n = graph.n_nodes
-        if not 1 <= int(n_basis) <= n:
-            raise ValueError(f"n_basis must be in [1, {n}], got {n_basis}")
-        k = int(n_basis)
+        k = self._check_n_basis(n_basis, n)
         lap = graph.laplacian(normalized)
         if n <= 400 or k >= n - 1:
             vals, vecs = scipy.linalg.eigh(lap.toarray(), subset_by_index=[0, k - 1])
@@ -534,8 +539,7 @@ class DiffusionWavelets(GraphFeatures):
     ) -> None:
         self._check_off_node(off_node)
         n = graph.n_nodes
-        if not 1 <= int(n_basis) <= n:
-            raise ValueError(f"n_basis must be in [1, {n}], got {n_basis}")
+        self._check_n_basis(n_basis, n)
         if int(max_level) < 1:
             raise ValueError(f"max_level must be >= 1, got {max_level}")
         if not (np.isfinite(tol) and tol > 0):

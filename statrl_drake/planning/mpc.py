@@ -20,6 +20,7 @@ import numpy as np
 
 from statrl_drake.drake.systems import PolicySystem
 from statrl_drake.planning.models import as_open_loop
+from statrl_drake.policies import ParameterFree
 
 __all__ = ["PlannerStats", "PlannerSystem", "RecedingHorizonPolicy"]
 
@@ -48,7 +49,7 @@ class PlannerStats:
         return self.cpu_seconds / self.decisions if self.decisions else float("nan")
 
 
-class RecedingHorizonPolicy:
+class RecedingHorizonPolicy(ParameterFree):
     """Model-predictive control as a policy: ``a_t`` = first action of the plan from ``s_t``.
 
     At each call ``sample(states (N, ds), rng)`` the planner plans for every row from the
@@ -72,7 +73,6 @@ class RecedingHorizonPolicy:
 
     stochastic = False
     discrete = False
-    n_params = 0
 
     def __init__(self, planner, model, stats: PlannerStats | None = None) -> None:
         if not callable(getattr(planner, "plan", None)):
@@ -82,15 +82,6 @@ class RecedingHorizonPolicy:
         self.action_dim = planner.action_dim
         self.stats = PlannerStats() if stats is None else stats
         self.reset()
-
-    @property
-    def params(self) -> np.ndarray:
-        return np.zeros(0)
-
-    @params.setter
-    def params(self, value) -> None:
-        if np.asarray(value).size:
-            raise ValueError("a RecedingHorizonPolicy has no parameters")
 
     def reset(self) -> None:
         """Forget the warm start: the next decision plans from the box centre."""
