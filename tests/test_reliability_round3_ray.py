@@ -14,6 +14,7 @@ import textwrap
 import time
 
 import pytest
+from _helpers import kill_group
 
 from statrl_drake import backends, runner
 from statrl_drake.cli import main
@@ -105,9 +106,7 @@ def test_sigterm_on_a_run_with_its_own_local_cluster_exits_143(tmp_path):
         process.send_signal(signal.SIGTERM)
         _, stderr = process.communicate(timeout=120)
     finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
+        kill_group(process)  # and what is left of its session (its cluster)
     assert process.returncode == 128 + signal.SIGTERM, stderr.decode()[-2000:]
     assert b"terminated (SIGTERM)" in stderr
 

@@ -280,9 +280,7 @@ def test_sigterm_stops_a_cli_run_on_ray_like_ctrl_c(cluster, tmp_path):
         process.send_signal(signal.SIGTERM)
         _, stderr = process.communicate(timeout=60)
     finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
+        kill_group(process)  # and what is left of its session
     assert process.returncode == 128 + signal.SIGTERM, stderr.decode()[-2000:]
     assert b"terminated (SIGTERM)" in stderr and b"rerun to resume" in stderr
     assert 2 <= len(runner.read_trials(out_dir / "trials.jsonl")) < 8
