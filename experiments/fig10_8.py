@@ -7,30 +7,37 @@ schedule 5 x 10 performs well (it is the one Figure 10.9 uses). Protocol:
 
 Why 5 x 10 does not come out best here, measured by a reduction: ``statrl run fig10_8
 --trials 2``, run from the campaign's commit (35bea81), so its runs are the first two of the
-campaign's; 1,517 s wall a run at load average ~11. Test return (50 fresh trajectories)
-of the start prior and of the final one, run 1:
+campaign's; 1,517 and 613 s wall at load average ~8-11. Its claim comes out "contradicted":
+5 x 10 is below 1 x 50 by 0.41 +- 0.04. Test return (50 fresh trajectories) of the start
+prior and of the final one, with the final prior's mean deviation, runs 1 / 2:
 
-========  =======  =====  ======================
-schedule  updates  start  final (mean deviation)
-========  =======  =====  ======================
-1 x 50    5,000    -1.07  -0.87 (0.67)
-5 x 10    1,000    -1.12  -1.24 (1.55)
-10 x 5    500      -1.04  -1.09 (0.44)
-25 x 2    200      -1.03  -0.95 (0.92)
-50 x 1    100      -1.19  -0.77 (0.67)
-========  =======  =====  ======================
+========  =======  =============  =============  ===========
+schedule  updates  start          final          deviation
+========  =======  =============  =============  ===========
+1 x 50    5,000    -1.07 / -1.18  -0.87 / -0.57  0.67 / 0.52
+5 x 10    1,000    -1.12 / -1.17  -1.24 / -1.03  1.55 / 0.79
+10 x 5    500      -1.04 / -1.20  -1.09 / -1.16  0.44 / 0.68
+25 x 2    200      -1.03 / -1.24  -0.95 / -1.09  0.92 / 0.95
+50 x 1    100      -1.19 / -1.20  -0.77 / -1.06  0.67 / 0.86
+========  =======  =============  =============  ===========
 
-- no schedule learns much from 50 trajectories. The finals differ from their starts by
-  -0.12 to +0.42. The "start" column is one and the same prior, scored five times: the
-  test noise alone spreads it over 0.16 (-1.03 to -1.19). Figure 10.9's IW-PGPE (5 x 10,
-  10 runs, README) ends at -0.72 +- 0.08. On the same budget M-PGPE reaches +0.04 to
-  +0.08, with the 60-degree window.
-  So the ranking of the finals rests on differences of the order of the test noise.
-- the schedules differ above all in how many updates they make. Every update is a step of
-  fixed length (the normalised step, ``learning_rate`` 0.1). 100 updates after each batch
-  give 1 x 50 fifty times the steps of 50 x 1, from the same 50 trajectories.
-- 5 x 10 is the one schedule whose prior widened (mean deviation 1.0 to 1.55), and its test
-  return fell while it did. The other schedules narrowed theirs (0.44-0.92).
+- little is learnt from 50 trajectories. The finals differ from their starts by -0.12 to
+  +0.61. The "start" column is one and the same prior per run, scored five times: the
+  test noise alone spreads it over 0.16 (run 1) and 0.07 (run 2). Figure 10.9's IW-PGPE
+  (5 x 10, 10 runs, README) ends at -0.72 +- 0.08. On the same budget M-PGPE reaches +0.04
+  to +0.08, with the 60-degree window.
+- the one schedule clearly ahead is 1 x 50, in both runs (+0.20 and +0.61 over its start),
+  and it makes the most updates. Every update is a step of fixed length (the normalised
+  step, ``learning_rate`` 0.1), and 100 updates follow each batch. So 1 x 50 takes five
+  times the steps of 5 x 10 and fifty times those of 50 x 1, from the same 50
+  trajectories. Its mean curve over both runs is -1.12 at the start, -0.98 after 10
+  trajectories, -0.86 after 20, -0.76 after 30 and -0.72 at the end.
+- 5 x 10 is last in run 1 and second in run 2. In run 1 its prior widened (mean deviation
+  1.0 to 1.55) while its test return fell.
+
+So the ranking follows how many fixed-length updates a schedule makes, more than how it
+spreads the trajectories. The book states no step rule, and the schedules have not been
+compared here under another one.
 """
 
 from __future__ import annotations
