@@ -27,6 +27,20 @@ It prints, for each checkout measured (CPU seconds of this process, BLAS threads
 
 Defaults: the brief's 5,000 samples and 5,000 centres; ``--n`` and ``--centers`` shrink
 them.
+
+Measured (``--before`` a frozen copy of 0.3.0's commit 35bea81, one BLAS thread, a shared
+2-core machine at load ~10; the checkout was commit a1cb6de): one Gram product 6.98 s
+(before) and 7.59 s (this checkout); the fixed fit 1.86 x and 1.55 x a Gram product; the CV
+5.43 x and 4.87 x per width, with 55 and 51 factorisations (45 is one per width and fold),
+the same choice (sigma 0.704, lam 10, the grid's largest) and the same held-out loss to ten
+digits. One B x B ``eigh`` took 44.6 s, 5.9 Gram products and 14.4 factorisations: the
+eigen route (one per width and fold) would cost about 29 Gram products per width, above
+the whole budget of 5. At n = B = 1,500 the default path and the dense one chose the same
+``(sigma, lam)``; their grid losses differ by up to 2.0e-9 relative (CG and Cholesky each
+solve ``U-hat + lam I`` to a backward error of ~1e-15, so on an ill-conditioned system their
+solutions agree only to that times the condition number), far below the gap of 0.11
+between the best two cells, and the refitted models are the same (test log-likelihood
+equal to 12 digits).
 """
 
 from __future__ import annotations

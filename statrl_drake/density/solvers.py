@@ -32,7 +32,8 @@ An iteration on the block of the other ``lam`` costs about ``4 B^2`` flops per `
 against ``B^3 / 3`` for a factorisation. On the 9-joint humanoid's synthetic data
 (``bench_lscde``, 2,500 samples and centres, 9 x 9 grid, 5 folds) 20 iterations left 5
 ``lam`` to their own factorisations (51 in all), 40 none (46: one per width and fold and
-the final fit), and the cross-validation took 10 % less CPU time with the same choice."""
+the final fit), and the cross-validation took 10 % less CPU time with the same choice; at
+5,000 samples and centres 51 factorisations instead of 55."""
 _CG_MIN_CENTRES = 1000
 """Below this many centres every ``lam`` is factorised: an iteration of CG costs about
 ``6 B^2`` flops against ``B^3 / 3`` for a factorisation, so ``_CG_MAX_ITER`` failed
