@@ -198,7 +198,4 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         f"Figure 9.2: mean and standard error over {len(trials)} trials "
         f"(T = {config.horizon}, N = {config.n_episodes}, {config.n_probe_runs} runs per point)"
     )
-    fig.tight_layout()
-    path = pathlib.Path(out_dir) / "fig9_2.png"
-    fig.savefig(path, dpi=120)
-    return [path]
+    return [stats.save_figure(fig, pathlib.Path(out_dir) / "fig9_2.png")]

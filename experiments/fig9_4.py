@@ -30,7 +30,7 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-from statrl_drake.experiments import stats
+from statrl_drake.experiments import fig9_2, stats
 
 from statrl_drake.envs.toy import LinearStateFeatures, LinearToyTask
 from statrl_drake.policies import DeterministicLinearPolicy, GaussianLinearPolicy, GaussianPrior
@@ -43,12 +43,8 @@ REPRODUCES = (
     "poor initial policies (T = 20)"
 )
 
-METHODS = {
-    "REINFORCE": ("reinforce", "none"),
-    "REINFORCE-OB": ("reinforce", "optimal"),
-    "PGPE": ("pgpe", "none"),
-    "PGPE-OB": ("pgpe", "optimal"),
-}
+METHODS = fig9_2.METHODS
+"""The four gradient estimators of Figure 9.2, name -> (family, baseline)."""
 PANELS = ("good", "poor")
 
 
@@ -173,7 +169,4 @@ def plot(config: Config, trials: list[dict], summary: dict, out_dir: pathlib.Pat
         f"Figure 9.4: mean and standard error over {len(trials)} runs "
         f"(T = {config.horizon}, {config.n_iterations} updates)"
     )
-    fig.tight_layout()
-    path = pathlib.Path(out_dir) / "fig9_4.png"
-    fig.savefig(path, dpi=120)
-    return [path]
+    return [stats.save_figure(fig, pathlib.Path(out_dir) / "fig9_4.png")]

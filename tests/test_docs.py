@@ -10,6 +10,7 @@ reference in a page fails it.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import os
 import pathlib
 import pkgutil
@@ -25,6 +26,10 @@ import statrl_drake
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
+# The docs' cross-reference extension: documented names resolve to objects as it finds them.
+_spec = importlib.util.spec_from_file_location("_docs_aliases", DOCS / "_ext" / "aliases.py")
+ALIASES = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(ALIASES)
 # What a build writes into the source tree: never copied, so the build starts clean.
 GENERATED = {"_build", "api", "auto_examples", "_extra", "sg_execution_times.rst"}
 SKIP_MODULES = ("statrl_drake.experiments",)  # scripts, mapped on the "Reproducing" page
@@ -95,25 +100,6 @@ def _public_modules() -> list[str]:
     return names
 
 
-def _resolve(dotted: str) -> object:
-    """The object a documented name refers to: an attribute of the longest importable
-    module prefix before the last part, else the module itself (a function may share its
-    name with the module defining it: ``statrl_drake.search.pgpe``)."""
-    parts = dotted.split(".")
-    for k in [*range(len(parts) - 1, 0, -1), len(parts)]:
-        try:
-            obj = importlib.import_module(".".join(parts[:k]))
-        except ImportError:
-            continue
-        try:
-            for attribute in parts[k:]:
-                obj = getattr(obj, attribute)
-        except AttributeError:
-            continue
-        return obj
-    raise ImportError(dotted)
-
-
 def test_every_public_name_is_in_the_api_reference(built: pathlib.Path) -> None:
     """Each name in each module's ``__all__`` is documented: under its own path, or (a
     re-export) as the same object under another public path."""
@@ -122,7 +108,7 @@ def test_every_public_name_is_in_the_api_reference(built: pathlib.Path) -> None:
     documented = {
         name for role, entries in inventory.items() if role in OBJECT_ROLES for name in entries
     }
-    objects = {id(_resolve(name)) for name in documented}
+    objects = {id(ALIASES.resolve(name)[1]) for name in documented}
     missing = []
     for module_name in _public_modules():
         module = importlib.import_module(module_name)

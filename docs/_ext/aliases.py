@@ -23,11 +23,12 @@ PACKAGE = "statrl_drake"
 _UNSHARED = (int, float, complex, str, bytes, bool, tuple, frozenset, type(None))
 
 
-def _key(dotted: str):
-    """A key for the object ``dotted`` names: ``("member", id(class), name)`` for a member of
-    a class, ``("object", id(obj))`` for a class, function or mutable registry, else None."""
+def resolve(dotted: str) -> tuple[object, object]:
+    """``(owner, obj)``: the object ``dotted`` names and the object it is an attribute of
+    (None for a module). An attribute of the longest importable module prefix before the
+    last part comes first, else the module itself (a function may share its name with the
+    module defining it: ``statrl_drake.search.pgpe``). ``ImportError`` if nothing resolves."""
     parts = dotted.split(".")
-    # An attribute first: a function may share its name with its module (search.pgpe).
     for k in [*range(len(parts) - 1, 0, -1), len(parts)]:
         try:
             obj = importlib.import_module(".".join(parts[:k]))
@@ -39,12 +40,22 @@ def _key(dotted: str):
                 owner, obj = obj, getattr(obj, attribute)
         except AttributeError:
             continue
-        if inspect.isclass(owner):
-            return ("member", id(owner), parts[-1])
-        if isinstance(obj, _UNSHARED) or inspect.ismodule(obj):
-            return None  # equal values are not the same entry; modules resolve by name
-        return ("object", id(obj))
-    return None
+        return owner, obj
+    raise ImportError(dotted)
+
+
+def _key(dotted: str):
+    """A key for the object ``dotted`` names: ``("member", id(class), name)`` for a member of
+    a class, ``("object", id(obj))`` for a class, function or mutable registry, else None."""
+    try:
+        owner, obj = resolve(dotted)
+    except ImportError:
+        return None
+    if inspect.isclass(owner):
+        return ("member", id(owner), dotted.split(".")[-1])
+    if isinstance(obj, _UNSHARED) or inspect.ismodule(obj):
+        return None  # equal values are not the same entry; modules resolve by name
+    return ("object", id(obj))
 
 
 _CACHE: dict = {}  # key -> documented name, built once every page has been read
