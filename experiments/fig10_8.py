@@ -35,7 +35,12 @@ schedule  updates  start          final          deviation
 - 5 x 10 is last in run 1 and second in run 2. In run 1 its prior widened (mean deviation
   1.0 to 1.55) while its test return fell.
 
-So the ranking follows how many fixed-length updates a schedule makes, more than how it
+- giving 5 x 10 as many updates as 1 x 50 closes most of the gap. With
+  ``--set 'schedules=[5]' --set updates_per_batch=500`` (5,000 updates; same runs, same
+  start priors; 96-115 s wall a run) 5 x 10 ends at -0.85 and -0.84 (from -1.07 and
+  -1.18). That is 0.29 above its 100-update finals on average and 0.13 below 1 x 50's.
+
+So the ranking follows mainly how many fixed-length updates a schedule makes, not how it
 spreads the trajectories. The book states no step rule, and the schedules have not been
 compared here under another one.
 """
