@@ -4,9 +4,13 @@ The same seed gives the same trial on one machine, on every backend. On another 
 numbers that pass through BLAS (the matrix products and solves of LSCDE, the GP, LSPI,
 M-PGPE's model draws) can differ in their last bits: OpenBLAS picks its kernels by CPU (the
 ``architecture`` below, which the ``OPENBLAS_CORETYPE`` environment variable overrides), and
-another numpy or scipy ships another OpenBLAS. A learning run can amplify those last bits
+another numpy or scipy ships another OpenBLAS. A learning run amplifies those last bits
 into other trajectories, so its numbers are then reproducible in distribution (the same
-claims, means within their standard errors), not digit for digit. :func:`machine_info` is
+claims, means within their standard errors), not digit for digit. Measured on the README's
+main job (one fig10_9 run of M-PGPE with LSCDE, seed 0): with OpenBLAS's Haswell kernels
+the real return goes from -0.96 to +0.75; with ``OPENBLAS_CORETYPE=Sandybridge`` (no
+AVX2) the fitted LSCDE picks the same sigma and lambda, the first test return agrees to 15
+digits, and the run ends at -0.10. :func:`machine_info` is
 written into every run's ``summary.json`` (``meta.machine``), so that two runs that differ
 can be told apart by it. The BLAS thread count it records is the writing process's; trials
 run with one BLAS thread (the runner limits it).
