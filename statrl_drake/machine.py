@@ -9,7 +9,7 @@ into other trajectories, so its numbers are then reproducible in distribution (t
 claims, means within their standard errors), not digit for digit. Measured on the README's
 main job (one fig10_9 run of M-PGPE with LSCDE, seed 0): with OpenBLAS's Haswell kernels
 the real return goes from -0.96 to +0.75; with ``OPENBLAS_CORETYPE=Sandybridge`` (no
-AVX2) the fitted LSCDE picks the same sigma and lambda, the first test return agrees to 15
+AVX2) the fitted LSCDE picks the same sigma and lambda, the first test return agrees to 14
 digits, and the run ends at -0.10. :func:`machine_info` is
 written into every run's ``summary.json`` (``meta.machine``), so that two runs that differ
 can be told apart by it. The BLAS thread count it records is the writing process's; trials
