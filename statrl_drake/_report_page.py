@@ -183,6 +183,16 @@ def _anchor(name: str) -> str:
     return re.sub(r"[^a-z0-9_-]", "-", name.lower())
 
 
+REPRODUCIBILITY = (
+    "A stored trial repeats bit for bit on the same CPU kernels (OpenBLAS picks them by CPU) "
+    "and package versions. Elsewhere the numbers that pass through BLAS differ in their last "
+    "bits and learning amplifies them (the README's main job ends at +0.75 here and at -0.10 "
+    "with OPENBLAS_CORETYPE=Sandybridge, from the same fitted model): compare a run of your "
+    "own in distribution, by the means over runs and their standard errors."
+)
+"""What the page says about repeating its numbers on another machine."""
+
+
 @dataclass
 class Section:
     """What the report says about one experiment: its stored entries, or why none."""
@@ -433,13 +443,15 @@ class Page:
         out.append("</body></html>")
         return "\n".join(out) + "\n"
 
-    def _machine_html(self) -> str:
+    def _machine_text(self) -> str:
         machine = self.manifest.get("machine")
         if not isinstance(machine, Mapping) or not machine:
-            return ""
-        items = "; ".join(f"{html.escape(str(k))}: {html.escape(str(v))}"
-                          for k, v in machine.items())  # fmt: skip
-        return f'<p class="meta">Made on {items}.</p>'
+            return REPRODUCIBILITY
+        items = "; ".join(f"{k}: {v}" for k, v in machine.items())
+        return f"Made on {items}. {REPRODUCIBILITY}"
+
+    def _machine_html(self) -> str:
+        return f'<p class="meta">{html.escape(self._machine_text())}</p>'
 
     def _section_html(self, s: Section) -> list[str]:
         anchor = _anchor(s.experiment)
@@ -518,6 +530,7 @@ class Page:
         f = self.tally["figures"]
         out += ["", f"{len(self.sections)} experiments: {f['complete']} with a complete run "
                 f"stored, {f['partial']} partial, {f['not yet run']} not yet run.", ""]  # fmt: skip
+        out += [self._machine_text(), ""]
         out += ["| result | status | runs / book's | claims | CPU per run |",
                 "|---|---|---|---|---|"]  # fmt: skip
         for name, title, status, runs, marks, cpu in self._index_rows():

@@ -130,6 +130,7 @@ def test_report_usage_errors(tmp_path, capsys):
 def test_the_page_names_the_documented_variant_or_the_books_setting(results, tmp_path):
     report.build_report(results, tmp_path / "page")
     md = (tmp_path / "page" / "index.md").read_text()
+    assert "repeats bit for bit on the same CPU kernels" in md  # and in distribution elsewhere
     fig4_7 = md[md.index('<a id="fig4_7"></a>') : md.index('<a id="fig4_11"></a>')]
     assert "**documented variant**" in fig4_7
     assert "statrl run fig4_7 --set temperature=inverse --out results/fig4_7_inverse" in fig4_7
