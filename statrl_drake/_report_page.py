@@ -486,7 +486,9 @@ class Page:
     def _entry_html(self, e: Any, several: bool) -> list[str]:
         out = []
         if several or e.name != e.experiment:
-            out.append(f'<h3 id="{_anchor(e.name)}">results/{html.escape(e.name)}</h3>')
+            # the book's setting shares its name with the section, whose heading has the id
+            anchor = f' id="{_anchor(e.name)}"' if e.name != e.experiment else ""
+            out.append(f"<h3{anchor}>results/{html.escape(e.name)}</h3>")
         out.append("<table>")
         for key, value in self._entry_facts(e):
             cls = ' class="b-stale"' if key in ("stale", "cannot be read") else ""
