@@ -186,8 +186,9 @@ def _anchor(name: str) -> str:
 REPRODUCIBILITY = (
     "A stored trial repeats bit for bit on the same CPU kernels (OpenBLAS picks them by CPU) "
     "and package versions. Elsewhere the numbers that pass through BLAS differ in their last "
-    "bits and learning amplifies them (the README's main job ends at +0.75 here and at -0.10 "
-    "with OPENBLAS_CORETYPE=Sandybridge, from the same fitted model): compare a run of your "
+    "bits and learning amplifies them (the README's main job ends at +0.75 here, at -0.10 "
+    "with OPENBLAS_CORETYPE=Sandybridge and at +0.35 with Prescott, from the same fitted "
+    "model): compare a run of your "
     "own in distribution, by the means over runs and their standard errors."
 )
 """What the page says about repeating its numbers on another machine."""

@@ -10,7 +10,7 @@ claims, means within their standard errors), not digit for digit. Measured on th
 main job (one fig10_9 run of M-PGPE with LSCDE, seed 0): with OpenBLAS's Haswell kernels
 the real return goes from -0.96 to +0.75; with ``OPENBLAS_CORETYPE=Sandybridge`` (no
 AVX2) the fitted LSCDE picks the same sigma and lambda, the first test return agrees to 14
-digits, and the run ends at -0.10. :func:`machine_info` is
+digits, and the run ends at -0.10 (``Prescott``, SSE3 only: +0.35). :func:`machine_info` is
 written into every run's ``summary.json`` (``meta.machine``), so that two runs that differ
 can be told apart by it. The BLAS thread count it records is the writing process's; trials
 run with one BLAS thread (the runner limits it).
