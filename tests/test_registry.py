@@ -43,3 +43,11 @@ def test_every_experiment_module_is_registered_and_every_name_has_a_module():
     without = sorted(set(experiments.EXPERIMENTS) & modules - protocol)
     assert not without, f"registered modules that define no run_trial: {without}"
     assert len(set(experiments.EXPERIMENTS)) == len(experiments.EXPERIMENTS), "a name twice"
+
+
+def test_every_benchmark_script_is_in_the_benchmarks_readme():
+    bench = FOLDER / "bench"
+    listed = (bench / "README.md").read_text(encoding="utf-8")
+    scripts = sorted(p.name for p in bench.glob("*.py") if not p.stem.startswith("_"))
+    missing = [name for name in scripts if f"`{name}`" not in listed]
+    assert not missing, f"experiments/bench/README.md does not describe: {missing}"
