@@ -59,27 +59,21 @@ def machine_info() -> dict:
         for d in threadpool_info()
         if d.get("user_api") == "blas"
     ]
-    try:
-        import pydrake
-
-        drake = getattr(pydrake, "__version__", None) or _drake_version()
-    except ImportError:  # pragma: no cover - drake is a dependency
-        drake = None
     return {
         "cpu": _cpu_model(),
         "blas": blas,
         "python": platform.python_version(),
         "numpy": numpy.__version__,
         "scipy": scipy.__version__,
-        "drake": drake,
+        "drake": _version("drake"),
         "os": platform.platform(),
     }
 
 
-def _drake_version() -> str | None:
+def _version(distribution: str) -> str | None:
     from importlib import metadata
 
     try:
-        return metadata.version("drake")
+        return metadata.version(distribution)
     except metadata.PackageNotFoundError:
         return None
